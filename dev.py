@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""Set up and run smismo from a fresh checkout, with nothing but Python 3.11+.
+
+    python3 dev.py run     # the main job: the thesis study (``smismo`` in the venv)
+    python3 dev.py test    # the checks: ruff, mypy and the test suite
+
+Each command first makes the virtual environment ``.venv`` and installs smismo into it
+(with its test extras), re-installing only when ``pyproject.toml`` changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+STAMP = VENV / ".smismo-installed"
+MAIN_JOB = ["smismo", "linearise"]
+
+
+def _run(command: list[str]) -> None:
+    print("+", " ".join(command), flush=True)
+    completed = subprocess.run(command, cwd=ROOT, check=False)
+    if completed.returncode != 0:
+        raise SystemExit(completed.returncode)
+
+
+def ensure_environment() -> None:
+    if sys.version_info < (3, 11):  # noqa: UP036 - dev.py runs on whatever python3 is
+        raise SystemExit(f"smismo needs Python 3.11 or newer; this is {sys.version.split()[0]}")
+    if not (BIN / "python").exists():
+        print(f"creating the virtual environment {VENV}", flush=True)
+        venv.create(VENV, with_pip=True)
+    digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    if STAMP.exists() and STAMP.read_text() == digest:
+        return
+    python = str(BIN / "python")
+    _run([python, "-m", "pip", "install", "--quiet", "--upgrade", "pip"])
+    _run([python, "-m", "pip", "install", "--quiet", "-e", f"{ROOT}[test]"])
+    STAMP.write_text(digest)
+
+
+def run(extra: list[str]) -> None:
+    _run([str(BIN / MAIN_JOB[0]), *MAIN_JOB[1:], *extra])
+
+
+def test(extra: list[str]) -> None:
+    _run([str(BIN / "ruff"), "check", "src", "tests", "benchmarks", "dev.py"])
+    _run([str(BIN / "ruff"), "format", "--check", "src", "tests", "benchmarks", "dev.py"])
+    _run([str(BIN / "mypy")])
+    _run([str(BIN / "python"), "-m", "pytest", "-q", *extra])
+
+
+def main() -> None:
+    commands = {"run": run, "test": test}
+    if len(sys.argv) < 2 or sys.argv[1] not in commands:
+        raise SystemExit(f"usage: python3 {Path(__file__).name} {{run|test}} [arguments...]")
+    ensure_environment()
+    commands[sys.argv[1]](sys.argv[2:])
+
+
+if __name__ == "__main__":
+    main()

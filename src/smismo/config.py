@@ -1,0 +1,184 @@
+r"""Configuration files: a system and its operating point as TOML, SI units inside.
+
+``smismo config --write FILE`` writes the thesis preset with the unit of every value in
+a comment; ``--config FILE`` on every command reads one back. Keys left out take the
+thesis value; unknown sections and keys are errors, so a typo never passes silently.
+
+Examples
+--------
+>>> text = dumps_config(Configuration())
+>>> loads_config(text) == Configuration()
+True
+>>> loads_config("[cylinder]\nrod_diameter = 0.2\n")  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+smismo.errors.ParameterError: <string>: cylinder.rod_diameter = 0.2 m: must be smaller...
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from smismo._atomic import write_text_atomic
+from smismo.errors import ConfigError, ParameterError
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.units import BAR, LITRE_PER_MINUTE
+
+__all__ = ["Configuration", "dumps_config", "load_config", "loads_config", "save_config"]
+
+_HEADER = """\
+# smismo configuration: a SMISMO system and the operating point it is linearised at.
+# SI units throughout (m, m/s, Pa gauge, m^3, m^3/s, N, kg, rad); the unit of each value
+# is in the comment after it. Keys left out take the thesis value (Aalborg 2020);
+# unknown keys are errors. Use with: smismo <command> --config FILE
+"""
+
+_SYSTEM_SECTIONS = tuple(item.name for item in dataclasses.fields(SystemParameters))
+_OPERATING_SECTION = "operating_point"
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class Configuration:
+    """What a configuration file holds.
+
+    Attributes
+    ----------
+    system : SystemParameters
+        The machine: cylinder, valves, fluid, supply, load and mounting, model options.
+    operating_point : OperatingCondition
+        The default linearisation point.
+    """
+
+    system: SystemParameters = field(default_factory=SystemParameters)
+    operating_point: OperatingCondition = field(default_factory=OperatingCondition)
+
+
+def load_config(path: str | os.PathLike[str]) -> Configuration:
+    """Read a configuration file.
+
+    Parameters
+    ----------
+    path : path-like
+        A TOML file as written by :func:`save_config`.
+
+    Returns
+    -------
+    Configuration
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing, unreadable, not TOML, or has unknown sections or keys.
+    ParameterError
+        If a value is out of range (the message names the file, key, value and range).
+    """
+    source = Path(path)
+    try:
+        text = source.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such configuration file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{source}: cannot read the configuration file ({error})") from None
+    return loads_config(text, source=str(source))
+
+
+def loads_config(text: str, *, source: str = "<string>") -> Configuration:
+    """Parse configuration text (see :func:`load_config`); ``source`` names it in errors."""
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{source}: not valid TOML ({error})") from None
+    allowed = (*_SYSTEM_SECTIONS, _OPERATING_SECTION)
+    for key, value in document.items():
+        if key not in allowed:
+            raise ConfigError(f"{source}: unknown section [{key}] (allowed: {', '.join(allowed)})")
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: {key} must be a section [{key}], not a value")
+    try:
+        defaults = SystemParameters()
+        parts = {
+            name: _updated(getattr(defaults, name), name, document.get(name, {}), source)
+            for name in _SYSTEM_SECTIONS
+        }
+        operating = dict(document.get(_OPERATING_SECTION, {}))
+        if "piston_pressure" in operating and "rod_pressure" not in operating:
+            operating["rod_pressure"] = None
+        condition = _updated(OperatingCondition(), _OPERATING_SECTION, operating, source)
+        return Configuration(system=SystemParameters(**parts), operating_point=condition)
+    except ParameterError as error:
+        raise ParameterError(f"{source}: {error}") from None
+
+
+def _updated(default: Any, section: str, values: dict[str, Any], source: str) -> Any:
+    names = [item.name for item in dataclasses.fields(default)]
+    for key in values:
+        if key not in names:
+            raise ConfigError(
+                f"{source}: unknown key {key!r} in [{section}] (allowed: {', '.join(names)})"
+            )
+    return dataclasses.replace(default, **values)
+
+
+def dumps_config(config: Configuration) -> str:
+    """Render a configuration as commented TOML (every value with its unit)."""
+    lines = [_HEADER]
+    for name in _SYSTEM_SECTIONS:
+        lines += _section(name, getattr(config.system, name))
+    lines += _section(_OPERATING_SECTION, config.operating_point)
+    return "\n".join(lines)
+
+
+def save_config(config: Configuration, path: str | os.PathLike[str]) -> Path:
+    """Write a configuration file atomically (see :func:`dumps_config`).
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be written (e.g. its folder does not exist).
+    """
+    try:
+        return write_text_atomic(path, dumps_config(config))
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot write the configuration file ({error})") from None
+
+
+def _section(name: str, part: Any) -> list[str]:
+    lines = [f"[{name}]"]
+    for item in dataclasses.fields(part):
+        value = getattr(part, item.name)
+        unit = item.metadata.get("unit", "")
+        doc = item.metadata.get("doc", "")
+        comment = " ".join(filter(None, [f"[{unit}]" if unit else "", doc, _hint(value, unit)]))
+        if value is None:
+            lines.append(f"# {item.name} = ...  # {comment}")
+        else:
+            lines.append(f"{item.name} = {_toml_value(value)}  # {comment}".rstrip(" #"))
+    lines.append("")
+    return lines
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float) and math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return repr(value)
+
+
+def _hint(value: object, unit: str) -> str:
+    """The value in the unit an engineer reads it in, where that is not SI."""
+    if not isinstance(value, float) or isinstance(value, bool):
+        return ""
+    if unit == "Pa" and abs(value) < 1e8:
+        return f"(= {value / BAR:g} bar)"
+    if unit == "m^3/s":
+        return f"(= {value / LITRE_PER_MINUTE:g} l/min)"
+    if unit == "rad" and value:
+        return f"(= {math.degrees(value):g} deg)"
+    return ""

@@ -1,0 +1,58 @@
+"""Exceptions raised by smismo.
+
+Every error a user can cause derives from :class:`SmismoError`; the command line turns
+it into one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConfigError",
+    "ParameterError",
+    "SmismoError",
+    "UnitError",
+    "UnreachableOperatingPoint",
+]
+
+
+class SmismoError(Exception):
+    """Base class of all errors caused by invalid input to smismo."""
+
+
+class ParameterError(SmismoError, ValueError):
+    """A parameter value is outside its allowed range."""
+
+
+class UnitError(SmismoError, ValueError):
+    """A quantity could not be parsed or carries the wrong unit."""
+
+
+class ConfigError(SmismoError):
+    """A configuration file is missing, unreadable or malformed."""
+
+
+class UnreachableOperatingPoint(SmismoError):  # noqa: N818 - names the condition, as in the thesis
+    """The valves cannot hold the requested steady state.
+
+    Parameters
+    ----------
+    message : str
+        The sentence shown to the user.
+    quantity : str
+        Which limited quantity is violated (``"x_vp"``, ``"p_p"``, ...).
+    value : float
+        The value the steady state would need (SI units).
+    limit : float
+        The limit it violates (SI units).
+    """
+
+    def __init__(self, message: str, *, quantity: str, value: float, limit: float) -> None:
+        super().__init__(message)
+        self.quantity = quantity
+        self.value = value
+        self.limit = limit
+
+    @property
+    def excess(self) -> float:
+        """How far the value lies beyond the limit (SI units, positive)."""
+        return abs(self.value - self.limit)
