@@ -1,0 +1,137 @@
+"""The ``smismo`` command line: ``main(argv) -> exit status``.
+
+Bad input of any kind prints one line to stderr and returns 2; nothing is half-written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from smismo import __version__
+from smismo.cli._parser import CommandLineError, Parser
+from smismo.cli.format import format_linear_model, format_operating_point
+from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
+from smismo.config import dumps_config, save_config
+from smismo.errors import SmismoError
+from smismo.linear import linearise, modes
+
+__all__ = ["main"]
+
+_USAGE_ERROR = 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; ``sys.argv[1:]`` by default.
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 2 on bad input.
+    """
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 0
+        return int(args.run(args))
+    except SmismoError as error:
+        _report(error)
+        return _USAGE_ERROR
+    except OSError as error:
+        _report(error)
+        return _USAGE_ERROR
+    except KeyboardInterrupt:
+        print("smismo: interrupted", file=sys.stderr)
+        return 130
+
+
+def _report(error: BaseException) -> None:
+    message = " ".join(str(error).split())
+    print(f"smismo: error: {message}", file=sys.stderr)
+
+
+def _parser() -> Parser:
+    parser = Parser(
+        prog="smismo",
+        description="Model, analyse and control separate meter-in separate meter-out "
+        "hydraulic actuators.",
+    )
+    parser.add_argument("--version", action="version", version=f"smismo {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+
+    config = commands.add_parser("config", help="write or show a system configuration")
+    config.add_argument("--write", metavar="FILE", help="write the configuration (TOML) here")
+    config.add_argument("--force", action="store_true", help="overwrite an existing FILE")
+    config.add_argument("--config", metavar="FILE", help="start from this configuration")
+    config.set_defaults(run=_run_config)
+
+    trim = commands.add_parser("trim", help="find an operating point (steady state)")
+    add_operating_point_arguments(trim)
+    trim.add_argument("--json", action="store_true", help="print JSON in SI units")
+    trim.set_defaults(run=_run_trim)
+
+    lin = commands.add_parser(
+        "linearise", aliases=["linearize"], help="linear model at an operating point"
+    )
+    add_operating_point_arguments(lin)
+    lin.add_argument("--with-position", action="store_true", help="4 states: keep x_p")
+    lin.add_argument("--with-load-input", action="store_true", help="add F_ext as a third input")
+    lin.add_argument("--json", action="store_true", help="print JSON in SI units")
+    lin.set_defaults(run=_run_linearise)
+    return parser
+
+
+def _run_config(args: argparse.Namespace) -> int:
+    config = configuration(args)
+    if args.write is None:
+        print(dumps_config(config), end="")
+        return 0
+    target = Path(args.write)
+    if target.exists() and not args.force:
+        raise CommandLineError(f"{target} exists; use --force to overwrite it")
+    save_config(config, target)
+    print(f"wrote {target}", file=sys.stderr)
+    return 0
+
+
+def _run_trim(args: argparse.Namespace) -> int:
+    op = operating_point(args)
+    if args.json:
+        print(json.dumps(op.as_dict(), indent=2))
+    else:
+        print(format_operating_point(op))
+    return 0
+
+
+def _run_linearise(args: argparse.Namespace) -> int:
+    op = operating_point(args)
+    model = linearise(op, include_position=args.with_position, include_load=args.with_load_input)
+    if args.json:
+        found = modes(model)
+        document = {
+            "A": model.A.tolist(),
+            "B": model.B.tolist(),
+            "C": model.C.tolist(),
+            "D": model.D.tolist(),
+            "states": list(model.state_labels),
+            "inputs": list(model.input_labels),
+            "poles": [[pole.real, pole.imag] for pole in found.poles],
+            "damping": found.damping.tolist(),
+            "natural_frequency": found.natural_frequency.tolist(),
+        }
+        print(json.dumps(document, indent=2))
+    else:
+        print(format_operating_point(op))
+        print()
+        print(format_linear_model(model))
+    return 0
