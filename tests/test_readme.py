@@ -27,14 +27,20 @@ def test_console_example_is_what_the_command_prints(capsys: pytest.CaptureFixtur
     assert capsys.readouterr().err.strip() == match.group(2).strip()
 
 
+@pytest.mark.slow
 def test_command_examples_succeed(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.chdir(tmp_path)
-    block = re.search(r"```sh\nsmismo trim\s.*?```", README, flags=re.DOTALL)
-    assert block is not None
-    for line in block.group(0).splitlines()[1:-1]:
-        command = line.split("#")[0].split()
-        assert command[0] == "smismo"
-        assert main(command[1:]) == 0, line
+    (tmp_path / "out").mkdir()
+    blocks = re.findall(r"```sh\n(.*?)```", README, flags=re.DOTALL)
+    commands = [
+        line.split("  #")[0].split()
+        for block in blocks
+        for line in block.splitlines()
+        if line.startswith("smismo ")
+    ]
+    assert len(commands) > 10
+    for command in commands:
+        assert main(command[1:]) == 0, " ".join(command)
     capsys.readouterr()

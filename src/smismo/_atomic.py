@@ -10,6 +10,16 @@ from pathlib import Path
 __all__ = ["write_bytes_atomic", "write_text_atomic"]
 
 
+def _read_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
+"""The process umask, read once at import: new files get 0o666 & ~umask like open() gives."""
+
+
 def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
 
@@ -30,6 +40,7 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
         prefix=f".{target.name}.", suffix=".tmp", dir=target.parent
     )
     try:
+        os.chmod(temporary, 0o666 & ~_UMASK)  # mkstemp makes 0600; use the usual mode
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
             stream.flush()

@@ -25,6 +25,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import control as ct
@@ -32,9 +33,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant
+from smismo.errors import ParameterError
 from smismo.trim import OperatingPoint
 
-__all__ = ["Modes", "linearise", "modes"]
+__all__ = [
+    "Modes",
+    "linearise",
+    "modes",
+    "output_matrix",
+    "state_matrices",
+    "state_names",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +65,60 @@ class Modes:
     poles: NDArray[np.complex128]
     damping: NDArray[np.float64]
     natural_frequency: NDArray[np.float64]
+
+
+def state_names(operating_point: OperatingPoint, *, include_position: bool = False) -> list[str]:
+    """Names of the linear model's states (see :func:`linearise`)."""
+    names = list(plant.STATE_NAMES)
+    if operating_point.system.model.spool_dynamics:
+        names += list(plant.SPOOL_STATE_NAMES)
+    return names if include_position else names[1:]
+
+
+def output_matrix(states: Sequence[str], outputs: Sequence[str]) -> NDArray[np.float64]:
+    """The output matrix C that selects the named ``outputs`` from the named ``states``.
+
+    Raises
+    ------
+    ParameterError
+        If an output is not one of the states.
+    """
+    unknown = [name for name in outputs if name not in states]
+    if unknown:
+        raise ParameterError(f"unknown output {unknown[0]!r}: allowed {', '.join(states)}")
+    c = np.zeros((len(outputs), len(states)))
+    for row, name in enumerate(outputs):
+        c[row, list(states).index(name)] = 1.0
+    return c
+
+
+def state_matrices(
+    operating_point: OperatingPoint, *, include_position: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The plant's Jacobians at an operating point as plain arrays.
+
+    Parameters
+    ----------
+    operating_point : OperatingPoint
+    include_position : bool
+        Keep ``x_p`` as the first state.
+
+    Returns
+    -------
+    A : ndarray, shape (n, n)
+        State matrix [SI units per second].
+    B : ndarray, shape (n, 2)
+        Input matrix of the valve commands ``[x_vp, x_vr]``.
+    E : ndarray, shape (n,)
+        Input vector of the external force [per N].
+    """
+    c = plant.plant_constants(operating_point.system)
+    a, b, e = plant.state_jacobian(
+        operating_point.state(), operating_point.command(), operating_point.external_force, c
+    )
+    if include_position:
+        return a, b, e
+    return a[1:, 1:], b[1:, :], e[1:]
 
 
 def linearise(
@@ -82,23 +145,13 @@ def linearise(
         inputs ``x_vp, x_vr[, F_ext]``, outputs equal to the states (C = I, D = 0); all
         signals are deviations from the operating point.
     """
-    system = operating_point.system
-    c = plant.plant_constants(system)
-    a, b, e = plant.state_jacobian(
-        operating_point.state(), operating_point.command(), operating_point.external_force, c
-    )
-    names = list(plant.STATE_NAMES)
-    if system.model.spool_dynamics:
-        names += list(plant.SPOOL_STATE_NAMES)
-    keep = [i for i in range(len(names)) if include_position or i != plant.POSITION]
-    a = a[np.ix_(keep, keep)]
-    b = b[keep, :]
+    a, b, e = state_matrices(operating_point, include_position=include_position)
     inputs = list(plant.INPUT_NAMES)
     if include_load:
-        b = np.column_stack([b, e[keep]])
+        b = np.column_stack([b, e])
         inputs.append("F_ext")
-    states = [names[i] for i in keep]
-    n = len(keep)
+    states = state_names(operating_point, include_position=include_position)
+    n = len(states)
     return ct.ss(
         a,
         b,
@@ -111,22 +164,28 @@ def linearise(
     )
 
 
-def modes(model: ct.StateSpace) -> Modes:
+def modes(model: ct.StateSpace | NDArray[np.float64]) -> Modes:
     """Poles, damping ratios and natural frequencies of a linear model.
 
     Parameters
     ----------
-    model : control.StateSpace
-        A continuous-time model.
+    model : control.StateSpace or ndarray, shape (..., n, n)
+        A continuous-time model, or one state matrix or a stack of them.
 
     Returns
     -------
     Modes
+        Arrays of shape (..., n), each row sorted by natural frequency and then by
+        decreasing imaginary part.
     """
-    poles = np.linalg.eigvals(np.asarray(model.A, dtype=float))
+    matrix = np.asarray(model.A if isinstance(model, ct.StateSpace) else model, dtype=float)
+    poles = np.linalg.eigvals(matrix)
+    # Round off the imaginary parts of real poles so conjugates sort as pairs.
+    poles = np.where(np.abs(poles.imag) <= 1e-12 * np.abs(poles), poles.real + 0j, poles)
     frequency = np.abs(poles)
-    order = np.lexsort((-poles.imag, frequency))
-    poles, frequency = poles[order], frequency[order]
+    order = np.lexsort((-poles.imag, frequency), axis=-1)
+    poles = np.take_along_axis(poles, order, axis=-1)
+    frequency = np.take_along_axis(frequency, order, axis=-1)
     # A pole at the origin (an integrator, e.g. x_p) is a real, non-oscillating mode: 1.
     safe = np.where(frequency > 0.0, frequency, 1.0)
     damping = np.where(frequency > 0.0, -poles.real / safe, 1.0)

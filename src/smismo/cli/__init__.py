@@ -13,6 +13,7 @@ from pathlib import Path
 
 from smismo import __version__
 from smismo.cli._parser import CommandLineError, Parser
+from smismo.cli.analyse import add_analyse_command
 from smismo.cli.format import format_linear_model, format_operating_point
 from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
 from smismo.config import dumps_config, save_config
@@ -88,6 +89,8 @@ def _parser() -> Parser:
     lin.add_argument("--with-load-input", action="store_true", help="add F_ext as a third input")
     lin.add_argument("--json", action="store_true", help="print JSON in SI units")
     lin.set_defaults(run=_run_linearise)
+
+    add_analyse_command(commands)
     return parser
 
 

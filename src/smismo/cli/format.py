@@ -8,6 +8,7 @@ import control as ct
 import numpy as np
 
 from smismo.linear import modes
+from smismo.report.describe import describe_mounting
 from smismo.trim import OperatingPoint
 from smismo.units import BAR, KILONEWTON, LITRE_PER_MINUTE
 
@@ -34,19 +35,10 @@ def table(header: Sequence[str], rows: Sequence[Sequence[str]], align: str = "")
     return "\n".join(lines)
 
 
-def _mounting(op: OperatingPoint) -> str:
-    load = op.system.load
-    if load.vertical:
-        return "vertical"
-    if load.inclination == 0.0:
-        return "horizontal"
-    return f"inclined {np.degrees(load.inclination):.3g} deg"
-
-
 def format_operating_point(op: OperatingPoint) -> str:
     """The operating point as a table in engineering units."""
     title = (
-        f"Operating point ({_mounting(op)}, m = {op.system.load.mass:g} kg, "
+        f"Operating point ({describe_mounting(op.system)}, m = {op.system.load.mass:g} kg, "
         f"F_ext = {op.external_force / KILONEWTON:g} kN)"
     )
     rows = [

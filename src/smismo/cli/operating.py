@@ -7,10 +7,16 @@ import dataclasses
 
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.config import Configuration, load_config
-from smismo.params import SystemParameters
+from smismo.params import OperatingCondition, SystemParameters
 from smismo.trim import OperatingPoint, operating_point_for, steady_state
 
-__all__ = ["add_operating_point_arguments", "configuration", "operating_point", "system"]
+__all__ = [
+    "add_operating_point_arguments",
+    "condition",
+    "configuration",
+    "operating_point",
+    "system",
+]
 
 
 def add_operating_point_arguments(parser: argparse.ArgumentParser) -> None:
@@ -72,34 +78,61 @@ def system(args: argparse.Namespace, config: Configuration) -> SystemParameters:
     return result
 
 
+def condition(args: argparse.Namespace) -> tuple[SystemParameters, OperatingCondition]:
+    """Resolve the flags to a system and the steady motion to analyse.
+
+    With ``--open`` the steady state of the fixed openings is found first; it does not
+    depend on the position, so its velocity and rod pressure describe it anywhere.
+    """
+    plant, chosen, settled = _resolve(args)
+    if settled is None:
+        return plant, chosen
+    return plant, OperatingCondition(
+        velocity=settled.velocity,
+        external_force=settled.external_force,
+        position=settled.position,
+        rod_pressure=settled.rod_pressure,
+    )
+
+
 def operating_point(args: argparse.Namespace) -> OperatingPoint:
     """Resolve the flags to a trimmed operating point."""
+    plant, chosen, settled = _resolve(args)
+    return operating_point_for(plant, chosen) if settled is None else settled
+
+
+def _resolve(
+    args: argparse.Namespace,
+) -> tuple[SystemParameters, OperatingCondition, OperatingPoint | None]:
+    """Apply the flags: the system, the chosen condition, and the ``--open`` steady state."""
     config = configuration(args)
     plant = system(args, config)
-    condition = config.operating_point
-    load = condition.external_force if args.load is None else args.load
-    position = condition.position if args.position is None else args.position
-    if args.open is not None:
-        given = [
-            flag
-            for flag, value in (
-                ("--velocity", args.velocity),
-                ("--rod-pressure", args.rod_pressure),
-                ("--piston-pressure", args.piston_pressure),
-            )
-            if value is not None
-        ]
-        if given:
-            raise CommandLineError(
-                f"--open fixes the openings; it cannot be combined with {', '.join(given)}"
-            )
-        return steady_state(
-            plant, openings=(args.open[0], args.open[1]), external_force=load, position=position
-        )
-    condition = dataclasses.replace(
-        condition.with_given_pressure(rod=args.rod_pressure, piston=args.piston_pressure),
-        velocity=condition.velocity if args.velocity is None else args.velocity,
-        external_force=load,
-        position=position,
+    base = config.operating_point
+    chosen = dataclasses.replace(
+        base.with_given_pressure(rod=args.rod_pressure, piston=args.piston_pressure),
+        velocity=base.velocity if args.velocity is None else args.velocity,
+        external_force=base.external_force if args.load is None else args.load,
+        position=base.position if args.position is None else args.position,
     )
-    return operating_point_for(plant, condition)
+    if args.open is None:
+        return plant, chosen, None
+    given = [
+        flag
+        for flag, value in (
+            ("--velocity", args.velocity),
+            ("--rod-pressure", args.rod_pressure),
+            ("--piston-pressure", args.piston_pressure),
+        )
+        if value is not None
+    ]
+    if given:
+        raise CommandLineError(
+            f"--open fixes the openings; it cannot be combined with {', '.join(given)}"
+        )
+    settled = steady_state(
+        plant,
+        openings=(args.open[0], args.open[1]),
+        external_force=chosen.external_force,
+        position=chosen.position,
+    )
+    return plant, chosen, settled

@@ -1,0 +1,125 @@
+"""Writing results: folders, CSV tables and figures, every file atomically.
+
+A file appears complete or not at all: each is written to a temporary file in its folder
+and renamed into place, so an interrupted run never leaves a half-written figure or table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from smismo._atomic import write_bytes_atomic, write_text_atomic
+from smismo.errors import SmismoError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["FIGURE_FORMATS", "new_figure", "prepare_folder", "save_figure", "write_csv"]
+
+FIGURE_FORMATS = ("png", "svg")
+"""Every figure is written in these formats."""
+_DPI = 150
+
+
+class OutputError(SmismoError):
+    """An output folder cannot be used."""
+
+
+def prepare_folder(path: str | os.PathLike[str]) -> Path:
+    """Create the output folder if needed; its parent must exist.
+
+    Raises
+    ------
+    OutputError
+        If the parent folder is missing, or the path is a file or not writable.
+    """
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"output folder {folder} is a file, not a folder")
+    if not folder.parent.exists():
+        raise OutputError(f"output folder {folder}: its parent {folder.parent} does not exist")
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as error:
+        raise OutputError(f"cannot create output folder {folder}: {error.strerror}") from None
+    if not os.access(folder, os.W_OK):
+        raise OutputError(f"output folder {folder} is not writable")
+    return folder
+
+
+def write_csv(
+    path: str | os.PathLike[str], header: Sequence[str], columns: Sequence[ArrayLike]
+) -> Path:
+    """Write equally long columns as a CSV table; the header names carry the units.
+
+    Parameters
+    ----------
+    path : path-like
+    header : sequence of str
+        Column names with units, e.g. ``"x_p [m]"``.
+    columns : sequence of array_like, each shape (N,)
+        Numbers or strings.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    arrays = [np.asarray(column) for column in columns]
+    if len(arrays) != len(header) or len({a.shape for a in arrays}) > 1:
+        raise ValueError("write_csv needs one column of equal length per header name")
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    for row in zip(*arrays, strict=True):
+        writer.writerow([_cell(value) for value in row])
+    return write_text_atomic(path, buffer.getvalue())
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float | np.floating):
+        return repr(float(value))
+    return str(value)
+
+
+def new_figure(
+    rows: int = 1, columns: int = 1, *, width: float = 7.5, height: float = 5.0
+) -> tuple[Figure, np.ndarray]:
+    """A matplotlib figure (no global pyplot state) and its axes as a 2-D array."""
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:  # pragma: no cover - matplotlib is in the [plot] extra
+        raise SmismoError("figures need matplotlib: pip install 'smismo[plot]'") from None
+    figure = Figure(figsize=(width, height), layout="constrained")
+    axes = np.asarray(figure.subplots(rows, columns, squeeze=False))
+    return figure, axes
+
+
+def save_figure(
+    figure: Figure, folder: str | os.PathLike[str], stem: str, caption: str = ""
+) -> list[Path]:
+    """Save a figure as PNG and SVG atomically, with an optional caption under it.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written files.
+    """
+    if caption:
+        engine = figure.get_layout_engine()
+        if engine is not None:
+            engine.set(rect=(0.0, 0.06, 1.0, 0.94))  # type: ignore[call-arg]  # constrained layout
+        figure.text(0.5, 0.01, caption, ha="center", va="bottom", fontsize=8, wrap=True)
+    written = []
+    for extension in FIGURE_FORMATS:
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format=extension, dpi=_DPI)
+        written.append(write_bytes_atomic(Path(folder) / f"{stem}.{extension}", buffer.getvalue()))
+    return written
