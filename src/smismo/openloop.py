@@ -40,7 +40,7 @@ _IMPLICIT = ("Radau", "BDF", "LSODA")
 
 
 @dataclass(frozen=True, slots=True)
-class Trajectory:
+class Trajectory(plant.StateSignals):
     """Sampled plant states of a simulation run.
 
     Attributes
@@ -59,26 +59,6 @@ class Trajectory:
     state: NDArray[np.float64]
     command: NDArray[np.float64]
     external_force: NDArray[np.float64]
-
-    @property
-    def position(self) -> NDArray[np.float64]:
-        """Piston position x_p [m], shape (N,)."""
-        return self.state[:, plant.POSITION]
-
-    @property
-    def velocity(self) -> NDArray[np.float64]:
-        """Piston velocity v [m/s], shape (N,)."""
-        return self.state[:, plant.VELOCITY]
-
-    @property
-    def piston_pressure(self) -> NDArray[np.float64]:
-        """Piston-side gauge pressure p_p [Pa], shape (N,)."""
-        return self.state[:, plant.PRESSURE_PISTON]
-
-    @property
-    def rod_pressure(self) -> NDArray[np.float64]:
-        """Rod-side gauge pressure p_r [Pa], shape (N,)."""
-        return self.state[:, plant.PRESSURE_ROD]
 
 
 def integrate_interval(

@@ -49,13 +49,16 @@ __all__ = [
     "STATE_NAMES",
     "VELOCITY",
     "PlantConstants",
+    "StateSignals",
     "bulk_modulus",
     "bulk_modulus_slope",
     "chamber_volumes",
     "derivatives",
     "end_stop_force",
+    "fastest_rate",
     "friction_force",
     "jacobian",
+    "local_rate",
     "piston_force",
     "piston_pressure_for_flow",
     "plant_constants",
@@ -85,6 +88,33 @@ SPOOL_STATE_NAMES = ("s_p", "ds_p", "s_r", "ds_r")
 """Names of the spool states (present with spool dynamics)."""
 INPUT_NAMES = ("x_vp", "x_vr")
 """Names of the valve command inputs."""
+
+
+class StateSignals:
+    """Named views of a ``state`` array of shape (N, n): mixin for sampled results."""
+
+    __slots__ = ()
+    state: NDArray[np.float64]
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        """Piston position x_p [m], shape (N,)."""
+        return self.state[:, POSITION]
+
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        """Piston velocity v [m/s], shape (N,)."""
+        return self.state[:, VELOCITY]
+
+    @property
+    def piston_pressure(self) -> NDArray[np.float64]:
+        """Piston-side gauge pressure p_p [Pa], shape (N,)."""
+        return self.state[:, PRESSURE_PISTON]
+
+    @property
+    def rod_pressure(self) -> NDArray[np.float64]:
+        """Rod-side gauge pressure p_r [Pa], shape (N,)."""
+        return self.state[:, PRESSURE_ROD]
 
 
 class PlantConstants(NamedTuple):
@@ -600,6 +630,63 @@ def jacobian(
     else:
         b[2, 0] = gain_p * _clip_unit_slope(command[0])
         b[3, 1] = gain_r * _clip_unit_slope(command[1])
+
+
+@jit
+def local_rate(
+    state: NDArray[np.float64], command: NDArray[np.float64], c: PlantConstants
+) -> float:
+    """Bound of the plant's fastest eigenvalue magnitude near ``state`` [1/s].
+
+    The largest of the chambers' pressure rates ``beta / V * k_v |x_v| ds/d(dp)`` (the
+    diagonal of the Jacobian), the hydraulic natural frequency
+    ``sqrt((beta_p A_p^2 / V_p + beta_r A_r^2 / V_r) / m)``, the friction rate
+    ``(B_v + F_c dsign/dv) / m``, the end stops while in contact, and the spools; with
+    ``beta_0`` for both bulk moduli (``beta_e <= beta_0``: an upper bound, and cheap). A
+    fixed-step integrator sizes its next steps with it.
+    """
+    x_p, v, p_p, p_r = state[0], state[1], state[2], state[3]
+    x_vp, x_vr = valve_openings(state, command, c)
+    v_p, v_r = chamber_volumes(x_p, c)
+    beta_p = beta_r = c.bulk_modulus
+    _, dq_p_dp, _, dq_r_dp = _valve_flow_slopes(x_vp, x_vr, p_p, p_r, c)
+    rate = max(beta_p / v_p * abs(dq_p_dp), beta_r / v_r * abs(dq_r_dp))
+    stiffness = beta_p * c.piston_area**2 / v_p + beta_r * c.rod_area**2 / v_r
+    rate = max(rate, math.sqrt(stiffness / c.mass))
+    friction = c.viscous_friction + c.coulomb_friction * smooth_sign_slope(v, c.friction_velocity)
+    rate = max(rate, friction / c.mass)
+    if x_p < 0.0 or x_p > c.stroke:
+        rate = max(rate, math.sqrt(c.end_stop_stiffness / c.mass) + c.end_stop_damping / c.mass)
+    if c.spool_dynamics:
+        rate = max(rate, c.piston_spool_frequency * (1.0 + c.piston_spool_damping))
+        rate = max(rate, c.rod_spool_frequency * (1.0 + c.rod_spool_damping))
+    return rate
+
+
+def fastest_rate(c: PlantConstants) -> float:
+    """Upper bound of the plant's fastest eigenvalue magnitude over its domain [1/s].
+
+    The largest of: the pressure rate of a chamber at its dead volume inside the laminar
+    region of a fully open valve (``beta_0 / V_0 * k_v * 5 / (4 sqrt(dp_l))``), the
+    hydraulic natural frequency at the cap end with ``beta_0``, the end-stop contact
+    (``sqrt(k / m)``, ``c / m``) and, with spool dynamics, the spools. Fixed-step
+    integrators size their steps with it.
+    """
+    laminar = 1.25 / math.sqrt(c.laminar_pressure)
+    rates = [
+        c.bulk_modulus / c.dead_volume_piston * c.piston_flow_gain * laminar,
+        c.bulk_modulus / c.dead_volume_rod * c.rod_flow_gain * laminar,
+        math.sqrt(c.bulk_modulus * c.piston_area**2 / (c.dead_volume_piston * c.mass)),
+        math.sqrt(c.end_stop_stiffness / c.mass),
+        c.end_stop_damping / c.mass,
+    ]
+    if c.spool_dynamics:
+        for omega, zeta in (
+            (c.piston_spool_frequency, c.piston_spool_damping),
+            (c.rod_spool_frequency, c.rod_spool_damping),
+        ):
+            rates += [omega, 2.0 * zeta * omega]
+    return max(rates)
 
 
 # --- allocating conveniences for Python callers --------------------------------------

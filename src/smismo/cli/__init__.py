@@ -9,13 +9,13 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 from smismo import __version__
-from smismo.cli._parser import CommandLineError, Parser
+from smismo.cli._parser import Parser, show_or_write
 from smismo.cli.analyse import add_analyse_command
 from smismo.cli.format import format_linear_model, format_operating_point
 from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
+from smismo.cli.simulate import add_simulation_commands
 from smismo.config import dumps_config, save_config
 from smismo.errors import SmismoError
 from smismo.linear import linearise, modes
@@ -91,20 +91,15 @@ def _parser() -> Parser:
     lin.set_defaults(run=_run_linearise)
 
     add_analyse_command(commands)
+    add_simulation_commands(commands)
     return parser
 
 
 def _run_config(args: argparse.Namespace) -> int:
     config = configuration(args)
-    if args.write is None:
-        print(dumps_config(config), end="")
-        return 0
-    target = Path(args.write)
-    if target.exists() and not args.force:
-        raise CommandLineError(f"{target} exists; use --force to overwrite it")
-    save_config(config, target)
-    print(f"wrote {target}", file=sys.stderr)
-    return 0
+    return show_or_write(
+        dumps_config(config), args.write, args.force, lambda target: save_config(config, target)
+    )
 
 
 def _run_trim(args: argparse.Namespace) -> int:

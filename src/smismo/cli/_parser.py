@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import NoReturn
 
 from smismo.errors import SmismoError, UnitError
 from smismo.units import parse_quantity
 
-__all__ = ["CommandLineError", "Parser", "quantity"]
+__all__ = ["CommandLineError", "Parser", "quantity", "show_or_write"]
 
 # Any token that starts like a number ("-0.03", "-3e-2", "-30mm/s") is a value, not a flag.
 _NEGATIVE_NUMBER = re.compile(r"^-(?:\d|\.\d)")
@@ -43,3 +45,18 @@ def quantity(dimension: str) -> Callable[[str], float]:
 
     parse.__name__ = dimension
     return parse
+
+
+def show_or_write(
+    text: str, destination: str | None, force: bool, save: Callable[[Path], object]
+) -> int:
+    """Print ``text``, or ``save`` it to ``destination`` unless that exists (and not ``force``)."""
+    if destination is None:
+        print(text, end="")
+        return 0
+    target = Path(destination)
+    if target.exists() and not force:
+        raise CommandLineError(f"{target} exists; use --force to overwrite it")
+    save(target)
+    print(f"wrote {target}", file=sys.stderr)
+    return 0

@@ -1,0 +1,230 @@
+"""``smismo simulate``, ``smismo compare`` and ``smismo scenario``: the closed loop (ch. 7)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from smismo.cli._parser import CommandLineError, quantity, show_or_write
+from smismo.cli.format import table
+from smismo.cli.operating import add_operating_point_arguments, condition
+from smismo.cli.progress import Progress
+from smismo.control import CONTROLLERS
+from smismo.control.presets import INTEGRAL_CONTROLLERS
+from smismo.report import prepare_folder, save_figure, write_csv
+from smismo.report.describe import describe_condition
+from smismo.report.simulation_figures import comparison_figures, run_figure
+from smismo.report.tables import comparison_table, write_table
+from smismo.scenario import (
+    PRESETS,
+    Scenario,
+    dumps_scenario,
+    load_scenario,
+    preset,
+    save_scenario,
+)
+from smismo.simulate import SIGNALS, SimulationResult
+from smismo.study.comparison import ComparisonRun, compare_controllers
+
+__all__ = ["add_simulation_commands"]
+
+
+def add_simulation_commands(commands: Any) -> None:
+    """Register ``simulate``, ``compare`` and ``scenario``."""
+    single = commands.add_parser("simulate", help="run one controller through a scenario")
+    single.add_argument(
+        "--controller", required=True, choices=CONTROLLERS, help="the thesis controller"
+    )
+    _common(single)
+    single.set_defaults(run=_simulate)
+
+    several = commands.add_parser("compare", help="compare controllers on a scenario")
+    several.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLERS),
+        metavar="LIST",
+        help=f"comma separated (default {','.join(CONTROLLERS)})",
+    )
+    _common(several)
+    several.set_defaults(run=_compare)
+
+    scenario = commands.add_parser("scenario", help="write or show a scenario (TOML)")
+    scenario.add_argument("--preset", choices=list(PRESETS), default="thesis-horizontal")
+    scenario.add_argument("--write", metavar="FILE", help="write it here (else print it)")
+    scenario.add_argument("--force", action="store_true", help="overwrite an existing FILE")
+    scenario.set_defaults(run=_scenario)
+
+
+def _common(parser: argparse.ArgumentParser) -> None:
+    add_operating_point_arguments(parser)
+    group = parser.add_argument_group("simulation")
+    group.add_argument(
+        "--plant", choices=["nonlinear", "linear"], default="nonlinear", help="the plant model"
+    )
+    group.add_argument(
+        "--scenario",
+        metavar="FILE|NAME",
+        help=f"a scenario file or preset ({', '.join(PRESETS)}); default: thesis-linear for "
+        "the linear plant, thesis-horizontal or thesis-vertical for the nonlinear one",
+    )
+    group.add_argument("--seed", type=int, metavar="N", help="noise seed (default the scenario's)")
+    group.add_argument(
+        "--duration", type=quantity("time"), metavar="T", help="shorten or extend the run [s]"
+    )
+    group.add_argument(
+        "--domain",
+        choices=["discrete", "continuous"],
+        default="discrete",
+        help="design the gains for the sampled controller (default) or in continuous time",
+    )
+    group.add_argument(
+        "--anti-windup",
+        choices=["off", "on", "both"],
+        default="off",
+        help="back-calculation anti-windup of integral controllers",
+    )
+    group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
+    group.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    group.add_argument("--quiet", action="store_true", help="no progress display")
+
+
+def _chosen_scenario(args: argparse.Namespace) -> Scenario:
+    if args.scenario is None:
+        name = "thesis-linear" if args.plant == "linear" else "thesis-horizontal"
+        if args.vertical and args.plant == "nonlinear":
+            name = "thesis-vertical"
+        scenario = preset(name)
+    elif args.scenario in PRESETS and not Path(args.scenario).exists():
+        scenario = preset(args.scenario)
+    else:
+        scenario = load_scenario(args.scenario)
+    if args.vertical and not scenario.vertical:
+        scenario = dataclasses.replace(scenario, vertical=True)
+    if args.duration is not None:
+        scenario = _with_duration(scenario, args.duration)
+    if args.seed is not None and args.seed < 0:
+        raise CommandLineError(f"--seed {args.seed}: allowed [0, inf) integers")
+    return scenario
+
+
+def _with_duration(scenario: Scenario, duration: float) -> Scenario:
+    """The scenario cut or extended to ``duration``; a measured step beyond it is dropped."""
+    step = scenario.metrics_step
+    beyond = step is not None and step >= duration
+    return dataclasses.replace(scenario, duration=duration, metrics_step=None if beyond else step)
+
+
+def _anti_windup(choice: str) -> tuple[bool, ...]:
+    return {"off": (False,), "on": (True,), "both": (False, True)}[choice]
+
+
+def _controllers(text: str) -> list[str]:
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in CONTROLLERS]
+    if unknown or not names:
+        raise CommandLineError(
+            f"--controllers: unknown controller {unknown[0] if unknown else '(none)'!r} "
+            f"(allowed: {', '.join(CONTROLLERS)})"
+        )
+    return list(dict.fromkeys(names))
+
+
+def _run(
+    args: argparse.Namespace, names: list[str]
+) -> tuple[list[ComparisonRun], Path | None, str]:
+    plant, chosen = condition(args)
+    scenario = _chosen_scenario(args)
+    folder = prepare_folder(args.out) if args.out else None
+    progress = Progress(quiet=args.quiet)
+    try:
+        runs = compare_controllers(
+            plant,
+            chosen,
+            names,
+            scenario,
+            plant=args.plant,
+            domain=args.domain,
+            anti_windup=_anti_windup(args.anti_windup),
+            seed=args.seed,
+            progress=progress,
+        )
+    finally:
+        progress.close()
+    mounted = plant.with_mounting(vertical=scenario.vertical)
+    caption = (
+        f"Linearised at {describe_condition(mounted, chosen)}; "
+        f"{args.domain} design, seed {runs[0].result.seed}"
+    )
+    return runs, folder, caption
+
+
+def _write_series(folder: Path, stem: str, result: SimulationResult) -> None:
+    signals = result.signals()
+    write_csv(
+        folder / f"{stem}.csv",
+        [f"{name} [{SIGNALS[name]}]" for name in signals],
+        list(signals.values()),
+    )
+
+
+def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_json: bool) -> None:
+    header, rows = comparison_table([run.summary for run in runs])
+    if folder is not None:
+        write_table(folder, "metrics", header, rows)
+    if as_json:
+        print(json.dumps([_finite(run.summary.as_dict()) for run in runs], indent=1))
+    else:
+        print(f"{runs[0].result.scenario.name} on the {runs[0].result.plant} plant ({caption})")
+        print(table(header, rows))
+        if folder is not None:
+            print(f"wrote {folder}/")
+
+
+def _finite(values: dict[str, Any]) -> dict[str, Any]:
+    return {
+        key: None if isinstance(v, float) and not math.isfinite(v) else v
+        for key, v in values.items()
+    }
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    if args.anti_windup != "off" and args.controller not in INTEGRAL_CONTROLLERS:
+        raise CommandLineError(
+            f"{args.controller} has no integrator: --anti-windup applies to "
+            f"{', '.join(INTEGRAL_CONTROLLERS)}"
+        )
+    runs, folder, caption = _run(args, [args.controller])
+    if folder is not None:
+        for run in runs:
+            stem = run.summary.controller.replace("+", "_")
+            save_figure(run_figure(run.result), folder, f"run_{stem}", caption)
+            _write_series(folder, f"timeseries_{stem}", run.result)
+    _report(runs, folder, caption, args.json)
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    runs, folder, caption = _run(args, _controllers(args.controllers))
+    if folder is not None:
+        for name, figure in comparison_figures([run.result for run in runs]).items():
+            save_figure(figure, folder, f"compare_{name}", caption)
+        for run in runs:
+            _write_series(
+                folder, f"timeseries_{run.summary.controller.replace('+', '_')}", run.result
+            )
+    _report(runs, folder, caption, args.json)
+    return 0
+
+
+def _scenario(args: argparse.Namespace) -> int:
+    scenario = preset(args.preset)
+    return show_or_write(
+        dumps_scenario(scenario),
+        args.write,
+        args.force,
+        lambda target: save_scenario(scenario, target),
+    )

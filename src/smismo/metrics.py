@@ -1,0 +1,312 @@
+"""Performance metrics of closed-loop runs: pure functions on arrays (thesis 7.1, 7.9).
+
+Step metrics look at one velocity step: from its time ``t_0`` (reference jumping from
+``r_0`` to ``r_1``, step ``D = r_1 - r_0``) to the next change of the reference. The
+response is normalised, ``y_n(t) = (v(t) - r_0) / D``, so 0 is where it started and 1 where
+it should go; all times are measured from ``t_0``.
+
+Energy metrics integrate the hydraulic power flows of the run (trapezoidal rule on the
+samples), from the plant's own flow equations.
+
+Examples
+--------
+>>> import numpy as np
+>>> t = np.linspace(0.0, 2.0, 2001)
+>>> v = np.where(t < 1.0, 0.0, 1.0 - np.exp(-(t - 1.0) / 0.1))
+>>> m = step_metrics(t, v, np.where(t < 1.0, 0.0, 1.0), step_time=1.0)
+>>> round(m.time_constant, 3), round(m.rise_time, 3), m.overshoot
+(0.1, 0.22, 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smismo import plant
+from smismo._jit import jit
+from smismo.errors import ParameterError
+from smismo.params import SystemParameters
+
+__all__ = [
+    "EnergyBalance",
+    "StepMetrics",
+    "energy_balance",
+    "power_flows",
+    "rmse",
+    "saturation_time",
+    "step_metrics",
+]
+
+SETTLING_BAND = 0.02
+"""Settling band: 2 % of the step."""
+STEADY_FRACTION = 0.1
+"""The steady-state error is the mean over the last 10 % of the step window."""
+
+
+@dataclass(frozen=True, slots=True)
+class StepMetrics:
+    """How the velocity answered one reference step.
+
+    Attributes
+    ----------
+    step_time : float
+        t_0 [s].
+    step_size : float
+        D = r_1 - r_0 [m/s].
+    steady_state_error : float
+        ``|mean of v over the last 10 % of the window - r_1| / |D|`` x 100 [%].
+    overshoot : float
+        ``max(0, max y_n - 1)`` x 100 [%]: beyond the new reference.
+    undershoot : float
+        ``max(0, -min y_n)`` x 100 [%]: first moving the wrong way.
+    rise_time : float
+        From y_n first reaching 0.1 to first reaching 0.9 [s]; NaN if never.
+    settling_time : float
+        From t_0 to the last time ``|y_n - 1| > 0.02`` [s]; NaN if it never settles
+        within the window.
+    time_constant : float
+        From t_0 to y_n first reaching 1 - 1/e = 0.632 [s]; NaN if never.
+    """
+
+    step_time: float
+    step_size: float
+    steady_state_error: float
+    overshoot: float
+    undershoot: float
+    rise_time: float
+    settling_time: float
+    time_constant: float
+
+    def as_dict(self) -> dict[str, float]:
+        """The metrics by name."""
+        return {
+            "step_time": self.step_time,
+            "step_size": self.step_size,
+            "steady_state_error": self.steady_state_error,
+            "overshoot": self.overshoot,
+            "undershoot": self.undershoot,
+            "rise_time": self.rise_time,
+            "settling_time": self.settling_time,
+            "time_constant": self.time_constant,
+        }
+
+
+def _first(mask: NDArray[np.bool_], times: NDArray[np.float64]) -> float:
+    index = np.flatnonzero(mask)
+    return float(times[index[0]]) if index.size else math.nan
+
+
+def step_metrics(
+    time: ArrayLike, response: ArrayLike, reference: ArrayLike, *, step_time: float
+) -> StepMetrics:
+    """Metrics of the response to the reference step at ``step_time``.
+
+    Parameters
+    ----------
+    time : array_like, shape (N,)
+        Sample times [s], increasing.
+    response : array_like, shape (N,)
+        The controlled signal, e.g. the velocity [m/s].
+    reference : array_like, shape (N,)
+        Its reference.
+    step_time : float
+        When the reference steps [s]; the window runs to the next change of the reference.
+
+    Returns
+    -------
+    StepMetrics
+
+    Raises
+    ------
+    ParameterError
+        If no step happens at ``step_time``.
+    """
+    t = np.asarray(time, dtype=float)
+    y = np.asarray(response, dtype=float)
+    r = np.asarray(reference, dtype=float)
+    start = int(np.searchsorted(t, step_time - 1e-9))
+    if start <= 0 or start >= t.size:
+        raise ParameterError(f"step_time = {step_time:g} s is outside the run")
+    before, after = r[start - 1], r[start]
+    size = after - before
+    if size == 0.0:
+        raise ParameterError(f"the reference does not step at {step_time:g} s")
+    changes = np.flatnonzero(r[start + 1 :] != after)
+    end = start + 1 + int(changes[0]) if changes.size else t.size
+    window_t = t[start:end] - t[start]
+    normalised = (y[start:end] - before) / size
+    tail = max(1, round(STEADY_FRACTION * normalised.size))
+    outside = np.flatnonzero(np.abs(normalised - 1.0) > SETTLING_BAND)
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == normalised.size - 1:
+        settling = math.nan
+    else:
+        settling = float(window_t[outside[-1] + 1])
+    rise_start = _first(normalised >= 0.1, window_t)
+    rise_end = _first(normalised >= 0.9, window_t)
+    return StepMetrics(
+        step_time=float(t[start]),
+        step_size=float(size),
+        steady_state_error=float(abs(np.mean(y[end - tail : end]) - after) / abs(size) * 100.0),
+        overshoot=float(max(0.0, np.max(normalised) - 1.0) * 100.0),
+        undershoot=float(max(0.0, -np.min(normalised)) * 100.0),
+        rise_time=rise_end - rise_start,
+        settling_time=settling,
+        time_constant=_first(normalised >= 1.0 - math.exp(-1.0), window_t),
+    )
+
+
+def rmse(response: ArrayLike, reference: ArrayLike) -> float:
+    """Root-mean-square error ``sqrt(mean((y - r)^2))`` over a run (units of y)."""
+    error = np.asarray(response, dtype=float) - np.asarray(reference, dtype=float)
+    return float(np.sqrt(np.mean(error**2)))
+
+
+def saturation_time(raw_command: ArrayLike, sample_time: float, limit: float = 1.0) -> float:
+    """Time [s] during which at least one valve command is at or beyond its limit.
+
+    Parameters
+    ----------
+    raw_command : array_like, shape (N, 2)
+        Commands before clipping [-].
+    sample_time : float
+        [s]; each sample counts for one sample time.
+    limit : float
+        The valve limit [-].
+    """
+    commands = np.atleast_2d(np.asarray(raw_command, dtype=float))
+    return float(np.count_nonzero(np.any(np.abs(commands) >= limit, axis=1)) * sample_time)
+
+
+@dataclass(frozen=True, slots=True)
+class EnergyBalance:
+    """Where the hydraulic energy of a run went [J].
+
+    Attributes
+    ----------
+    pump : float
+        ``int p_s max(Q_s, 0) dt``, Q_s the flow drawn from the supply line (into a
+        piston valve opened to supply, or a rod valve opened to supply).
+    tank_return : float
+        ``int p_t Q_t dt``, energy left in the flow returned to the tank line.
+    piston_valve_loss, rod_valve_loss : float
+        Throttling losses ``int |Q (p_upstream - p_downstream)| dt`` in each valve.
+    mechanical_work : float
+        ``int F_ext v dt``, work done on the external load (negative when the load drives).
+    friction_loss : float
+        ``int (B_v v + F_c sign(v)) v dt``.
+    gravity_work : float
+        ``int m g sin(inclination) v dt`` (potential energy gained).
+    """
+
+    pump: float
+    tank_return: float
+    piston_valve_loss: float
+    rod_valve_loss: float
+    mechanical_work: float
+    friction_loss: float
+    gravity_work: float
+
+    @property
+    def efficiency(self) -> float:
+        """Mechanical work and potential energy gained per pump energy [-]."""
+        return (self.mechanical_work + self.gravity_work) / self.pump if self.pump > 0 else math.nan
+
+    def as_dict(self) -> dict[str, float]:
+        """The energies by name [J]."""
+        return {
+            "pump": self.pump,
+            "tank_return": self.tank_return,
+            "piston_valve_loss": self.piston_valve_loss,
+            "rod_valve_loss": self.rod_valve_loss,
+            "mechanical_work": self.mechanical_work,
+            "friction_loss": self.friction_loss,
+            "gravity_work": self.gravity_work,
+        }
+
+
+@jit
+def _flows_and_friction(
+    openings: NDArray[np.float64],
+    v: NDArray[np.float64],
+    p_p: NDArray[np.float64],
+    p_r: NDArray[np.float64],
+    c: plant.PlantConstants,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Valve flows Q_p, Q_r [m^3/s] and friction force [N] at each sample."""
+    n = v.shape[0]
+    q_p, q_r, friction = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        q_p[i], q_r[i] = plant.valve_flows(openings[i, 0], openings[i, 1], p_p[i], p_r[i], c)
+        friction[i] = plant.friction_force(v[i], c)
+    return q_p, q_r, friction
+
+
+def power_flows(
+    system: SystemParameters, state: ArrayLike, openings: ArrayLike, external_force: ArrayLike
+) -> dict[str, NDArray[np.float64]]:
+    """Instantaneous power flows [W] at each sample, from the plant's flow equations.
+
+    Parameters
+    ----------
+    system : SystemParameters
+    state : array_like, shape (N, n)
+        Plant states (SI units).
+    openings : array_like, shape (N, 2)
+        Effective valve openings [-].
+    external_force : array_like, shape (N,)
+        [N].
+
+    Returns
+    -------
+    dict of str to ndarray, shape (N,)
+        ``pump``, ``tank_return``, ``piston_valve_loss``, ``rod_valve_loss``,
+        ``mechanical_work``, ``friction_loss``, ``gravity_work``.
+    """
+    c = plant.plant_constants(system)
+    x = np.asarray(state, dtype=float)
+    u = np.asarray(openings, dtype=float)
+    force = np.asarray(external_force, dtype=float)
+    v, p_p, p_r = x[:, 1], x[:, 2], x[:, 3]
+    q_p, q_r, friction = _flows_and_friction(
+        np.ascontiguousarray(u),
+        np.ascontiguousarray(v),
+        np.ascontiguousarray(p_p),
+        np.ascontiguousarray(p_r),
+        c,
+    )
+    p_s, p_t = c.supply_pressure, c.tank_pressure
+    piston_from_supply = u[:, 0] >= 0.0
+    rod_to_tank = u[:, 1] >= 0.0
+    supply_flow = np.where(piston_from_supply, q_p, 0.0) + np.where(rod_to_tank, 0.0, -q_r)
+    tank_flow = np.where(piston_from_supply, 0.0, -q_p) + np.where(rod_to_tank, q_r, 0.0)
+    piston_drop = np.where(piston_from_supply, p_s - p_p, p_p - p_t)
+    rod_drop = np.where(rod_to_tank, p_r - p_t, p_s - p_r)
+    return {
+        "pump": p_s * np.maximum(supply_flow, 0.0),
+        "tank_return": p_t * np.maximum(tank_flow, 0.0),
+        "piston_valve_loss": np.abs(q_p * piston_drop),
+        "rod_valve_loss": np.abs(q_r * rod_drop),
+        "mechanical_work": force * v,
+        "friction_loss": friction * v,
+        "gravity_work": c.weight_force * v,
+    }
+
+
+def energy_balance(
+    system: SystemParameters,
+    time: ArrayLike,
+    state: ArrayLike,
+    openings: ArrayLike,
+    external_force: ArrayLike,
+) -> EnergyBalance:
+    """The energy picture of a run (see :class:`EnergyBalance`), integrated over ``time``."""
+    t = np.asarray(time, dtype=float)
+    flows = power_flows(system, state, openings, external_force)
+    totals = {name: float(np.trapezoid(power, t)) for name, power in flows.items()}
+    return EnergyBalance(**totals)

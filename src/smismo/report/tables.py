@@ -1,0 +1,67 @@
+"""Tables as Markdown and CSV (units in every header)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from smismo._atomic import write_text_atomic
+from smismo.report.output import write_csv
+from smismo.study.comparison import RunSummary
+
+__all__ = ["comparison_table", "markdown_table", "write_table"]
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A GitHub-flavoured Markdown table (first column left, the others right-aligned)."""
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join([":---"] + ["---:"] * (len(header) - 1)) + "|",
+    ]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_table(
+    folder: str | os.PathLike[str], stem: str, header: Sequence[str], rows: Sequence[Sequence[str]]
+) -> list[Path]:
+    """Write a table as ``stem.md`` and ``stem.csv`` atomically."""
+    target = Path(folder)
+    columns: list[Sequence[str]] = list(zip(*rows, strict=True)) if rows else [[] for _ in header]
+    return [
+        write_text_atomic(target / f"{stem}.md", markdown_table(header, rows)),
+        write_csv(target / f"{stem}.csv", header, columns),
+    ]
+
+
+def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[list[str]]]:
+    """The thesis' metrics (units in the names), one column per controller."""
+    header = ["metric", *(summary.controller for summary in summaries)]
+    rows: list[tuple[str, Callable[[RunSummary], float], str]] = [
+        ("e_ss [%]", lambda s: s.step.steady_state_error, "{:.3g}"),
+        ("overshoot [%]", lambda s: s.step.overshoot, "{:.3g}"),
+        ("undershoot [%]", lambda s: s.step.undershoot, "{:.3g}"),
+        ("t_s (2 %) [s]", lambda s: s.step.settling_time, "{:.3g}"),
+        ("t_r (10-90 %) [s]", lambda s: s.step.rise_time, "{:.3g}"),
+        ("tau (63 %) [s]", lambda s: s.step.time_constant, "{:.3g}"),
+        ("RMSE v [m/s]", lambda s: s.velocity_rmse, "{:.4f}"),
+        ("RMSE p_r [bar]", lambda s: s.rod_pressure_rmse / 1e5, "{:.3g}"),
+        ("valve saturation [s]", lambda s: s.saturation_time, "{:.3g}"),
+        ("pump energy [kJ]", lambda s: s.energy.pump / 1e3, "{:.4g}"),
+        ("piston valve loss [kJ]", lambda s: s.energy.piston_valve_loss / 1e3, "{:.4g}"),
+        ("rod valve loss [kJ]", lambda s: s.energy.rod_valve_loss / 1e3, "{:.4g}"),
+        ("work on load [kJ]", lambda s: s.energy.mechanical_work / 1e3, "{:.4g}"),
+    ]
+    body = [
+        [label, *(_format(fmt, value(summary)) for summary in summaries)]
+        for label, value, fmt in rows
+    ]
+    body.append(["diverged", *("yes" if summary.diverged else "no" for summary in summaries)])
+    return header, body
+
+
+def _format(pattern: str, value: float) -> str:
+    return "n/a" if not np.isfinite(value) else pattern.format(value)

@@ -1,0 +1,28 @@
+"""The closed-loop simulator: plant + controller realisation + scenario.
+
+>>> from smismo.control import design, design_model, realise
+>>> from smismo.params import SystemParameters
+>>> from smismo.scenario import preset
+>>> from smismo.trim import find_operating_point
+>>> system = SystemParameters()
+>>> op = find_operating_point(system, velocity=0.03, external_force=100e3, rod_pressure=20e5)
+>>> controller = realise(design("lqi", design_model(op)))
+>>> result = simulate(system, controller, preset("thesis-linear"), plant="linear")
+>>> result.velocity.shape, bool(abs(result.velocity[1999] - 0.03) < 1e-4)
+((20000,), True)
+"""
+
+from __future__ import annotations
+
+from smismo.simulate.result import SIGNALS, SimulationResult
+from smismo.simulate.run import STEP_LIMIT, PlantKind, simulate, simulate_reference, substep_bound
+
+__all__ = [
+    "SIGNALS",
+    "STEP_LIMIT",
+    "PlantKind",
+    "SimulationResult",
+    "simulate",
+    "simulate_reference",
+    "substep_bound",
+]

@@ -1,0 +1,133 @@
+"""Results of a closed-loop run, with named signals."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo import plant
+from smismo.params import SystemParameters
+from smismo.scenario import Scenario
+
+__all__ = ["SIGNALS", "SimulationResult"]
+
+SIGNALS: dict[str, str] = {
+    "time": "s",
+    "position": "m",
+    "velocity": "m/s",
+    "piston_pressure": "Pa",
+    "rod_pressure": "Pa",
+    "piston_opening": "-",
+    "rod_opening": "-",
+    "piston_command": "-",
+    "rod_command": "-",
+    "velocity_reference": "m/s",
+    "rod_pressure_reference": "Pa",
+    "external_force": "N",
+    "measured_velocity": "m/s",
+    "measured_piston_pressure": "Pa",
+    "measured_rod_pressure": "Pa",
+    "estimated_velocity": "m/s",
+    "estimated_piston_pressure": "Pa",
+    "estimated_rod_pressure": "Pa",
+}
+"""Every named signal of a result and its unit."""
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationResult(plant.StateSignals):
+    """A closed-loop run sampled at the controller's rate.
+
+    Attributes
+    ----------
+    system : SystemParameters
+        The simulated system (mounting of the scenario applied).
+    scenario : Scenario
+    controller : str
+        Name of the controller, with ``"+aw"`` when anti-windup was on.
+    plant : {"nonlinear", "linear"}
+    seed : int
+        Seed of the measurement noise.
+    time : ndarray, shape (N,)
+        Sample times [s].
+    state : ndarray, shape (N, n)
+        Plant state ``[x_p, v, p_p, p_r, ...]`` at each sample (SI units).
+    command : ndarray, shape (N, 2)
+        Valve commands applied (clipped to the limits) [-].
+    raw_command : ndarray, shape (N, 2)
+        The controller's commands before clipping [-].
+    reference : ndarray, shape (N, 2)
+        ``[v_ref, p_r,ref]`` (SI units).
+    external_force : ndarray, shape (N,)
+        [N].
+    measurement : ndarray, shape (N, 3)
+        Noisy ``[v, p_p, p_r]`` the controller read (SI units).
+    estimate : ndarray, shape (N, 3)
+        The controller's estimate of ``[v, p_p, p_r]`` (the measurement itself without an
+        observer).
+    completed : int
+        Samples completed; fewer than N if the run diverged (then the rest is NaN).
+    """
+
+    system: SystemParameters
+    scenario: Scenario
+    controller: str
+    plant: str
+    seed: int
+    time: NDArray[np.float64]
+    state: NDArray[np.float64]
+    command: NDArray[np.float64]
+    raw_command: NDArray[np.float64]
+    reference: NDArray[np.float64]
+    external_force: NDArray[np.float64]
+    measurement: NDArray[np.float64]
+    estimate: NDArray[np.float64]
+    completed: int
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the run stopped early because its state stopped being finite."""
+        return self.completed < self.time.size
+
+    @property
+    def openings(self) -> NDArray[np.float64]:
+        """Effective valve openings [-], shape (N, 2): the commands, or the spool positions."""
+        if self.state.shape[1] > 4:
+            return np.clip(self.state[:, [4, 6]], -1.0, 1.0)
+        return self.command
+
+    @property
+    def velocity_reference(self) -> NDArray[np.float64]:
+        """v_ref [m/s]."""
+        return self.reference[:, 0]
+
+    @property
+    def rod_pressure_reference(self) -> NDArray[np.float64]:
+        """p_r,ref [Pa]."""
+        return self.reference[:, 1]
+
+    def signals(self) -> dict[str, NDArray[np.float64]]:
+        """Every signal of :data:`SIGNALS` by name (SI units)."""
+        openings = self.openings
+        return {
+            "time": self.time,
+            "position": self.position,
+            "velocity": self.velocity,
+            "piston_pressure": self.piston_pressure,
+            "rod_pressure": self.rod_pressure,
+            "piston_opening": openings[:, 0],
+            "rod_opening": openings[:, 1],
+            "piston_command": self.raw_command[:, 0],
+            "rod_command": self.raw_command[:, 1],
+            "velocity_reference": self.velocity_reference,
+            "rod_pressure_reference": self.rod_pressure_reference,
+            "external_force": self.external_force,
+            "measured_velocity": self.measurement[:, 0],
+            "measured_piston_pressure": self.measurement[:, 1],
+            "measured_rod_pressure": self.measurement[:, 2],
+            "estimated_velocity": self.estimate[:, 0],
+            "estimated_piston_pressure": self.estimate[:, 1],
+            "estimated_rod_pressure": self.estimate[:, 2],
+        }

@@ -1,0 +1,13 @@
+"""Studies: controller comparisons on the thesis scenarios (and, later, batches)."""
+
+from __future__ import annotations
+
+from smismo.study.comparison import (
+    ComparisonRun,
+    RunSummary,
+    compare_controllers,
+    design_point,
+    summarise,
+)
+
+__all__ = ["ComparisonRun", "RunSummary", "compare_controllers", "design_point", "summarise"]

@@ -1,0 +1,192 @@
+"""Compare controllers on one scenario: design, realise, simulate, measure (thesis 7.9-7.10).
+
+Examples
+--------
+>>> from smismo.params import OperatingCondition, SystemParameters
+>>> from smismo.scenario import preset
+>>> runs = compare_controllers(SystemParameters(), OperatingCondition(), ["lqi"],
+...                            preset("thesis-linear"), plant="linear")
+>>> runs[0].summary.step.steady_state_error < 0.1
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from smismo.control import design, design_model, realise
+from smismo.control.synthesis import Domain
+from smismo.errors import ParameterError
+from smismo.metrics import (
+    EnergyBalance,
+    StepMetrics,
+    energy_balance,
+    rmse,
+    saturation_time,
+    step_metrics,
+)
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import Scenario
+from smismo.simulate import PlantKind, SimulationResult, simulate
+from smismo.trim import OperatingPoint, operating_point_for
+
+__all__ = ["ComparisonRun", "RunSummary", "compare_controllers", "design_point", "summarise"]
+
+_NAN_STEP = StepMetrics(
+    step_time=math.nan,
+    step_size=math.nan,
+    steady_state_error=math.nan,
+    overshoot=math.nan,
+    undershoot=math.nan,
+    rise_time=math.nan,
+    settling_time=math.nan,
+    time_constant=math.nan,
+)
+
+
+@dataclass(frozen=True, slots=True)
+class RunSummary:
+    """The metrics of one run.
+
+    Attributes
+    ----------
+    controller : str
+    step : StepMetrics
+        Of the velocity at the scenario's measured step (NaN without one).
+    velocity_rmse : float
+        [m/s] over the whole run.
+    rod_pressure_rmse : float
+        [Pa] over the whole run.
+    saturation_time : float
+        [s] with a valve command at its limit.
+    energy : EnergyBalance
+        [J].
+    diverged : bool
+        The run stopped because its state stopped being finite.
+    """
+
+    controller: str
+    step: StepMetrics
+    velocity_rmse: float
+    rod_pressure_rmse: float
+    saturation_time: float
+    energy: EnergyBalance
+    diverged: bool
+
+    def as_dict(self) -> dict[str, float | str | bool]:
+        """Flat metrics by name (SI units)."""
+        return {
+            "controller": self.controller,
+            **self.step.as_dict(),
+            "velocity_rmse": self.velocity_rmse,
+            "rod_pressure_rmse": self.rod_pressure_rmse,
+            "saturation_time": self.saturation_time,
+            **{f"energy_{key}": value for key, value in self.energy.as_dict().items()},
+            "diverged": self.diverged,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class ComparisonRun:
+    """One controller's run and its summary."""
+
+    result: SimulationResult
+    summary: RunSummary
+
+
+def summarise(result: SimulationResult) -> RunSummary:
+    """Step metrics, RMSE, saturation time and energy of a run."""
+    step = result.scenario.measured_step
+    finite = slice(0, result.completed)
+    time = result.time[finite]
+    if step is None or result.diverged:
+        metrics = _NAN_STEP
+    else:
+        metrics = step_metrics(
+            time, result.velocity[finite], result.velocity_reference[finite], step_time=step
+        )
+    energy = energy_balance(
+        result.system,
+        time,
+        result.state[finite],
+        result.openings[finite],
+        result.external_force[finite],
+    )
+    return RunSummary(
+        controller=result.controller,
+        step=metrics,
+        velocity_rmse=math.nan
+        if result.diverged
+        else rmse(result.velocity, result.velocity_reference),
+        rod_pressure_rmse=math.nan
+        if result.diverged
+        else rmse(result.rod_pressure, result.rod_pressure_reference),
+        saturation_time=saturation_time(result.raw_command[finite], result.scenario.sample_time),
+        energy=energy,
+        diverged=result.diverged,
+    )
+
+
+def design_point(
+    system: SystemParameters, condition: OperatingCondition, scenario: Scenario
+) -> OperatingPoint:
+    """The linearisation point of the controllers: ``condition`` in the scenario's mounting."""
+    return operating_point_for(system.with_mounting(vertical=scenario.vertical), condition)
+
+
+def compare_controllers(
+    system: SystemParameters,
+    condition: OperatingCondition,
+    controllers: Sequence[str],
+    scenario: Scenario,
+    *,
+    plant: PlantKind = "nonlinear",
+    domain: Domain = "discrete",
+    anti_windup: Sequence[bool] = (False,),
+    seed: int | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[ComparisonRun]:
+    """Design each controller at the linearisation point and run it through ``scenario``.
+
+    Parameters
+    ----------
+    system : SystemParameters
+    condition : OperatingCondition
+        The linearisation point (thesis Tables 7.5, 7.7).
+    controllers : sequence of str
+        Preset names (:data:`smismo.control.CONTROLLERS`).
+    scenario : Scenario
+    plant : {"nonlinear", "linear"}
+    domain : {"discrete", "continuous"}
+        Design domain (discrete: for the sampled controller).
+    anti_windup : sequence of bool
+        Run each integral controller with each setting; ``(False, True)`` runs both.
+    seed : int, optional
+        Noise seed (the scenario's by default); the same for every controller.
+    progress : callable, optional
+        Called as ``progress(done, total, label)`` before each run.
+
+    Returns
+    -------
+    list of ComparisonRun
+    """
+    if not controllers:
+        raise ParameterError("no controllers to compare")
+    op = design_point(system, condition, scenario)
+    model = design_model(op)
+    plan = []
+    for name in controllers:
+        designed = design(name, model, domain=domain, sample_time=scenario.sample_time)
+        settings = [aw for aw in dict.fromkeys(anti_windup) if designed.has_integrator or not aw]
+        plan += [(designed, aw) for aw in settings or [False]]
+    runs = []
+    for done, (designed, aw) in enumerate(plan):
+        if progress is not None:
+            progress(done, len(plan), designed.name + ("+aw" if aw else ""))
+        result = simulate(
+            system, realise(designed, anti_windup=aw), scenario, plant=plant, seed=seed
+        )
+        runs.append(ComparisonRun(result=result, summary=summarise(result)))
+    return runs

@@ -1,0 +1,184 @@
+"""The closed-loop simulator: compiled kernel against the solve_ivp reference, determinism,
+robustness, and the thesis' comparisons (Tables 7.4, 7.6, 7.8)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smismo.control import CONTROLLERS, Realisation, design, design_model, realise
+from smismo.control.synthesis import Domain
+from smismo.params import ModelOptions, OperatingCondition, SystemParameters
+from smismo.scenario import LoadProfile, ReferenceSegment, Scenario, preset
+from smismo.simulate import simulate, simulate_reference
+from smismo.study import compare_controllers, design_point
+
+SYSTEM = SystemParameters()
+TABLE_7_4 = json.loads((Path(__file__).parent / "data" / "thesis_controllers.json").read_text())[
+    "table_7_4"
+]
+
+
+def _controller(
+    name: str, scenario: Scenario, *, anti_windup: bool = False, domain: Domain = "discrete"
+) -> Realisation:
+    op = design_point(SYSTEM, OperatingCondition(), scenario)
+    return realise(design(name, design_model(op), domain=domain), anti_windup=anti_windup)
+
+
+@pytest.mark.slow
+def test_kernel_matches_the_solve_ivp_reference_over_20_s() -> None:
+    scenario = preset("thesis-horizontal")  # load changes, 10 % noise, saturation
+    controller = _controller("lqi", scenario, anti_windup=True)
+    fast = simulate(SYSTEM, controller, scenario)
+    slow = simulate_reference(SYSTEM, controller, scenario)
+    assert np.max(np.abs(fast.velocity - slow.velocity)) < 1e-6
+    assert np.max(np.abs(fast.rod_pressure - slow.rod_pressure)) < 10.0  # Pa
+    assert np.max(np.abs(fast.command - slow.command)) < 1e-4
+    assert np.count_nonzero(np.abs(fast.raw_command) >= 1) > 100  # the run did saturate
+
+
+def test_kernel_matches_the_reference_with_spool_dynamics_vertically() -> None:
+    system = dataclasses.replace(SYSTEM, model=ModelOptions(spool_dynamics=True))
+    scenario = dataclasses.replace(preset("thesis-vertical"), duration=2.5, metrics_step=None)
+    controller = _controller("lqg-i", scenario)
+    fast = simulate(system, controller, scenario)
+    slow = simulate_reference(system, controller, scenario)
+    assert fast.state.shape[1] == 8
+    assert np.max(np.abs(fast.velocity - slow.velocity)) < 1e-6
+
+
+def test_same_seed_bit_identical_other_seed_different() -> None:
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=3.0, metrics_step=2.0)
+    controller = _controller("lqg-i", scenario)
+    first = simulate(SYSTEM, controller, scenario)
+    again = simulate(SYSTEM, controller, scenario)
+    other = simulate(SYSTEM, controller, scenario, seed=7)
+    for name, signal in first.signals().items():
+        assert np.array_equal(signal, again.signals()[name]), name
+    assert not np.array_equal(first.velocity, other.velocity)
+    assert other.seed == 7 and first.seed == scenario.seed
+
+
+def test_bumpless_start_holds_the_operating_point() -> None:
+    scenario = Scenario(duration=2.0, load=LoadProfile.constant(100e3))
+    for name in ("fsf-i", "lqi", "lqg-i"):
+        controller = _controller(name, scenario)
+        for plant in ("nonlinear", "linear"):
+            result = simulate(SYSTEM, controller, scenario, plant=plant)
+            assert np.max(np.abs(result.velocity - 0.03)) < 1e-8, (name, plant)
+            assert np.max(np.abs(result.rod_pressure - 20e5)) < 1e-2, (name, plant)
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        pytest.param(
+            dataclasses.replace(preset("thesis-vertical"), duration=5.0, metrics_step=2.0),
+            id="vertical",
+        ),
+        pytest.param(
+            Scenario(
+                duration=5.0,
+                velocity_reference=(ReferenceSegment(start=0.0, value=0.2),),
+                load=LoadProfile.constant(250e3),
+            ),
+            id="unreachable-speed",
+        ),
+        pytest.param(
+            Scenario(
+                duration=4.0,
+                start_position=0.02,
+                velocity_reference=(ReferenceSegment(start=0.0, value=-0.05),),
+                noise_level=0.3,
+            ),
+            id="into-the-end-stop",
+        ),
+    ],
+)
+def test_nonlinear_runs_stay_finite(scenario: Scenario) -> None:
+    for name in CONTROLLERS:
+        result = simulate(SYSTEM, _controller(name, scenario), scenario)
+        assert not result.diverged
+        assert np.all(np.isfinite(result.state)) and np.all(np.isfinite(result.command))
+        assert np.all(result.piston_pressure > -1e5) and np.all(result.rod_pressure > -1e5)
+        assert np.all(np.abs(result.command) <= 1.0)
+
+
+def test_end_stop_holds_the_piston() -> None:
+    scenario = Scenario(
+        duration=4.0,
+        start_position=0.02,
+        velocity_reference=(ReferenceSegment(start=0.0, value=-0.05),),
+    )
+    result = simulate(SYSTEM, _controller("lqi", scenario), scenario)
+    assert result.position.min() > -1e-3  # m: the stop is stiff
+    assert abs(result.velocity[-1]) < 1e-3
+
+
+def test_continuous_lqr_at_1khz_is_flagged_not_nan() -> None:
+    scenario = dataclasses.replace(
+        preset("thesis-linear"), duration=3.0, valve_limits=False, metrics_step=None
+    )
+    result = simulate(
+        SYSTEM, _controller("lqr", scenario, domain="continuous"), scenario, plant="linear"
+    )
+    assert result.diverged
+    assert np.all(np.isfinite(result.state[: result.completed]))
+
+
+@pytest.fixture(scope="module")
+def linear_comparison() -> dict[str, object]:
+    runs = compare_controllers(
+        SYSTEM, OperatingCondition(), CONTROLLERS, preset("thesis-linear"), plant="linear"
+    )
+    return {run.summary.controller: run.summary for run in runs}
+
+
+def test_table_7_4_shape_integral_action_removes_the_steady_state_error(
+    linear_comparison: dict[str, object],
+) -> None:
+    for name in ("fsf-i", "lqi", "lqg-i"):
+        assert linear_comparison[name].step.steady_state_error < 1e-6  # type: ignore[attr-defined]
+
+
+def test_table_7_4_shape_no_overshoot(linear_comparison: dict[str, object]) -> None:
+    for summary in linear_comparison.values():
+        assert summary.step.overshoot < 1.0  # type: ignore[attr-defined]
+
+
+def test_table_7_4_shape_lq_faster_than_fsf(linear_comparison: dict[str, object]) -> None:
+    tau = {name: s.step.time_constant for name, s in linear_comparison.items()}  # type: ignore[attr-defined]
+    assert tau["lqi"] < tau["fsf"] and tau["lqr"] < tau["fsf"]
+    assert tau["lqi"] < tau["fsf-i"]
+
+
+@pytest.mark.parametrize("name", ["fsf", "lqr", "lqi"])
+def test_table_7_4_time_constants_within_30_percent(
+    linear_comparison: dict[str, object], name: str
+) -> None:
+    tau = linear_comparison[name].step.time_constant  # type: ignore[attr-defined]
+    assert tau == pytest.approx(TABLE_7_4[name]["tau"], rel=0.3)
+
+
+@pytest.mark.parametrize("scenario", ["thesis-horizontal", "thesis-vertical"])
+def test_nonlinear_comparisons_run_with_and_without_anti_windup(scenario: str) -> None:
+    runs = compare_controllers(
+        SYSTEM,
+        OperatingCondition(),
+        ["fsf-i", "lqi", "lqg-i"],
+        preset(scenario),
+        anti_windup=(False, True),
+    )
+    names = [run.summary.controller for run in runs]
+    assert names == ["fsf-i", "fsf-i+aw", "lqi", "lqi+aw", "lqg-i", "lqg-i+aw"]
+    for run in runs:
+        summary = run.summary
+        assert not summary.diverged
+        assert np.isfinite(summary.velocity_rmse) and summary.velocity_rmse < 0.03
+        assert np.isfinite(summary.step.time_constant)
+        assert summary.energy.pump > summary.energy.piston_valve_loss > 0
