@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Set up and run smismo from a fresh checkout, with nothing but Python 3.11+.
 
-    python3 dev.py run     # the main job: the thesis study (``smismo`` in the venv)
+    python3 dev.py run     # the main job: the thesis study, into report/ (``smismo reproduce``)
     python3 dev.py test    # the checks: ruff, mypy and the test suite
 
 Each command first makes the virtual environment ``.venv`` and installs smismo into it
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -21,7 +22,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".smismo-installed"
-MAIN_JOB = ["smismo", "linearise"]
+MAIN_JOB = ["smismo", "reproduce"]
 
 
 def _run(command: list[str]) -> None:
@@ -50,7 +51,31 @@ def run(extra: list[str]) -> None:
     _run([str(BIN / MAIN_JOB[0]), *MAIN_JOB[1:], *extra])
 
 
+def _apt(*arguments: str) -> bool:
+    command = ["apt-get", *arguments]
+    print("+", " ".join(command), flush=True)
+    environment = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    done = subprocess.run(command, env=environment, stdout=subprocess.DEVNULL, check=False)
+    return done.returncode == 0
+
+
+def ensure_browser() -> None:
+    """Chromium for the HTML report test, from the system packages where it is missing.
+
+    Without root or apt-get the test that needs it skips itself and says why.
+    """
+    if shutil.which("chromium") or shutil.which("chromium-browser"):
+        return
+    if shutil.which("apt-get") is None or os.geteuid() != 0:
+        print("chromium is missing and cannot be installed here; the browser test will skip")
+        return
+    install = ("install", "-y", "-q", "chromium")
+    if not (_apt(*install) or (_apt("update", "-q") and _apt(*install))):
+        print("chromium could not be installed; the browser test will skip")
+
+
 def test(extra: list[str]) -> None:
+    ensure_browser()
     _run([str(BIN / "ruff"), "check", "src", "tests", "benchmarks", "dev.py"])
     _run([str(BIN / "ruff"), "format", "--check", "src", "tests", "benchmarks", "dev.py"])
     _run([str(BIN / "mypy")])

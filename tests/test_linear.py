@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,11 +12,10 @@ from numpy.typing import NDArray
 from smismo import plant
 from smismo.linear import linearise, modes
 from smismo.params import ModelOptions, SystemParameters
+from smismo.thesis import THESIS as _THESIS
 from smismo.trim import OperatingPoint, find_operating_point, steady_state
 
-THESIS = json.loads((Path(__file__).parent / "data" / "thesis_operating_points.json").read_text())[
-    "poles"
-]
+THESIS = _THESIS["poles"]
 
 
 def _system(air: float = 0.01, *, vertical: bool = False, spool: bool = False) -> SystemParameters:

@@ -4,8 +4,6 @@ robustness, and the thesis' comparisons (Tables 7.4, 7.6, 7.8)."""
 from __future__ import annotations
 
 import dataclasses
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,11 +14,10 @@ from smismo.params import ModelOptions, OperatingCondition, SystemParameters
 from smismo.scenario import LoadProfile, ReferenceSegment, Scenario, preset
 from smismo.simulate import simulate, simulate_reference
 from smismo.study import compare_controllers, design_point
+from smismo.thesis import THESIS
 
 SYSTEM = SystemParameters()
-TABLE_7_4 = json.loads((Path(__file__).parent / "data" / "thesis_controllers.json").read_text())[
-    "table_7_4"
-]
+TABLE_7_4 = THESIS["controllers"]["table_7_4"]
 
 
 def _controller(

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,10 +12,11 @@ from hypothesis import strategies as st
 from smismo import plant
 from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.params import SystemParameters
+from smismo.thesis import THESIS as _THESIS
 from smismo.trim import find_operating_point, steady_state
 
 BAR = 1e5
-THESIS = json.loads((Path(__file__).parent / "data" / "thesis_operating_points.json").read_text())
+THESIS = {**_THESIS["operating_points"], "table_4_1": _THESIS["table_4_1"]}
 
 
 def _solve(system: SystemParameters, row: dict[str, Any]) -> Any:

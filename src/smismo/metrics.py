@@ -66,8 +66,8 @@ class StepMetrics:
     rise_time : float
         From y_n first reaching 0.1 to first reaching 0.9 [s]; NaN if never.
     settling_time : float
-        From t_0 to the last time ``|y_n - 1| > 0.02`` [s]; NaN if it never settles
-        within the window.
+        From t_0 to the last time ``|y_n - 1| > 0.02`` [s]; NaN if it is still outside
+        the band at the end of the window (tables show "not settled").
     time_constant : float
         From t_0 to y_n first reaching 1 - 1/e = 0.632 [s]; NaN if never.
     """

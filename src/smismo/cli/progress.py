@@ -25,7 +25,7 @@ class Progress:
         self.enabled = not quiet and self.stream.isatty()
         self.start = time.perf_counter()
 
-    def __call__(self, done: int, total: int, label: str) -> None:
+    def __call__(self, done: float, total: int, label: str) -> None:
         """Report that ``done`` of ``total`` steps are finished and ``label`` is next."""
         if not self.enabled:
             return
@@ -33,7 +33,7 @@ class Progress:
         filled = int(width * done / max(total, 1))
         bar = "#" * filled + "-" * (width - filled)
         elapsed = time.perf_counter() - self.start
-        self.stream.write(f"\r[{bar}] {done}/{total} {label:<30.30} {elapsed:6.1f} s")
+        self.stream.write(f"\r[{bar}] {done:.0f}/{total} {label:<30.30} {elapsed:6.1f} s")
         self.stream.flush()
 
     def close(self) -> None:

@@ -17,7 +17,7 @@ from smismo.control import CONTROLLERS
 from smismo.control.presets import INTEGRAL_CONTROLLERS
 from smismo.report import prepare_folder, save_figure, write_csv
 from smismo.report.describe import describe_condition
-from smismo.report.simulation_figures import comparison_figures, run_figure
+from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
 from smismo.report.tables import comparison_table, write_table
 from smismo.scenario import (
     PRESETS,
@@ -210,8 +210,9 @@ def _simulate(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     runs, folder, caption = _run(args, _controllers(args.controllers))
     if folder is not None:
-        for name, figure in comparison_figures([run.result for run in runs]).items():
-            save_figure(figure, folder, f"compare_{name}", caption)
+        results = [run.result for run in runs]
+        for name, draw in COMPARISON_FIGURES.items():
+            save_figure(draw(results), folder, f"compare_{name}", caption)
         for run in runs:
             _write_series(
                 folder, f"timeseries_{run.summary.controller.replace('+', '_')}", run.result

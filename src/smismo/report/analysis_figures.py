@@ -18,9 +18,24 @@ from smismo.report.output import new_figure
 from smismo.units import BAR
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 from matplotlib.colors import LogNorm
+from matplotlib.ticker import FuncFormatter, NullLocator
+
+_PLAIN = FuncFormatter(lambda value, _position: f"{value:g}")
+"""Log-axis labels as plain numbers (0.1, 1, 10): readable, and faster to draw than
+mathtext powers of ten."""
+
+
+def _plain_log(axis: Axes, *, x: bool = True, y: bool = False) -> None:
+    """Plain decade labels and no minor ticks (on wide log axes they cost seconds to lay out)."""
+    for on, target in ((x, axis.xaxis), (y, axis.yaxis)):
+        if on:
+            target.set_major_formatter(_PLAIN)
+            target.set_minor_locator(NullLocator())
+
 
 __all__ = [
     "modes_figure",
@@ -141,7 +156,9 @@ def rga_figure(couplings: Sequence[CouplingMap]) -> Figure:
         )
         number_axis.set(xlabel="frequency ω [rad/s]", ylabel="RGA number ||RGA − I||_sum [-]")
         for axis in (gain_axis, number_axis):
-            axis.grid(True, which="both", alpha=0.3)
+            axis.grid(True, alpha=0.3)
+        _plain_log(gain_axis)
+        _plain_log(number_axis, y=True)
     axes[0, -1].legend(fontsize=7)
     axes[1, -1].legend(fontsize=7)
     figure.suptitle("Relative gain array of the valve-to-output plant (inputs x_vp, x_vr)")
@@ -168,6 +185,7 @@ def rga_map_figure(coupling: CouplingMap) -> Figure:
         ylabel="frequency ω [rad/s]",
         title=f"RGA number of the [{', '.join(coupling.outputs)}] plant",
     )
+    _plain_log(axis, x=False, y=True)
     figure.colorbar(mesh, ax=axis, label="RGA number [-]")
     return figure
 
@@ -196,7 +214,8 @@ def svd_figure(couplings: Sequence[CouplingMap]) -> Figure:
         )
         condition_axis.set(xlabel="frequency ω [rad/s]", ylabel="condition number γ [-]")
         for axis in (sigma_axis, condition_axis):
-            axis.grid(True, which="both", alpha=0.3)
+            axis.grid(True, alpha=0.3)
+            _plain_log(axis, y=True)
     axes[0, -1].legend(fontsize=7)
     axes[1, -1].legend(fontsize=7)
     figure.suptitle("Singular values of the valve-to-output plant")

@@ -13,7 +13,13 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["comparison_figures", "run_figure"]
+__all__ = [
+    "COMPARISON_FIGURES",
+    "openings_comparison",
+    "pressure_comparison",
+    "run_figure",
+    "velocity_comparison",
+]
 
 
 def _grid(axes: Iterable[Axes]) -> None:
@@ -49,61 +55,90 @@ def run_figure(result: SimulationResult) -> Figure:
     return figure
 
 
-def comparison_figures(results: Sequence[SimulationResult]) -> dict[str, Figure]:
-    """Velocity, pressures and openings of several runs of the same scenario.
+_PLOTTED_POINTS = 4000
+"""Overview plots show at most this many points per line (the zoom shows every sample)."""
 
-    Returns
-    -------
-    dict of str to Figure
-        ``"velocity"`` (with the load and a zoom on the measured step), ``"pressures"``,
-        ``"openings"`` (one panel per run).
-    """
+
+def _stride(result: SimulationResult) -> slice:
+    return slice(None, None, max(1, result.time.size // _PLOTTED_POINTS))
+
+
+def velocity_comparison(results: Sequence[SimulationResult]) -> Figure:
+    """Velocity of several runs against the reference, a zoom on the measured step, the load."""
     first = results[0]
-    t = first.time
-    figures: dict[str, Figure] = {}
-
+    every = _stride(first)
     figure, axes = new_figure(3, 1, width=8.5, height=9.0)
     overview, zoom, load = axes[:, 0]
-    for axis in (overview, zoom):
-        axis.plot(t, first.velocity_reference, "k--", lw=1, label="reference")
-        for result in results:
-            axis.plot(t, result.velocity, lw=1, label=result.controller)
-        axis.set(ylabel="velocity v [m/s]")
-    overview.set(title="Velocity")
+    overview.plot(
+        first.time[every], first.velocity_reference[every], "k--", lw=1, label="reference"
+    )
+    for result in results:
+        overview.plot(result.time[every], result.velocity[every], lw=1, label=result.controller)
+    overview.set(ylabel="velocity v [m/s]", title="Velocity")
     step = first.scenario.measured_step
-    if step is not None:
-        zoom.set(
-            xlim=(step - 0.2, step + 1.0),
-            title=f"Velocity around the step at {step:g} s",
-            xlabel="time t [s]",
-        )
-    load.plot(t, first.external_force / KILONEWTON, color="C3", label="F_ext")
+    window = (
+        slice(None) if step is None else (first.time >= step - 0.2) & (first.time <= step + 1.0)
+    )
+    zoom.plot(first.time[window], first.velocity_reference[window], "k--", lw=1, label="reference")
+    for result in results:
+        zoom.plot(result.time[window], result.velocity[window], lw=1, label=result.controller)
+    zoom.set(
+        ylabel="velocity v [m/s]",
+        xlabel="time t [s]",
+        title="Velocity" if step is None else f"Velocity around the step at {step:g} s",
+    )
+    load.plot(
+        first.time[every], first.external_force[every] / KILONEWTON, color="C3", label="F_ext"
+    )
     load.set(ylabel="external force [kN]", xlabel="time t [s]")
     _grid(axes[:, 0])
     figure.suptitle(f"Velocity tracking: {first.scenario.name} ({first.plant} plant)")
-    figures["velocity"] = figure
+    return figure
 
+
+def pressure_comparison(results: Sequence[SimulationResult]) -> Figure:
+    """Rod- and piston-side pressures of several runs."""
+    first = results[0]
+    every = _stride(first)
     figure, axes = new_figure(2, 1, width=8.5, height=7.0)
     rod, piston = axes[:, 0]
-    rod.plot(t, first.rod_pressure_reference / BAR, "k--", lw=1, label="reference")
+    rod.plot(
+        first.time[every], first.rod_pressure_reference[every] / BAR, "k--", lw=1, label="reference"
+    )
     for result in results:
-        rod.plot(t, result.rod_pressure / BAR, lw=1, label=result.controller)
-        piston.plot(t, result.piston_pressure / BAR, lw=1, label=result.controller)
+        rod.plot(
+            result.time[every], result.rod_pressure[every] / BAR, lw=1, label=result.controller
+        )
+        piston.plot(
+            result.time[every], result.piston_pressure[every] / BAR, lw=1, label=result.controller
+        )
     rod.set(ylabel="rod pressure p_r [bar]", title="Rod-side pressure")
     piston.set(
         ylabel="piston pressure p_p [bar]", xlabel="time t [s]", title="Piston-side pressure"
     )
     _grid(axes[:, 0])
     figure.suptitle(f"Pressures: {first.scenario.name} ({first.plant} plant)")
-    figures["pressures"] = figure
+    return figure
 
+
+def openings_comparison(results: Sequence[SimulationResult]) -> Figure:
+    """Valve openings of several runs, one panel each."""
+    first = results[0]
+    every = _stride(first)
     figure, axes = new_figure(len(results), 1, width=8.5, height=2.0 * len(results) + 1.0)
     for axis, result in zip(axes[:, 0], results, strict=True):
-        axis.plot(t, result.openings[:, 0], lw=1, label="x_vp")
-        axis.plot(t, result.openings[:, 1], lw=1, label="x_vr")
+        axis.plot(result.time[every], result.openings[every, 0], lw=1, label="x_vp")
+        axis.plot(result.time[every], result.openings[every, 1], lw=1, label="x_vr")
         axis.set(ylabel="opening [-]", ylim=(-1.1, 1.1), title=result.controller)
     axes[-1, 0].set(xlabel="time t [s]")
     _grid(axes[:, 0])
     figure.suptitle(f"Valve openings: {first.scenario.name} ({first.plant} plant)")
-    figures["openings"] = figure
-    return figures
+    return figure
+
+
+COMPARISON_FIGURES = {
+    "velocity": velocity_comparison,
+    "pressures": pressure_comparison,
+    "openings": openings_comparison,
+}
+"""The comparison figures by name."""

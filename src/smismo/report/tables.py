@@ -56,12 +56,16 @@ def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[l
         ("work on load [kJ]", lambda s: s.energy.mechanical_work / 1e3, "{:.4g}"),
     ]
     body = [
-        [label, *(_format(fmt, value(summary)) for summary in summaries)]
+        [label, *(_format(fmt, value(summary), label, summary) for summary in summaries)]
         for label, value, fmt in rows
     ]
     body.append(["diverged", *("yes" if summary.diverged else "no" for summary in summaries)])
     return header, body
 
 
-def _format(pattern: str, value: float) -> str:
-    return "n/a" if not np.isfinite(value) else pattern.format(value)
+def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
+    if np.isfinite(value):
+        return pattern.format(value)
+    if label.startswith("t_s") and not summary.diverged and np.isfinite(summary.step.step_time):
+        return "not settled"  # outside the 2 % band at the end of the step's window
+    return "n/a"

@@ -1,0 +1,58 @@
+"""``smismo reproduce``: the thesis study end to end, into a report folder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from smismo.cli.operating import configuration
+from smismo.cli.progress import Progress
+from smismo.report.folder import atomic_folder
+from smismo.report.thesis_report import write_report
+from smismo.study.thesis import run_thesis_study
+
+__all__ = ["add_reproduce_command"]
+
+
+def add_reproduce_command(commands: Any) -> None:
+    """Register ``reproduce``."""
+    parser = commands.add_parser(
+        "reproduce", help="run the whole thesis study and write a report folder"
+    )
+    parser.add_argument("--config", metavar="FILE", help="your system (smismo config --write)")
+    parser.add_argument("--out", metavar="DIR", default="report", help="report folder (report)")
+    parser.add_argument(
+        "--quick", action="store_true", help="coarser sweeps and 10 s scenarios (a few seconds)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.set_defaults(run=_reproduce)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    config = configuration(args)
+    command = (
+        "smismo " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else "smismo reproduce"
+    )
+    progress = Progress(quiet=args.quiet)
+    try:
+        with atomic_folder(args.out) as folder:
+            study = run_thesis_study(
+                config.system,
+                config.operating_point,
+                quick=args.quick,
+                progress=lambda done, total, label: progress(done, total + 1, label),
+            )
+            write_report(
+                study,
+                folder,
+                command=command,
+                progress=lambda done, total, label: progress(7 + done / total, 8, label),
+            )
+    finally:
+        progress.close()
+    elapsed = time.perf_counter() - start
+    print(f"wrote {args.out}/report.html and report.md in {elapsed:.1f} s")
+    return 0

@@ -1,0 +1,349 @@
+"""The whole study of the thesis, end to end, as numbers (no plotting, no files).
+
+:func:`run_thesis_study` computes, for a system and its linearisation point:
+
+1. operating points (SPEC 2, thesis Tables 6.1-6.11, A.2-A.6, 4.1) and the unreachable case;
+2. the linear-model validation (thesis 5.3);
+3. modes along the stroke (thesis 6.1) and the design model's poles (7.3);
+4. the coupling analysis: RGA, RGA number, singular values, controllability (6.2);
+5. the controller comparisons on the linear model (Table 7.4) and on the nonlinear plant,
+   horizontal and vertical, with and without anti-windup (Tables 7.6, 7.8).
+
+Each section that cannot be computed for the given system (an operating point the valves
+cannot hold, say) records the reason instead of stopping the study.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from smismo.analysis import (
+    PAIRINGS,
+    CouplingMap,
+    StepComparison,
+    StructuralProperties,
+    coupling_along_stroke,
+    modes_along_stroke,
+    pole_zero_map,
+    step_comparison,
+    structural_properties,
+)
+from smismo.analysis.structure import characteristic_scale
+from smismo.control import CONTROLLERS
+from smismo.errors import SmismoError
+from smismo.linear import linearise, modes
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import Scenario, preset
+from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
+from smismo.thesis import THESIS
+from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
+
+__all__ = [
+    "Outcome",
+    "ThesisStudy",
+    "comparison_runs",
+    "design_operating_point",
+    "run_thesis_study",
+]
+
+THESIS_POSITIONS = (0.1, 0.5, 0.9)
+"""Chosen positions as fractions of the stroke (0.185, 0.928, 1.67 m in the thesis)."""
+VELOCITIES = (0.01, 0.03, 0.05)
+"""Velocities of the thesis' mode figures [m/s]."""
+NONLINEAR_CONTROLLERS = ("fsf-i", "lqi", "lqg-i")
+"""The controllers the thesis took to the nonlinear plant (its 7.9)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """A value, or why it could not be computed."""
+
+    value: Any = None
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the value was computed."""
+        return self.error is None
+
+
+@dataclass(frozen=True, slots=True)
+class ThesisStudy:
+    """Every number of the study (see the module notes).
+
+    Attributes
+    ----------
+    system : SystemParameters
+    condition : OperatingCondition
+        The linearisation point.
+    is_thesis_system : bool
+        Whether ``system`` is the thesis preset (then the thesis' numbers apply).
+    quick : bool
+    operating_points : list of (dict, Outcome)
+        Each case of the thesis' tables (its printed row) and the point found here.
+    table_4_1 : Outcome
+        The fixed-opening steady state of thesis Table 4.1.
+    unreachable : Outcome
+        The 270 kN / 0.05 m/s case: its error message, as the value, when it is unreachable.
+    validation : Outcome
+        :class:`~smismo.analysis.StepComparison` of thesis 5.3.
+    stroke_modes : Outcome
+        List of :class:`~smismo.analysis.StrokeModes`, one per velocity of
+        :data:`VELOCITIES` (constant bulk modulus, as the thesis' chapter 6).
+    chosen_modes : Outcome
+        :class:`~smismo.analysis.StrokeModes` at the chosen positions (constant bulk modulus).
+    design_modes : Outcome
+        :class:`~smismo.linear.Modes` of the design model at the linearisation point.
+    pole_zero : Outcome
+        List of :class:`~smismo.analysis.PoleZeroMap` at the chosen positions.
+    couplings : Outcome
+        Dict pairing -> :class:`~smismo.analysis.CouplingMap` at the chosen positions,
+        singular values of the outputs scaled by |v| and p_s.
+    coupling_map : Outcome
+        :class:`~smismo.analysis.CouplingMap` of the primary pairing over the stroke.
+    structure : Outcome
+        List of (measured outputs, :class:`~smismo.analysis.StructuralProperties`).
+    comparisons : dict of str to Outcome
+        ``"linear"``, ``"horizontal"``, ``"vertical"``: lists of
+        :class:`~smismo.study.ComparisonRun`.
+    scenarios : dict of str to Scenario
+        The scenarios of the comparisons.
+    timings : dict of str to float
+        Wall time of each section [s].
+    """
+
+    system: SystemParameters
+    condition: OperatingCondition
+    is_thesis_system: bool
+    quick: bool
+    operating_points: list[tuple[dict[str, Any], Outcome]]
+    table_4_1: Outcome
+    unreachable: Outcome
+    validation: Outcome
+    stroke_modes: Outcome
+    chosen_modes: Outcome
+    design_modes: Outcome
+    pole_zero: Outcome
+    couplings: Outcome
+    coupling_map: Outcome
+    structure: Outcome
+    comparisons: dict[str, Outcome]
+    scenarios: dict[str, Scenario]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def chosen_positions(self) -> np.ndarray:
+        """The chosen positions [m]: 10, 50 and 90 % of the stroke."""
+        return np.array(THESIS_POSITIONS) * self.system.cylinder.stroke
+
+
+def _attempt(function: Callable[[], Any]) -> Outcome:
+    try:
+        return Outcome(value=function())
+    except SmismoError as error:
+        return Outcome(error=" ".join(str(error).split()))
+
+
+def _constant_bulk_modulus(system: SystemParameters) -> SystemParameters:
+    return dataclasses.replace(system, fluid=dataclasses.replace(system.fluid, air_content=0.0))
+
+
+def _operating_point_case(system: SystemParameters, row: dict[str, Any]) -> OperatingPoint:
+    given = {
+        "rod_pressure" if row["given"] == "p_r" else "piston_pressure": row[row["given"]] * 1e5
+    }
+    return find_operating_point(
+        system.with_mounting(vertical=row["vertical"]),
+        velocity=row["v"],
+        external_force=row["F_ext"] * 1e3,
+        **given,
+    )
+
+
+def _unreachable_message(system: SystemParameters) -> str | None:
+    try:
+        find_operating_point(system, velocity=0.05, external_force=270e3, rod_pressure=20e5)
+    except SmismoError as error:
+        return " ".join(str(error).split())
+    return None
+
+
+def run_thesis_study(
+    system: SystemParameters,
+    condition: OperatingCondition,
+    *,
+    quick: bool = False,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> ThesisStudy:
+    """Run the thesis' study on ``system`` linearised at ``condition``.
+
+    Parameters
+    ----------
+    system : SystemParameters
+    condition : OperatingCondition
+        The linearisation point (the thesis': 0.03 m/s, 100 kN, p_r = 20 bar, mid-stroke).
+    quick : bool
+        Coarser sweeps (fewer positions and frequencies) and 10 s scenarios.
+    progress : callable, optional
+        Called as ``progress(done, total, label)`` before each section.
+
+    Returns
+    -------
+    ThesisStudy
+    """
+    steps = [
+        "operating points",
+        "linear-model validation",
+        "modes along the stroke",
+        "coupling and singular values",
+        "linear comparison",
+        "nonlinear, horizontal",
+        "nonlinear, vertical",
+    ]
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def section(index: int) -> None:
+        nonlocal clock
+        if index > 0:
+            timings[steps[index - 1]] = time.perf_counter() - clock
+        clock = time.perf_counter()
+        if progress is not None and index < len(steps):
+            progress(index, len(steps), steps[index])
+
+    count = 50 if quick else 200
+    omega = np.logspace(-1.0, 3.0, 200 if quick else 500)
+    positions = np.array(THESIS_POSITIONS) * system.cylinder.stroke
+    analysis_system = _constant_bulk_modulus(system)
+
+    section(0)
+    cases = [
+        (row, _attempt(functools.partial(_operating_point_case, system, row)))
+        for row in THESIS["operating_points"]["rows"]
+    ]
+    table_4_1 = _attempt(
+        lambda: steady_state(system.without_friction(), openings=(1.0, 1.0), external_force=0.0)
+    )
+    unreachable = Outcome(value=_unreachable_message(system))
+
+    section(1)
+
+    def validation() -> StepComparison:
+        op = steady_state(system, openings=(0.5, 0.25), external_force=100e3)
+        return step_comparison(op, step=0.05, stages=3, stage_duration=1.0 if quick else 2.0)
+
+    validated = _attempt(validation)
+
+    section(2)
+    stroke_modes = _attempt(
+        lambda: [
+            modes_along_stroke(
+                analysis_system, dataclasses.replace(condition, velocity=v), count=count
+            )
+            for v in VELOCITIES
+        ]
+    )
+    chosen_modes = _attempt(lambda: modes_along_stroke(analysis_system, condition, positions))
+    design_modes = _attempt(lambda: modes(linearise(operating_point_for(system, condition))))
+    pole_zero = _attempt(
+        lambda: [
+            pole_zero_map(
+                operating_point_for(analysis_system, dataclasses.replace(condition, position=x))
+            )
+            for x in positions
+        ]
+    )
+
+    section(3)
+
+    def couplings_at_chosen() -> dict[str, CouplingMap]:
+        scale_point = operating_point_for(analysis_system, condition)
+        return {
+            pairing: coupling_along_stroke(
+                analysis_system,
+                condition,
+                positions,
+                omega,
+                outputs=pairing,
+                output_scale=characteristic_scale(scale_point, PAIRINGS[pairing]),
+            )
+            for pairing in PAIRINGS
+        }
+
+    couplings = _attempt(couplings_at_chosen)
+    coupling_map = _attempt(
+        lambda: coupling_along_stroke(
+            analysis_system, condition, np.linspace(0.0, system.cylinder.stroke, count), omega
+        )
+    )
+
+    def structure() -> list[tuple[tuple[str, ...], StructuralProperties]]:
+        op = operating_point_for(system, condition)
+        return [
+            (measured, structural_properties(op, measured))
+            for measured in (("v", "p_p", "p_r"), ("v", "p_r"))
+        ]
+
+    structural = _attempt(structure)
+
+    scenarios = {name: preset(f"thesis-{name}") for name in ("linear", "horizontal", "vertical")}
+    if quick:
+        scenarios = {name: dataclasses.replace(s, duration=10.0) for name, s in scenarios.items()}
+    comparisons: dict[str, Outcome] = {}
+    section(4)
+    comparisons["linear"] = _attempt(
+        lambda: compare_controllers(
+            system, condition, CONTROLLERS, scenarios["linear"], plant="linear"
+        )
+    )
+    for index, name in ((5, "horizontal"), (6, "vertical")):
+        section(index)
+        comparisons[name] = _attempt(
+            functools.partial(
+                compare_controllers,
+                system,
+                condition,
+                NONLINEAR_CONTROLLERS,
+                scenarios[name],
+                anti_windup=(False, True),
+            )
+        )
+    section(len(steps))
+    return ThesisStudy(
+        system=system,
+        condition=condition,
+        is_thesis_system=system == SystemParameters() and condition == OperatingCondition(),
+        quick=quick,
+        operating_points=cases,
+        table_4_1=table_4_1,
+        unreachable=unreachable,
+        validation=validated,
+        stroke_modes=stroke_modes,
+        chosen_modes=chosen_modes,
+        design_modes=design_modes,
+        pole_zero=pole_zero,
+        couplings=couplings,
+        coupling_map=coupling_map,
+        structure=structural,
+        comparisons=comparisons,
+        scenarios=scenarios,
+        timings=timings,
+    )
+
+
+def comparison_runs(study: ThesisStudy, name: str) -> list[ComparisonRun]:
+    """The runs of comparison ``name``, or an empty list if it could not be run."""
+    outcome = study.comparisons.get(name)
+    return list(outcome.value) if outcome is not None and outcome.ok else []
+
+
+def design_operating_point(study: ThesisStudy, scenario: Scenario) -> Outcome:
+    """The controllers' linearisation point in the scenario's mounting."""
+    return _attempt(lambda: design_point(study.system, study.condition, scenario))

@@ -1,0 +1,23 @@
+"""The thesis' printed numbers (SPEC sections 2-6), to compare smismo's results with.
+
+Loaded from the package data file ``smismo/data/thesis.json``; the tests and the report
+read the same file.
+
+Examples
+--------
+>>> THESIS["table_4_1"]["p_p"]
+36.75
+"""
+
+from __future__ import annotations
+
+import json
+from importlib.resources import files
+from typing import Any, Final
+
+__all__ = ["THESIS"]
+
+THESIS: Final[dict[str, Any]] = json.loads(
+    files("smismo").joinpath("data/thesis.json").read_text(encoding="utf-8")
+)
+"""The thesis' numbers: operating points, Table 4.1, poles, coupling, Tables 7.4-7.8."""
