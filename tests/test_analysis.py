@@ -57,12 +57,6 @@ def _peak(
     return np.asarray(coupling.rga_number.max(axis=1))
 
 
-def _crossing(coupling: object, index: int = 0) -> float:
-    diagonal = coupling.diagonal_gain[index] - coupling.off_diagonal_gain[index]  # type: ignore[attr-defined]
-    change = np.flatnonzero(np.diff(np.sign(diagonal)) != 0)
-    return float(OMEGA[change[0]]) if change.size else float("nan")
-
-
 # --- RGA algebra ----------------------------------------------------------------------
 
 _matrices = arrays(
@@ -253,7 +247,7 @@ def test_higher_mass_moves_the_intersection_earlier() -> None:
     condition = dataclasses.replace(BASE, rod_pressure=25e5)  # thesis Table 6.7
     light = coupling_along_stroke(_system(mass=1e3), condition, [0.928], OMEGA)
     heavy = coupling_along_stroke(_system(mass=20e3), condition, [0.928], OMEGA)
-    assert _crossing(heavy) < _crossing(light)
+    assert heavy.crossing_frequency(0) < light.crossing_frequency(0)
 
 
 def test_rga_numbers_quoted_by_the_thesis() -> None:
@@ -267,10 +261,10 @@ def test_rga_numbers_quoted_by_the_thesis() -> None:
     assert start.max() > 30 and 80 < OMEGA[np.argmax(start)] < 125
     assert primary.rga_number[1].max() < 10
     assert secondary.rga_number[1].max() == pytest.approx(16, rel=0.15)
-    assert _crossing(primary, 1) == pytest.approx(30, rel=0.25)
-    assert _crossing(secondary, 1) == pytest.approx(60, rel=0.15)
-    assert _crossing(primary, 2) == pytest.approx(13, rel=0.25)
-    assert _crossing(secondary, 2) == pytest.approx(13, rel=0.25)
+    assert primary.crossing_frequency(1) == pytest.approx(30, rel=0.25)
+    assert secondary.crossing_frequency(1) == pytest.approx(60, rel=0.15)
+    assert primary.crossing_frequency(2) == pytest.approx(13, rel=0.25)
+    assert secondary.crossing_frequency(2) == pytest.approx(13, rel=0.25)
 
 
 def test_singular_values_and_scaling() -> None:

@@ -176,6 +176,16 @@ class CouplingMap:
         """|lambda_12|, the relative gain of the crossed pairing, shape (N, M)."""
         return np.abs(self.rga[..., 0, 1])
 
+    def crossing_frequency(self, index: int) -> float:
+        """Lowest frequency at which |lambda_11| and |lambda_12| cross at position ``index``.
+
+        The thesis' "intersection of diagonal and off-diagonal" [rad/s]; NaN if they do not
+        cross in the frequency range.
+        """
+        difference = self.diagonal_gain[index] - self.off_diagonal_gain[index]
+        change = np.flatnonzero(np.diff(np.sign(difference)) != 0)
+        return float(self.omega[change[0]]) if change.size else float("nan")
+
 
 def coupling_along_stroke(
     system: SystemParameters,

@@ -203,6 +203,10 @@ def _frequencies(text: str) -> np.ndarray:
     return np.logspace(np.log10(low), np.log10(high), count)
 
 
+def _f(value: float) -> str:
+    return f"{value:.3g}" if np.isfinite(value) else "none"
+
+
 def _pairings(choice: str) -> list[str]:
     return list(PAIRINGS) if choice == "both" else [choice]
 
@@ -378,7 +382,7 @@ def _rga(
                     f"{number[0]:.3g}",
                     f"{number[peak]:.3g}",
                     f"{coupling.omega[peak]:.3g}",
-                    _crossing(coupling, i),
+                    _f(coupling.crossing_frequency(i)),
                 )
             )
         numbers[pairing] = {
@@ -404,12 +408,6 @@ def _rga(
         + f"\nwrote {folder}/rga.(png|svg), rga_map_*.(png|svg|csv), rga_*.csv"
     )
     return text, numbers
-
-
-def _crossing(coupling: CouplingMap, index: int) -> str:
-    difference = coupling.diagonal_gain[index] - coupling.off_diagonal_gain[index]
-    changes = np.flatnonzero(np.diff(np.sign(difference)) != 0)
-    return f"{coupling.omega[changes[0]]:.3g}" if changes.size else "none"
 
 
 def _write_frequency_csv(path: Path, coupling: CouplingMap, values: dict[str, np.ndarray]) -> None:

@@ -405,12 +405,6 @@ def _modes(report: Report, study: ThesisStudy) -> None:
         )
 
 
-def _crossing(coupling: Any, index: int) -> float:
-    difference = coupling.diagonal_gain[index] - coupling.off_diagonal_gain[index]
-    change = np.flatnonzero(np.diff(np.sign(difference)) != 0)
-    return float(coupling.omega[change[0]]) if change.size else math.nan
-
-
 def _coupling(report: Report, study: ThesisStudy) -> None:
     report.add(Heading("4 Coupling and singular values (thesis 6.2)"))
     if not study.couplings.ok:
@@ -441,7 +435,7 @@ def _coupling(report: Report, study: ThesisStudy) -> None:
                     _f(number[0]),
                     _f(number[peak]),
                     _f(coupling.omega[peak]),
-                    _f(_crossing(coupling, i)),
+                    _f(coupling.crossing_frequency(i)),
                     statements.get((pairing, i), "") if study.is_thesis_system else "",
                 )
             )
