@@ -1,8 +1,10 @@
 """The one place that compiles plant physics with numba.
 
-Functions are inlined into their callers at numba's IR level (``inline="always"``): the
-physics is written as small functions, and calling them as functions costs about as much
-as evaluating them (measured: 84 against 55 ns per state derivative).
+Small functions are inlined into their callers at numba's IR level (``inline="always"``):
+the physics is written as small functions, and calling them costs about as much as
+evaluating them (measured: 84 against 55 ns per state derivative). The larger ones
+(:func:`jit_entry`) stay calls of their own: inlining them as well took the kernel's first
+compilation from 2.8 to 9.8 s for a few per cent of speed.
 
 Every function of :mod:`smismo.plant` is compiled once (and cached on disk), then
 serves the scipy reference solver, the trim and linearisation code and the compiled
@@ -17,12 +19,22 @@ from typing import Any, Final, TypeVar, cast
 
 import numba
 
-__all__ = ["jit"]
+__all__ = ["jit", "jit_entry"]
 
 _Function = TypeVar("_Function", bound=Callable[..., Any])
 _ERROR_MODEL: Final = "numpy"
 """Division by zero gives inf or nan instead of raising: no zero checks in the hot loop
 (the kernel watches the state for non-finite values itself)."""
+
+
+def jit_entry(function: _Function) -> _Function:
+    """Compile like :func:`jit` but keep the function a call of its own in its callers.
+
+    For the larger functions (a state derivative, a Jacobian, the kernel loop): inlining
+    them too multiplies the compile time several-fold for little speed.
+    """
+    compiled = numba.njit(cache=True, nogil=True, error_model=_ERROR_MODEL)
+    return cast(_Function, compiled(function))
 
 
 def jit(function: _Function) -> _Function:

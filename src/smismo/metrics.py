@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smismo import plant
-from smismo._jit import jit
+from smismo._jit import jit_entry
 from smismo.errors import ParameterError
 from smismo.params import SystemParameters
 
@@ -230,7 +230,7 @@ class EnergyBalance:
         }
 
 
-@jit
+@jit_entry
 def _flows_and_friction(
     openings: NDArray[np.float64],
     v: NDArray[np.float64],

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import jit
+from smismo._jit import jit, jit_entry
 from smismo.params import SystemParameters
 
 __all__ = [
@@ -512,7 +512,7 @@ def piston_force(
 # --- the state equations --------------------------------------------------------------
 
 
-@jit
+@jit_entry
 def derivatives(
     state: NDArray[np.float64],
     command: NDArray[np.float64],
@@ -551,7 +551,7 @@ def derivatives(
         out[7] = w_r * w_r * (_clip_unit(command[1]) - state[6]) - 2.0 * z_r * w_r * state[7]
 
 
-@jit
+@jit_entry
 def jacobian(
     state: NDArray[np.float64],
     command: NDArray[np.float64],
@@ -632,7 +632,7 @@ def jacobian(
         b[3, 1] = gain_r * _clip_unit_slope(command[1])
 
 
-@jit
+@jit_entry
 def local_rate(
     state: NDArray[np.float64], command: NDArray[np.float64], c: PlantConstants
 ) -> float:

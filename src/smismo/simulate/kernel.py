@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import jit
+from smismo._jit import jit, jit_entry
 from smismo.plant import PlantConstants, derivatives, local_rate
 
 __all__ = ["run_closed_loop"]
@@ -29,7 +29,7 @@ def _all_finite(values: NDArray[np.float64]) -> bool:
     return True
 
 
-@jit
+@jit_entry
 def _rk4(
     x: NDArray[np.float64],
     u: NDArray[np.float64],
@@ -59,7 +59,7 @@ def _rk4(
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@jit
+@jit_entry
 def run_closed_loop(
     initial_state: NDArray[np.float64],
     c: PlantConstants,
