@@ -32,6 +32,7 @@ from smismo.errors import ParameterError
 from smismo.params import SystemParameters
 
 __all__ = [
+    "POWER_FLOWS",
     "EnergyBalance",
     "StepMetrics",
     "energy_balance",
@@ -231,26 +232,37 @@ class EnergyBalance:
 
 
 @jit_entry
-def _flows_and_friction(
+def _power_samples(
+    state: NDArray[np.float64],
     openings: NDArray[np.float64],
-    v: NDArray[np.float64],
-    p_p: NDArray[np.float64],
-    p_r: NDArray[np.float64],
+    force: NDArray[np.float64],
     c: plant.PlantConstants,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Valve flows Q_p, Q_r [m^3/s] and friction force [N] at each sample."""
-    n = v.shape[0]
-    q_p, q_r, friction = np.empty(n), np.empty(n), np.empty(n)
-    for i in range(n):
-        q_p[i], q_r[i] = plant.valve_flows(openings[i, 0], openings[i, 1], p_p[i], p_r[i], c)
-        friction[i] = plant.friction_force(v[i], c)
-    return q_p, q_r, friction
+) -> NDArray[np.float64]:
+    """:func:`smismo.plant.power_flows_at` at each sample, shape (N, 7) [W]."""
+    out = np.empty((state.shape[0], 7))
+    for i in range(state.shape[0]):
+        flows = plant.power_flows_at(state[i], openings[i, 0], openings[i, 1], force[i], c)
+        for j in range(7):
+            out[i, j] = flows[j]
+    return out
+
+
+POWER_FLOWS = (
+    "pump",
+    "tank_return",
+    "piston_valve_loss",
+    "rod_valve_loss",
+    "mechanical_work",
+    "friction_loss",
+    "gravity_work",
+)
+"""Names of the power flows, in the order of :func:`smismo.plant.power_flows_at`."""
 
 
 def power_flows(
     system: SystemParameters, state: ArrayLike, openings: ArrayLike, external_force: ArrayLike
 ) -> dict[str, NDArray[np.float64]]:
-    """Instantaneous power flows [W] at each sample, from the plant's flow equations.
+    """Instantaneous power flows [W] at each sample (:func:`smismo.plant.power_flows_at`).
 
     Parameters
     ----------
@@ -265,37 +277,15 @@ def power_flows(
     Returns
     -------
     dict of str to ndarray, shape (N,)
-        ``pump``, ``tank_return``, ``piston_valve_loss``, ``rod_valve_loss``,
-        ``mechanical_work``, ``friction_loss``, ``gravity_work``.
+        By the names of :data:`POWER_FLOWS`.
     """
-    c = plant.plant_constants(system)
-    x = np.asarray(state, dtype=float)
-    u = np.asarray(openings, dtype=float)
-    force = np.asarray(external_force, dtype=float)
-    v, p_p, p_r = x[:, 1], x[:, 2], x[:, 3]
-    q_p, q_r, friction = _flows_and_friction(
-        np.ascontiguousarray(u),
-        np.ascontiguousarray(v),
-        np.ascontiguousarray(p_p),
-        np.ascontiguousarray(p_r),
-        c,
+    samples = _power_samples(
+        np.ascontiguousarray(state, dtype=np.float64),
+        np.ascontiguousarray(openings, dtype=np.float64),
+        np.ascontiguousarray(external_force, dtype=np.float64),
+        plant.plant_constants(system),
     )
-    p_s, p_t = c.supply_pressure, c.tank_pressure
-    piston_from_supply = u[:, 0] >= 0.0
-    rod_to_tank = u[:, 1] >= 0.0
-    supply_flow = np.where(piston_from_supply, q_p, 0.0) + np.where(rod_to_tank, 0.0, -q_r)
-    tank_flow = np.where(piston_from_supply, 0.0, -q_p) + np.where(rod_to_tank, q_r, 0.0)
-    piston_drop = np.where(piston_from_supply, p_s - p_p, p_p - p_t)
-    rod_drop = np.where(rod_to_tank, p_r - p_t, p_s - p_r)
-    return {
-        "pump": p_s * np.maximum(supply_flow, 0.0),
-        "tank_return": p_t * np.maximum(tank_flow, 0.0),
-        "piston_valve_loss": np.abs(q_p * piston_drop),
-        "rod_valve_loss": np.abs(q_r * rod_drop),
-        "mechanical_work": force * v,
-        "friction_loss": friction * v,
-        "gravity_work": c.weight_force * v,
-    }
+    return {name: samples[:, i] for i, name in enumerate(POWER_FLOWS)}
 
 
 def energy_balance(

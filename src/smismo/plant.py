@@ -53,6 +53,8 @@ __all__ = [
     "bulk_modulus",
     "bulk_modulus_slope",
     "chamber_volumes",
+    "constants_from_row",
+    "constants_row",
     "derivatives",
     "end_stop_force",
     "fastest_rate",
@@ -62,6 +64,7 @@ __all__ = [
     "piston_force",
     "piston_pressure_for_flow",
     "plant_constants",
+    "power_flows_at",
     "rod_pressure_for_flow",
     "signed_sqrt",
     "signed_sqrt_inverse",
@@ -223,6 +226,21 @@ def plant_constants(system: SystemParameters) -> PlantConstants:
         rod_spool_frequency=system.rod_valve.spool_natural_frequency,
         rod_spool_damping=system.rod_valve.spool_damping_ratio,
     )
+
+
+@jit
+def constants_from_row(row: NDArray[np.float64]) -> PlantConstants:
+    """Rebuild :class:`PlantConstants` from :func:`constants_row` inside compiled code."""
+    return PlantConstants(
+        row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8], row[9],
+        row[10], row[11], row[12], row[13], row[14], row[15], row[16], row[17], row[18],
+        row[19], row[20], row[21], row[22] != 0.0, row[23], row[24], row[25], row[26],
+    )  # fmt: skip
+
+
+def constants_row(c: PlantConstants) -> NDArray[np.float64]:
+    """The constants as one float array (the spool flag as 0 or 1), for batches of plants."""
+    return np.array([float(value) for value in c])
 
 
 def state_size(system: SystemParameters) -> int:
@@ -630,6 +648,40 @@ def jacobian(
     else:
         b[2, 0] = gain_p * _clip_unit_slope(command[0])
         b[3, 1] = gain_r * _clip_unit_slope(command[1])
+
+
+@jit
+def power_flows_at(
+    state: NDArray[np.float64], x_vp: float, x_vr: float, f_ext: float, c: PlantConstants
+) -> tuple[float, float, float, float, float, float, float]:
+    """Instantaneous power flows [W] of the plant at ``state`` with openings ``x_vp, x_vr``.
+
+    Returns
+    -------
+    tuple of float
+        ``(pump, tank_return, piston_valve_loss, rod_valve_loss, work_on_load,
+        friction_loss, gravity_work)``: the pump's ``p_s max(Q_s, 0)`` with Q_s the flow
+        drawn from the supply line, ``p_t max(Q_t, 0)`` into the tank line, the throttling
+        losses ``|Q dp|`` of each valve, ``F_ext v``, the friction's ``F v`` and
+        ``m g sin(inclination) v``.
+    """
+    v, p_p, p_r = state[1], state[2], state[3]
+    q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
+    piston_from_supply = x_vp >= 0.0
+    rod_to_tank = x_vr >= 0.0
+    supply_flow = (q_p if piston_from_supply else 0.0) + (0.0 if rod_to_tank else -q_r)
+    tank_flow = (0.0 if piston_from_supply else -q_p) + (q_r if rod_to_tank else 0.0)
+    piston_drop = c.supply_pressure - p_p if piston_from_supply else p_p - c.tank_pressure
+    rod_drop = p_r - c.tank_pressure if rod_to_tank else c.supply_pressure - p_r
+    return (
+        c.supply_pressure * max(supply_flow, 0.0),
+        c.tank_pressure * max(tank_flow, 0.0),
+        abs(q_p * piston_drop),
+        abs(q_r * rod_drop),
+        f_ext * v,
+        friction_force(v, c) * v,
+        c.weight_force * v,
+    )
 
 
 @jit_entry

@@ -259,15 +259,17 @@ class Scenario:
         """External force at every sample [N], shape (N,)."""
         return self.load.at(self.time())
 
-    def noise(self, scale: ArrayLike, seed: int | None = None) -> NDArray[np.float64]:
+    def noise(
+        self, scale: ArrayLike, seed: int | Sequence[int] | None = None
+    ) -> NDArray[np.float64]:
         """White Gaussian measurement noise on ``[v, p_p, p_r]``, shape (N, 3).
 
         Parameters
         ----------
         scale : array_like, shape (3,)
             Magnitudes of v [m/s], p_p [Pa] and p_r [Pa] the noise level refers to.
-        seed : int, optional
-            Overrides the scenario's seed.
+        seed : int or sequence of int, optional
+            Overrides the scenario's seed (a sequence is entropy for ``default_rng``).
         """
         generator = np.random.default_rng(self.seed if seed is None else seed)
         draws = generator.standard_normal((self.samples, 3))

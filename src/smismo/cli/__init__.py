@@ -17,6 +17,7 @@ from smismo.cli.format import format_linear_model, format_operating_point
 from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
 from smismo.cli.reproduce import add_reproduce_command
 from smismo.cli.simulate import add_simulation_commands
+from smismo.cli.study import add_study_command
 from smismo.config import dumps_config, save_config
 from smismo.errors import SmismoError
 from smismo.linear import linearise, modes
@@ -94,6 +95,7 @@ def _parser() -> Parser:
     add_analyse_command(commands)
     add_simulation_commands(commands)
     add_reproduce_command(commands)
+    add_study_command(commands)
     return parser
 
 

@@ -48,7 +48,7 @@ class SimulationResult(plant.StateSignals):
     controller : str
         Name of the controller, with ``"+aw"`` when anti-windup was on.
     plant : {"nonlinear", "linear"}
-    seed : int
+    seed : int or tuple of int
         Seed of the measurement noise.
     time : ndarray, shape (N,)
         Sample times [s].
@@ -75,7 +75,7 @@ class SimulationResult(plant.StateSignals):
     scenario: Scenario
     controller: str
     plant: str
-    seed: int
+    seed: int | tuple[int, ...]
     time: NDArray[np.float64]
     state: NDArray[np.float64]
     command: NDArray[np.float64]

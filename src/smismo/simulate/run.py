@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -27,7 +28,15 @@ from smismo.simulate.kernel import run_closed_loop
 from smismo.simulate.result import SimulationResult
 from smismo.trim import OperatingPoint, find_operating_point
 
-__all__ = ["STEP_LIMIT", "PlantKind", "simulate", "simulate_reference", "substep_bound"]
+__all__ = [
+    "STEP_LIMIT",
+    "PlantKind",
+    "bumpless_state",
+    "simulate",
+    "simulate_reference",
+    "start_state",
+    "substep_bound",
+]
 
 PlantKind = Literal["nonlinear", "linear"]
 STEP_LIMIT = 1.0
@@ -55,11 +64,14 @@ class _Setup:
     references: NDArray[np.float64]
     forces: NDArray[np.float64]
     noise: NDArray[np.float64]
-    seed: int
+    seed: int | tuple[int, ...]
 
 
 def _setup(
-    system: SystemParameters, controller: Realisation, scenario: Scenario, seed: int | None
+    system: SystemParameters,
+    controller: Realisation,
+    scenario: Scenario,
+    seed: int | Sequence[int] | None,
 ) -> _Setup:
     if abs(controller.sample_time - scenario.sample_time) > 1e-12 * scenario.sample_time:
         raise ParameterError(
@@ -73,9 +85,11 @@ def _setup(
     scale = np.array(
         [design_point.velocity, design_point.piston_pressure, design_point.rod_pressure]
     )
-    chosen_seed = scenario.seed if seed is None else int(seed)
-    start = _start(mounted, scenario, references[0], forces[0], design_point)
-    z0 = _bumpless(controller, start)
+    chosen_seed: int | tuple[int, ...] = (
+        scenario.seed if seed is None else int(seed) if isinstance(seed, int) else tuple(seed)
+    )
+    start = start_state(mounted, scenario, design_point)
+    z0 = bumpless_state(controller, start)
     return _Setup(
         system=mounted,
         constants=physics.plant_constants(mounted),
@@ -89,14 +103,16 @@ def _setup(
     )
 
 
-def _start(
-    system: SystemParameters,
-    scenario: Scenario,
-    reference: NDArray[np.float64],
-    force: float,
-    fallback: OperatingPoint,
+def start_state(
+    system: SystemParameters, scenario: Scenario, fallback: OperatingPoint
 ) -> OperatingPoint:
-    """The steady state the run starts from: the first references held at the first load."""
+    """The steady state a run starts from: the first references held at the first load.
+
+    Where ``system`` cannot hold it, the run starts from ``fallback`` (the controller's
+    linearisation point) at the scenario's start position instead.
+    """
+    reference = scenario.references()[0]
+    force = float(scenario.load.at(0.0))
     position = (
         system.cylinder.mid_stroke if scenario.start_position is None else scenario.start_position
     )
@@ -112,7 +128,7 @@ def _start(
         return dataclasses.replace(fallback, system=system, position=position)
 
 
-def _bumpless(controller: Realisation, start: OperatingPoint) -> NDArray[np.float64]:
+def bumpless_state(controller: Realisation, start: OperatingPoint) -> NDArray[np.float64]:
     """Controller state that holds ``start`` with no initial jump (least squares).
 
     At a steady state the controller state is a fixed point, ``z = A z + B w``, and it
@@ -169,7 +185,7 @@ def simulate(
     scenario: Scenario,
     *,
     plant: PlantKind = "nonlinear",
-    seed: int | None = None,
+    seed: int | Sequence[int] | None = None,
     step_limit: float = STEP_LIMIT,
 ) -> SimulationResult:
     """Run ``controller`` on the plant through ``scenario`` with the compiled kernel.
@@ -183,8 +199,9 @@ def simulate(
     scenario : Scenario
     plant : {"nonlinear", "linear"}
         The nonlinear plant, or the linear model at the controller's operating point.
-    seed : int, optional
-        Noise seed; the scenario's by default. The same seed gives bit-identical results.
+    seed : int or sequence of int, optional
+        Noise seed (a sequence is entropy for ``default_rng``, as the robustness studies
+        use); the scenario's by default. The same seed gives bit-identical results.
     step_limit : float
         Largest ``|lambda| h`` of the nonlinear plant's Runge-Kutta steps: each sample is
         split into as many steps as the plant's local rate asks for (usually one at 1 kHz;
@@ -300,7 +317,7 @@ def simulate_reference(
     controller: Realisation,
     scenario: Scenario,
     *,
-    seed: int | None = None,
+    seed: int | Sequence[int] | None = None,
     rtol: float = 1e-10,
 ) -> SimulationResult:
     """The same closed loop on the nonlinear plant, in Python, with ``solve_ivp`` (DOP853).

@@ -1,0 +1,162 @@
+"""``smismo study montecarlo|sensitivity|uncertainty``: robustness over uncertain parameters."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from smismo._atomic import write_text_atomic
+from smismo.cli._parser import CommandLineError, show_or_write
+from smismo.cli.format import table
+from smismo.cli.operating import configuration
+from smismo.cli.progress import Progress
+from smismo.cli.simulate import _controllers
+from smismo.control import CONTROLLERS
+from smismo.errors import ConfigError
+from smismo.report import save_figure
+from smismo.report.study_figures import distribution_figure, sensitivity_figure
+from smismo.report.tables import write_table
+from smismo.scenario import PRESETS, load_scenario, preset
+from smismo.study.engines import ENGINES, run_study
+from smismo.study.robustness import StudyDefinition
+from smismo.study.summary import load_table, summarise_table
+from smismo.study.uncertainty import (
+    UncertainParameters,
+    default_uncertainty,
+    uncertainty_from_document,
+    uncertainty_to_document,
+)
+
+__all__ = ["add_study_command"]
+
+
+def add_study_command(commands: Any) -> None:
+    """Register ``study`` and its kinds."""
+    parser = commands.add_parser("study", help="robustness: Monte Carlo and sensitivity studies")
+    kinds = parser.add_subparsers(dest="study", metavar="KIND", required=True)
+    for kind, summary in (
+        ("montecarlo", "N draws of the uncertain parameters, every controller on each"),
+        ("sensitivity", "each uncertain parameter alone over its range"),
+    ):
+        sub = kinds.add_parser(kind, help=summary, description=summary)
+        sub.add_argument(
+            "--controllers", default="lqi,lqg-i", metavar="LIST",
+            help=f"comma separated, of {','.join(CONTROLLERS)} (default lqi,lqg-i)",
+        )  # fmt: skip
+        sub.add_argument(
+            "--samples", type=int, default=100 if kind == "montecarlo" else 5, metavar="N",
+            help="draws (montecarlo) or levels per parameter (sensitivity)",
+        )  # fmt: skip
+        sub.add_argument("--seed", type=int, default=0, metavar="S", help="study seed")
+        sub.add_argument("--uncertainty", metavar="FILE", help="uncertain parameters (TOML)")
+        sub.add_argument(
+            "--scenario", metavar="FILE|NAME", default="thesis-horizontal",
+            help=f"scenario file or preset ({', '.join(PRESETS)})",
+        )  # fmt: skip
+        sub.add_argument("--config", metavar="FILE", help="the nominal system (TOML)")
+        sub.add_argument("--anti-windup", action="store_true", help="with anti-windup")
+        sub.add_argument("--engine", choices=ENGINES, default="local", help="where to run")
+        sub.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, tcp://host:port")
+        sub.add_argument("--workers", type=int, metavar="N", help="worker processes (all cores)")
+        sub.add_argument("--out", metavar="DIR", required=True, help="study folder (resumable)")
+        sub.add_argument("--quiet", action="store_true", help="no progress display")
+        sub.set_defaults(run=_run, kind=kind)
+    defaults = kinds.add_parser(
+        "uncertainty", help="write or show the default uncertain parameters"
+    )
+    defaults.add_argument("--write", metavar="FILE", help="write them here (TOML)")
+    defaults.add_argument("--force", action="store_true", help="overwrite an existing FILE")
+    defaults.set_defaults(run=_uncertainty)
+
+
+def dumps_uncertainty(space: UncertainParameters) -> str:
+    """TOML of uncertain parameters: ``[uncertainty]`` with one distribution per line."""
+    lines = [
+        "# Uncertain parameters of a smismo robustness study, SI units (load_level,",
+        "# valve_flow_gain: factors; noise_level: fraction of the operating values).",
+        "# Each: {uniform = [low, high]} or {normal = [mean, standard deviation]}.",
+        "[uncertainty]",
+    ]
+    for name, entry in uncertainty_to_document(space).items():
+        ((kind, (low, high)),) = entry.items()
+        lines.append(f"{name} = {{{kind} = [{low!r}, {high!r}]}}")
+    return "\n".join(lines) + "\n"
+
+
+def _load_uncertainty(path: str | None) -> UncertainParameters:
+    if path is None:
+        return default_uncertainty()
+    try:
+        document = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such uncertainty file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    if set(document) != {"uncertainty"} or not isinstance(document["uncertainty"], dict):
+        raise ConfigError(f"{path}: expected one [uncertainty] section")
+    return uncertainty_from_document(document["uncertainty"], path)
+
+
+def _uncertainty(args: argparse.Namespace) -> int:
+    text = dumps_uncertainty(default_uncertainty())
+    return show_or_write(
+        text, args.write, args.force, lambda target: write_text_atomic(target, text)
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.samples < 1:
+        raise CommandLineError(f"--samples {args.samples}: N must be at least 1")
+    if args.workers is not None and args.workers < 1:
+        raise CommandLineError(f"--workers {args.workers}: need at least 1")
+    config = configuration(args)
+    scenario = (
+        preset(args.scenario)
+        if args.scenario in PRESETS and not Path(args.scenario).exists()
+        else load_scenario(args.scenario)
+    )
+    definition = StudyDefinition(
+        kind=args.kind,
+        controllers=tuple(_controllers(args.controllers)),
+        samples=args.samples,
+        seed=args.seed,
+        uncertainty=_load_uncertainty(args.uncertainty),
+        scenario=scenario,
+        system=config.system,
+        condition=config.operating_point,
+        anti_windup=args.anti_windup,
+    )
+    progress = Progress(quiet=args.quiet)
+    start = time.perf_counter()
+    try:
+        outcome = run_study(
+            definition, args.out, engine=args.engine, scheduler=args.scheduler,
+            workers=args.workers, progress=progress,
+        )  # fmt: skip
+    finally:
+        progress.close()
+    elapsed = time.perf_counter() - start
+    folder = Path(args.out)
+    results = load_table(outcome.results)
+    header, rows = summarise_table(results)
+    write_table(folder, "summary", header, rows)
+    if args.kind == "montecarlo":
+        save_figure(distribution_figure(results), folder, "distributions")
+    else:
+        save_figure(sensitivity_figure(results), folder, "sensitivity_velocity_rmse")
+        save_figure(
+            sensitivity_figure(results, "saturation_time"), folder, "sensitivity_saturation"
+        )
+    timing = {"computed_runs": outcome.computed, "total_runs": outcome.total, "seconds": elapsed}
+    write_text_atomic(folder / "timing.json", json.dumps(timing, indent=1))
+    print(
+        f"{args.kind}: {outcome.total} runs ({outcome.computed} computed now) on the "
+        f"{args.engine} engine in {elapsed:.1f} s"
+    )
+    print(table(header, rows))
+    print(f"wrote {folder}/results.csv, summary.(md|csv) and figures")
+    return 0

@@ -1,0 +1,179 @@
+"""The batch kernel: many closed-loop scenarios side by side, parallel over the cores.
+
+Each scenario of a batch has its own plant (a row of constants: mass, bulk modulus,
+friction, supply pressure, valve gains, ...), its own load level, its own noise and start;
+all share one controller realisation and the reference. The loop per scenario is the one of
+:mod:`smismo.simulate.kernel` (the same plant functions, the same Runge-Kutta steps sized
+by the plant's local rate), but nothing is logged per sample: the kernel keeps what the
+metrics need, the velocity around the measured step and running sums (squared tracking
+errors, saturated samples, the trapezoidal integrals of the power flows).
+
+Scenarios are independent: a scenario's result does not depend on the batch it runs in,
+nor on the number of threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo.plant import constants_from_row, derivatives, local_rate, power_flows_at
+
+__all__ = ["SUMS", "run_batch"]
+
+SUMS = (
+    "squared_velocity_error",
+    "squared_rod_pressure_error",
+    "saturated_samples",
+    "pump",
+    "tank_return",
+    "piston_valve_loss",
+    "rod_valve_loss",
+    "mechanical_work",
+    "friction_loss",
+    "gravity_work",
+    "completed",
+)
+"""The running sums the batch kernel returns per scenario, in this order."""
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def run_batch(
+    initial_states: NDArray[np.float64],
+    constants: NDArray[np.float64],
+    ctrl_a: NDArray[np.float64],
+    ctrl_b: NDArray[np.float64],
+    ctrl_c: NDArray[np.float64],
+    ctrl_d: NDArray[np.float64],
+    ctrl_e: NDArray[np.float64],
+    initial_controllers: NDArray[np.float64],
+    measurement_offset: NDArray[np.float64],
+    reference_offset: NDArray[np.float64],
+    command_offset: NDArray[np.float64],
+    command_limit: float,
+    references: NDArray[np.float64],
+    base_forces: NDArray[np.float64],
+    load_levels: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    window_start: int,
+    window_end: int,
+    window_out: NDArray[np.float64],
+    sums_out: NDArray[np.float64],
+) -> None:
+    """Run ``B`` scenarios of ``N`` samples each.
+
+    Parameters
+    ----------
+    initial_states : ndarray, shape (B, n)
+        Plant states at t = 0 (SI units).
+    constants : ndarray, shape (B, 27)
+        Plant constants per scenario (:func:`smismo.plant.constants_row`).
+    ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e : ndarray
+        The shared controller realisation.
+    initial_controllers : ndarray, shape (B, n_z)
+    measurement_offset, reference_offset, command_offset : ndarray
+        y_0 (3,), r_0 (2,), u_0 (2,).
+    command_limit : float
+        Valve limit [-].
+    references : ndarray, shape (N, 2)
+        Shared ``[v_ref, p_r,ref]``.
+    base_forces : ndarray, shape (N,)
+        The load profile [N], scaled per scenario by ``load_levels`` (B,).
+    noise : ndarray, shape (B, N, 3)
+        Measurement noise per scenario.
+    sample_time, step_limit, max_substeps
+        As in :func:`smismo.simulate.kernel.run_closed_loop`.
+    window_start, window_end : int
+        Samples whose velocity is kept (the measured step).
+    window_out : ndarray, shape (B, window_end - window_start)
+        Receives the velocity in the window.
+    sums_out : ndarray, shape (B, len(SUMS))
+        Receives the running sums of :data:`SUMS` (``completed``: samples run).
+    """
+    count = initial_states.shape[0]
+    samples = references.shape[0]
+    n = initial_states.shape[1]
+    order = ctrl_a.shape[0]
+    for b in numba.prange(count):
+        c = constants_from_row(constants[b])
+        x = initial_states[b].copy()
+        z = initial_controllers[b].copy()
+        z_next = np.empty(order)
+        w = np.empty(5)
+        u = np.empty(2)
+        raw = np.empty(2)
+        k1, k2, k3, k4, trial = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        sums = np.zeros(11)
+        previous = np.zeros(7)
+        completed = samples
+        for k in range(samples):
+            finite = True
+            for i in range(n):
+                if not math.isfinite(x[i]):
+                    finite = False
+            if not finite:
+                completed = k
+                break
+            force = base_forces[k] * load_levels[b]
+            for i in range(3):
+                w[i] = x[i + 1] + noise[b, k, i] - measurement_offset[i]
+            w[3] = references[k, 0] - reference_offset[0]
+            w[4] = references[k, 1] - reference_offset[1]
+            saturated = False
+            for j in range(2):
+                value = command_offset[j]
+                for i in range(order):
+                    value += ctrl_c[j, i] * z[i]
+                for i in range(5):
+                    value += ctrl_d[j, i] * w[i]
+                raw[j] = value
+                u[j] = min(command_limit, max(-command_limit, value))
+                if abs(value) >= 1.0:
+                    saturated = True
+            for i in range(order):
+                value = 0.0
+                for m in range(order):
+                    value += ctrl_a[i, m] * z[m]
+                for m in range(5):
+                    value += ctrl_b[i, m] * w[m]
+                for j in range(2):
+                    value += ctrl_e[i, j] * (u[j] - raw[j])
+                z_next[i] = value
+            for i in range(order):
+                z[i] = z_next[i]
+            if window_start <= k < window_end:
+                window_out[b, k - window_start] = x[1]
+            sums[0] += (x[1] - references[k, 0]) ** 2
+            sums[1] += (x[3] - references[k, 1]) ** 2
+            if saturated:
+                sums[2] += 1.0
+            flows = power_flows_at(x, u[0], u[1], force, c)
+            for j in range(7):
+                if k > 0:
+                    sums[3 + j] += 0.5 * (previous[j] + flows[j]) * sample_time
+                previous[j] = flows[j]
+            wanted = math.ceil(sample_time * local_rate(x, u, c) / step_limit)
+            steps = min(max(wanted, 1), max_substeps)
+            h = sample_time / steps
+            for _ in range(steps):
+                derivatives(x, u, force, c, k1)
+                for i in range(n):
+                    trial[i] = x[i] + 0.5 * h * k1[i]
+                derivatives(trial, u, force, c, k2)
+                for i in range(n):
+                    trial[i] = x[i] + 0.5 * h * k2[i]
+                derivatives(trial, u, force, c, k3)
+                for i in range(n):
+                    trial[i] = x[i] + h * k3[i]
+                derivatives(trial, u, force, c, k4)
+                for i in range(n):
+                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        sums[10] = completed
+        for j in range(11):
+            sums_out[b, j] = sums[j]
