@@ -43,7 +43,7 @@ def _rate(function: object, count: int) -> float:
 def main() -> None:
     indices = list(range(COUNT))
     evaluate_runs(DEFINITION, indices[:4])  # compile
-    threads = numba.config.NUMBA_NUM_THREADS
+    threads = numba.get_num_threads()
     batch_all = _rate(lambda: evaluate_runs(DEFINITION, indices), COUNT)
     numba.set_num_threads(1)
     batch_one = _rate(lambda: evaluate_runs(DEFINITION, indices), COUNT)

@@ -20,7 +20,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo.plant import constants_from_row, derivatives, local_rate, power_flows_at
+from smismo.plant import constants_from_row, power_flows_at
+from smismo.simulate.kernel import controller_step, plant_step
 
 __all__ = ["SUMS", "run_batch"]
 
@@ -125,55 +126,32 @@ def run_batch(
                 w[i] = x[i + 1] + noise[b, k, i] - measurement_offset[i]
             w[3] = references[k, 0] - reference_offset[0]
             w[4] = references[k, 1] - reference_offset[1]
-            saturated = False
-            for j in range(2):
-                value = command_offset[j]
-                for i in range(order):
-                    value += ctrl_c[j, i] * z[i]
-                for i in range(5):
-                    value += ctrl_d[j, i] * w[i]
-                raw[j] = value
-                u[j] = min(command_limit, max(-command_limit, value))
-                if abs(value) >= 1.0:
-                    saturated = True
-            for i in range(order):
-                value = 0.0
-                for m in range(order):
-                    value += ctrl_a[i, m] * z[m]
-                for m in range(5):
-                    value += ctrl_b[i, m] * w[m]
-                for j in range(2):
-                    value += ctrl_e[i, j] * (u[j] - raw[j])
-                z_next[i] = value
-            for i in range(order):
-                z[i] = z_next[i]
+            controller_step(
+                z,
+                w,
+                ctrl_a,
+                ctrl_b,
+                ctrl_c,
+                ctrl_d,
+                ctrl_e,
+                command_offset,
+                command_limit,
+                u,
+                raw,
+                z_next,
+            )
             if window_start <= k < window_end:
                 window_out[b, k - window_start] = x[1]
             sums[0] += (x[1] - references[k, 0]) ** 2
             sums[1] += (x[3] - references[k, 1]) ** 2
-            if saturated:
+            if abs(raw[0]) >= 1.0 or abs(raw[1]) >= 1.0:
                 sums[2] += 1.0
             flows = power_flows_at(x, u[0], u[1], force, c)
             for j in range(7):
                 if k > 0:
                     sums[3 + j] += 0.5 * (previous[j] + flows[j]) * sample_time
                 previous[j] = flows[j]
-            wanted = math.ceil(sample_time * local_rate(x, u, c) / step_limit)
-            steps = min(max(wanted, 1), max_substeps)
-            h = sample_time / steps
-            for _ in range(steps):
-                derivatives(x, u, force, c, k1)
-                for i in range(n):
-                    trial[i] = x[i] + 0.5 * h * k1[i]
-                derivatives(trial, u, force, c, k2)
-                for i in range(n):
-                    trial[i] = x[i] + 0.5 * h * k2[i]
-                derivatives(trial, u, force, c, k3)
-                for i in range(n):
-                    trial[i] = x[i] + h * k3[i]
-                derivatives(trial, u, force, c, k4)
-                for i in range(n):
-                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            plant_step(x, u, force, c, sample_time, step_limit, max_substeps, k1, k2, k3, k4, trial)
         sums[10] = completed
         for j in range(11):
             sums_out[b, j] = sums[j]

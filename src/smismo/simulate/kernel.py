@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from smismo._jit import jit, jit_entry
 from smismo.plant import PlantConstants, derivatives, local_rate
 
-__all__ = ["run_closed_loop"]
+__all__ = ["controller_step", "plant_step", "run_closed_loop"]
 
 
 @jit
@@ -57,6 +57,73 @@ def _rk4(
         derivatives(trial, u, force, c, k4)
         for i in range(n):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@jit
+def controller_step(
+    z: NDArray[np.float64],
+    w: NDArray[np.float64],
+    ctrl_a: NDArray[np.float64],
+    ctrl_b: NDArray[np.float64],
+    ctrl_c: NDArray[np.float64],
+    ctrl_d: NDArray[np.float64],
+    ctrl_e: NDArray[np.float64],
+    command_offset: NDArray[np.float64],
+    command_limit: float,
+    u: NDArray[np.float64],
+    raw: NDArray[np.float64],
+    z_next: NDArray[np.float64],
+) -> None:
+    """One sample of the controller realisation: commands into ``u``, ``raw``; z updated.
+
+    ``u_raw = u_0 + C z + D w``, ``u = clip(u_raw)``, ``z <- A z + B w + E (u - u_raw)``
+    (:mod:`smismo.control.realisation`); ``z_next`` is scratch space.
+    """
+    order = z.shape[0]
+    for j in range(2):
+        value = command_offset[j]
+        for i in range(order):
+            value += ctrl_c[j, i] * z[i]
+        for i in range(5):
+            value += ctrl_d[j, i] * w[i]
+        raw[j] = value
+        u[j] = min(command_limit, max(-command_limit, value))
+    for i in range(order):
+        value = 0.0
+        for m in range(order):
+            value += ctrl_a[i, m] * z[m]
+        for m in range(5):
+            value += ctrl_b[i, m] * w[m]
+        for j in range(2):
+            value += ctrl_e[i, j] * (u[j] - raw[j])
+        z_next[i] = value
+    for i in range(order):
+        z[i] = z_next[i]
+
+
+@jit
+def plant_step(
+    x: NDArray[np.float64],
+    u: NDArray[np.float64],
+    force: float,
+    c: PlantConstants,
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    k1: NDArray[np.float64],
+    k2: NDArray[np.float64],
+    k3: NDArray[np.float64],
+    k4: NDArray[np.float64],
+    trial: NDArray[np.float64],
+) -> None:
+    """Advance the nonlinear plant over one sample with RK4 steps sized by its local rate.
+
+    ``k1`` to ``k4`` and ``trial`` are scratch arrays shaped like ``x`` (separate arrays,
+    not views of one: creating views in the loop costs reference counting).
+    """
+    wanted = math.ceil(sample_time * local_rate(x, u, c) / step_limit)
+    steps = min(max(wanted, 1), max_substeps)
+    _rk4(x, u, force, c, sample_time / steps, steps, k1, k2, k3, k4, trial)
 
 
 @jit_entry
@@ -138,6 +205,12 @@ def run_closed_loop(
     -------
     int
         Number of samples completed: N, or fewer if the state stopped being finite.
+
+    Notes
+    -----
+    The loop body is :func:`controller_step` and :func:`plant_step` written out: calling
+    them here made the kernel 15-25 % slower (benchmarks/bench_closed_loop.py), past its
+    budget of 1.5 times a plain C loop. The batch kernel calls them.
     """
     n = initial_state.shape[0]
     order = initial_controller.shape[0]
