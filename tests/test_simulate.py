@@ -179,3 +179,32 @@ def test_nonlinear_comparisons_run_with_and_without_anti_windup(scenario: str) -
         assert np.isfinite(summary.velocity_rmse) and summary.velocity_rmse < 0.03
         assert np.isfinite(summary.step.time_constant)
         assert summary.energy.pump > summary.energy.piston_valve_loss > 0
+
+
+def test_scheduling_holds_the_whole_stroke_where_the_mid_stroke_design_does_not() -> None:
+    """From 0.02 m to L - 0.02 m and back: the mid-stroke LQG-I oscillates near the cap end,
+    where the piston chamber is small; scheduled on the position it does not."""
+    scenario = preset("full-stroke")
+    runs = compare_controllers(
+        SYSTEM, OperatingCondition(), ["lqg-i", "lqg-i-gs", "lqi-gs"], scenario
+    )
+    by_name = {run.summary.controller: run for run in runs}
+    for run in runs:
+        assert not run.summary.diverged
+    assert (
+        by_name["lqg-i"].result.position.min() < 0.03
+        and by_name["lqg-i"].result.position.max() > 1.8
+    )
+
+    def cap_end(name: str) -> tuple[float, float]:
+        result = by_name[name].result
+        near = (result.position < 0.1) & (result.time > 2.0)
+        error = result.velocity[near] - result.velocity_reference[near]
+        return float(np.sqrt(np.mean(error**2))), float(np.ptp(result.piston_pressure[near]))
+
+    mid_rmse, mid_swing = cap_end("lqg-i")
+    gs_rmse, gs_swing = cap_end("lqg-i-gs")
+    assert mid_rmse > 3 * gs_rmse
+    assert mid_swing > 1.5 * gs_swing  # bar of p_p oscillation near the cap end
+    assert by_name["lqg-i-gs"].summary.end_rmse < by_name["lqg-i"].summary.end_rmse
+    assert by_name["lqi-gs"].summary.velocity_rmse < 0.01

@@ -162,9 +162,17 @@ def step_metrics(
     )
 
 
-def rmse(response: ArrayLike, reference: ArrayLike) -> float:
-    """Root-mean-square error ``sqrt(mean((y - r)^2))`` over a run (units of y)."""
+def rmse(response: ArrayLike, reference: ArrayLike, where: ArrayLike | None = None) -> float:
+    """Root-mean-square error ``sqrt(mean((y - r)^2))`` over a run (units of y).
+
+    ``where`` (booleans, shape like ``response``) restricts it to some samples; NaN if it
+    selects none.
+    """
     error = np.asarray(response, dtype=float) - np.asarray(reference, dtype=float)
+    if where is not None:
+        error = error[np.asarray(where, dtype=bool)]
+        if error.size == 0:
+            return math.nan
     return float(np.sqrt(np.mean(error**2)))
 
 

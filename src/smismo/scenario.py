@@ -310,6 +310,13 @@ THESIS_LOAD = LoadProfile(
 THESIS_NOISE_LEVEL = 0.1
 """10 % white noise on velocity and pressures (thesis figure 7.30)."""
 
+_STROKE_MARGIN = 0.02
+"""Distance kept from the end stops by the full-stroke scenario [m]."""
+_STROKE_SPEED = 0.05
+"""Speed of the full-stroke scenario [m/s]."""
+_TRAVEL = (1.856 - 2 * _STROKE_MARGIN) / _STROKE_SPEED
+"""Time of one full-stroke pass of the thesis cylinder at that speed [s]."""
+
 PRESETS: dict[str, Scenario] = {
     "thesis-linear": Scenario(
         name="thesis-linear",
@@ -335,10 +342,25 @@ PRESETS: dict[str, Scenario] = {
         seed=2020,
         metrics_step=8.0,
     ),
+    "full-stroke": Scenario(
+        name="full-stroke",
+        duration=1.0 + 2.0 * _TRAVEL,
+        start_position=_STROKE_MARGIN,
+        velocity_reference=(
+            ReferenceSegment(start=0.0, value=0.0),
+            ReferenceSegment(start=1.0, value=_STROKE_SPEED),
+            ReferenceSegment(start=1.0 + _TRAVEL, value=-_STROKE_SPEED),
+        ),
+        load=LoadProfile.constant(100e3),
+        noise_level=THESIS_NOISE_LEVEL,
+        seed=2020,
+    ),
 }
 """The thesis' test scenarios: the linear comparison (Table 7.4: constant linearisation
 load, no noise and, as the thesis' numbers show, no valve limits: FSF-I asks for openings
-up to 2 on its steps) and the nonlinear ones horizontal and vertical (Tables 7.6, 7.8)."""
+up to 2 on its steps) and the nonlinear ones horizontal and vertical (Tables 7.6, 7.8);
+and ``full-stroke``: from 0.02 m out to L - 0.02 m and back at 0.05 m/s against 100 kN
+with 10 % noise, where the dynamics change several-fold along the way."""
 
 
 def preset(name: str) -> Scenario:

@@ -28,7 +28,7 @@ from smismo.scenario import (
     save_scenario,
 )
 from smismo.simulate import SIGNALS, SimulationResult
-from smismo.study.comparison import ComparisonRun, compare_controllers
+from smismo.study.comparison import ALL_CONTROLLERS, ComparisonRun, compare_controllers
 
 __all__ = ["add_simulation_commands"]
 
@@ -37,7 +37,7 @@ def add_simulation_commands(commands: Any) -> None:
     """Register ``simulate``, ``compare`` and ``scenario``."""
     single = commands.add_parser("simulate", help="run one controller through a scenario")
     single.add_argument(
-        "--controller", required=True, choices=CONTROLLERS, help="the thesis controller"
+        "--controller", required=True, choices=ALL_CONTROLLERS, help="the controller"
     )
     _common(single)
     single.set_defaults(run=_simulate)
@@ -47,7 +47,7 @@ def add_simulation_commands(commands: Any) -> None:
         "--controllers",
         default=",".join(CONTROLLERS),
         metavar="LIST",
-        help=f"comma separated (default {','.join(CONTROLLERS)})",
+        help=f"comma separated of {','.join(ALL_CONTROLLERS)} (default the thesis' five)",
     )
     _common(several)
     several.set_defaults(run=_compare)
@@ -124,11 +124,11 @@ def _anti_windup(choice: str) -> tuple[bool, ...]:
 
 def _controllers(text: str) -> list[str]:
     names = [name.strip() for name in text.split(",") if name.strip()]
-    unknown = [name for name in names if name not in CONTROLLERS]
+    unknown = [name for name in names if name not in ALL_CONTROLLERS]
     if unknown or not names:
         raise CommandLineError(
             f"--controllers: unknown controller {unknown[0] if unknown else '(none)'!r} "
-            f"(allowed: {', '.join(CONTROLLERS)})"
+            f"(allowed: {', '.join(ALL_CONTROLLERS)})"
         )
     return list(dict.fromkeys(names))
 
@@ -192,7 +192,7 @@ def _finite(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    if args.anti_windup != "off" and args.controller not in INTEGRAL_CONTROLLERS:
+    if args.anti_windup != "off" and args.controller in ("fsf", "lqr"):
         raise CommandLineError(
             f"{args.controller} has no integrator: --anti-windup applies to "
             f"{', '.join(INTEGRAL_CONTROLLERS)}"

@@ -20,7 +20,9 @@ simulator runs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
@@ -29,7 +31,32 @@ from numpy.typing import NDArray
 from smismo.control.synthesis import ControllerDesign
 from smismo.errors import ParameterError
 
-__all__ = ["COMMAND_LIMIT", "DEFAULT_TRACKING_TIME", "Realisation", "realise"]
+__all__ = [
+    "COMMAND_LIMIT",
+    "DEFAULT_TRACKING_TIME",
+    "Realisation",
+    "ScheduledRealisation",
+    "realise",
+    "realise_scheduled",
+]
+
+Matrices = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+"""The realisation's ``(A, B, C, D, E)``."""
+Stack = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+"""Grid positions and the matrices stacked per grid point, as the kernels take them."""
 
 COMMAND_LIMIT = 1.0
 """Valve commands saturate at +-1."""
@@ -84,21 +111,120 @@ class Realisation:
         """Controller state at the operating point (zeros), shape (n_z,)."""
         return np.zeros(self.order)
 
+    def at(self, position: float) -> Matrices:
+        """The matrices ``(A, B, C, D, E)`` in use at piston position ``position`` [m]."""
+        return self.a, self.b, self.c, self.d, self.e
+
+    def stack(self) -> Stack:
+        """Schedule and matrices as the kernels take them: positions (G,), A (G, n_z, n_z), ...
+
+        One grid point for a fixed controller.
+        """
+        a, b, c, d, e = self.at(0.0)
+        return (np.zeros(1), a[None], b[None], c[None], d[None], e[None])
+
     def step(
         self,
         z: NDArray[np.float64],
         measurement: NDArray[np.float64],
         reference: NDArray[np.float64],
         *,
+        position: float = 0.0,
         limit: float = COMMAND_LIMIT,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """One sample in plain numpy (the reference path): ``(u, u_raw, next z)``."""
+        a, b, c, d, e = self.at(position)
         w = np.concatenate(
             [measurement - self.measurement_offset, reference - self.reference_offset]
         )
-        raw = self.command_offset + self.c @ z + self.d @ w
+        raw = self.command_offset + c @ z + d @ w
         command = np.clip(raw, -limit, limit)
-        return command, raw, self.a @ z + self.b @ w + self.e @ (command - raw)
+        return command, raw, a @ z + b @ w + e @ (command - raw)
+
+
+@dataclass(frozen=True, slots=True)
+class ScheduledRealisation(Realisation):
+    """A controller whose matrices follow the measured piston position (gain scheduling).
+
+    Realisations of one design method at a grid of positions; between grid points the
+    matrices are interpolated linearly in the position (clamped at the ends), which keeps
+    the controller state and the commands continuous (bumpless). ``a`` ... ``e`` are those
+    of the grid point nearest mid-stroke; the offsets are the same at every grid point
+    (the steady state does not depend on the position).
+
+    Attributes
+    ----------
+    positions : ndarray, shape (G,)
+        Grid of piston positions [m], increasing.
+    members : tuple of Realisation
+        The realisation at each grid position.
+    """
+
+    positions: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    members: tuple[Realisation, ...] = ()
+
+    def at(self, position: float) -> Matrices:
+        """Interpolated ``(A, B, C, D, E)`` at ``position`` [m]."""
+        grid = self.positions
+        x = min(max(position, grid[0]), grid[-1])
+        j = int(min(np.searchsorted(grid, x, side="right") - 1, grid.size - 2))
+        t = (x - grid[j]) / (grid[j + 1] - grid[j])
+        low, high = self.members[j], self.members[j + 1]
+        return tuple(
+            (1.0 - t) * m0 + t * m1 for m0, m1 in zip(_matrices(low), _matrices(high), strict=True)
+        )
+
+    def stack(self) -> Stack:
+        """Positions (G,) and the stacked matrices, shapes (G, ...)."""
+        a, b, c, d, e = (
+            np.stack(group) for group in zip(*map(_matrices, self.members), strict=True)
+        )
+        return self.positions, a, b, c, d, e
+
+
+def _matrices(realisation: Realisation) -> Matrices:
+    return realisation.a, realisation.b, realisation.c, realisation.d, realisation.e
+
+
+def realise_scheduled(
+    designs: Sequence[ControllerDesign],
+    positions: Sequence[float] | NDArray[np.float64],
+    *,
+    anti_windup: bool = False,
+    tracking_time: float = DEFAULT_TRACKING_TIME,
+) -> ScheduledRealisation:
+    """Realise designs made at a grid of positions into one scheduled controller.
+
+    Parameters
+    ----------
+    designs : sequence of ControllerDesign
+        One design of the same method at each position.
+    positions : sequence of float
+        The grid [m], strictly increasing, at least two.
+    anti_windup, tracking_time
+        As for :func:`realise`.
+
+    Raises
+    ------
+    ParameterError
+        If the grid and designs do not match or the designs differ in structure.
+    """
+    grid = np.asarray(positions, dtype=float)
+    if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0.0) or len(designs) != grid.size:
+        raise ParameterError("a schedule needs at least two increasing positions, one design each")
+    members = tuple(
+        realise(d, anti_windup=anti_windup, tracking_time=tracking_time) for d in designs
+    )
+    shapes = {tuple(m.shape for m in _matrices(member)) for member in members}
+    if len(shapes) != 1 or len({member.name for member in members}) != 1:
+        raise ParameterError("scheduled designs must all be of the same method")
+    middle = members[int(np.argmin(np.abs(grid - 0.5 * (grid[0] + grid[-1]))))]
+    fields = {name: getattr(middle, name) for name in _FIELDS}
+    fields["name"] = f"{middle.name}-gs"
+    return ScheduledRealisation(**fields, positions=grid, members=members)
+
+
+_FIELDS = tuple(f.name for f in dataclasses.fields(Realisation))
 
 
 def realise(

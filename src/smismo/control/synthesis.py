@@ -46,6 +46,9 @@ __all__ = [
 Domain = Literal["continuous", "discrete"]
 DEFAULT_SAMPLE_TIME = 1.0e-3
 """Controller sample time [s] (1 kHz)."""
+_SOLVER = "scipy"
+"""Riccati solver of python-control: scipy's, the same whether or not slycot is installed
+(slycot's rejects the thesis' LQI weights, whose Q is singular)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -290,7 +293,11 @@ def design_fsf_i(
 def _lq(
     a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, domain: Domain
 ) -> tuple[np.ndarray, np.ndarray]:
-    gain, _, poles = ct.lqr(a, b, q, r) if domain == "continuous" else ct.dlqr(a, b, q, r)
+    gain, _, poles = (
+        ct.lqr(a, b, q, r, method=_SOLVER)
+        if domain == "continuous"
+        else ct.dlqr(a, b, q, r, method=_SOLVER)
+    )
     return np.asarray(gain), np.asarray(poles)
 
 
@@ -426,11 +433,11 @@ def design_lqg_i(
     if np.any(np.diag(q_noise) < 0) or np.any(np.diag(r_noise) <= 0):
         raise ParameterError("noise intensities must be >= 0 (process) and > 0 (measurement)")
     if domain == "continuous":
-        observer, _, poles = ct.lqe(model.a, np.eye(3), c, q_noise, r_noise)
+        observer, _, poles = ct.lqe(model.a, np.eye(3), c, q_noise, r_noise, method=_SOLVER)
     else:
         a_d, _ = model.discrete(sample_time)
         observer, _, poles = ct.dlqe(
-            a_d, np.eye(3), c, q_noise * sample_time, r_noise / sample_time
+            a_d, np.eye(3), c, q_noise * sample_time, r_noise / sample_time, method=_SOLVER
         )
     return ControllerDesign(
         name="lqg-i",

@@ -49,6 +49,7 @@ def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[l
         ("tau (63 %) [s]", lambda s: s.step.time_constant, "{:.3g}"),
         ("RMSE v [m/s]", lambda s: s.velocity_rmse, "{:.4f}"),
         ("RMSE p_r [bar]", lambda s: s.rod_pressure_rmse / 1e5, "{:.3g}"),
+        ("RMSE v, outer 10 % of stroke [m/s]", lambda s: s.end_rmse, "{:.4f}"),
         ("valve saturation [s]", lambda s: s.saturation_time, "{:.3g}"),
         ("pump energy [kJ]", lambda s: s.energy.pump / 1e3, "{:.4g}"),
         ("piston valve loss [kJ]", lambda s: s.energy.piston_valve_loss / 1e3, "{:.4g}"),
@@ -59,6 +60,7 @@ def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[l
         [label, *(_format(fmt, value(summary), label, summary) for summary in summaries)]
         for label, value, fmt in rows
     ]
+    body = [row for row in body if any(cell != "n/a" for cell in row[1:])]  # drop empty rows
     body.append(["diverged", *("yes" if summary.diverged else "no" for summary in summaries)])
     return header, body
 

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo.plant import constants_from_row, power_flows_at
-from smismo.simulate.kernel import controller_step, plant_step
+from smismo.simulate.kernel import controller_step, plant_step, schedule_matrices
 
 __all__ = ["SUMS", "run_batch"]
 
@@ -45,11 +45,12 @@ SUMS = (
 def run_batch(
     initial_states: NDArray[np.float64],
     constants: NDArray[np.float64],
-    ctrl_a: NDArray[np.float64],
-    ctrl_b: NDArray[np.float64],
-    ctrl_c: NDArray[np.float64],
-    ctrl_d: NDArray[np.float64],
-    ctrl_e: NDArray[np.float64],
+    schedule: NDArray[np.float64],
+    stack_a: NDArray[np.float64],
+    stack_b: NDArray[np.float64],
+    stack_c: NDArray[np.float64],
+    stack_d: NDArray[np.float64],
+    stack_e: NDArray[np.float64],
     initial_controllers: NDArray[np.float64],
     measurement_offset: NDArray[np.float64],
     reference_offset: NDArray[np.float64],
@@ -75,8 +76,9 @@ def run_batch(
         Plant states at t = 0 (SI units).
     constants : ndarray, shape (B, 27)
         Plant constants per scenario (:func:`smismo.plant.constants_row`).
-    ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e : ndarray
-        The shared controller realisation.
+    schedule, stack_a, stack_b, stack_c, stack_d, stack_e : ndarray
+        The shared controller realisation, as for
+        :func:`smismo.simulate.kernel.run_closed_loop`.
     initial_controllers : ndarray, shape (B, n_z)
     measurement_offset, reference_offset, command_offset : ndarray
         y_0 (3,), r_0 (2,), u_0 (2,).
@@ -100,9 +102,16 @@ def run_batch(
     count = initial_states.shape[0]
     samples = references.shape[0]
     n = initial_states.shape[1]
-    order = ctrl_a.shape[0]
+    order = stack_a.shape[1]
+    scheduled = schedule.shape[0] > 1
     for b in numba.prange(count):
         c = constants_from_row(constants[b])
+        ctrl_a, ctrl_b = np.empty((order, order)), np.empty((order, 5))
+        ctrl_c, ctrl_d, ctrl_e = np.empty((2, order)), np.empty((2, 5)), np.empty((order, 2))
+        schedule_matrices(
+            schedule, 0.0, stack_a, stack_b, stack_c, stack_d, stack_e,
+            ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e,
+        )  # fmt: skip
         x = initial_states[b].copy()
         z = initial_controllers[b].copy()
         z_next = np.empty(order)
@@ -126,6 +135,11 @@ def run_batch(
                 w[i] = x[i + 1] + noise[b, k, i] - measurement_offset[i]
             w[3] = references[k, 0] - reference_offset[0]
             w[4] = references[k, 1] - reference_offset[1]
+            if scheduled:
+                schedule_matrices(
+                    schedule, x[0], stack_a, stack_b, stack_c, stack_d, stack_e,
+                    ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e,
+                )  # fmt: skip
             controller_step(
                 z,
                 w,

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from smismo._jit import jit, jit_entry
 from smismo.plant import PlantConstants, derivatives, local_rate
 
-__all__ = ["controller_step", "plant_step", "run_closed_loop"]
+__all__ = ["controller_step", "plant_step", "run_closed_loop", "schedule_matrices"]
 
 
 @jit
@@ -57,6 +57,41 @@ def _rk4(
         derivatives(trial, u, force, c, k4)
         for i in range(n):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@jit
+def schedule_matrices(
+    schedule: NDArray[np.float64],
+    position: float,
+    stack_a: NDArray[np.float64],
+    stack_b: NDArray[np.float64],
+    stack_c: NDArray[np.float64],
+    stack_d: NDArray[np.float64],
+    stack_e: NDArray[np.float64],
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    c: NDArray[np.float64],
+    d: NDArray[np.float64],
+    e: NDArray[np.float64],
+) -> None:
+    """The controller matrices at ``position`` [m], interpolated linearly on the schedule.
+
+    ``stack_*`` hold one matrix per grid point (leading axis); the results go to ``a`` ...
+    ``e``. Outside the grid the end points apply.
+    """
+    count = schedule.shape[0]
+    j = 0
+    t = 0.0
+    if count > 1:
+        x = min(max(position, schedule[0]), schedule[count - 1])
+        while j < count - 2 and x >= schedule[j + 1]:
+            j += 1
+        t = (x - schedule[j]) / (schedule[j + 1] - schedule[j])
+    upper = min(j + 1, count - 1)
+    for stack, out in ((stack_a, a), (stack_b, b), (stack_c, c), (stack_d, d), (stack_e, e)):
+        for r in range(out.shape[0]):
+            for q in range(out.shape[1]):
+                out[r, q] = (1.0 - t) * stack[j, r, q] + t * stack[upper, r, q]
 
 
 @jit
@@ -135,11 +170,12 @@ def run_closed_loop(
     input_matrix: NDArray[np.float64],
     linear_offset: NDArray[np.float64],
     linear_inputs: NDArray[np.float64],
-    ctrl_a: NDArray[np.float64],
-    ctrl_b: NDArray[np.float64],
-    ctrl_c: NDArray[np.float64],
-    ctrl_d: NDArray[np.float64],
-    ctrl_e: NDArray[np.float64],
+    schedule: NDArray[np.float64],
+    stack_a: NDArray[np.float64],
+    stack_b: NDArray[np.float64],
+    stack_c: NDArray[np.float64],
+    stack_d: NDArray[np.float64],
+    stack_e: NDArray[np.float64],
     initial_controller: NDArray[np.float64],
     measurement_offset: NDArray[np.float64],
     reference_offset: NDArray[np.float64],
@@ -174,8 +210,11 @@ def run_closed_loop(
         Operating point of the linear model (plant state at zero deviation).
     linear_inputs : ndarray, shape (3,)
         Inputs ``[x_vp, x_vr, F_ext]`` at the linear model's operating point.
-    ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e : ndarray
-        The controller realisation.
+    schedule : ndarray, shape (G,)
+        Positions [m] of the controller's grid (one entry for a fixed controller).
+    stack_a, stack_b, stack_c, stack_d, stack_e : ndarray
+        The realisation's matrices at each grid point, shapes (G, n_z, n_z), (G, n_z, 5),
+        (G, 2, n_z), (G, 2, 5), (G, n_z, 2); interpolated on the measured position.
     initial_controller : ndarray, shape (n_z,)
     measurement_offset, reference_offset, command_offset : ndarray
         y_0 (3,), r_0 (2,), u_0 (2,).
@@ -214,6 +253,23 @@ def run_closed_loop(
     """
     n = initial_state.shape[0]
     order = initial_controller.shape[0]
+    scheduled = schedule.shape[0] > 1
+    ctrl_a, ctrl_b = np.empty((order, order)), np.empty((order, 5))
+    ctrl_c, ctrl_d, ctrl_e = np.empty((2, order)), np.empty((2, 5)), np.empty((order, 2))
+    schedule_matrices(
+        schedule,
+        0.0,
+        stack_a,
+        stack_b,
+        stack_c,
+        stack_d,
+        stack_e,
+        ctrl_a,
+        ctrl_b,
+        ctrl_c,
+        ctrl_d,
+        ctrl_e,
+    )
     x = initial_state.copy()
     z = initial_controller.copy()
     z_next = np.empty(order)
@@ -231,6 +287,21 @@ def run_closed_loop(
             w[i] = states_out[k, i + 1] + noise[k, i] - measurement_offset[i]
         w[3] = references[k, 0] - reference_offset[0]
         w[4] = references[k, 1] - reference_offset[1]
+        if scheduled:
+            schedule_matrices(
+                schedule,
+                states_out[k, 0],
+                stack_a,
+                stack_b,
+                stack_c,
+                stack_d,
+                stack_e,
+                ctrl_a,
+                ctrl_b,
+                ctrl_c,
+                ctrl_d,
+                ctrl_e,
+            )
         for j in range(2):
             value = command_offset[j]
             for i in range(order):

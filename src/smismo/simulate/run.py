@@ -141,10 +141,9 @@ def bumpless_state(controller: Realisation, start: OperatingPoint) -> NDArray[np
     w = np.concatenate(
         [measured - controller.measurement_offset, measured[[0, 2]] - controller.reference_offset]
     )
-    lhs = np.vstack([np.eye(order) - controller.a, controller.c])
-    rhs = np.concatenate(
-        [controller.b @ w, start.command() - controller.command_offset - controller.d @ w]
-    )
+    a, b, c, d, _ = controller.at(start.position)
+    lhs = np.vstack([np.eye(order) - a, c])
+    rhs = np.concatenate([b @ w, start.command() - controller.command_offset - d @ w])
     solution, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
     return np.asarray(solution)
 
@@ -241,11 +240,7 @@ def simulate(
         np.ascontiguousarray(inputs),
         np.ascontiguousarray(offset, dtype=np.float64),
         np.ascontiguousarray(linear_inputs, dtype=np.float64),
-        np.ascontiguousarray(controller.a),
-        np.ascontiguousarray(controller.b),
-        np.ascontiguousarray(controller.c),
-        np.ascontiguousarray(controller.d),
-        np.ascontiguousarray(controller.e),
+        *controller.stack(),
         np.ascontiguousarray(setup.initial_controller),
         controller.measurement_offset,
         controller.reference_offset,
@@ -348,6 +343,7 @@ def simulate_reference(
             z,
             measured,
             setup.references[k],
+            position=float(x[0]),
             limit=COMMAND_LIMIT if scenario.valve_limits else np.inf,
         )
         x = integrate_interval(

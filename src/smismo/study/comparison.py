@@ -16,7 +16,11 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from smismo.control import design, design_model, realise
+import numpy as np
+
+from smismo.control import CONTROLLERS, Realisation, design, design_model, realise
+from smismo.control.presets import INTEGRAL_CONTROLLERS
+from smismo.control.scheduling import SCHEDULED, scheduled_controller
 from smismo.control.synthesis import Domain
 from smismo.errors import ParameterError
 from smismo.metrics import (
@@ -32,7 +36,15 @@ from smismo.scenario import Scenario
 from smismo.simulate import PlantKind, SimulationResult, simulate
 from smismo.trim import OperatingPoint, operating_point_for
 
-__all__ = ["ComparisonRun", "RunSummary", "compare_controllers", "design_point", "summarise"]
+__all__ = [
+    "ALL_CONTROLLERS",
+    "ComparisonRun",
+    "RunSummary",
+    "build_controller",
+    "compare_controllers",
+    "design_point",
+    "summarise",
+]
 
 _NAN_STEP = StepMetrics(
     step_time=math.nan,
@@ -59,6 +71,9 @@ class RunSummary:
         [m/s] over the whole run.
     rod_pressure_rmse : float
         [Pa] over the whole run.
+    end_rmse : float
+        RMSE of the velocity [m/s] while the piston is in the outer 10 % of the stroke at
+        either end (NaN if it never is).
     saturation_time : float
         [s] with a valve command at its limit.
     energy : EnergyBalance
@@ -71,6 +86,7 @@ class RunSummary:
     step: StepMetrics
     velocity_rmse: float
     rod_pressure_rmse: float
+    end_rmse: float
     saturation_time: float
     energy: EnergyBalance
     diverged: bool
@@ -82,6 +98,7 @@ class RunSummary:
             **self.step.as_dict(),
             "velocity_rmse": self.velocity_rmse,
             "rod_pressure_rmse": self.rod_pressure_rmse,
+            "end_rmse": self.end_rmse,
             "saturation_time": self.saturation_time,
             **{f"energy_{key}": value for key, value in self.energy.as_dict().items()},
             "diverged": self.diverged,
@@ -94,6 +111,16 @@ class ComparisonRun:
 
     result: SimulationResult
     summary: RunSummary
+
+
+END_FRACTION = 0.1
+"""The outer part of the stroke at each end the end RMSE looks at [-]."""
+
+
+def _near_the_ends(result: SimulationResult) -> np.ndarray:
+    stroke = result.system.cylinder.stroke
+    x = result.position
+    return np.asarray((x < END_FRACTION * stroke) | (x > (1.0 - END_FRACTION) * stroke))
 
 
 def summarise(result: SimulationResult) -> RunSummary:
@@ -123,6 +150,9 @@ def summarise(result: SimulationResult) -> RunSummary:
         rod_pressure_rmse=math.nan
         if result.diverged
         else rmse(result.rod_pressure, result.rod_pressure_reference),
+        end_rmse=math.nan
+        if result.diverged
+        else rmse(result.velocity, result.velocity_reference, _near_the_ends(result)),
         saturation_time=saturation_time(result.raw_command[finite], result.scenario.sample_time),
         energy=energy,
         diverged=result.diverged,
@@ -134,6 +164,37 @@ def design_point(
 ) -> OperatingPoint:
     """The linearisation point of the controllers: ``condition`` in the scenario's mounting."""
     return operating_point_for(system.with_mounting(vertical=scenario.vertical), condition)
+
+
+ALL_CONTROLLERS = (*CONTROLLERS, *SCHEDULED)
+"""Every controller ``compare`` and the studies can run by name."""
+
+
+def build_controller(
+    name: str,
+    system: SystemParameters,
+    condition: OperatingCondition,
+    scenario: Scenario,
+    *,
+    domain: Domain = "discrete",
+    anti_windup: bool = False,
+) -> Realisation:
+    """Design and realise controller ``name`` for ``scenario`` (its mounting, sample time).
+
+    The thesis' controllers are designed at the linearisation point; the scheduled ones
+    (``lqi-gs``, ``lqg-i-gs``) at a grid of positions along the stroke.
+    """
+    mounted = system.with_mounting(vertical=scenario.vertical)
+    if name in SCHEDULED:
+        return scheduled_controller(
+            name, mounted, condition, domain=domain, sample_time=scenario.sample_time,
+            anti_windup=anti_windup,
+        )  # fmt: skip
+    if name not in CONTROLLERS:
+        raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(ALL_CONTROLLERS)}")
+    model = design_model(design_point(system, condition, scenario))
+    designed = design(name, model, domain=domain, sample_time=scenario.sample_time)
+    return realise(designed, anti_windup=anti_windup and designed.has_integrator)
 
 
 def compare_controllers(
@@ -156,7 +217,7 @@ def compare_controllers(
     condition : OperatingCondition
         The linearisation point (thesis Tables 7.5, 7.7).
     controllers : sequence of str
-        Preset names (:data:`smismo.control.CONTROLLERS`).
+        Names of :data:`ALL_CONTROLLERS`.
     scenario : Scenario
     plant : {"nonlinear", "linear"}
     domain : {"discrete", "continuous"}
@@ -174,19 +235,18 @@ def compare_controllers(
     """
     if not controllers:
         raise ParameterError("no controllers to compare")
-    op = design_point(system, condition, scenario)
-    model = design_model(op)
     plan = []
     for name in controllers:
-        designed = design(name, model, domain=domain, sample_time=scenario.sample_time)
-        settings = [aw for aw in dict.fromkeys(anti_windup) if designed.has_integrator or not aw]
-        plan += [(designed, aw) for aw in settings or [False]]
+        integral = name in INTEGRAL_CONTROLLERS or name in SCHEDULED
+        for aw in [aw for aw in dict.fromkeys(anti_windup) if integral or not aw] or [False]:
+            plan.append((name, aw))
     runs = []
-    for done, (designed, aw) in enumerate(plan):
+    for done, (name, aw) in enumerate(plan):
         if progress is not None:
-            progress(done, len(plan), designed.name + ("+aw" if aw else ""))
-        result = simulate(
-            system, realise(designed, anti_windup=aw), scenario, plant=plant, seed=seed
+            progress(done, len(plan), name + ("+aw" if aw else ""))
+        controller = build_controller(
+            name, system, condition, scenario, domain=domain, anti_windup=aw
         )
+        result = simulate(system, controller, scenario, plant=plant, seed=seed)
         runs.append(ComparisonRun(result=result, summary=summarise(result)))
     return runs

@@ -27,7 +27,7 @@ import numpy as np
 
 from smismo import plant
 from smismo.config import Configuration, dumps_config
-from smismo.control import CONTROLLERS, Realisation, design, design_model, realise
+from smismo.control import Realisation
 from smismo.control.realisation import COMMAND_LIMIT
 from smismo.errors import ParameterError, SmismoError
 from smismo.metrics import POWER_FLOWS, step_metrics
@@ -35,7 +35,7 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, dumps_scenario
 from smismo.simulate.batch import SUMS, run_batch
 from smismo.simulate.run import STEP_LIMIT, bumpless_state, start_state, substep_bound
-from smismo.study.comparison import design_point
+from smismo.study.comparison import ALL_CONTROLLERS, build_controller
 from smismo.study.uncertainty import (
     PARAMETERS,
     UncertainParameters,
@@ -137,10 +137,10 @@ class StudyDefinition:
             raise ParameterError(f"study kind {self.kind!r}: allowed montecarlo, sensitivity")
         if not self.controllers:
             raise ParameterError("no controllers to study")
-        unknown = [name for name in self.controllers if name not in CONTROLLERS]
+        unknown = [name for name in self.controllers if name not in ALL_CONTROLLERS]
         if unknown:
             raise ParameterError(
-                f"unknown controller {unknown[0]!r}: allowed {', '.join(CONTROLLERS)}"
+                f"unknown controller {unknown[0]!r}: allowed {', '.join(ALL_CONTROLLERS)}"
             )
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
             raise ParameterError(
@@ -206,9 +206,13 @@ class StudyDefinition:
 @lru_cache(maxsize=64)
 def _controller(definition: StudyDefinition, name: str) -> Realisation:
     """The controller ``name`` designed at the nominal linearisation point (once per process)."""
-    op = design_point(definition.system, definition.condition, definition.scenario)
-    designed = design(name, design_model(op), sample_time=definition.scenario.sample_time)
-    return realise(designed, anti_windup=definition.anti_windup and designed.has_integrator)
+    return build_controller(
+        name,
+        definition.system,
+        definition.condition,
+        definition.scenario,
+        anti_windup=definition.anti_windup,
+    )
 
 
 def _step_window(scenario: Scenario) -> tuple[int, int, float | None]:
@@ -290,7 +294,7 @@ def _simulate_group(
     max_substeps = max(substep_bound(item[1], scenario.sample_time) for item in prepared)
     c = controller
     run_batch(
-        states, constants, c.a, c.b, c.c, c.d, c.e, np.ascontiguousarray(controllers),
+        states, constants, *c.stack(), np.ascontiguousarray(controllers),
         c.measurement_offset, c.reference_offset, c.command_offset,
         COMMAND_LIMIT if scenario.valve_limits else np.inf,
         scenario.references(), definition.scenario.forces(), levels, noise, scenario.sample_time,
