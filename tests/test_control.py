@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are, solve_discrete_are
@@ -199,3 +201,19 @@ def test_bad_designs_are_rejected(model: DesignModel) -> None:
         design_lqr(model, [1, 1, 1], [0, 1])
     with pytest.raises(ParameterError, match="sample_time"):
         design_lqr(model, [1, 1, 1], [1, 1], domain="discrete", sample_time=0.0)
+
+
+def test_margins_lqi_keeps_lq_guarantees_estimator_and_placement_lose_them(
+    model: DesignModel,
+) -> None:
+    from smismo.control.margins import loop_margins
+
+    lqi = loop_margins(realise(design("lqi", model)))
+    lqg = loop_margins(realise(design("lqg-i", model)))
+    fsf = loop_margins(realise(design("fsf", model)))
+    assert lqi.input_peak < 1.2  # |S_i| <= 1 for continuous LQ with diagonal R
+    assert lqi.phase_margin > 50 and lqi.gain_margin[0] < 0.55
+    assert lqi.input_peak < lqg.input_peak < fsf.input_peak
+    for margins in (lqi, lqg, fsf):
+        assert math.isfinite(margins.output_peak)
+        assert margins.gain_margin[0] < 1 < margins.gain_margin[1]

@@ -18,7 +18,7 @@ from smismo.control.presets import INTEGRAL_CONTROLLERS
 from smismo.report import prepare_folder, save_figure, write_csv
 from smismo.report.describe import describe_condition
 from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
-from smismo.report.tables import comparison_table, write_table
+from smismo.report.tables import comparison_table, margins_table, write_table
 from smismo.scenario import (
     PRESETS,
     Scenario,
@@ -173,13 +173,19 @@ def _write_series(folder: Path, stem: str, result: SimulationResult) -> None:
 
 def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_json: bool) -> None:
     header, rows = comparison_table([run.summary for run in runs])
+    margin_header, margin_rows = margins_table([run.controller for run in runs])
     if folder is not None:
         write_table(folder, "metrics", header, rows)
+        write_table(folder, "margins", margin_header, margin_rows)
     if as_json:
         print(json.dumps([_finite(run.summary.as_dict()) for run in runs], indent=1))
     else:
         print(f"{runs[0].result.scenario.name} on the {runs[0].result.plant} plant ({caption})")
         print(table(header, rows))
+        print(
+            "\nMargins on the linear model at the linearisation point (loop broken at the valves)"
+        )
+        print(table(margin_header, margin_rows))
         if folder is not None:
             print(f"wrote {folder}/")
 

@@ -120,8 +120,8 @@ class Realisation:
 
         One grid point for a fixed controller.
         """
-        a, b, c, d, e = self.at(0.0)
-        return (np.zeros(1), a[None], b[None], c[None], d[None], e[None])
+        a, b, c, d, e = (np.ascontiguousarray(m[None]) for m in self.at(0.0))
+        return np.zeros(1), a, b, c, d, e
 
     def step(
         self,
@@ -177,7 +177,8 @@ class ScheduledRealisation(Realisation):
     def stack(self) -> Stack:
         """Positions (G,) and the stacked matrices, shapes (G, ...)."""
         a, b, c, d, e = (
-            np.stack(group) for group in zip(*map(_matrices, self.members), strict=True)
+            np.ascontiguousarray(np.stack(group))
+            for group in zip(*map(_matrices, self.members), strict=True)
         )
         return self.positions, a, b, c, d, e
 

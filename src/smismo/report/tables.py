@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from smismo._atomic import write_text_atomic
+from smismo.control import Realisation
+from smismo.control.margins import loop_margins
 from smismo.report.output import write_csv
 from smismo.study.comparison import RunSummary
 
-__all__ = ["comparison_table", "markdown_table", "write_table"]
+__all__ = ["comparison_table", "margins_table", "markdown_table", "write_table"]
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -71,3 +73,22 @@ def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
     if label.startswith("t_s") and not summary.diverged and np.isfinite(summary.step.step_time):
         return "not settled"  # outside the 2 % band at the end of the step's window
     return "n/a"
+
+
+def margins_table(controllers: Sequence[Realisation]) -> tuple[list[str], list[list[str]]]:
+    """Sensitivity peaks and guaranteed margins of each controller (one column each)."""
+    names = [
+        controller.name + ("+aw" if controller.anti_windup else "") for controller in controllers
+    ]
+    margins = [loop_margins(controller) for controller in controllers]
+    rows = [
+        ["input sensitivity peak ||S_i|| [-]", *(f"{m.input_peak:.3g}" for m in margins)],
+        ["at [rad/s]", *(f"{m.peak_frequency:.3g}" for m in margins)],
+        ["output sensitivity peak, scaled [-]", *(f"{m.output_peak:.3g}" for m in margins)],
+        [
+            "guaranteed gain factors [-]",
+            *(f"{m.gain_margin[0]:.2f}-{m.gain_margin[1]:.3g}" for m in margins),
+        ],
+        ["guaranteed phase margin [deg]", *(f"{m.phase_margin:.3g}" for m in margins)],
+    ]
+    return ["margin", *names], rows

@@ -41,7 +41,7 @@ from smismo.report.describe import describe_condition, describe_operating_point
 from smismo.report.document import Block, Figure, Heading, Paragraph, Table, to_html, to_markdown
 from smismo.report.output import save_figure, write_csv
 from smismo.report.simulation_figures import COMPARISON_FIGURES
-from smismo.report.tables import comparison_table
+from smismo.report.tables import comparison_table, margins_table
 from smismo.scenario import dumps_scenario
 from smismo.simulate import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun
@@ -761,6 +761,74 @@ def _introduction(report: Report, study: ThesisStudy, command: str) -> None:
     )
 
 
+def _beyond(report: Report, study: ThesisStudy) -> None:
+    report.add(Heading("8 Beyond the thesis: gain scheduling and robustness margins"))
+    report.add(
+        Paragraph(
+            "The thesis names gain scheduling as future work. The "
+            "scheduled LQI and LQG-I are designed at 13 positions from 1 % to 99 % of the stroke "
+            "and interpolate on the measured position; they run on the full-stroke scenario, "
+            "0.02 m to L - 0.02 m and back at 0.05 m/s against 100 kN with 10 % noise."
+        )
+    )
+    stroke = study.comparisons.get("full-stroke")
+    if stroke is not None and stroke.ok:
+        runs = comparison_runs(study, "full-stroke")
+        header, rows = comparison_table([run.summary for run in runs])
+        report.add(
+            Table(
+                name="comparison_full_stroke",
+                caption="full-stroke: the whole run",
+                header=tuple(header),
+                rows=tuple(map(tuple, rows)),
+            )
+        )
+        end = {run.summary.controller: run.summary.end_rmse for run in runs}
+        lqg, lqg_gs = end.get("lqg-i", math.nan), end.get("lqg-i-gs", math.nan)
+        lqi, lqi_gs = end.get("lqi", math.nan), end.get("lqi-gs", math.nan)
+        report.add(
+            Paragraph(
+                "In the outer 10 % of the stroke the mid-stroke LQG-I tracks with an RMSE of "
+                f"{lqg:.4f} m/s, scheduled {lqg_gs:.4f} m/s: near the cap end its Kalman "
+                "filter's mid-stroke model no longer matches the fast plant and the loop "
+                f"oscillates. The mid-stroke LQI ({lqi:.4f} m/s; scheduled {lqi_gs:.4f}) stays "
+                "stable along the whole stroke in this model."
+            )
+        )
+        results = [run.result for run in runs]
+        report.figure(
+            "full_stroke_velocity",
+            "Velocity along the full stroke",
+            functools.partial(COMPARISON_FIGURES["velocity"], results),
+        )
+        report.figure(
+            "full_stroke_pressures",
+            "Pressures along the full stroke",
+            functools.partial(COMPARISON_FIGURES["pressures"], results),
+        )
+    linear = comparison_runs(study, "linear")
+    if linear:
+        header, rows = margins_table([run.controller for run in linear])
+        report.add(
+            Table(
+                name="margins",
+                caption="Sensitivity peaks and the margins they guarantee, on the sampled linear "
+                "model at the linearisation point, loop broken at the valves",
+                header=tuple(header),
+                rows=tuple(map(tuple, rows)),
+            )
+        )
+        report.add(
+            Paragraph(
+                "Robustness, which the thesis does not quantify: LQI keeps the classical LQ "
+                "guarantees at the valves (input sensitivity peak near 1: gain factors from "
+                "0.5 up and a phase margin near 60 deg), LQG-I loses part of them to its "
+                "filter, and the pole-placement designs FSF and FSF-I have peaks near 7: "
+                "they tolerate only about 15 % of simultaneous gain change at the valves."
+            )
+        )
+
+
 def build_report(study: ThesisStudy, command: str = "smismo reproduce") -> Report:
     """The report's blocks, figure builders and time series for ``study``."""
     report = Report()
@@ -772,7 +840,8 @@ def build_report(study: ThesisStudy, command: str = "smismo reproduce") -> Repor
     _comparison(report, study, "linear", 5, "Controllers on the linear model (thesis Table 7.4)")
     _comparison(report, study, "horizontal", 6, "Nonlinear plant, horizontal (thesis Table 7.6)")
     _comparison(report, study, "vertical", 7, "Nonlinear plant, vertical (thesis Table 7.8)")
-    report.add(Heading("8 Rerunning this study"))
+    _beyond(report, study)
+    report.add(Heading("9 Rerunning this study"))
     report.add(
         Paragraph(
             "`smismo reproduce --config config.toml --out DIR` with the `config.toml` of this "

@@ -88,10 +88,20 @@ def schedule_matrices(
             j += 1
         t = (x - schedule[j]) / (schedule[j + 1] - schedule[j])
     upper = min(j + 1, count - 1)
-    for stack, out in ((stack_a, a), (stack_b, b), (stack_c, c), (stack_d, d), (stack_e, e)):
-        for r in range(out.shape[0]):
-            for q in range(out.shape[1]):
-                out[r, q] = (1.0 - t) * stack[j, r, q] + t * stack[upper, r, q]
+    _blend(stack_a, j, upper, t, a)
+    _blend(stack_b, j, upper, t, b)
+    _blend(stack_c, j, upper, t, c)
+    _blend(stack_d, j, upper, t, d)
+    _blend(stack_e, j, upper, t, e)
+
+
+@jit
+def _blend(
+    stack: NDArray[np.float64], j: int, upper: int, t: float, out: NDArray[np.float64]
+) -> None:
+    for r in range(out.shape[0]):
+        for q in range(out.shape[1]):
+            out[r, q] = (1.0 - t) * stack[j, r, q] + t * stack[upper, r, q]
 
 
 @jit

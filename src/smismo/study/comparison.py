@@ -107,10 +107,11 @@ class RunSummary:
 
 @dataclass(frozen=True, slots=True)
 class ComparisonRun:
-    """One controller's run and its summary."""
+    """One controller's run, its summary and the controller that ran."""
 
     result: SimulationResult
     summary: RunSummary
+    controller: Realisation
 
 
 END_FRACTION = 0.1
@@ -248,5 +249,5 @@ def compare_controllers(
             name, system, condition, scenario, domain=domain, anti_windup=aw
         )
         result = simulate(system, controller, scenario, plant=plant, seed=seed)
-        runs.append(ComparisonRun(result=result, summary=summarise(result)))
+        runs.append(ComparisonRun(result=result, summary=summarise(result), controller=controller))
     return runs

@@ -59,6 +59,8 @@ VELOCITIES = (0.01, 0.03, 0.05)
 """Velocities of the thesis' mode figures [m/s]."""
 NONLINEAR_CONTROLLERS = ("fsf-i", "lqi", "lqg-i")
 """The controllers the thesis took to the nonlinear plant (its 7.9)."""
+SCHEDULING_COMPARISON = ("lqi", "lqi-gs", "lqg-i", "lqg-i-gs")
+"""Mid-stroke designs against scheduled ones on the full-stroke scenario."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,8 +113,8 @@ class ThesisStudy:
     structure : Outcome
         List of (measured outputs, :class:`~smismo.analysis.StructuralProperties`).
     comparisons : dict of str to Outcome
-        ``"linear"``, ``"horizontal"``, ``"vertical"``: lists of
-        :class:`~smismo.study.ComparisonRun`.
+        ``"linear"``, ``"horizontal"``, ``"vertical"`` (the thesis') and, beyond it,
+        ``"full-stroke"`` (gain scheduling): lists of :class:`~smismo.study.ComparisonRun`.
     scenarios : dict of str to Scenario
         The scenarios of the comparisons.
     timings : dict of str to float
@@ -206,6 +208,7 @@ def run_thesis_study(
         "linear comparison",
         "nonlinear, horizontal",
         "nonlinear, vertical",
+        "beyond the thesis",
     ]
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -315,6 +318,12 @@ def run_thesis_study(
                 anti_windup=(False, True),
             )
         )
+    section(7)
+    stroke = preset("full-stroke")
+    scenarios["full-stroke"] = stroke
+    comparisons["full-stroke"] = _attempt(
+        functools.partial(compare_controllers, system, condition, SCHEDULING_COMPARISON, stroke)
+    )
     section(len(steps))
     return ThesisStudy(
         system=system,
