@@ -1,13 +1,16 @@
 """The thesis' controller tunings (SPEC 5, thesis Tables 7.1-7.3) as named presets.
 
 ``design(name, model)`` returns the design of the preset ``name``; the LQG-I noise weights,
-which the thesis does not print, are chosen here and documented below.
+which the thesis does not print, are chosen here and documented below. Beyond the thesis,
+``"hinf"`` is the mixed-sensitivity H-infinity controller of :mod:`smismo.control.hinf`
+with its default weights.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
+from smismo.control.hinf import design_hinf
 from smismo.control.model import DesignModel
 from smismo.control.synthesis import (
     DEFAULT_SAMPLE_TIME,
@@ -23,6 +26,7 @@ from smismo.errors import ParameterError
 
 __all__ = [
     "CONTROLLERS",
+    "DESIGNS",
     "FSF_I_POLES",
     "FSF_POLES",
     "INTEGRAL_CONTROLLERS",
@@ -74,6 +78,9 @@ _BUILDERS: dict[str, _Builder] = {
 }
 CONTROLLERS = tuple(_BUILDERS)
 """Names of the thesis' controllers."""
+_BUILDERS["hinf"] = lambda m, d, t: design_hinf(m, sample_time=t)
+DESIGNS = tuple(_BUILDERS)
+"""Every preset: the thesis' controllers and the H-infinity controller."""
 INTEGRAL_CONTROLLERS = ("fsf-i", "lqi", "lqg-i")
 """The presets with integral action (and so with anti-windup)."""
 
@@ -90,13 +97,14 @@ def design(
     Parameters
     ----------
     name : str
-        One of :data:`CONTROLLERS`.
+        One of :data:`DESIGNS`.
     model : DesignModel
     domain : {"discrete", "continuous"}
-        Discrete (for the sampled controller, the default) or continuous as in the thesis.
+        Discrete (for the sampled controller, the default) or continuous as in the thesis
+        (H-infinity is always synthesised in continuous time and discretised).
     sample_time : float
         Controller sample time [s].
     """
     if name not in _BUILDERS:
-        raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(CONTROLLERS)}")
+        raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(DESIGNS)}")
     return _BUILDERS[name](model, domain, sample_time)

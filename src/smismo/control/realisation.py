@@ -261,7 +261,11 @@ def realise(
     k = design.state_gain
     tracked_rows = design.model.tracked  # (2, 3): picks v, p_r out of the measurement
     blocks: dict[str, np.ndarray]
-    if design.observer_gain is None and not design.has_integrator:
+    if design.feedback is not None:
+        blocks = _error_feedback(design.feedback, tracked_rows, t)
+    elif k is None:
+        raise ParameterError(f"{design.name} has neither gains nor a feedback controller")
+    elif design.observer_gain is None and not design.has_integrator:
         assert design.prefilter is not None
         blocks = _static(k, design.prefilter)
     elif design.observer_gain is None:
@@ -325,6 +329,24 @@ def _integral(
     }
 
 
+def _error_feedback(
+    feedback: ct.StateSpace, tracked: np.ndarray, t: float
+) -> dict[str, np.ndarray]:
+    """u = u0 + K(z) (dr - C dy), with K(s) discretised by the bilinear transform."""
+    sampled = feedback if feedback.isdtime(strict=True) else ct.c2d(feedback, t, method="bilinear")
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (sampled.A, sampled.B, sampled.C, sampled.D))
+    errors = np.hstack([-tracked, np.eye(2)])  # (2, 5): w -> e
+    order = a.shape[0]
+    return {
+        "a": a,
+        "b": b @ errors,
+        "c": c,
+        "d": d @ errors,
+        "e": np.zeros((order, 2)),
+        "estimate": _measured_estimate(order),
+    }
+
+
 def _observer(design: ControllerDesign, tracked: np.ndarray) -> dict[str, np.ndarray]:
     """z = [x_hat; x_i]; the filter runs on the applied command, the integrators on y."""
     assert design.observer_gain is not None
@@ -344,6 +366,7 @@ def _observer(design: ControllerDesign, tracked: np.ndarray) -> dict[str, np.nda
         a_d, b_d = model.discrete(t)
         phi, gamma_u, gamma_y = a_d - observer @ select, b_d, observer
     k, k_i = design.state_gain, design.integral_gain
+    assert k is not None
     a = np.block([[phi - gamma_u @ k, -gamma_u @ k_i], [np.zeros((2, 3)), np.eye(2)]])
     b = np.block(
         [

@@ -58,23 +58,26 @@ class ControllerDesign:
     Attributes
     ----------
     name : str
-        ``"fsf"``, ``"fsf-i"``, ``"lqr"``, ``"lqi"`` or ``"lqg-i"``.
+        ``"fsf"``, ``"fsf-i"``, ``"lqr"``, ``"lqi"``, ``"lqg-i"`` or ``"hinf"``.
     model : DesignModel
     domain : {"continuous", "discrete"}
         Where the gains were computed.
     sample_time : float
         The controller's sample time [s] (the discrete design's, and where a continuous
         design is run).
-    state_gain : ndarray, shape (2, 3)
-        K, on the states ``[v, p_p, p_r]`` (SI units).
+    state_gain : ndarray, shape (2, 3) or None
+        K, on the states ``[v, p_p, p_r]`` (SI units); None for an error-feedback design.
     integral_gain : ndarray, shape (2, 2) or None
         K_i, on the integrals of the tracking errors of ``[v, p_r]``.
     prefilter : ndarray, shape (2, 2) or None
         F, from the references ``[v_ref, p_r,ref]``.
     observer_gain : ndarray, shape (3, m) or None
         The Kalman gain L from the measured outputs.
+    feedback : control.StateSpace or None
+        A dynamic controller ``u = K(s) (r - [v, p_r])`` from the tracking errors (SI
+        units) to the commands, in place of the gains (H-infinity).
     measured : tuple of str
-        The outputs the observer uses (all states without one).
+        The outputs the controller uses (all states for state feedback without observer).
     closed_loop_poles : ndarray of complex
         Poles of the designed loop on the design model (s-plane for continuous designs,
         z-plane for discrete ones).
@@ -88,10 +91,11 @@ class ControllerDesign:
     model: DesignModel
     domain: Domain
     sample_time: float
-    state_gain: NDArray[np.float64]
+    state_gain: NDArray[np.float64] | None = None
     integral_gain: NDArray[np.float64] | None = None
     prefilter: NDArray[np.float64] | None = None
     observer_gain: NDArray[np.float64] | None = None
+    feedback: ct.StateSpace | None = None
     measured: tuple[str, ...] = ("v", "p_p", "p_r")
     closed_loop_poles: NDArray[np.complex128] = field(default_factory=lambda: np.zeros(0, complex))
     observer_poles: NDArray[np.complex128] | None = None
