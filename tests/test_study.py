@@ -88,6 +88,22 @@ def test_batch_kernel_matches_the_single_run_path() -> None:
         assert value["energy_pump [J]"] == pytest.approx(summary.energy.pump, rel=1e-9)
 
 
+def test_predictive_and_hinf_controllers_run_in_a_study() -> None:
+    """MPC runs step by step, H-infinity in the batch kernel; both as the single-run path."""
+    definition = dataclasses.replace(_definition(samples=1), controllers=("hinf", "mpc"))
+    columns = definition.columns()
+    for row in evaluate_runs(definition, [0, 1]):
+        spec = definition.run(row[0])
+        system, scenario = apply(spec.values, definition.system, definition.scenario)
+        result = simulate(system, _controller(definition, spec.controller), scenario,
+                          seed=list(spec.noise_seed))  # fmt: skip
+        value = dict(zip(columns, row, strict=True))
+        assert value["status"] == "ok"
+        assert value["velocity_rmse [m/s]"] == pytest.approx(
+            summarise(result).velocity_rmse, rel=1e-9
+        )
+
+
 @pytest.mark.slow
 def test_identical_tables_on_serial_local_and_dask(tmp_path: Path) -> None:
     definition = _definition(samples=5)

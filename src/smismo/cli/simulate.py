@@ -14,11 +14,10 @@ from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.progress import Progress
 from smismo.control import CONTROLLERS
-from smismo.control.presets import INTEGRAL_CONTROLLERS
 from smismo.report import prepare_folder, save_figure, write_csv
 from smismo.report.describe import describe_condition
 from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
-from smismo.report.tables import comparison_table, margins_table, write_table
+from smismo.report.tables import comparison_table, margins_table, step_time_table, write_table
 from smismo.scenario import (
     PRESETS,
     Scenario,
@@ -28,7 +27,12 @@ from smismo.scenario import (
     save_scenario,
 )
 from smismo.simulate import SIGNALS, SimulationResult
-from smismo.study.comparison import ALL_CONTROLLERS, ComparisonRun, compare_controllers
+from smismo.study.comparison import (
+    ALL_CONTROLLERS,
+    WITH_INTEGRATORS,
+    ComparisonRun,
+    compare_controllers,
+)
 
 __all__ = ["add_simulation_commands"]
 
@@ -177,6 +181,9 @@ def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_jso
     if folder is not None:
         write_table(folder, "metrics", header, rows)
         write_table(folder, "margins", margin_header, margin_rows)
+        step_header, step_rows = step_time_table([run.result for run in runs])
+        if step_rows:
+            write_table(folder, "step_times", step_header, step_rows)
     if as_json:
         print(json.dumps([_finite(run.summary.as_dict()) for run in runs], indent=1))
     else:
@@ -186,6 +193,13 @@ def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_jso
             "\nMargins on the linear model at the linearisation point (loop broken at the valves)"
         )
         print(table(margin_header, margin_rows))
+        step_header, step_rows = step_time_table([run.result for run in runs])
+        if step_rows:
+            sample_time = runs[0].result.scenario.sample_time
+            print(
+                f"\nTime per controller step on this machine (sample time {1e3 * sample_time:g} ms)"
+            )
+            print(table(step_header, step_rows))
         if folder is not None:
             print(f"wrote {folder}/")
 
@@ -198,10 +212,10 @@ def _finite(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    if args.anti_windup != "off" and args.controller in ("fsf", "lqr"):
+    if args.anti_windup != "off" and args.controller not in WITH_INTEGRATORS:
         raise CommandLineError(
             f"{args.controller} has no integrator: --anti-windup applies to "
-            f"{', '.join(INTEGRAL_CONTROLLERS)}"
+            f"{', '.join(WITH_INTEGRATORS)}"
         )
     runs, folder, caption = _run(args, [args.controller])
     if folder is not None:

@@ -15,13 +15,14 @@ from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
 from smismo.cli.simulate import _controllers
-from smismo.control import CONTROLLERS
 from smismo.errors import ConfigError
 from smismo.report import save_figure
 from smismo.report.study_figures import distribution_figure, sensitivity_figure
 from smismo.report.tables import write_table
 from smismo.scenario import PRESETS, load_scenario, preset
+from smismo.study.comparison import ALL_CONTROLLERS
 from smismo.study.engines import ENGINES, run_study
+from smismo.study.ranking import rank_controllers, ranking_table
 from smismo.study.robustness import StudyDefinition
 from smismo.study.summary import load_table, summarise_table
 from smismo.study.uncertainty import (
@@ -45,7 +46,7 @@ def add_study_command(commands: Any) -> None:
         sub = kinds.add_parser(kind, help=summary, description=summary)
         sub.add_argument(
             "--controllers", default="lqi,lqg-i", metavar="LIST",
-            help=f"comma separated, of {','.join(CONTROLLERS)} (default lqi,lqg-i)",
+            help=f"comma separated, of {','.join(ALL_CONTROLLERS)}, or all (default lqi,lqg-i)",
         )  # fmt: skip
         sub.add_argument(
             "--samples", type=int, default=100 if kind == "montecarlo" else 5, metavar="N",
@@ -121,7 +122,9 @@ def _run(args: argparse.Namespace) -> int:
     )
     definition = StudyDefinition(
         kind=args.kind,
-        controllers=tuple(_controllers(args.controllers)),
+        controllers=tuple(
+            ALL_CONTROLLERS if args.controllers == "all" else _controllers(args.controllers)
+        ),
         samples=args.samples,
         seed=args.seed,
         uncertainty=_load_uncertainty(args.uncertainty),
@@ -146,6 +149,8 @@ def _run(args: argparse.Namespace) -> int:
     write_table(folder, "summary", header, rows)
     if args.kind == "montecarlo":
         save_figure(distribution_figure(results), folder, "distributions")
+        rank_header, rank_rows = ranking_table(rank_controllers(results))
+        write_table(folder, "ranking", rank_header, rank_rows)
     else:
         save_figure(sensitivity_figure(results), folder, "sensitivity_velocity_rmse")
         save_figure(
@@ -158,5 +163,8 @@ def _run(args: argparse.Namespace) -> int:
         f"{args.engine} engine in {elapsed:.1f} s"
     )
     print(table(header, rows))
-    print(f"wrote {folder}/results.csv, summary.(md|csv) and figures")
+    if args.kind == "montecarlo":
+        print("\nRanking (paired over the draws; velocity RMSE)")
+        print(table(rank_header, rank_rows))
+    print(f"wrote {folder}/results.csv, summary.(md|csv), ranking.(md|csv) and figures")
     return 0

@@ -11,10 +11,18 @@ import numpy as np
 from smismo._atomic import write_text_atomic
 from smismo.control import Realisation
 from smismo.control.margins import loop_margins
+from smismo.control.mpc import PredictiveController
 from smismo.report.output import write_csv
+from smismo.simulate import SimulationResult
 from smismo.study.comparison import RunSummary
 
-__all__ = ["comparison_table", "margins_table", "markdown_table", "write_table"]
+__all__ = [
+    "comparison_table",
+    "margins_table",
+    "markdown_table",
+    "step_time_table",
+    "write_table",
+]
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -76,9 +84,15 @@ def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
 
 
 def margins_table(controllers: Sequence[Realisation]) -> tuple[list[str], list[list[str]]]:
-    """Sensitivity peaks and guaranteed margins of each controller (one column each)."""
+    """Sensitivity peaks and guaranteed margins of each controller (one column each).
+
+    A predictive controller's are those of its unconstrained law (the LQI or LQG-I).
+    """
     names = [
-        controller.name + ("+aw" if controller.anti_windup else "") for controller in controllers
+        controller.name
+        + ("+aw" if controller.anti_windup else "")
+        + (" (limits inactive)" if isinstance(controller, PredictiveController) else "")
+        for controller in controllers
     ]
     margins = [loop_margins(controller) for controller in controllers]
     rows = [
@@ -92,3 +106,36 @@ def margins_table(controllers: Sequence[Realisation]) -> tuple[list[str], list[l
         ["guaranteed phase margin [deg]", *(f"{m.phase_margin:.3g}" for m in margins)],
     ]
     return ["margin", *names], rows
+
+
+def step_time_table(results: Sequence[SimulationResult]) -> tuple[list[str], list[list[str]]]:
+    """Wall time per controller step of the runs that recorded it (predictive control).
+
+    Columns: mean, 99.9th percentile and worst step [us], and the share of steps longer
+    than the sample time [%]; one row per run. Empty rows if no run recorded step times.
+    """
+    header = [
+        "controller",
+        "mean step [us]",
+        "99.9 % of steps within [us]",
+        "worst step [us]",
+        "steps over the sample time [%]",
+    ]
+    rows = []
+    for result in results:
+        if result.step_time is None:
+            continue
+        times = result.step_time[np.isfinite(result.step_time)]
+        if times.size == 0:
+            continue
+        over = 100.0 * np.count_nonzero(times > result.scenario.sample_time) / times.size
+        rows.append(
+            [
+                result.controller,
+                f"{1e6 * times.mean():.0f}",
+                f"{1e6 * np.percentile(times, 99.9):.0f}",
+                f"{1e6 * times.max():.0f}",
+                f"{over:.3g}",
+            ]
+        )
+    return header, rows

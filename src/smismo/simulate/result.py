@@ -69,6 +69,9 @@ class SimulationResult(plant.StateSignals):
         observer).
     completed : int
         Samples completed; fewer than N if the run diverged (then the rest is NaN).
+    step_time : ndarray, shape (N,), or None
+        Wall time of each controller step [s], where the controller ran step by step
+        (predictive control); None for a realisation run by the compiled kernel.
     """
 
     system: SystemParameters
@@ -85,6 +88,7 @@ class SimulationResult(plant.StateSignals):
     measurement: NDArray[np.float64]
     estimate: NDArray[np.float64]
     completed: int
+    step_time: NDArray[np.float64] | None = None
 
     @property
     def diverged(self) -> bool:

@@ -1,6 +1,8 @@
 """Run a controller realisation on the plant through a scenario.
 
-:func:`simulate` prepares the arrays and calls the compiled kernel;
+:func:`simulate` prepares the arrays and calls the compiled kernel (a predictive
+controller, which solves a programme per sample, runs on the step-by-step loop of
+:mod:`smismo.simulate.stepwise` instead);
 :func:`simulate_reference` runs the same loop in plain Python with scipy's ``solve_ivp``
 between samples: slow, and the trusted reference the kernel is tested against.
 """
@@ -18,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant as physics
+from smismo.control.mpc import PredictiveController
 from smismo.control.realisation import COMMAND_LIMIT, Realisation
 from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.linear import state_matrices
@@ -26,6 +29,7 @@ from smismo.params import SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulate.kernel import run_closed_loop
 from smismo.simulate.result import SimulationResult
+from smismo.simulate.stepwise import run_stepwise
 from smismo.trim import OperatingPoint, find_operating_point
 
 __all__ = [
@@ -194,7 +198,8 @@ def simulate(
     system : SystemParameters
         The plant; the scenario's mounting is applied to it.
     controller : Realisation
-        From :func:`smismo.control.realise`, at the scenario's sample time.
+        From :func:`smismo.control.realise` (or a
+        :class:`~smismo.control.mpc.PredictiveController`), at the scenario's sample time.
     scenario : Scenario
     plant : {"nonlinear", "linear"}
         The nonlinear plant, or the linear model at the controller's operating point.
@@ -232,6 +237,20 @@ def simulate(
     raw = np.full((n_samples, 2), np.nan)
     controller_states = np.full((n_samples, controller.order), np.nan)
     inputs_log = np.full((n_samples, 5), np.nan)
+    limit = COMMAND_LIMIT if scenario.valve_limits else np.inf
+    if isinstance(controller, PredictiveController):
+        step_times = np.full(n_samples, np.nan)
+        completed = run_stepwise(
+            controller.session(limit), initial, setup.constants, plant == "linear",
+            transition, inputs, offset, linear_inputs, setup.initial_controller,
+            setup.references, setup.forces, setup.noise, scenario.sample_time,
+            float(step_limit), substep_bound(setup.system, scenario.sample_time, step_limit),
+            states, commands, raw, controller_states, inputs_log, step_times,
+        )  # fmt: skip
+        return _result(
+            setup, controller, scenario, plant, states, commands, raw, controller_states,
+            inputs_log, completed, step_times,
+        )  # fmt: skip
     completed = run_closed_loop(
         np.ascontiguousarray(initial, dtype=np.float64),
         setup.constants,
@@ -245,7 +264,7 @@ def simulate(
         controller.measurement_offset,
         controller.reference_offset,
         controller.command_offset,
-        COMMAND_LIMIT if scenario.valve_limits else np.inf,
+        limit,
         setup.references,
         setup.forces,
         setup.noise,
@@ -283,6 +302,7 @@ def _result(
     controller_states: NDArray[np.float64],
     inputs_log: NDArray[np.float64],
     completed: int,
+    step_time: NDArray[np.float64] | None = None,
 ) -> SimulationResult:
     measurement = states[:, 1:4] + setup.noise
     estimate = (
@@ -304,6 +324,7 @@ def _result(
         measurement=measurement,
         estimate=estimate,
         completed=int(completed),
+        step_time=step_time,
     )
 
 
@@ -329,6 +350,8 @@ def simulate_reference(
     x = setup.initial_state.copy()
     z = setup.initial_controller.copy()
     t = scenario.sample_time
+    limit = COMMAND_LIMIT if scenario.valve_limits else np.inf
+    session = controller.session(limit) if isinstance(controller, PredictiveController) else None
     for k in range(n_samples):
         states[k] = x
         measured = x[1:4] + setup.noise[k]
@@ -339,13 +362,12 @@ def simulate_reference(
             ]
         )
         controller_states[k] = z
-        commands[k], raw[k], z = controller.step(
-            z,
-            measured,
-            setup.references[k],
-            position=float(x[0]),
-            limit=COMMAND_LIMIT if scenario.valve_limits else np.inf,
-        )
+        if session is not None:
+            commands[k], raw[k], z = session.step(z, measured, setup.references[k])
+        else:
+            commands[k], raw[k], z = controller.step(
+                z, measured, setup.references[k], position=float(x[0]), limit=limit
+            )
         x = integrate_interval(
             setup.constants,
             x,

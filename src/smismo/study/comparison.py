@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smismo.control import CONTROLLERS, Realisation, design, design_model, realise
-from smismo.control.presets import INTEGRAL_CONTROLLERS
+from smismo.control import Realisation, design, design_model, realise
+from smismo.control.mpc import predictive_controller
+from smismo.control.presets import DESIGNS, INTEGRAL_CONTROLLERS
 from smismo.control.scheduling import SCHEDULED, scheduled_controller
 from smismo.control.synthesis import Domain
 from smismo.errors import ParameterError
@@ -38,6 +39,8 @@ from smismo.trim import OperatingPoint, operating_point_for
 
 __all__ = [
     "ALL_CONTROLLERS",
+    "PREDICTIVE",
+    "WITH_INTEGRATORS",
     "ComparisonRun",
     "RunSummary",
     "build_controller",
@@ -167,8 +170,12 @@ def design_point(
     return operating_point_for(system.with_mounting(vertical=scenario.vertical), condition)
 
 
-ALL_CONTROLLERS = (*CONTROLLERS, *SCHEDULED)
+PREDICTIVE = {"mpc": "lqi", "mpc-kf": "lqg-i"}
+"""The predictive controllers and the controller each makes aware of the valve limits."""
+ALL_CONTROLLERS = (*DESIGNS, *SCHEDULED, *PREDICTIVE)
 """Every controller ``compare`` and the studies can run by name."""
+WITH_INTEGRATORS = (*INTEGRAL_CONTROLLERS, *SCHEDULED, *PREDICTIVE)
+"""The controllers with integrators, which anti-windup applies to."""
 
 
 def build_controller(
@@ -182,16 +189,24 @@ def build_controller(
 ) -> Realisation:
     """Design and realise controller ``name`` for ``scenario`` (its mounting, sample time).
 
-    The thesis' controllers are designed at the linearisation point; the scheduled ones
-    (``lqi-gs``, ``lqg-i-gs``) at a grid of positions along the stroke.
+    The thesis' controllers, H-infinity and the predictive ones are designed at the
+    linearisation point; the scheduled ones (``lqi-gs``, ``lqg-i-gs``) at a grid of
+    positions along the stroke.
     """
     mounted = system.with_mounting(vertical=scenario.vertical)
+    if name in PREDICTIVE:
+        return predictive_controller(
+            design_model(design_point(system, condition, scenario)),
+            base=PREDICTIVE[name],
+            sample_time=scenario.sample_time,
+            anti_windup=anti_windup,
+        )
     if name in SCHEDULED:
         return scheduled_controller(
             name, mounted, condition, domain=domain, sample_time=scenario.sample_time,
             anti_windup=anti_windup,
         )  # fmt: skip
-    if name not in CONTROLLERS:
+    if name not in DESIGNS:
         raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(ALL_CONTROLLERS)}")
     model = design_model(design_point(system, condition, scenario))
     designed = design(name, model, domain=domain, sample_time=scenario.sample_time)
@@ -238,7 +253,7 @@ def compare_controllers(
         raise ParameterError("no controllers to compare")
     plan = []
     for name in controllers:
-        integral = name in INTEGRAL_CONTROLLERS or name in SCHEDULED
+        integral = name in WITH_INTEGRATORS
         for aw in [aw for aw in dict.fromkeys(anti_windup) if integral or not aw] or [False]:
             plan.append((name, aw))
     runs = []

@@ -28,14 +28,15 @@ import numpy as np
 from smismo import plant
 from smismo.config import Configuration, dumps_config
 from smismo.control import Realisation
+from smismo.control.mpc import PredictiveController
 from smismo.control.realisation import COMMAND_LIMIT
 from smismo.errors import ParameterError, SmismoError
 from smismo.metrics import POWER_FLOWS, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, dumps_scenario
 from smismo.simulate.batch import SUMS, run_batch
-from smismo.simulate.run import STEP_LIMIT, bumpless_state, start_state, substep_bound
-from smismo.study.comparison import ALL_CONTROLLERS, build_controller
+from smismo.simulate.run import STEP_LIMIT, bumpless_state, simulate, start_state, substep_bound
+from smismo.study.comparison import ALL_CONTROLLERS, build_controller, summarise
 from smismo.study.uncertainty import (
     PARAMETERS,
     UncertainParameters,
@@ -253,6 +254,11 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
         if not group:
             continue
         controller = _controller(definition, controller_name)
+        if isinstance(controller, PredictiveController):
+            for spec in group:
+                status, metrics = _simulate_stepwise(definition, controller, spec)
+                rows[spec.index] = _row(spec, status, metrics, names)
+            continue
         prepared = []
         for spec in group:
             try:
@@ -263,6 +269,43 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
             for spec, status, metrics in _simulate_group(definition, controller, prepared):
                 rows[spec.index] = _row(spec, status, metrics, names)
     return [rows[spec.index] for spec in specs]
+
+
+def _simulate_stepwise(
+    definition: StudyDefinition, controller: PredictiveController, spec: RunSpec
+) -> tuple[str, dict[str, float]]:
+    """One run of a predictive controller on the step-by-step path: status and metrics.
+
+    The same plant, start and noise as the batch kernel's runs (``simulate`` builds them
+    from the run's system and scenario and its noise seed).
+    """
+    try:
+        system, scenario = apply(spec.values, definition.system, definition.scenario)
+        result = simulate(system, controller, scenario, seed=spec.noise_seed)
+    except SmismoError:
+        return "unreachable", {}
+    if result.diverged:
+        return "diverged", {}
+    summary = summarise(result)
+    metrics = {
+        "velocity_rmse": summary.velocity_rmse,
+        "rod_pressure_rmse": summary.rod_pressure_rmse,
+        "saturation_time": summary.saturation_time,
+        **{f"energy_{name}": getattr(summary.energy, name) for name in POWER_FLOWS},
+    }
+    if scenario.measured_step is not None:
+        step = summary.step
+        metrics.update(
+            {
+                "settling_time": step.settling_time,
+                "rise_time": step.rise_time,
+                "time_constant": step.time_constant,
+                "overshoot": step.overshoot,
+                "undershoot": step.undershoot,
+                "steady_state_error": step.steady_state_error,
+            }
+        )
+    return "ok", metrics
 
 
 def _prepare(

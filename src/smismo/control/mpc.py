@@ -1,0 +1,334 @@
+"""Model predictive control with the valve limits as constraints (beyond the thesis).
+
+The predictive controller is the thesis' discrete LQI made aware of the valve limits: at
+every sample it minimises the LQI's own cost over a horizon of ``N`` samples, with the
+LQI's Riccati solution ``P`` as terminal cost,
+
+    min  sum_{j<N} (xi_j' Q xi_j + du_j' R du_j) + xi_N' P xi_N
+    s.t. xi_{j+1} = Phi xi_j + Gamma du_j,   -1 <= u_0 + u_s + du_j <= 1,
+
+on the augmented state ``xi = [x; x_i]`` (states and tracking-error integrators) as a
+deviation from the steady state ``(xi_s, u_s)`` that the LQI settles in for the current
+references. Without active limits the solution is the LQI law exactly (the terminal cost
+makes the finite horizon infinite); with them, it plans the two openings together within
+the limits instead of clipping each. The quadratic programme (``2 N`` variables, box
+constraints) is solved by OSQP, warm-started from the previous solve, at the samples where
+the free optimum (the LQI's plan, ``-H^-1 F xi``) leaves the limits; otherwise that plan
+is the exact solution and no solver is needed. Should OSQP not converge, the sample falls
+back to the clipped LQI command.
+
+An MPC is not a linear realisation: it runs on the step-by-step path of the simulator
+(:func:`smismo.simulate.simulate` dispatches it there), where each step's wall time is
+recorded. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent, which
+gives the bumpless start and the small-signal margins.
+
+OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``.
+
+Examples
+--------
+>>> from smismo.params import SystemParameters
+>>> from smismo.trim import find_operating_point
+>>> from smismo.control import design_model
+>>> op = find_operating_point(SystemParameters(), velocity=0.03, external_force=100e3,
+...                           rod_pressure=20e5)
+>>> controller = predictive_controller(design_model(op), horizon=10)
+>>> session = controller.session()
+>>> u, raw, z = session.step(controller.initial_state(), controller.measurement_offset,
+...                          controller.reference_offset)
+>>> bool(abs(u - controller.command_offset).max() < 1e-6)
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import control as ct
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo.control.model import DesignModel
+from smismo.control.presets import LQI_WEIGHTS, design
+from smismo.control.realisation import COMMAND_LIMIT, DEFAULT_TRACKING_TIME, Realisation, realise
+from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, design_lqi
+from smismo.errors import ParameterError, SmismoError
+
+__all__ = ["DEFAULT_HORIZON", "PredictiveController", "PredictiveSession", "predictive_controller"]
+
+DEFAULT_HORIZON = 20
+"""Prediction horizon [samples]: 20 ms at 1 kHz, several times the valve-limited
+transients of the thesis' scenarios; the terminal cost covers the rest."""
+_TOLERANCE = 1e-7
+"""OSQP's absolute and relative tolerances (on commands of order 1)."""
+_SNAP = 1e-5
+"""A planned command this close to a limit [-] is set onto it (OSQP meets a bound to
+within its tolerance, from either side)."""
+_MAX_ITERATIONS = 4000
+
+
+def _osqp() -> Any:
+    try:
+        import osqp
+    except ImportError:  # pragma: no cover - osqp is in the [mpc] extra
+        raise SmismoError("predictive control needs OSQP: pip install 'smismo[mpc]'") from None
+    return osqp
+
+
+@dataclass(frozen=True, slots=True)
+class PredictiveController(Realisation):
+    """The LQI with the valve limits as constraints (see the module notes).
+
+    Attributes
+    ----------
+    horizon : int
+        ``N`` [samples].
+    hessian : ndarray, shape (2N, 2N)
+        Of the condensed programme in the input moves.
+    gradient : ndarray, shape (2N, 5)
+        The programme's linear term per unit of ``xi - xi_s``.
+    free_plan : ndarray, shape (2N, 5)
+        ``-H^-1 F``: the unconstrained plan per unit of ``xi - xi_s``.
+    steady_state : ndarray, shape (5, 2)
+        ``xi_s`` per unit of reference deviation ``r - r_0``.
+    steady_command : ndarray, shape (2, 2)
+        ``u_s`` per unit of reference deviation.
+    lqi_gain : ndarray, shape (2, 5)
+        The LQI gain on ``xi`` (the unconstrained law, and the fallback).
+    """
+
+    horizon: int = 0
+    hessian: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    gradient: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
+    free_plan: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
+    steady_state: NDArray[np.float64] = field(default_factory=lambda: np.zeros((5, 2)))
+    steady_command: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 2)))
+    lqi_gain: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 5)))
+
+    def session(self, limit: float = COMMAND_LIMIT) -> PredictiveSession:
+        """A fresh solver for one run.
+
+        Its warm starts make a run's steps depend on the ones before, so every run
+        starts its own (and the same run gives the same result in any order).
+        """
+        return PredictiveSession(self, limit)
+
+    def step(
+        self,
+        z: NDArray[np.float64],
+        measurement: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        *,
+        position: float = 0.0,
+        limit: float = COMMAND_LIMIT,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """One sample from a cold start: ``(u, planned u, next z)``."""
+        return self.session(limit).step(z, measurement, reference)
+
+
+class PredictiveSession:
+    """The solver of one run: call :meth:`step` once per sample, in order.
+
+    Attributes
+    ----------
+    step_times : list of float
+        Wall time of each :meth:`step` [s] (programme update, solve, integrator update).
+    solve_times : list of float
+        OSQP's own solve time [s] of each step that needed it: where the free optimum
+        of the programme (the LQI plan) would leave the limits.
+    iterations : list of int
+        OSQP's iterations at those steps.
+    fallbacks : int
+        Steps at which OSQP did not converge and the clipped LQI command was used.
+    excess : float
+        Largest amount by which a plan exceeded the limits [-] (negative: never reached
+        them), before it was set onto them.
+    """
+
+    def __init__(self, controller: PredictiveController, limit: float) -> None:
+        import scipy.sparse as sparse
+
+        osqp = _osqp()
+        self._controller = controller
+        self._limit = float(limit)
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+        moves = controller.hessian.shape[0]
+        self._solver = osqp.OSQP()
+        bounds = np.full(moves, np.inf)
+        self._solver.setup(
+            sparse.csc_matrix(np.triu(controller.hessian)),
+            np.zeros(moves),
+            sparse.identity(moves, format="csc"),
+            -bounds,
+            bounds,
+            verbose=False,
+            polishing=False,  # OSQP 1.x prints a line per polished solve
+            warm_starting=True,
+            eps_abs=_TOLERANCE,
+            eps_rel=_TOLERANCE,
+            max_iter=_MAX_ITERATIONS,
+        )
+        self.step_times: list[float] = []
+        self.solve_times: list[float] = []
+        self.iterations: list[int] = []
+        self.fallbacks = 0
+        self.excess = -np.inf
+
+    @property
+    def controller(self) -> PredictiveController:
+        """The controller this session runs."""
+        return self._controller
+
+    def _solve(
+        self,
+        gradient: NDArray[np.float64],
+        low: NDArray[np.float64],
+        high: NDArray[np.float64],
+    ) -> NDArray[np.float64] | None:
+        """The constrained plan's first move (deviation from ``u_0 + u_s``), or None."""
+        self._solver.update(q=gradient, l=low, u=high)
+        result = self._solver.solve(raise_error=False)
+        self.solve_times.append(float(result.info.solve_time))
+        self.iterations.append(int(result.info.iter))
+        if result.info.status_val != self._solved:
+            self.fallbacks += 1
+            return None
+        move = np.asarray(result.x[:2], dtype=float)
+        self.excess = max(
+            self.excess, float(np.max(move - high[:2])), float(np.max(low[:2] - move))
+        )
+        on_high, on_low = np.abs(move - high[:2]) < _SNAP, np.abs(move - low[:2]) < _SNAP
+        return np.where(on_high, high[:2], np.where(on_low, low[:2], move))
+
+    def step(
+        self,
+        z: NDArray[np.float64],
+        measurement: NDArray[np.float64],
+        reference: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """One sample: ``(u, planned u, next z)``.
+
+        The plan lies within the limits up to OSQP's tolerance; ``u`` is it clipped.
+        """
+        start = time.perf_counter()
+        c = self._controller
+        dr = reference - c.reference_offset
+        w = np.concatenate([measurement - c.measurement_offset, dr])
+        xi = np.concatenate([c.estimate @ np.concatenate([z, w]), z[-2:]])
+        steady = c.steady_command @ dr
+        deviation = xi - c.steady_state @ dr
+        unconstrained = c.command_offset + steady - c.lqi_gain @ deviation
+        low = np.tile(-self._limit - c.command_offset - steady, c.horizon)
+        high = np.tile(self._limit - c.command_offset - steady, c.horizon)
+        plan = c.free_plan @ deviation
+        if np.all(plan >= low) and np.all(plan <= high):  # the free optimum is feasible
+            raw = c.command_offset + steady + plan[:2]
+        else:
+            move = self._solve(c.gradient @ deviation, low, high)
+            raw = unconstrained if move is None else c.command_offset + steady + move
+        command = np.clip(raw, -self._limit, self._limit)
+        z_next = c.a @ z + c.b @ w + c.e @ (command - unconstrained)
+        self.step_times.append(time.perf_counter() - start)
+        return command, raw, z_next
+
+
+def predictive_controller(
+    model: DesignModel,
+    *,
+    base: str = "lqi",
+    horizon: int = DEFAULT_HORIZON,
+    sample_time: float = DEFAULT_SAMPLE_TIME,
+    anti_windup: bool = False,
+    tracking_time: float = DEFAULT_TRACKING_TIME,
+) -> PredictiveController:
+    """The thesis' LQI (weights of Tables 7.2-7.3) as a constrained predictive controller.
+
+    Parameters
+    ----------
+    model : DesignModel
+    base : {"lqi", "lqg-i"}
+        The controller made aware of the limits: the LQI on the measured states
+        (``"mpc"``), or the LQG-I, on its Kalman filter's estimate (``"mpc-kf"``).
+    horizon : int
+        ``N`` [samples], 1 to 200.
+    sample_time : float
+        [s].
+    anti_windup : bool
+        Back-calculate the integrators from the difference between the applied command
+        and the unconstrained LQI's (as :func:`smismo.control.realise` does for the LQI).
+    tracking_time : float
+        Back-calculation time constant [s].
+
+    Returns
+    -------
+    PredictiveController
+    """
+    if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
+        raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
+    _osqp()
+    if base == "lqi":
+        lqi = design_lqi(model, *LQI_WEIGHTS, domain="discrete", sample_time=sample_time)
+    elif base == "lqg-i":
+        lqi = design("lqg-i", model, domain="discrete", sample_time=sample_time)
+    else:
+        raise ParameterError(f"predictive controller base {base!r}: allowed lqi, lqg-i")
+    realised = realise(lqi, anti_windup=anti_windup, tracking_time=tracking_time)
+    a_d, b_d = model.discrete(sample_time)
+    phi = np.block([[a_d, np.zeros((3, 2))], [-sample_time * model.tracked, np.eye(2)]])
+    gamma = np.vstack([b_d, np.zeros((2, 2))])
+    reference_input = np.vstack([np.zeros((3, 2)), sample_time * np.eye(2)])
+    q = np.diag(LQI_WEIGHTS[0])
+    r = np.diag(LQI_WEIGHTS[1])
+    gain, riccati, _ = ct.dlqr(phi, gamma, q, r, method="scipy")
+    gain = np.asarray(gain)
+    assert lqi.state_gain is not None
+    assert lqi.integral_gain is not None
+    if not np.allclose(gain, np.hstack([lqi.state_gain, lqi.integral_gain]), rtol=1e-8):
+        raise ParameterError("the predictive controller's LQI differs from the LQI design")
+    # Steady state of the LQI loop for a reference deviation: xi_s = (I - Phi + Gamma K)^-1 G_r
+    steady_state = np.linalg.solve(np.eye(5) - phi + gamma @ gain, reference_input)
+    hessian, gradient = _condensed(phi, gamma, q, r, np.asarray(riccati), horizon)
+    fields = {f.name: getattr(realised, f.name) for f in dataclasses.fields(Realisation)}
+    fields["name"] = "mpc" if base == "lqi" else "mpc-kf"
+    return PredictiveController(
+        **fields,
+        horizon=horizon,
+        hessian=hessian,
+        gradient=gradient,
+        free_plan=np.asarray(-np.linalg.solve(hessian, gradient), dtype=np.float64),
+        steady_state=steady_state,
+        steady_command=-gain @ steady_state,
+        lqi_gain=gain,
+    )
+
+
+def _condensed(
+    phi: NDArray[np.float64],
+    gamma: NDArray[np.float64],
+    q: NDArray[np.float64],
+    r: NDArray[np.float64],
+    terminal: NDArray[np.float64],
+    horizon: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``H`` and ``F`` of ``min dU' H dU / 2 + (F xi_0)' dU`` over the moves dU.
+
+    The predicted states are ``xi_j = Phi^j xi_0 + sum_{i<j} Phi^(j-1-i) Gamma du_i``; the
+    programme is scaled by the largest diagonal entry of ``H`` (same minimiser).
+    """
+    n, m = gamma.shape
+    powers = [np.eye(n)]
+    for _ in range(horizon):
+        powers.append(phi @ powers[-1])
+    free = np.vstack(powers[1:])  # (N n, n): xi_1 .. xi_N from xi_0
+    forced = np.zeros((horizon * n, horizon * m))
+    for j in range(1, horizon + 1):
+        for i in range(j):
+            forced[(j - 1) * n : j * n, i * m : (i + 1) * m] = powers[j - 1 - i] @ gamma
+    weights = np.kron(np.eye(horizon), q)
+    weights[-n:, -n:] = terminal
+    hessian = 2.0 * (forced.T @ weights @ forced + np.kron(np.eye(horizon), r))
+    gradient = 2.0 * forced.T @ weights @ free
+    scale = float(np.max(np.diag(hessian)))
+    return 0.5 * (hessian + hessian.T) / scale, gradient / scale

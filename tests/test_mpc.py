@@ -1,0 +1,136 @@
+"""Predictive control: the LQI law when the limits are inactive, the exact QP when not."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+
+from smismo.control import design, design_model, realise
+from smismo.control.model import DesignModel
+from smismo.control.mpc import PredictiveController, predictive_controller
+from smismo.errors import ParameterError
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import Scenario, preset
+from smismo.simulate import simulate, simulate_reference
+from smismo.study.comparison import design_point
+from smismo.trim import OperatingPoint
+
+pytest.importorskip("osqp")
+
+
+@pytest.fixture(scope="module")
+def model(linearisation_point: OperatingPoint) -> DesignModel:
+    return design_model(linearisation_point)
+
+
+def _random_inputs(
+    controller: PredictiveController, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    integrators = np.array([1e-4, 1e3])  # [m, Pa s]
+    estimate = np.array([1e-3, 1e5, 1e5])  # [m/s, Pa, Pa]
+    scale = integrators if controller.order == 2 else np.concatenate([estimate, integrators])
+    z = rng.normal(size=controller.order) * scale
+    measurement = controller.measurement_offset * (1 + 0.05 * rng.normal(size=3))
+    reference = controller.reference_offset * (1 + 0.1 * rng.normal(size=2))
+    return z, measurement, reference
+
+
+@pytest.mark.parametrize(("base", "name"), [("lqi", "lqi"), ("lqg-i", "lqg-i")])
+def test_without_limits_it_is_the_lq_controller(model: DesignModel, base: str, name: str) -> None:
+    predictive = predictive_controller(model, base=base)
+    linear = realise(design(name, model))
+    session = predictive.session(limit=np.inf)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        z, measurement, reference = _random_inputs(predictive, rng)
+        u, _, z_next = session.step(z, measurement, reference)
+        u_lq, _, z_lq = linear.step(z, measurement, reference, limit=np.inf)
+        np.testing.assert_allclose(u, u_lq, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(z_next, z_lq, rtol=1e-12, atol=1e-12)
+    assert not session.solve_times  # the free optimum was always feasible
+
+
+def test_constrained_move_is_the_bounded_least_squares_solution(model: DesignModel) -> None:
+    """Against scipy's bounded-variable least squares on H = L L' (an independent solver)."""
+    controller = predictive_controller(model, horizon=10)
+    cholesky = np.linalg.cholesky(controller.hessian)
+    session = controller.session()
+    rng = np.random.default_rng(7)
+    solved = 0
+    for _ in range(40):
+        z, measurement, reference = _random_inputs(controller, rng)
+        z = z * 30.0  # large integrator states: plans far beyond the limits
+        u, raw, _ = session.step(z, measurement, reference)
+        dr = reference - controller.reference_offset
+        xi = np.concatenate([measurement - controller.measurement_offset, z])
+        steady = controller.steady_command @ dr
+        q = controller.gradient @ (xi - controller.steady_state @ dr)
+        low = np.tile(-1.0 - controller.command_offset - steady, controller.horizon)
+        high = np.tile(1.0 - controller.command_offset - steady, controller.horizon)
+        if np.all(controller.free_plan @ (xi - controller.steady_state @ dr) <= high) and np.all(
+            controller.free_plan @ (xi - controller.steady_state @ dr) >= low
+        ):
+            continue
+        solved += 1
+        reference_solution = lsq_linear(
+            cholesky.T, -np.linalg.solve(cholesky, q), bounds=(low, high), method="bvls"
+        )
+        expected = controller.command_offset + steady + reference_solution.x[:2]
+        np.testing.assert_allclose(raw, expected, atol=1e-4)
+        assert np.all(np.abs(u) <= 1.0)
+    assert solved > 10 and session.fallbacks == 0
+    assert session.excess < 1e-5
+
+
+def test_runs_within_the_limits_on_the_nonlinear_plant() -> None:
+    system = SystemParameters()
+    scenario = dataclasses.replace(preset("thesis-vertical"), duration=4.0, metrics_step=None)
+    model = design_model(_design_point(system, scenario))
+    controller = predictive_controller(model)
+    result = simulate(system, controller, scenario)
+    assert not result.diverged
+    assert np.max(np.abs(result.raw_command)) <= 1.0 + 1e-9
+    assert result.step_time is not None and np.all(result.step_time > 0)
+    lqi = simulate(system, realise(design("lqi", model)), scenario)
+    assert np.max(np.abs(lqi.raw_command)) > 1.5  # the clipped LQI asks for far more
+    again = simulate(system, controller, scenario)
+    np.testing.assert_array_equal(again.state, result.state)  # same seed, same run
+
+
+def test_stepwise_path_matches_the_reference_solver() -> None:
+    system = SystemParameters()
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=1.0, metrics_step=None)
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    fast = simulate(system, controller, scenario)
+    reference = simulate_reference(system, controller, scenario)
+    assert np.max(np.abs(fast.velocity - reference.velocity)) < 1e-6  # [m/s]
+
+
+def test_linear_scenario_reproduces_the_lqi_run() -> None:
+    system, scenario = SystemParameters(), preset("thesis-linear")  # no valve limits
+    scenario = dataclasses.replace(scenario, duration=3.0, metrics_step=None)
+    model = design_model(_design_point(system, scenario))
+    predictive = simulate(system, predictive_controller(model), scenario, plant="linear")
+    lqi = simulate(system, realise(design("lqi", model)), scenario, plant="linear")
+    np.testing.assert_allclose(predictive.state, lqi.state, rtol=1e-9, atol=1e-9)
+
+
+def _design_point(system: SystemParameters, scenario: Scenario) -> OperatingPoint:
+    return design_point(system, OperatingCondition(), scenario)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"horizon": 0}, "horizon"),
+        ({"horizon": 500}, "horizon"),
+        ({"horizon": 2.5}, "horizon"),
+        ({"base": "fsf"}, "base"),
+    ],
+)
+def test_bad_settings_are_rejected(model: DesignModel, kwargs: dict, message: str) -> None:
+    with pytest.raises(ParameterError, match=message):
+        predictive_controller(model, **kwargs)
