@@ -36,6 +36,11 @@ def model() -> DesignModel:
     return design_model(op)
 
 
+def _gain(designed: ControllerDesign) -> np.ndarray:
+    assert designed.state_gain is not None
+    return designed.state_gain
+
+
 def _augmented(model: DesignModel) -> tuple[np.ndarray, np.ndarray]:
     a = np.block([[model.a, np.zeros((3, 2))], [-model.tracked, np.zeros((2, 2))]])
     return a, np.vstack([model.b, np.zeros((2, 2))])
@@ -52,7 +57,7 @@ def test_lqr_gain_equals_the_riccati_solution(model: DesignModel) -> None:
     q, r = np.diag(LQR_WEIGHTS[0]), np.diag(LQR_WEIGHTS[1])
     p = solve_continuous_are(model.a, model.b, q, r)
     expected = np.linalg.solve(r, model.b.T @ p)
-    np.testing.assert_allclose(design_lqr(model, *LQR_WEIGHTS).state_gain, expected, rtol=1e-6)
+    np.testing.assert_allclose(_gain(design_lqr(model, *LQR_WEIGHTS)), expected, rtol=1e-6)
 
 
 def test_lqi_gain_equals_the_riccati_solution(model: DesignModel) -> None:
@@ -63,7 +68,7 @@ def test_lqi_gain_equals_the_riccati_solution(model: DesignModel) -> None:
     result = design_lqi(model, *LQI_WEIGHTS)
     assert result.integral_gain is not None
     np.testing.assert_allclose(
-        np.hstack([result.state_gain, result.integral_gain]), expected, rtol=1e-6
+        np.hstack([_gain(result), result.integral_gain]), expected, rtol=1e-6
     )
 
 
@@ -73,21 +78,21 @@ def test_discrete_lqr_gain_equals_the_discrete_riccati_solution(model: DesignMod
     p = solve_discrete_are(a_d, b_d, q, r)
     expected = np.linalg.solve(r + b_d.T @ p @ b_d, b_d.T @ p @ a_d)
     np.testing.assert_allclose(
-        design_lqr(model, *LQR_WEIGHTS, domain="discrete").state_gain, expected, rtol=1e-5
+        _gain(design_lqr(model, *LQR_WEIGHTS, domain="discrete")), expected, rtol=1e-5
     )
 
 
 def test_fsf_places_the_thesis_poles(model: DesignModel) -> None:
     result = design_fsf(model, FSF_POLES)
     np.testing.assert_allclose(
-        np.sort_complex(np.linalg.eigvals(model.a - model.b @ result.state_gain)),
+        np.sort_complex(np.linalg.eigvals(model.a - model.b @ _gain(result))),
         np.sort_complex(np.array(FSF_POLES)),
         rtol=1e-6,
     )
     discrete = design_fsf(model, FSF_POLES, domain="discrete")
     a_d, b_d = model.discrete(T)
     np.testing.assert_allclose(
-        np.sort_complex(np.linalg.eigvals(a_d - b_d @ discrete.state_gain)),
+        np.sort_complex(np.linalg.eigvals(a_d - b_d @ _gain(discrete))),
         np.sort_complex(np.exp(np.array(FSF_POLES) * T)),
         rtol=1e-9,
     )
@@ -97,7 +102,7 @@ def test_fsf_i_places_the_thesis_poles(model: DesignModel) -> None:
     result = design("fsf-i", model, domain="continuous")
     assert result.integral_gain is not None
     a, b = _augmented(model)
-    gain = np.hstack([result.state_gain, result.integral_gain])
+    gain = np.hstack([_gain(result), result.integral_gain])
     np.testing.assert_allclose(
         np.sort_complex(np.linalg.eigvals(a - b @ gain)),
         np.sort_complex(np.array(FSF_I_POLES)),
@@ -110,7 +115,7 @@ def test_fsf_i_places_the_thesis_poles(model: DesignModel) -> None:
 def test_prefilter_gives_unit_dc_gain(model: DesignModel, name: str, domain: str) -> None:
     result = design(name, model, domain=domain)  # type: ignore[arg-type]
     assert result.prefilter is not None
-    k = result.state_gain
+    k = _gain(result)
     if domain == "continuous":
         gain = -model.tracked @ np.linalg.solve(model.a - model.b @ k, model.b @ result.prefilter)
     else:

@@ -35,7 +35,9 @@ def test_weighted_closed_loop_norm_is_the_reported_gamma(model: DesignModel) -> 
     designed = design_hinf(model)
     gamma = float(designed.tuning["gamma"])  # type: ignore[arg-type]
     optimal = float(designed.tuning["optimal gamma"])  # type: ignore[arg-type]
-    v_scale, p_scale = designed.tuning["scales [m/s, Pa]"]  # type: ignore[misc]
+    scales = designed.tuning["scales [m/s, Pa]"]
+    assert isinstance(scales, list)
+    v_scale, p_scale = scales
     scale = np.diag([1.0 / v_scale, 1.0 / p_scale])
     omega = np.logspace(-3, 4, 1500)
     import control as ct

@@ -131,6 +131,8 @@ def _design_point(system: SystemParameters, scenario: Scenario) -> OperatingPoin
         ({"base": "fsf"}, "base"),
     ],
 )
-def test_bad_settings_are_rejected(model: DesignModel, kwargs: dict, message: str) -> None:
+def test_bad_settings_are_rejected(
+    model: DesignModel, kwargs: dict[str, object], message: str
+) -> None:
     with pytest.raises(ParameterError, match=message):
-        predictive_controller(model, **kwargs)
+        predictive_controller(model, **kwargs)  # type: ignore[arg-type]

@@ -20,6 +20,7 @@ from smismo.cli import main
 from smismo.config import Configuration, save_config
 from smismo.params import SystemParameters, Valve
 
+NOT_FINITE = re.compile(r"(?<![a-z])(nan|inf)(?![a-z])")
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
@@ -71,7 +72,7 @@ def test_tables_hold_finite_numbers(quick_report: Path) -> None:
         assert len(rows) > 1, table
         for row in rows[1:]:
             for cell in row:
-                assert "nan" not in cell.lower() and "inf" not in cell.lower(), (table, row)
+                assert not NOT_FINITE.search(cell.lower()), (table, row)
                 for number in NUMBER.findall(cell):
                     assert math.isfinite(float(number))
 

@@ -310,6 +310,10 @@ THESIS_LOAD = LoadProfile(
 THESIS_NOISE_LEVEL = 0.1
 """10 % white noise on velocity and pressures (thesis figure 7.30)."""
 
+_CAPACITY_STEP = 0.06
+"""Velocity steps of the valve-capacity scenario [m/s]: out of the valves' reach against
+100 kN while holding 20 bar (the rod valve would open to 1.17), and at 97 % of the piston
+valve's inwards."""
 _STROKE_MARGIN = 0.02
 """Distance kept from the end stops by the full-stroke scenario [m]."""
 _STROKE_SPEED = 0.05
@@ -342,6 +346,19 @@ PRESETS: dict[str, Scenario] = {
         seed=2020,
         metrics_step=8.0,
     ),
+    "valve-capacity": Scenario(
+        name="valve-capacity",
+        duration=8.0,
+        velocity_reference=(
+            ReferenceSegment(start=0.0, value=0.0),
+            ReferenceSegment(start=1.0, value=_CAPACITY_STEP),
+            ReferenceSegment(start=3.0, value=-_CAPACITY_STEP),
+            ReferenceSegment(start=5.0, value=_CAPACITY_STEP),
+            ReferenceSegment(start=7.0, value=0.0),
+        ),
+        load=LoadProfile.constant(100e3),
+        metrics_step=3.0,
+    ),
     "full-stroke": Scenario(
         name="full-stroke",
         duration=1.0 + 2.0 * _TRAVEL,
@@ -359,8 +376,10 @@ PRESETS: dict[str, Scenario] = {
 """The thesis' test scenarios: the linear comparison (Table 7.4: constant linearisation
 load, no noise and, as the thesis' numbers show, no valve limits: FSF-I asks for openings
 up to 2 on its steps) and the nonlinear ones horizontal and vertical (Tables 7.6, 7.8);
-and ``full-stroke``: from 0.02 m out to L - 0.02 m and back at 0.05 m/s against 100 kN
-with 10 % noise, where the dynamics change several-fold along the way."""
+``valve-capacity``: steps between +-0.06 m/s against 100 kN without noise, where the valve
+limits hold for seconds; and ``full-stroke``: from 0.02 m out to L - 0.02 m and back at
+0.05 m/s against 100 kN with 10 % noise, where the dynamics change several-fold along
+the way."""
 
 
 def preset(name: str) -> Scenario:

@@ -5,10 +5,25 @@ from __future__ import annotations
 import base64
 import html
 import re
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-__all__ = ["Block", "Figure", "Heading", "Paragraph", "Table", "to_html", "to_markdown"]
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure as MatplotlibFigure
+
+__all__ = [
+    "Block",
+    "Figure",
+    "Heading",
+    "Paragraph",
+    "Report",
+    "Table",
+    "to_html",
+    "to_markdown",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +60,38 @@ class Figure:
 
 
 Block = Heading | Paragraph | Table | Figure
+
+
+@dataclass(slots=True)
+class Report:
+    """What the report holds before it is written.
+
+    Attributes
+    ----------
+    blocks : list of Block
+    figures : dict of str to callable
+        Builders of the matplotlib figures, by stem (drawn when written).
+    series : dict of str to (header, columns)
+        Time series for ``data/<name>.csv`` and the ``.mat`` file.
+    """
+
+    blocks: list[Block] = field(default_factory=list)
+    figures: dict[str, Callable[[], MatplotlibFigure]] = field(default_factory=dict)
+    series: dict[str, tuple[list[str], list[np.ndarray]]] = field(default_factory=dict)
+
+    def add(self, *blocks: Block) -> None:
+        """Append blocks."""
+        self.blocks.extend(blocks)
+
+    def figure(self, stem: str, caption: str, builder: Callable[[], MatplotlibFigure]) -> None:
+        """Append a figure and remember how to draw it."""
+        self.figures[stem] = builder
+        self.blocks.append(Figure(stem=stem, caption=caption))
+
+    @property
+    def tables(self) -> list[Table]:
+        """The tables, in order."""
+        return [block for block in self.blocks if isinstance(block, Table)]
 
 
 def _markdown_table(table: Table) -> str:

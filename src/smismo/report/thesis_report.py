@@ -18,7 +18,6 @@ import os
 import platform
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib.metadata import version
 from pathlib import Path
@@ -37,11 +36,12 @@ from smismo.report.analysis_figures import (
     step_figure,
     svd_figure,
 )
+from smismo.report.beyond import beyond_the_thesis
 from smismo.report.describe import describe_condition, describe_operating_point
-from smismo.report.document import Block, Figure, Heading, Paragraph, Table, to_html, to_markdown
+from smismo.report.document import Heading, Paragraph, Report, Table, to_html, to_markdown
 from smismo.report.output import save_figure, write_csv
 from smismo.report.simulation_figures import COMPARISON_FIGURES
-from smismo.report.tables import comparison_table, margins_table
+from smismo.report.tables import comparison_table
 from smismo.scenario import dumps_scenario
 from smismo.simulate import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun
@@ -55,38 +55,6 @@ if TYPE_CHECKING:
 __all__ = ["Report", "build_report", "write_report"]
 
 TITLE = "smismo: the SMISMO controller comparison of Aalborg University (2020), reproduced"
-
-
-@dataclass(slots=True)
-class Report:
-    """What the report holds before it is written.
-
-    Attributes
-    ----------
-    blocks : list of Block
-    figures : dict of str to callable
-        Builders of the matplotlib figures, by stem (drawn when written).
-    series : dict of str to (header, columns)
-        Time series for ``data/<name>.csv`` and the ``.mat`` file.
-    """
-
-    blocks: list[Block] = field(default_factory=list)
-    figures: dict[str, Callable[[], MatplotlibFigure]] = field(default_factory=dict)
-    series: dict[str, tuple[list[str], list[np.ndarray]]] = field(default_factory=dict)
-
-    def add(self, *blocks: Block) -> None:
-        """Append blocks."""
-        self.blocks.extend(blocks)
-
-    def figure(self, stem: str, caption: str, builder: Callable[[], MatplotlibFigure]) -> None:
-        """Append a figure and remember how to draw it."""
-        self.figures[stem] = builder
-        self.blocks.append(Figure(stem=stem, caption=caption))
-
-    @property
-    def tables(self) -> list[Table]:
-        """The tables, in order."""
-        return [block for block in self.blocks if isinstance(block, Table)]
 
 
 def _f(value: float, digits: int = 3) -> str:
@@ -761,74 +729,6 @@ def _introduction(report: Report, study: ThesisStudy, command: str) -> None:
     )
 
 
-def _beyond(report: Report, study: ThesisStudy) -> None:
-    report.add(Heading("8 Beyond the thesis: gain scheduling and robustness margins"))
-    report.add(
-        Paragraph(
-            "The thesis names gain scheduling as future work. The "
-            "scheduled LQI and LQG-I are designed at 13 positions from 1 % to 99 % of the stroke "
-            "and interpolate on the measured position; they run on the full-stroke scenario, "
-            "0.02 m to L - 0.02 m and back at 0.05 m/s against 100 kN with 10 % noise."
-        )
-    )
-    stroke = study.comparisons.get("full-stroke")
-    if stroke is not None and stroke.ok:
-        runs = comparison_runs(study, "full-stroke")
-        header, rows = comparison_table([run.summary for run in runs])
-        report.add(
-            Table(
-                name="comparison_full_stroke",
-                caption="full-stroke: the whole run",
-                header=tuple(header),
-                rows=tuple(map(tuple, rows)),
-            )
-        )
-        end = {run.summary.controller: run.summary.end_rmse for run in runs}
-        lqg, lqg_gs = end.get("lqg-i", math.nan), end.get("lqg-i-gs", math.nan)
-        lqi, lqi_gs = end.get("lqi", math.nan), end.get("lqi-gs", math.nan)
-        report.add(
-            Paragraph(
-                "In the outer 10 % of the stroke the mid-stroke LQG-I tracks with an RMSE of "
-                f"{lqg:.4f} m/s, scheduled {lqg_gs:.4f} m/s: near the cap end its Kalman "
-                "filter's mid-stroke model no longer matches the fast plant and the loop "
-                f"oscillates. The mid-stroke LQI ({lqi:.4f} m/s; scheduled {lqi_gs:.4f}) stays "
-                "stable along the whole stroke in this model."
-            )
-        )
-        results = [run.result for run in runs]
-        report.figure(
-            "full_stroke_velocity",
-            "Velocity along the full stroke",
-            functools.partial(COMPARISON_FIGURES["velocity"], results),
-        )
-        report.figure(
-            "full_stroke_pressures",
-            "Pressures along the full stroke",
-            functools.partial(COMPARISON_FIGURES["pressures"], results),
-        )
-    linear = comparison_runs(study, "linear")
-    if linear:
-        header, rows = margins_table([run.controller for run in linear])
-        report.add(
-            Table(
-                name="margins",
-                caption="Sensitivity peaks and the margins they guarantee, on the sampled linear "
-                "model at the linearisation point, loop broken at the valves",
-                header=tuple(header),
-                rows=tuple(map(tuple, rows)),
-            )
-        )
-        report.add(
-            Paragraph(
-                "Robustness, which the thesis does not quantify: LQI keeps the classical LQ "
-                "guarantees at the valves (input sensitivity peak near 1: gain factors from "
-                "0.5 up and a phase margin near 60 deg), LQG-I loses part of them to its "
-                "filter, and the pole-placement designs FSF and FSF-I have peaks near 7: "
-                "they tolerate only about 15 % of simultaneous gain change at the valves."
-            )
-        )
-
-
 def build_report(study: ThesisStudy, command: str = "smismo reproduce") -> Report:
     """The report's blocks, figure builders and time series for ``study``."""
     report = Report()
@@ -840,7 +740,7 @@ def build_report(study: ThesisStudy, command: str = "smismo reproduce") -> Repor
     _comparison(report, study, "linear", 5, "Controllers on the linear model (thesis Table 7.4)")
     _comparison(report, study, "horizontal", 6, "Nonlinear plant, horizontal (thesis Table 7.6)")
     _comparison(report, study, "vertical", 7, "Nonlinear plant, vertical (thesis Table 7.8)")
-    _beyond(report, study)
+    beyond_the_thesis(report, study)
     report.add(Heading("9 Rerunning this study"))
     report.add(
         Paragraph(

@@ -145,9 +145,13 @@ def run_study(
     if progress is not None:
         progress(done, total, f"{engine}: {len(todo)} runs to go")
     if engine == "serial":
+        threads = numba.get_num_threads()
         numba.set_num_threads(1)
-        for indices in batches:
-            finished(evaluate_runs(definition, indices))
+        try:
+            for indices in batches:
+                finished(evaluate_runs(definition, indices))
+        finally:
+            numba.set_num_threads(threads)
     elif engine == "local" and batches:
         context = multiprocessing.get_context("spawn")
         with concurrent.futures.ProcessPoolExecutor(max_workers=count, mp_context=context) as pool:

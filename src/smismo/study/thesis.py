@@ -7,7 +7,10 @@
 3. modes along the stroke (thesis 6.1) and the design model's poles (7.3);
 4. the coupling analysis: RGA, RGA number, singular values, controllability (6.2);
 5. the controller comparisons on the linear model (Table 7.4) and on the nonlinear plant,
-   horizontal and vertical, with and without anti-windup (Tables 7.6, 7.8).
+   horizontal and vertical, with and without anti-windup (Tables 7.6, 7.8);
+6. beyond the thesis: gain scheduling on the full-stroke scenario, H-infinity and
+   predictive control on the thesis' scenarios and at the valve capacity, and a Monte
+   Carlo ranking of every controller under uncertain parameters, both mountings.
 
 Each section that cannot be computed for the given system (an operating point the valves
 cannot hold, say) records the reason instead of stopping the study.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -41,15 +45,26 @@ from smismo.errors import SmismoError
 from smismo.linear import linearise, modes
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
-from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
+from smismo.study.comparison import (
+    ALL_CONTROLLERS,
+    ComparisonRun,
+    compare_controllers,
+    design_point,
+)
+from smismo.study.engines import run_study
+from smismo.study.robustness import StudyDefinition
+from smismo.study.summary import StudyTable, load_table
+from smismo.study.uncertainty import default_uncertainty
 from smismo.thesis import THESIS
 from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
 
 __all__ = [
+    "BEYOND_CONTROLLERS",
     "Outcome",
     "ThesisStudy",
     "comparison_runs",
     "design_operating_point",
+    "ranking_definition",
     "run_thesis_study",
 ]
 
@@ -61,6 +76,16 @@ NONLINEAR_CONTROLLERS = ("fsf-i", "lqi", "lqg-i")
 """The controllers the thesis took to the nonlinear plant (its 7.9)."""
 SCHEDULING_COMPARISON = ("lqi", "lqi-gs", "lqg-i", "lqg-i-gs")
 """Mid-stroke designs against scheduled ones on the full-stroke scenario."""
+BEYOND_CONTROLLERS = ("hinf", "mpc", "mpc-kf")
+"""The controllers beyond the thesis run on its scenarios (with anti-windup where it
+applies) and on the valve-capacity scenario."""
+CAPACITY_COMPARISON = ("lqi", "lqg-i", *BEYOND_CONTROLLERS)
+"""The controllers on the valve-capacity scenario."""
+RANKING_SAMPLES = 16
+"""Monte Carlo draws per mounting of the ranking."""
+QUICK_RANKING_SAMPLES = 2
+"""The same with ``quick``."""
+RANKING_SEED = 2020
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,7 +139,12 @@ class ThesisStudy:
         List of (measured outputs, :class:`~smismo.analysis.StructuralProperties`).
     comparisons : dict of str to Outcome
         ``"linear"``, ``"horizontal"``, ``"vertical"`` (the thesis') and, beyond it,
-        ``"full-stroke"`` (gain scheduling): lists of :class:`~smismo.study.ComparisonRun`.
+        ``"full-stroke"`` (gain scheduling), ``"beyond-linear"``, ``"beyond-horizontal"``,
+        ``"beyond-vertical"`` (H-infinity and MPC on the thesis' scenarios) and
+        ``"valve-capacity"``: lists of :class:`~smismo.study.ComparisonRun`.
+    rankings : dict of str to Outcome
+        ``"horizontal"``, ``"vertical"``: the Monte Carlo
+        :class:`~smismo.study.summary.StudyTable` of every controller.
     scenarios : dict of str to Scenario
         The scenarios of the comparisons.
     timings : dict of str to float
@@ -138,6 +168,8 @@ class ThesisStudy:
     structure: Outcome
     comparisons: dict[str, Outcome]
     scenarios: dict[str, Scenario]
+    rankings: dict[str, Outcome] = field(default_factory=dict)
+    ranking_samples: int = RANKING_SAMPLES
     timings: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -208,7 +240,9 @@ def run_thesis_study(
         "linear comparison",
         "nonlinear, horizontal",
         "nonlinear, vertical",
-        "beyond the thesis",
+        "gain scheduling",
+        "H-infinity and MPC",
+        "controller ranking (Monte Carlo)",
     ]
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -324,6 +358,30 @@ def run_thesis_study(
     comparisons["full-stroke"] = _attempt(
         functools.partial(compare_controllers, system, condition, SCHEDULING_COMPARISON, stroke)
     )
+    section(8)
+    for name in ("linear", "horizontal", "vertical"):
+        comparisons[f"beyond-{name}"] = _attempt(
+            functools.partial(
+                compare_controllers, system, condition, BEYOND_CONTROLLERS, scenarios[name],
+                plant="linear" if name == "linear" else "nonlinear",
+                anti_windup=(name != "linear",),
+            )
+        )  # fmt: skip
+    scenarios["valve-capacity"] = preset("valve-capacity")
+    comparisons["valve-capacity"] = _attempt(
+        functools.partial(
+            compare_controllers, system, condition, CAPACITY_COMPARISON,
+            scenarios["valve-capacity"], anti_windup=(True,),
+        )
+    )  # fmt: skip
+    section(9)
+    samples = QUICK_RANKING_SAMPLES if quick else RANKING_SAMPLES
+    rankings = {
+        name: _attempt(
+            functools.partial(_ranking, system, condition, scenarios[name], samples, quick)
+        )
+        for name in ("horizontal", "vertical")
+    }
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -343,8 +401,49 @@ def run_thesis_study(
         structure=structural,
         comparisons=comparisons,
         scenarios=scenarios,
+        rankings=rankings,
+        ranking_samples=samples,
         timings=timings,
     )
+
+
+def ranking_definition(
+    system: SystemParameters, condition: OperatingCondition, scenario: Scenario, samples: int
+) -> StudyDefinition:
+    """The Monte Carlo study that ranks every controller (anti-windup where it applies)."""
+    return StudyDefinition(
+        kind="montecarlo",
+        controllers=ALL_CONTROLLERS,
+        samples=samples,
+        seed=RANKING_SEED,
+        uncertainty=default_uncertainty(),
+        scenario=scenario,
+        system=system,
+        condition=condition,
+        anti_windup=True,
+    )
+
+
+def _ranking(
+    system: SystemParameters,
+    condition: OperatingCondition,
+    scenario: Scenario,
+    samples: int,
+    quick: bool,
+) -> StudyTable:
+    """The ranking study's table, on all cores (serially for a quick run).
+
+    A quick run's few runs take less time than starting the worker processes.
+    """
+    definition = ranking_definition(system, condition, scenario, samples)
+    with tempfile.TemporaryDirectory(prefix="smismo-ranking-") as folder:
+        run = run_study(
+            definition,
+            folder,
+            engine="serial" if quick else "local",
+            batch=len(definition.controllers),
+        )
+        return load_table(run.results)
 
 
 def comparison_runs(study: ThesisStudy, name: str) -> list[ComparisonRun]:

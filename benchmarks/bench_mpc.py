@@ -1,0 +1,87 @@
+"""Cost of a predictive-control step against the 1 ms sample time, and against its peer.
+
+Run by hand: ``python benchmarks/bench_mpc.py``. Workload: the thesis' vertical scenario
+(20 000 samples, 10 % noise) on the nonlinear plant, step by step in Python, with
+
+- mpc+aw: the LQI with the valve limits as constraints (OSQP where they bind);
+- its peer, the same loop with the LQI realisation's numpy step (``Realisation.step``):
+  the same Python overhead per sample without a programme, so the ratio isolates what
+  predictive control costs, and the peer's worst steps show what the machine adds.
+
+Both loops advance the plant with the compiled ``plant_step`` and read the same noisy
+measurements. Reported per step: mean, 99.9 % point and worst wall time, steps over 1 ms,
+and for the MPC OSQP's own solve times and iterations where it ran.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from smismo.control import design, design_model, realise
+from smismo.control.mpc import predictive_controller
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import preset
+from smismo.simulate import STEP_LIMIT, substep_bound
+from smismo.simulate.kernel import plant_step
+from smismo.simulate.run import _setup
+from smismo.study import design_point
+
+SYSTEM = SystemParameters()
+SCENARIO = preset("thesis-vertical")
+
+
+def _loop(step: object, setup: object) -> np.ndarray:
+    """Wall time of every controller step [s] over the scenario."""
+    x = setup.initial_state.copy()  # type: ignore[attr-defined]
+    z = setup.initial_controller.copy()  # type: ignore[attr-defined]
+    scratch = [np.empty_like(x) for _ in range(5)]
+    bound = substep_bound(setup.system, SCENARIO.sample_time)  # type: ignore[attr-defined]
+    times = np.empty(SCENARIO.samples)
+    for k in range(SCENARIO.samples):
+        measured = x[1:4] + setup.noise[k]  # type: ignore[attr-defined]
+        start = time.perf_counter()
+        u, _, z = step(z, measured, setup.references[k])  # type: ignore[attr-defined, operator]
+        times[k] = time.perf_counter() - start
+        plant_step(
+            x, u.copy(), float(setup.forces[k]), setup.constants,  # type: ignore[attr-defined]
+            SCENARIO.sample_time, STEP_LIMIT, bound, *scratch,
+        )  # fmt: skip
+    return times
+
+
+def _describe(label: str, times: np.ndarray) -> None:
+    over = np.count_nonzero(times > SCENARIO.sample_time)
+    mean, tail, worst = 1e6 * times.mean(), 1e6 * np.percentile(times, 99.9), 1e6 * times.max()
+    print(
+        f"{label:<14} mean {mean:7.1f} us   99.9 % {tail:7.1f} us   worst {worst:8.1f} us"
+        f"   over 1 ms: {over} of {times.size}"
+    )
+
+
+def main() -> None:
+    model = design_model(design_point(SYSTEM, OperatingCondition(), SCENARIO))
+    mpc = predictive_controller(model, anti_windup=True)
+    lqi = realise(design("lqi", model), anti_windup=True)
+    setup = _setup(SYSTEM, mpc, SCENARIO, None)
+    _loop(mpc.session().step, setup)  # warm-up
+    session = mpc.session()
+    mpc_times = _loop(session.step, setup)
+    peer_times = _loop(lambda z, y, r: lqi.step(z, y, r), setup)
+    print(f"{SCENARIO.name}, {SCENARIO.samples} samples of {1e3 * SCENARIO.sample_time:g} ms")
+    _describe("mpc+aw", mpc_times)
+    _describe("lqi+aw (peer)", peer_times)
+    solves = np.array(session.solve_times)
+    iterations = np.array(session.iterations)
+    print(
+        f"OSQP ran at {solves.size} steps ({100 * solves.size / SCENARIO.samples:.1f} %): "
+        f"solve mean {1e6 * solves.mean():.1f} us, worst {1e6 * solves.max():.1f} us, "
+        f"iterations mean {iterations.mean():.1f}, worst {iterations.max()}; "
+        f"fallbacks {session.fallbacks}; largest excess over a limit {session.excess:.2e}"
+    )
+    print(f"ratio of mean step times mpc / peer: {mpc_times.mean() / peer_times.mean():.1f}")
+
+
+if __name__ == "__main__":
+    main()
