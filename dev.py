@@ -76,8 +76,10 @@ def ensure_browser() -> None:
 
 def test(extra: list[str]) -> None:
     ensure_browser()
-    _run([str(BIN / "ruff"), "check", "src", "tests", "benchmarks", "dev.py"])
-    _run([str(BIN / "ruff"), "format", "--check", "src", "tests", "benchmarks", "dev.py"])
+    _run([str(BIN / "ruff"), "check", "src", "tests", "benchmarks", "examples", "dev.py"])
+    _run(
+        [str(BIN / "ruff"), "format", "--check", "src", "tests", "benchmarks", "examples", "dev.py"]
+    )
     _run([str(BIN / "mypy")])
     _run([str(BIN / "python"), "-m", "pytest", "-q", *extra])
 
