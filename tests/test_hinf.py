@@ -100,6 +100,18 @@ def test_bad_weights_are_rejected(field: str, value: object, message: str) -> No
         MixedSensitivityWeights(**{field: value})  # type: ignore[arg-type]
 
 
-def test_anti_windup_does_not_apply(model: DesignModel) -> None:
-    with pytest.raises(ParameterError, match="no integrator"):
-        realise(design("hinf", model), anti_windup=True)
+def test_observer_form_anti_windup(model: DesignModel) -> None:
+    """The same controller while unsaturated; with the limits, the rod pressure held."""
+    plain = realise(design("hinf", model))
+    guarded = realise(design("hinf", model), anti_windup=True, tracking_time=0.1)
+    expected = np.exp(-1e-3 / 0.1 * (1.0 + 0.2 * np.arange(plain.order)))
+    observer = np.linalg.eigvals(guarded.a - guarded.e @ guarded.c)
+    np.testing.assert_allclose(np.sort(observer.real), np.sort(expected), rtol=1e-6)
+    np.testing.assert_array_equal(guarded.a, plain.a)  # unsaturated: the same controller
+    system, scenario = SystemParameters(), preset("valve-capacity")
+    capacity = design_model(design_point(system, OperatingCondition(), scenario))
+    runs = [
+        summarise(simulate(system, realise(design("hinf", capacity), anti_windup=aw), scenario))
+        for aw in (False, True)
+    ]
+    assert runs[1].rod_pressure_rmse < 0.5 * runs[0].rod_pressure_rmse

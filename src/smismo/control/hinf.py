@@ -28,7 +28,9 @@ The optimal ``gamma`` is found first; the controller is then computed at ``1.1 g
 since controllers at the optimum have poles far beyond the 1 kHz sample rate (above
 10^9 rad/s here). The design runs on the model with its states scaled to
 characteristic magnitudes (pressures of 10^7 Pa otherwise break the Riccati solutions).
-``realise`` discretises ``K`` with the bilinear (Tustin) transform.
+``realise`` discretises ``K`` with the bilinear (Tustin) transform; with
+``anti_windup=True`` it drives the controller's states with the applied commands
+(observer form), since ``K`` has near-integrators but no integrators to back-calculate.
 
 slycot is the ``[robust]`` extra: ``pip install 'smismo[robust]'``.
 

@@ -9,7 +9,9 @@ point) and computes
     z    <- A z + B w + E (u - u_raw)
 
 ``E`` feeds the saturation back: into a Kalman filter (which must see the command the
-valves really got) and, with anti-windup, into the integrators by back-calculation,
+valves really got), into the states of a dynamic error-feedback controller (H-infinity,
+observer-form anti-windup, see ``_error_feedback``) and, with anti-windup, into the
+integrators by back-calculation,
 ``dx_i = -(T / T_t) K_i^-1 (u - u_raw)``, which drives the integrators towards the values at
 which the unsaturated command equals the saturated one with the tracking time ``T_t``.
 The default ``T_t = 0.1 s`` lies between the two time scales of saturation here: single
@@ -256,13 +258,13 @@ def realise(
     tracking = float(tracking_time)
     if not tracking > 0.0:
         raise ParameterError(f"tracking_time = {tracking:g} s is out of range: allowed (0, inf)")
-    if anti_windup and not design.has_integrator:
+    if anti_windup and not design.winds_up:
         raise ParameterError(f"{design.name} has no integrator: anti-windup does not apply")
     k = design.state_gain
     tracked_rows = design.model.tracked  # (2, 3): picks v, p_r out of the measurement
     blocks: dict[str, np.ndarray]
     if design.feedback is not None:
-        blocks = _error_feedback(design.feedback, tracked_rows, t)
+        blocks = _error_feedback(design.feedback, tracked_rows, t, anti_windup, tracking)
     elif k is None:
         raise ParameterError(f"{design.name} has neither gains nor a feedback controller")
     elif design.observer_gain is None and not design.has_integrator:
@@ -275,7 +277,7 @@ def realise(
         blocks = _observer(design, tracked_rows)
     order = blocks["a"].shape[0]
     e = blocks["e"]
-    if anti_windup:
+    if anti_windup and design.has_integrator:
         assert design.integral_gain is not None
         e = e.copy()
         e[order - 2 :, :] += -(t / tracking) * np.linalg.pinv(design.integral_gain)
@@ -330,19 +332,30 @@ def _integral(
 
 
 def _error_feedback(
-    feedback: ct.StateSpace, tracked: np.ndarray, t: float
+    feedback: ct.StateSpace, tracked: np.ndarray, t: float, anti_windup: bool, tracking: float
 ) -> dict[str, np.ndarray]:
-    """u = u0 + K(z) (dr - C dy), with K(s) discretised by the bilinear transform."""
+    """u = u0 + K(z) (dr - C dy), with K(s) discretised by the bilinear transform.
+
+    Anti-windup for a controller without explicit integrators (observer form): the state
+    update is written ``z <- (A - E C) z + E u + B e + ...``, which is the same controller
+    while ``u`` is its own command, and with ``u`` the applied command keeps the states
+    consistent with what the valves do. ``E`` places the poles of ``A - E C`` at
+    ``-(1, 1.2, 1.4, 1.6, 1.8, ...) / T_t`` rad/s (python-control ``place``).
+    """
     sampled = feedback if feedback.isdtime(strict=True) else ct.c2d(feedback, t, method="bilinear")
     a, b, c, d = (np.asarray(m, dtype=float) for m in (sampled.A, sampled.B, sampled.C, sampled.D))
     errors = np.hstack([-tracked, np.eye(2)])  # (2, 5): w -> e
     order = a.shape[0]
+    e = np.zeros((order, 2))
+    if anti_windup:
+        poles = np.exp(-(t / tracking) * (1.0 + 0.2 * np.arange(order)))
+        e = np.asarray(ct.place(a.T, c.T, poles)).T
     return {
         "a": a,
         "b": b @ errors,
         "c": c,
         "d": d @ errors,
-        "e": np.zeros((order, 2)),
+        "e": e,
         "estimate": _measured_estimate(order),
     }
 

@@ -103,8 +103,13 @@ class ControllerDesign:
 
     @property
     def has_integrator(self) -> bool:
-        """Whether the design has integral action."""
+        """Whether the design has integral action by explicit integrators."""
         return self.integral_gain is not None
+
+    @property
+    def winds_up(self) -> bool:
+        """Whether saturation winds up its states: integrators or a dynamic controller."""
+        return self.integral_gain is not None or self.feedback is not None
 
 
 # --- helpers ----------------------------------------------------------------------------

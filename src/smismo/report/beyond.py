@@ -117,8 +117,10 @@ def _robust_and_predictive(report: Report, study: ThesisStudy) -> None:
             "sample, its own cost over 20 samples with the LQI's Riccati matrix as terminal "
             "cost and the valve limits as constraints (OSQP); without active limits it is the "
             "LQI exactly. **mpc-kf** is the same on the LQG-I's Kalman filter. The thesis' LQI "
-            "and LQG-I are shown beside them, with anti-windup on the nonlinear plant; "
-            "H-infinity runs without (its controller has no explicit integrators)."
+            "and LQG-I are shown beside them. On the nonlinear plant every controller runs "
+            "with anti-windup: back-calculation of the integrators, and for H-infinity, "
+            "which has none, its states driven by the applied commands (observer form, "
+            "poles from 10 rad/s)."
         )
     )
     for name in ("linear", "horizontal", "vertical"):

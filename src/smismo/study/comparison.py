@@ -174,8 +174,8 @@ PREDICTIVE = {"mpc": "lqi", "mpc-kf": "lqg-i"}
 """The predictive controllers and the controller each makes aware of the valve limits."""
 ALL_CONTROLLERS = (*DESIGNS, *SCHEDULED, *PREDICTIVE)
 """Every controller ``compare`` and the studies can run by name."""
-WITH_INTEGRATORS = (*INTEGRAL_CONTROLLERS, *SCHEDULED, *PREDICTIVE)
-"""The controllers with integrators, which anti-windup applies to."""
+WITH_INTEGRATORS = (*INTEGRAL_CONTROLLERS, "hinf", *SCHEDULED, *PREDICTIVE)
+"""The controllers anti-windup applies to: with integrators, or dynamic (H-infinity)."""
 
 
 def build_controller(
@@ -210,7 +210,7 @@ def build_controller(
         raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(ALL_CONTROLLERS)}")
     model = design_model(design_point(system, condition, scenario))
     designed = design(name, model, domain=domain, sample_time=scenario.sample_time)
-    return realise(designed, anti_windup=anti_windup and designed.has_integrator)
+    return realise(designed, anti_windup=anti_windup and designed.winds_up)
 
 
 def compare_controllers(
