@@ -31,7 +31,7 @@ from smismo.control import Realisation
 from smismo.control.mpc import PredictiveController
 from smismo.control.realisation import COMMAND_LIMIT
 from smismo.errors import ParameterError, SmismoError
-from smismo.metrics import POWER_FLOWS, step_metrics
+from smismo.metrics import POWER_FLOWS, StepMetrics, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, dumps_scenario
 from smismo.simulate.batch import SUMS, run_batch
@@ -294,18 +294,20 @@ def _simulate_stepwise(
         **{f"energy_{name}": getattr(summary.energy, name) for name in POWER_FLOWS},
     }
     if scenario.measured_step is not None:
-        step = summary.step
-        metrics.update(
-            {
-                "settling_time": step.settling_time,
-                "rise_time": step.rise_time,
-                "time_constant": step.time_constant,
-                "overshoot": step.overshoot,
-                "undershoot": step.undershoot,
-                "steady_state_error": step.steady_state_error,
-            }
-        )
+        metrics.update(_step_columns(summary.step))
     return "ok", metrics
+
+
+def _step_columns(step: StepMetrics) -> dict[str, float]:
+    """The step metrics of a run as its table columns."""
+    return {
+        "settling_time": step.settling_time,
+        "rise_time": step.rise_time,
+        "time_constant": step.time_constant,
+        "overshoot": step.overshoot,
+        "undershoot": step.undershoot,
+        "steady_state_error": step.steady_state_error,
+    }
 
 
 def _prepare(
@@ -366,15 +368,6 @@ def _simulate_group(
                 references[window_start:window_end, 0],
                 step_time=step,
             )
-            metrics.update(
-                {
-                    "settling_time": measured.settling_time,
-                    "rise_time": measured.rise_time,
-                    "time_constant": measured.time_constant,
-                    "overshoot": measured.overshoot,
-                    "undershoot": measured.undershoot,
-                    "steady_state_error": measured.steady_state_error,
-                }
-            )
+            metrics.update(_step_columns(measured))
         results.append((item[0], "ok", metrics))
     return results
