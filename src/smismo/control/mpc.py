@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 from smismo.control.model import DesignModel
 from smismo.control.presets import LQI_WEIGHTS, design
 from smismo.control.realisation import COMMAND_LIMIT, DEFAULT_TRACKING_TIME, Realisation, realise
-from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, design_lqi
+from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, RICCATI_SOLVER, augmented_model
 from smismo.errors import ParameterError, SmismoError
 
 __all__ = ["DEFAULT_HORIZON", "PredictiveController", "PredictiveSession", "predictive_controller"]
@@ -268,20 +268,15 @@ def predictive_controller(
     if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
         raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
     _osqp()
-    if base == "lqi":
-        lqi = design_lqi(model, *LQI_WEIGHTS, domain="discrete", sample_time=sample_time)
-    elif base == "lqg-i":
-        lqi = design("lqg-i", model, domain="discrete", sample_time=sample_time)
-    else:
+    if base not in ("lqi", "lqg-i"):
         raise ParameterError(f"predictive controller base {base!r}: allowed lqi, lqg-i")
+    lqi = design(base, model, domain="discrete", sample_time=sample_time)
     realised = realise(lqi, anti_windup=anti_windup, tracking_time=tracking_time)
-    a_d, b_d = model.discrete(sample_time)
-    phi = np.block([[a_d, np.zeros((3, 2))], [-sample_time * model.tracked, np.eye(2)]])
-    gamma = np.vstack([b_d, np.zeros((2, 2))])
+    phi, gamma = augmented_model(model, "discrete", sample_time)
     reference_input = np.vstack([np.zeros((3, 2)), sample_time * np.eye(2)])
     q = np.diag(LQI_WEIGHTS[0])
     r = np.diag(LQI_WEIGHTS[1])
-    gain, riccati, _ = ct.dlqr(phi, gamma, q, r, method="scipy")
+    gain, riccati, _ = ct.dlqr(phi, gamma, q, r, method=RICCATI_SOLVER)
     gain = np.asarray(gain)
     assert lqi.state_gain is not None
     assert lqi.integral_gain is not None

@@ -34,8 +34,10 @@ from smismo.control.model import DesignModel
 from smismo.errors import ParameterError
 
 __all__ = [
+    "RICCATI_SOLVER",
     "ControllerDesign",
     "Domain",
+    "augmented_model",
     "design_fsf",
     "design_fsf_i",
     "design_lqg_i",
@@ -46,7 +48,7 @@ __all__ = [
 Domain = Literal["continuous", "discrete"]
 DEFAULT_SAMPLE_TIME = 1.0e-3
 """Controller sample time [s] (1 kHz)."""
-_SOLVER = "scipy"
+RICCATI_SOLVER = "scipy"
 """Riccati solver of python-control: scipy's, the same whether or not slycot is installed
 (slycot's rejects the thesis' LQI weights, whose Q is singular)."""
 
@@ -126,9 +128,14 @@ def _plant(model: DesignModel, domain: Domain, sample_time: float) -> tuple[np.n
     return (model.a, model.b) if domain == "continuous" else model.discrete(sample_time)
 
 
-def _augmented(
+def augmented_model(
     model: DesignModel, domain: Domain, sample_time: float
 ) -> tuple[np.ndarray, np.ndarray]:
+    """The model with integrators of the tracking errors: ``(A_aug, B_aug)``, 5 states.
+
+    Continuous: ``[[A, 0], [-C, 0]], [B; 0]``; discrete (zero-order hold at
+    ``sample_time``): ``[[A_d, 0], [-T C, I]], [B_d; 0]``.
+    """
     a, b = _plant(model, domain, sample_time)
     c = model.tracked
     if domain == "continuous":
@@ -273,7 +280,7 @@ def design_fsf_i(
         Controller sample time [s].
     """
     _check_domain(domain, sample_time)
-    a, b = _augmented(model, domain, sample_time)
+    a, b = augmented_model(model, domain, sample_time)
     target = _mapped(poles, domain, sample_time)
     if target.size != 5:
         raise ParameterError(f"FSF-I needs 5 poles (3 states, 2 integrators); got {target.size}")
@@ -303,9 +310,9 @@ def _lq(
     a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, domain: Domain
 ) -> tuple[np.ndarray, np.ndarray]:
     gain, _, poles = (
-        ct.lqr(a, b, q, r, method=_SOLVER)
+        ct.lqr(a, b, q, r, method=RICCATI_SOLVER)
         if domain == "continuous"
-        else ct.dlqr(a, b, q, r, method=_SOLVER)
+        else ct.dlqr(a, b, q, r, method=RICCATI_SOLVER)
     )
     return np.asarray(gain), np.asarray(poles)
 
@@ -384,7 +391,7 @@ def design_lqi(
     """
     _check_domain(domain, sample_time)
     q_matrix, r_matrix = _weights(q, r, 5)
-    a, b = _augmented(model, domain, sample_time)
+    a, b = augmented_model(model, domain, sample_time)
     gain, poles = _lq(a, b, q_matrix, r_matrix, domain)
     return ControllerDesign(
         name="lqi",
@@ -442,11 +449,11 @@ def design_lqg_i(
     if np.any(np.diag(q_noise) < 0) or np.any(np.diag(r_noise) <= 0):
         raise ParameterError("noise intensities must be >= 0 (process) and > 0 (measurement)")
     if domain == "continuous":
-        observer, _, poles = ct.lqe(model.a, np.eye(3), c, q_noise, r_noise, method=_SOLVER)
+        observer, _, poles = ct.lqe(model.a, np.eye(3), c, q_noise, r_noise, method=RICCATI_SOLVER)
     else:
         a_d, _ = model.discrete(sample_time)
         observer, _, poles = ct.dlqe(
-            a_d, np.eye(3), c, q_noise * sample_time, r_noise / sample_time, method=_SOLVER
+            a_d, np.eye(3), c, q_noise * sample_time, r_noise / sample_time, method=RICCATI_SOLVER
         )
     return ControllerDesign(
         name="lqg-i",

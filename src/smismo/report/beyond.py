@@ -13,9 +13,15 @@ import math
 from collections.abc import Sequence
 
 from smismo.control import CONTROLLERS
+from smismo.control.margins import loop_margins
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.simulation_figures import COMPARISON_FIGURES
-from smismo.report.tables import comparison_table, margins_table, step_time_table
+from smismo.report.tables import (
+    comparison_table,
+    margins_label,
+    margins_table,
+    step_time_table,
+)
 from smismo.study.comparison import ComparisonRun
 from smismo.study.ranking import Ranked, rank_controllers, ranking_table
 from smismo.study.thesis import RANKING_SEED, ThesisStudy, comparison_runs
@@ -205,7 +211,8 @@ def _margins(report: Report, study: ThesisStudy) -> None:
     if not controllers:
         report.add(Paragraph("Not run: the linear comparison could not be computed."))
         return
-    header, rows = margins_table(controllers)
+    margins = [loop_margins(controller) for controller in controllers]
+    header, rows = margins_table(controllers, margins)
     report.add(
         Table(
             name="margins",
@@ -215,15 +222,18 @@ def _margins(report: Report, study: ThesisStudy) -> None:
             rows=tuple(map(tuple, rows)),
         )
     )
-    peaks = dict(zip(header[1:], (float(cell) for cell in rows[0][1:]), strict=True))
-    phases = dict(zip(header[1:], (float(cell) for cell in rows[4][1:]), strict=True))
-    ordered = sorted(peaks, key=lambda name: peaks[name])
+    labelled = sorted(
+        zip(map(margins_label, controllers), margins, strict=True),
+        key=lambda item: item[1].input_peak,
+    )
     report.add(
         Paragraph(
             "Robustness, which the thesis does not quantify: the input sensitivity peak "
             "bounds the simultaneous gain and phase changes at both valves the loop "
             "tolerates. From most to least robust: "
-            + ", ".join(f"{name} {peaks[name]:.3g} ({phases[name]:.0f} deg)" for name in ordered)
+            + ", ".join(
+                f"{name} {m.input_peak:.3g} ({m.phase_margin:.0f} deg)" for name, m in labelled
+            )
             + ". A peak of 1 is the LQ optimum's guarantee (gain factors from 0.5 up, 60 deg); "
             "a peak of 7 leaves about 15 % of gain change. The predictive controllers have "
             "the margins of the LQ law they extend while the limits are inactive."

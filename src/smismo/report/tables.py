@@ -10,7 +10,7 @@ import numpy as np
 
 from smismo._atomic import write_text_atomic
 from smismo.control import Realisation
-from smismo.control.margins import loop_margins
+from smismo.control.margins import LoopMargins, loop_margins
 from smismo.control.mpc import PredictiveController
 from smismo.report.output import write_csv
 from smismo.simulate import SimulationResult
@@ -18,6 +18,7 @@ from smismo.study.comparison import RunSummary
 
 __all__ = [
     "comparison_table",
+    "margins_label",
     "margins_table",
     "markdown_table",
     "step_time_table",
@@ -75,6 +76,15 @@ def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[l
     return header, body
 
 
+def margins_label(controller: Realisation) -> str:
+    """A controller's name in the margins table."""
+    return (
+        controller.name
+        + ("+aw" if controller.anti_windup else "")
+        + (" (limits inactive)" if isinstance(controller, PredictiveController) else "")
+    )
+
+
 def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
     if np.isfinite(value):
         return pattern.format(value)
@@ -83,18 +93,17 @@ def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
     return "n/a"
 
 
-def margins_table(controllers: Sequence[Realisation]) -> tuple[list[str], list[list[str]]]:
+def margins_table(
+    controllers: Sequence[Realisation], margins: Sequence[LoopMargins] | None = None
+) -> tuple[list[str], list[list[str]]]:
     """Sensitivity peaks and guaranteed margins of each controller (one column each).
 
     A predictive controller's are those of its unconstrained law (the LQI or LQG-I).
+    ``margins``, if given, are the controllers' :func:`loop_margins`, already computed.
     """
-    names = [
-        controller.name
-        + ("+aw" if controller.anti_windup else "")
-        + (" (limits inactive)" if isinstance(controller, PredictiveController) else "")
-        for controller in controllers
-    ]
-    margins = [loop_margins(controller) for controller in controllers]
+    names = [margins_label(controller) for controller in controllers]
+    if margins is None:
+        margins = [loop_margins(controller) for controller in controllers]
     rows = [
         ["input sensitivity peak ||S_i|| [-]", *(f"{m.input_peak:.3g}" for m in margins)],
         ["at [rad/s]", *(f"{m.peak_frequency:.3g}" for m in margins)],

@@ -53,14 +53,14 @@ def run_stepwise(
     x = initial_state.copy()
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
-    c_offset = session.controller
+    controller = session.controller
     for k in range(references.shape[0]):
         if not np.all(np.isfinite(x)):
             return k
         states_out[k] = x + (linear_offset if linear else 0.0)
         measured = states_out[k, 1:4] + noise[k]
-        inputs_out[k, :3] = measured - c_offset.measurement_offset
-        inputs_out[k, 3:] = references[k] - c_offset.reference_offset
+        inputs_out[k, :3] = measured - controller.measurement_offset
+        inputs_out[k, 3:] = references[k] - controller.reference_offset
         controller_out[k] = z
         count = len(session.step_times)
         commands_out[k], raw_out[k], z = session.step(z, measured, references[k])
