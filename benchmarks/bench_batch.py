@@ -1,71 +1,179 @@
-"""Scenarios per second of the batch kernel, against the single-scenario kernel, in one process.
+"""Scenarios per second of the batch kernel against its peers, in one process.
 
-Run by hand: ``python benchmarks/bench_batch.py``. Workload: 20 s of the thesis' horizontal
-scenario at 1 kHz (load profile, 10 % sensor noise), LQI, nonlinear plant, each scenario
-with its own draw of the default uncertain parameters. Three ways:
+Run by hand: ``python benchmarks/bench_batch.py [--runs N]``. Workload: 20 s of the thesis'
+horizontal scenario at 1 kHz (load profile, 10 % sensor noise), LQI, nonlinear plant, each
+scenario with its own draw of the default uncertain parameters (its own plant, start and
+noise). Ways, all on the same scenarios:
 
-- ``evaluate_runs``: the study path (plant set-up, noise generation and metrics included)
-  on the batch kernel, with all cores (numba threads);
-- the batch kernel alone on prepared inputs, with all cores and with one;
-- ``simulate`` + ``summarise`` one scenario after the other (the single-scenario kernel).
+- the study engine (``run_study``, local engine: worker processes on all cores, one numba
+  thread each; set-up, noise, metrics and the table on disk included), on four times the
+  runs so that the workers' start-up is amortised;
+- ``evaluate_runs`` in this process: the study path on the batch kernel, all numba threads;
+- the batch kernel alone on prepared inputs, all threads and one;
+- the plain C loop of ``closed_loop_peer.c`` (``cc -O2``, the same plant and controller
+  loop, no metrics) on the same prepared scenarios, one after the other on one core;
+- ``simulate`` + ``summarise`` one after the other (the single-scenario kernel).
+
+It also times what every run costs besides its simulation: drawing its noise (numpy) and
+the rest of its set-up.
 """
 
 from __future__ import annotations
 
+import argparse
+import ctypes
+import tempfile
 import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numba
+import numpy as np
+from bench_closed_loop import _c_library, _pointer
 
 from smismo.scenario import preset
 from smismo.simulate import simulate
+from smismo.simulate.batch import LANES, run_batch
 from smismo.study.comparison import summarise
-from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
+from smismo.study.engines import run_study
+from smismo.study.robustness import (
+    StudyDefinition,
+    _controller,
+    batch_arguments,
+    evaluate_runs,
+    prepare_run,
+)
 from smismo.study.uncertainty import apply, default_uncertainty
 
-COUNT = 256
-DEFINITION = StudyDefinition(
-    kind="montecarlo",
-    controllers=("lqi",),
-    samples=COUNT,
-    seed=1,
-    uncertainty=default_uncertainty(),
-    scenario=preset("thesis-horizontal"),
-)
+SEQUENTIAL = 64
+"""Scenarios of the sequential peers (C loop, simulate)."""
 
 
-def _rate(function: object, count: int) -> float:
-    assert callable(function)
+def _definition(count: int) -> StudyDefinition:
+    return StudyDefinition(
+        kind="montecarlo",
+        controllers=("lqi",),
+        samples=count,
+        seed=1,
+        uncertainty=default_uncertainty(),
+        scenario=preset("thesis-horizontal"),
+    )
+
+
+def _seconds(function: Callable[[], object]) -> float:
     start = time.perf_counter()
     function()
-    return count / (time.perf_counter() - start)
+    return time.perf_counter() - start
 
 
 def main() -> None:
-    indices = list(range(COUNT))
-    evaluate_runs(DEFINITION, indices[:4])  # compile
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=512, help="scenarios per way (default 512)")
+    count = parser.parse_args().runs
+    definition = _definition(count)
+    indices = list(range(count))
+    controller = _controller(definition, "lqi")
+    evaluate_runs(definition, indices[:4])  # compile
     threads = numba.get_num_threads()
-    batch_all = _rate(lambda: evaluate_runs(DEFINITION, indices), COUNT)
+
+    start = time.perf_counter()
+    specs = [definition.run(i) for i in indices]
+    prepared = [(spec, *prepare_run(definition, controller, spec)) for spec in specs]
+    t_prepare = time.perf_counter() - start
+    scale = np.abs(prepared[0][4]).max(axis=0)  # any scale: the cost is the same
+    slot = np.empty((definition.scenario.samples, 3))
+    t_noise = _seconds(
+        lambda: [definition.scenario.noise(scale, list(s.noise_seed), slot) for s in specs]
+    )
+    arguments, _, sums = batch_arguments(definition, controller, prepared)
+    kernel_all = _seconds(lambda: run_batch(*arguments))
     numba.set_num_threads(1)
-    batch_one = _rate(lambda: evaluate_runs(DEFINITION, indices), COUNT)
+    kernel_one = _seconds(lambda: run_batch(*arguments))
     numba.set_num_threads(threads)
-    controller = _controller(DEFINITION, "lqi")
+    study_in_process = _seconds(lambda: evaluate_runs(definition, indices))
+    engine_count = 4 * count  # worker start-up (imports, cached kernels) amortised
+    with tempfile.TemporaryDirectory() as folder:
+        study = Path(folder) / "study"
+        engine = _seconds(lambda: run_study(_definition(engine_count), study, engine="local"))
+
+    t_c, agreement = _c_peer(arguments, sums, SEQUENTIAL)
 
     def sequential() -> None:
-        for index in indices[:64]:
-            spec = DEFINITION.run(index)
-            system, scenario = apply(spec.values, DEFINITION.system, DEFINITION.scenario)
+        for index in indices[:SEQUENTIAL]:
+            spec = definition.run(index)
+            system, scenario = apply(spec.values, definition.system, definition.scenario)
             summarise(simulate(system, controller, scenario, seed=list(spec.noise_seed)))
 
-    single = _rate(sequential, 64)
-    print(f"{COUNT} scenarios of 20 s at 1 kHz, LQI, nonlinear plant, 10 % noise; {threads} cores")
-    print(f"{'path':<52} {'scenarios/s':>12} {'vs single':>10}")
-    for name, rate in (
-        (f"study path, batch kernel, {threads} threads", batch_all),
-        ("study path, batch kernel, 1 thread", batch_one),
-        ("simulate() + summarise(), one after the other", single),
+    single = _seconds(sequential) / SEQUENTIAL
+    print(
+        f"{count} scenarios of 20 s at 1 kHz, LQI, nonlinear plant, 10 % noise; "
+        f"{threads} cores; batch groups of {LANES}"
+    )
+    print(f"{'way':<58} {'scenarios/s':>12} {'per core':>9} {'vs C':>6}")
+    c_rate = 1.0 / t_c
+    for name, seconds, cores in (
+        (
+            f"study engine, local, {threads} processes ({engine_count} runs)",
+            engine / engine_count,
+            threads,
+        ),
+        (f"study path in process, {threads} threads", study_in_process / count, threads),
+        (f"batch kernel alone, {threads} threads", kernel_all / count, threads),
+        ("batch kernel alone, 1 thread", kernel_one / count, 1),
+        ("plain C loop (cc -O2), one scenario after the other", t_c, 1),
+        ("simulate() + summarise(), one after the other", single, 1),
     ):
-        print(f"{name:<52} {rate:>12.1f} {rate / single:>9.2f}x")
+        rate = 1.0 / seconds
+        print(f"{name:<58} {rate:>12.1f} {rate / cores:>9.1f} {rate / cores / c_rate:>5.2f}x")
+    print(
+        f"per run besides the kernel: set-up {1e3 * t_prepare / count:.2f} ms "
+        f"(of which noise {1e3 * t_noise / count:.2f} ms); "
+        f"C loop against the batch kernel: velocity RMSE within {agreement:.1e} m/s"
+    )
     print("target: 3000 scenarios/s on 2 cores")
+
+
+def _c_peer(arguments: tuple[Any, ...], sums: np.ndarray, count: int) -> tuple[float, float]:
+    """Seconds per scenario of the plain C loop, and its largest velocity RMSE gap."""
+    (states, constants, *stacks, controllers, y0, r0, u0, limit, references, base_forces,
+     levels, noise, sample_time, step_limit, max_substeps) = arguments[:20]  # fmt: skip
+    a, b, c, d, e = (np.ascontiguousarray(m[0]) for m in stacks[1:])
+    samples = references.shape[0]
+    out_states, out_commands = np.empty((samples, 4)), np.empty((samples, 2))
+    with tempfile.TemporaryDirectory() as folder:
+        library = _c_library(Path(folder))
+        per_run = []
+        for i in range(count):
+            forces = base_forces * levels[i]
+            inputs = (states[i], constants[i, :22], controllers[i], noise[i], forces)
+            per_run.append([np.ascontiguousarray(x, dtype=np.float64) for x in inputs])
+        shared = [np.ascontiguousarray(x, dtype=np.float64) for x in (a, b, c, d, e, y0, r0, u0)]
+        refs = np.ascontiguousarray(references)
+        gaps = []
+
+        def run(i: int) -> None:
+            state, row, z0, draws, forces = per_run[i]
+            library.run_closed_loop(
+                _pointer(state), _pointer(row), ctypes.c_int(controllers.shape[1]),
+                *(_pointer(x) for x in shared[:5]), _pointer(z0),
+                *(_pointer(x) for x in shared[5:]), ctypes.c_double(limit),
+                ctypes.c_int(samples), _pointer(refs), _pointer(forces), _pointer(draws),
+                ctypes.c_double(sample_time), ctypes.c_double(step_limit),
+                ctypes.c_int(max_substeps), _pointer(out_states), _pointer(out_commands),
+            )  # fmt: skip
+
+        for i in range(min(count, 4)):
+            run(i)
+            rmse = np.sqrt(np.mean((out_states[:, 1] - refs[:, 0]) ** 2))
+            gaps.append(abs(rmse - np.sqrt(sums[i, 0] / samples)))
+
+        def all_runs() -> None:
+            for i in range(count):
+                run(i)
+
+        seconds = _seconds(all_runs) / count
+    return seconds, max(gaps)
 
 
 if __name__ == "__main__":

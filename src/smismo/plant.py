@@ -50,9 +50,13 @@ __all__ = [
     "VELOCITY",
     "PlantConstants",
     "StateSignals",
+    "air_expansion",
     "bulk_modulus",
     "bulk_modulus_slope",
+    "bulk_modulus_with",
     "chamber_volumes",
+    "clipped_openings",
+    "constants_at",
     "constants_from_row",
     "constants_row",
     "derivatives",
@@ -64,14 +68,18 @@ __all__ = [
     "piston_force",
     "piston_pressure_for_flow",
     "plant_constants",
+    "power_flows",
     "power_flows_at",
+    "rate_bound",
     "rod_pressure_for_flow",
     "signed_sqrt",
     "signed_sqrt_inverse",
     "signed_sqrt_slope",
     "smooth_sign",
+    "spool_rates",
     "state_derivative",
     "state_jacobian",
+    "state_rates",
     "state_size",
     "valve_flows",
     "valve_openings",
@@ -238,6 +246,22 @@ def constants_from_row(row: NDArray[np.float64]) -> PlantConstants:
     )  # fmt: skip
 
 
+@jit
+def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
+    """Rebuild :class:`PlantConstants` from column ``lane`` of a (27, L) table in compiled code.
+
+    The table holds one plant per column (:func:`constants_row` as columns), the layout
+    of the batch kernel, whose loops run over the columns.
+    """
+    t, j = table, lane
+    return PlantConstants(
+        t[0, j], t[1, j], t[2, j], t[3, j], t[4, j], t[5, j], t[6, j], t[7, j], t[8, j],
+        t[9, j], t[10, j], t[11, j], t[12, j], t[13, j], t[14, j], t[15, j], t[16, j],
+        t[17, j], t[18, j], t[19, j], t[20, j], t[21, j], t[22, j] != 0.0, t[23, j],
+        t[24, j], t[25, j], t[26, j],
+    )  # fmt: skip
+
+
 def constants_row(c: PlantConstants) -> NDArray[np.float64]:
     """The constants as one float array (the spool flag as 0 or 1), for batches of plants."""
     return np.array([float(value) for value in c])
@@ -335,25 +359,46 @@ def _clip_unit_slope(value: float) -> float:
 
 
 @jit
+def air_expansion(p: float, c: PlantConstants) -> float:
+    """``(p_abs / p_atm)^(1/n)`` [-] of the air in a chamber at gauge pressure ``p`` [Pa].
+
+    The power function of eq. 4.9 (1 without air, and at or below absolute vacuum); see
+    :func:`bulk_modulus_with`.
+    """
+    absolute = p + c.atmospheric_pressure
+    if c.air_content > 0.0 and absolute > 0.0:
+        expansion: float = (absolute / c.atmospheric_pressure) ** (1.0 / c.polytropic_index)
+        return expansion
+    return 1.0
+
+
+@jit
+def bulk_modulus_with(p: float, expansion: float, c: PlantConstants) -> float:
+    """:func:`bulk_modulus` [Pa] given the chamber's :func:`air_expansion` ``expansion``.
+
+    The arithmetic of eq. 4.9 without its power function: a caller evaluating many
+    chambers computes the powers in a loop of their own and vectorises the rest.
+    """
+    absolute = p + c.atmospheric_pressure
+    # Straight-line code (both sides of each choice evaluated, then selected): the form
+    # a compiler vectorises across chambers.
+    ratio = (1.0 - c.air_content) / c.air_content
+    air = 1.0 / (ratio * expansion + 1.0)
+    aerated = 1.0 / (1.0 / c.bulk_modulus + air / (c.polytropic_index * absolute))
+    beta = aerated if c.air_content > 0.0 else c.bulk_modulus
+    y = absolute / c.cavitation_pressure
+    beta = beta * (y * (2.0 - y)) if y < 1.0 else beta
+    return beta if absolute > 0.0 else 0.0
+
+
+@jit
 def bulk_modulus(p: float, c: PlantConstants) -> float:
     """Effective bulk modulus beta_e of a chamber at gauge pressure ``p`` [Pa] (eq. 4.9).
 
     With air content 0 this is the constant beta_0 (the limit of eq. 4.9). Below the
     cavitation pressure (absolute) it tapers to zero at absolute vacuum.
     """
-    absolute = p + c.atmospheric_pressure
-    if absolute <= 0.0:
-        return 0.0
-    beta = c.bulk_modulus
-    if c.air_content > 0.0:
-        index = c.polytropic_index
-        ratio = (1.0 - c.air_content) / c.air_content
-        air = 1.0 / (ratio * (absolute / c.atmospheric_pressure) ** (1.0 / index) + 1.0)
-        beta = 1.0 / (1.0 / c.bulk_modulus + air / (index * absolute))
-    y = absolute / c.cavitation_pressure
-    if y < 1.0:
-        beta *= y * (2.0 - y)
-    return beta
+    return bulk_modulus_with(p, air_expansion(p, c), c)
 
 
 @jit
@@ -404,8 +449,18 @@ def valve_openings(
     The clipped command, or with spool dynamics the clipped spool positions.
     """
     if c.spool_dynamics:
-        return _clip_unit(state[4]), _clip_unit(state[6])
-    return _clip_unit(command[0]), _clip_unit(command[1])
+        return clipped_openings(state[4], state[6])
+    return clipped_openings(command[0], command[1])
+
+
+@jit
+def clipped_openings(piston: float, rod: float) -> tuple[float, float]:
+    """Valve openings (x_vp, x_vr) [-]: commands or spool positions clipped to [-1, 1].
+
+    The scalar form of :func:`valve_openings`: the arguments are the commands, or with
+    spool dynamics the spool positions.
+    """
+    return _clip_unit(piston), _clip_unit(rod)
 
 
 @jit
@@ -530,6 +585,70 @@ def piston_force(
 # --- the state equations --------------------------------------------------------------
 
 
+@jit
+def state_rates(
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    x_vp: float,
+    x_vr: float,
+    f_ext: float,
+    beta_p: float,
+    beta_r: float,
+    c: PlantConstants,
+) -> tuple[float, float, float, float]:
+    """Time derivatives of ``[x_p, v, p_p, p_r]`` at valve openings ``x_vp, x_vr``.
+
+    The state equations of SPEC 1.2 (with end stops): ``dx_p/dt = v``, ``m dv/dt``
+    from :func:`piston_force`, ``dp/dt = beta_e / V (Q - A v)`` per chamber. Every path
+    evaluates the plant through this function (:func:`derivatives` for one state
+    vector, the batch kernel for many scenarios side by side).
+
+    Parameters
+    ----------
+    x_p, v, p_p, p_r : float
+        Position [m], velocity [m/s], chamber gauge pressures [Pa].
+    x_vp, x_vr : float
+        Effective valve openings [-] in [-1, 1] (:func:`valve_openings`).
+    f_ext : float
+        External force opposing positive motion [N].
+    beta_p, beta_r : float
+        Effective bulk moduli of the chambers at ``p_p`` and ``p_r`` [Pa]
+        (:func:`bulk_modulus`; an argument so that a caller evaluating many scenarios
+        computes them in a loop of their own, apart from the vectorised rest).
+    c : PlantConstants
+
+    Returns
+    -------
+    tuple of float
+        ``(dx_p/dt [m/s], dv/dt [m/s^2], dp_p/dt [Pa/s], dp_r/dt [Pa/s])``.
+    """
+    q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
+    v_p, v_r = chamber_volumes(x_p, c)
+    return (
+        v,
+        piston_force(x_p, v, p_p, p_r, f_ext, c) / c.mass,
+        beta_p / v_p * (q_p - c.piston_area * v),
+        beta_r / v_r * (c.rod_area * v - q_r),
+    )
+
+
+@jit
+def spool_rates(
+    position: float, speed: float, command: float, frequency: float, damping: float
+) -> tuple[float, float]:
+    """Derivatives of a spool's ``(position [-], speed [1/s])``: second order to the command.
+
+    ``command`` [-] is clipped to [-1, 1]; ``frequency`` [rad/s], ``damping`` [-].
+    """
+    return (
+        speed,
+        frequency * frequency * (_clip_unit(command) - position)
+        - 2.0 * damping * frequency * speed,
+    )
+
+
 @jit_entry
 def derivatives(
     state: NDArray[np.float64],
@@ -552,21 +671,19 @@ def derivatives(
     out : ndarray, shape like ``state``
         Receives ``dx/dt``.
     """
-    x_p, v, p_p, p_r = state[0], state[1], state[2], state[3]
     x_vp, x_vr = valve_openings(state, command, c)
-    q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
-    v_p, v_r = chamber_volumes(x_p, c)
-    out[0] = v
-    out[1] = piston_force(x_p, v, p_p, p_r, f_ext, c) / c.mass
-    out[2] = bulk_modulus(p_p, c) / v_p * (q_p - c.piston_area * v)
-    out[3] = bulk_modulus(p_r, c) / v_r * (c.rod_area * v - q_r)
+    p_p, p_r = state[2], state[3]
+    out[0], out[1], out[2], out[3] = state_rates(
+        state[0], state[1], p_p, p_r, x_vp, x_vr, f_ext, bulk_modulus(p_p, c),
+        bulk_modulus(p_r, c), c,
+    )  # fmt: skip
     if c.spool_dynamics:
-        w_p, z_p = c.piston_spool_frequency, c.piston_spool_damping
-        w_r, z_r = c.rod_spool_frequency, c.rod_spool_damping
-        out[4] = state[5]
-        out[5] = w_p * w_p * (_clip_unit(command[0]) - state[4]) - 2.0 * z_p * w_p * state[5]
-        out[6] = state[7]
-        out[7] = w_r * w_r * (_clip_unit(command[1]) - state[6]) - 2.0 * z_r * w_r * state[7]
+        out[4], out[5] = spool_rates(
+            state[4], state[5], command[0], c.piston_spool_frequency, c.piston_spool_damping
+        )
+        out[6], out[7] = spool_rates(
+            state[6], state[7], command[1], c.rod_spool_frequency, c.rod_spool_damping
+        )
 
 
 @jit_entry
@@ -651,10 +768,20 @@ def jacobian(
 
 
 @jit
-def power_flows_at(
-    state: NDArray[np.float64], x_vp: float, x_vr: float, f_ext: float, c: PlantConstants
+def power_flows(
+    v: float, p_p: float, p_r: float, x_vp: float, x_vr: float, f_ext: float, c: PlantConstants
 ) -> tuple[float, float, float, float, float, float, float]:
-    """Instantaneous power flows [W] of the plant at ``state`` with openings ``x_vp, x_vr``.
+    """Instantaneous power flows [W] at velocity ``v`` [m/s], pressures ``p_p, p_r`` [Pa].
+
+    Parameters
+    ----------
+    v, p_p, p_r : float
+        Velocity [m/s] and chamber gauge pressures [Pa].
+    x_vp, x_vr : float
+        Valve openings [-].
+    f_ext : float
+        External force [N].
+    c : PlantConstants
 
     Returns
     -------
@@ -665,7 +792,6 @@ def power_flows_at(
         losses ``|Q dp|`` of each valve, ``F_ext v``, the friction's ``F v`` and
         ``m g sin(inclination) v``.
     """
-    v, p_p, p_r = state[1], state[2], state[3]
     q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
     piston_from_supply = x_vp >= 0.0
     rod_to_tank = x_vr >= 0.0
@@ -684,6 +810,14 @@ def power_flows_at(
     )
 
 
+@jit
+def power_flows_at(
+    state: NDArray[np.float64], x_vp: float, x_vr: float, f_ext: float, c: PlantConstants
+) -> tuple[float, float, float, float, float, float, float]:
+    """:func:`power_flows` [W] at a plant state vector ``state`` (SI units)."""
+    return power_flows(state[1], state[2], state[3], x_vp, x_vr, f_ext, c)
+
+
 @jit_entry
 def local_rate(
     state: NDArray[np.float64], command: NDArray[np.float64], c: PlantConstants
@@ -697,8 +831,15 @@ def local_rate(
     ``beta_0`` for both bulk moduli (``beta_e <= beta_0``: an upper bound, and cheap). A
     fixed-step integrator sizes its next steps with it.
     """
-    x_p, v, p_p, p_r = state[0], state[1], state[2], state[3]
     x_vp, x_vr = valve_openings(state, command, c)
+    return rate_bound(state[0], state[1], state[2], state[3], x_vp, x_vr, c)
+
+
+@jit
+def rate_bound(
+    x_p: float, v: float, p_p: float, p_r: float, x_vp: float, x_vr: float, c: PlantConstants
+) -> float:
+    """:func:`local_rate` [1/s] from the state's scalars and the valve openings [-]."""
     v_p, v_r = chamber_volumes(x_p, c)
     beta_p = beta_r = c.bulk_modulus
     _, dq_p_dp, _, dq_r_dp = _valve_flow_slopes(x_vp, x_vr, p_p, p_r, c)

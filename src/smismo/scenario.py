@@ -260,7 +260,10 @@ class Scenario:
         return self.load.at(self.time())
 
     def noise(
-        self, scale: ArrayLike, seed: int | Sequence[int] | None = None
+        self,
+        scale: ArrayLike,
+        seed: int | Sequence[int] | None = None,
+        out: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """White Gaussian measurement noise on ``[v, p_p, p_r]``, shape (N, 3).
 
@@ -270,10 +273,19 @@ class Scenario:
             Magnitudes of v [m/s], p_p [Pa] and p_r [Pa] the noise level refers to.
         seed : int or sequence of int, optional
             Overrides the scenario's seed (a sequence is entropy for ``default_rng``).
+        out : ndarray, shape (N, 3), optional
+            Receives the noise (C-contiguous float64), e.g. a slot of a batch's array; the
+            same numbers as without it.
         """
         generator = np.random.default_rng(self.seed if seed is None else seed)
-        draws = generator.standard_normal((self.samples, 3))
-        return np.asarray(draws * (self.noise_level * np.abs(np.asarray(scale, dtype=float))))
+        factor = self.noise_level * np.abs(np.asarray(scale, dtype=float))
+        if out is None:
+            return np.asarray(generator.standard_normal((self.samples, 3)) * factor)
+        if out.shape != (self.samples, 3):
+            raise ValueError(f"out has shape {out.shape}: allowed ({self.samples}, 3)")
+        generator.standard_normal(out=out)
+        out *= factor
+        return out
 
     def step_times(self) -> NDArray[np.float64]:
         """Times [s] within the run at which the velocity reference jumps (between holds)."""

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from smismo._jit import jit, jit_entry
 from smismo.plant import PlantConstants, derivatives, local_rate
 
-__all__ = ["controller_step", "plant_step", "run_closed_loop", "schedule_matrices"]
+__all__ = ["plant_step", "run_closed_loop", "schedule_matrices", "schedule_point"]
 
 
 @jit
@@ -60,6 +60,25 @@ def _rk4(
 
 
 @jit
+def schedule_point(schedule: NDArray[np.float64], position: float) -> tuple[int, int, float]:
+    """Where ``position`` [m] lies on the schedule: grid points ``(j, upper)``, weight ``t``.
+
+    The matrices at ``position`` are ``(1 - t) M[j] + t M[upper]``; outside the grid the
+    end points apply (``t`` 0 or 1).
+    """
+    count = schedule.shape[0]
+    j = 0
+    t = 0.0
+    if count > 1:
+        x = min(max(position, schedule[0]), schedule[count - 1])
+        while j < count - 2 and x >= schedule[j + 1]:
+            j += 1
+        t = (x - schedule[j]) / (schedule[j + 1] - schedule[j])
+    upper = min(j + 1, count - 1)
+    return j, upper, t
+
+
+@jit
 def schedule_matrices(
     schedule: NDArray[np.float64],
     position: float,
@@ -79,15 +98,7 @@ def schedule_matrices(
     ``stack_*`` hold one matrix per grid point (leading axis); the results go to ``a`` ...
     ``e``. Outside the grid the end points apply.
     """
-    count = schedule.shape[0]
-    j = 0
-    t = 0.0
-    if count > 1:
-        x = min(max(position, schedule[0]), schedule[count - 1])
-        while j < count - 2 and x >= schedule[j + 1]:
-            j += 1
-        t = (x - schedule[j]) / (schedule[j + 1] - schedule[j])
-    upper = min(j + 1, count - 1)
+    j, upper, t = schedule_point(schedule, position)
     _blend(stack_a, j, upper, t, a)
     _blend(stack_b, j, upper, t, b)
     _blend(stack_c, j, upper, t, c)
@@ -102,48 +113,6 @@ def _blend(
     for r in range(out.shape[0]):
         for q in range(out.shape[1]):
             out[r, q] = (1.0 - t) * stack[j, r, q] + t * stack[upper, r, q]
-
-
-@jit
-def controller_step(
-    z: NDArray[np.float64],
-    w: NDArray[np.float64],
-    ctrl_a: NDArray[np.float64],
-    ctrl_b: NDArray[np.float64],
-    ctrl_c: NDArray[np.float64],
-    ctrl_d: NDArray[np.float64],
-    ctrl_e: NDArray[np.float64],
-    command_offset: NDArray[np.float64],
-    command_limit: float,
-    u: NDArray[np.float64],
-    raw: NDArray[np.float64],
-    z_next: NDArray[np.float64],
-) -> None:
-    """One sample of the controller realisation: commands into ``u``, ``raw``; z updated.
-
-    ``u_raw = u_0 + C z + D w``, ``u = clip(u_raw)``, ``z <- A z + B w + E (u - u_raw)``
-    (:mod:`smismo.control.realisation`); ``z_next`` is scratch space.
-    """
-    order = z.shape[0]
-    for j in range(2):
-        value = command_offset[j]
-        for i in range(order):
-            value += ctrl_c[j, i] * z[i]
-        for i in range(5):
-            value += ctrl_d[j, i] * w[i]
-        raw[j] = value
-        u[j] = min(command_limit, max(-command_limit, value))
-    for i in range(order):
-        value = 0.0
-        for m in range(order):
-            value += ctrl_a[i, m] * z[m]
-        for m in range(5):
-            value += ctrl_b[i, m] * w[m]
-        for j in range(2):
-            value += ctrl_e[i, j] * (u[j] - raw[j])
-        z_next[i] = value
-    for i in range(order):
-        z[i] = z_next[i]
 
 
 @jit
@@ -257,9 +226,9 @@ def run_closed_loop(
 
     Notes
     -----
-    The loop body is :func:`controller_step` and :func:`plant_step` written out: calling
-    them here made the kernel 15-25 % slower (benchmarks/bench_closed_loop.py), past its
-    budget of 1.5 times a plain C loop. The batch kernel calls them.
+    The plant step is :func:`plant_step` written out: calling it here made the kernel
+    15-25 % slower (benchmarks/bench_closed_loop.py), past its budget of 1.5 times a plain
+    C loop. The step-by-step path (:mod:`smismo.simulate.stepwise`) calls it.
     """
     n = initial_state.shape[0]
     order = initial_controller.shape[0]

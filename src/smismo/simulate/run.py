@@ -115,7 +115,7 @@ def start_state(
     Where ``system`` cannot hold it, the run starts from ``fallback`` (the controller's
     linearisation point) at the scenario's start position instead.
     """
-    reference = scenario.references()[0]
+    velocity = float(scenario.velocity_reference_at(0.0))
     force = float(scenario.load.at(0.0))
     position = (
         system.cylinder.mid_stroke if scenario.start_position is None else scenario.start_position
@@ -123,10 +123,10 @@ def start_state(
     try:
         return find_operating_point(
             system,
-            velocity=float(reference[0]),
-            external_force=float(force),
+            velocity=velocity,
+            external_force=force,
             position=position,
-            rod_pressure=float(reference[1]),
+            rod_pressure=float(scenario.rod_pressure_reference),
         )
     except UnreachableOperatingPoint:
         return dataclasses.replace(fallback, system=system, position=position)

@@ -10,6 +10,7 @@ table. Dask is the distributed engine (``--scheduler ADDRESS`` for an existing c
 from __future__ import annotations
 
 import concurrent.futures
+import math
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -21,15 +22,14 @@ from typing import Any, Literal
 import numba
 
 from smismo.errors import ConfigError, ParameterError, SmismoError
+from smismo.simulate.batch import LANES
 from smismo.study.robustness import StudyDefinition, evaluate_runs
 from smismo.study.store import ResultStore
 
-__all__ = ["ENGINES", "StudyRun", "run_study"]
+__all__ = ["ENGINES", "StudyRun", "default_batch", "run_study"]
 
 Engine = Literal["serial", "local", "dask"]
 ENGINES = ("serial", "local", "dask")
-DEFAULT_BATCH = 16
-"""Runs per batch: small enough to resume with little lost work, big enough to amortise."""
 _CONNECT_TIMEOUT = "10s"
 
 
@@ -58,6 +58,18 @@ def evaluate_single_threaded(
     """:func:`evaluate_runs` on one thread (for worker processes sharing the cores)."""
     numba.set_num_threads(1)
     return evaluate_runs(definition, indices)
+
+
+def default_batch(definition: StudyDefinition, workers: int) -> int:
+    """Runs per batch: up to :data:`~smismo.simulate.batch.LANES` of each controller.
+
+    A batch fills the batch kernel's groups (its runs are grouped by controller) while
+    there are runs enough for every worker; small batches also lose little work to an
+    interruption.
+    """
+    controllers = len(definition.controllers)
+    per_worker = math.ceil(definition.size / (controllers * max(workers, 1)))
+    return controllers * max(1, min(LANES, per_worker))
 
 
 def _batches(indices: Sequence[int], size: int) -> list[list[int]]:
@@ -96,7 +108,7 @@ def run_study(
     engine: Engine = "local",
     scheduler: str | None = None,
     workers: int | None = None,
-    batch: int = DEFAULT_BATCH,
+    batch: int | None = None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> StudyRun:
     """Compute every run of ``definition`` not yet in ``folder``'s table, then finish it.
@@ -112,8 +124,8 @@ def run_study(
     workers : int, optional
         Worker processes of the local engine or of a local Dask cluster; all cores by
         default.
-    batch : int
-        Runs per batch.
+    batch : int, optional
+        Runs per batch; :func:`default_batch` by default.
     progress : callable, optional
         Called as ``progress(done, total, label)`` as batches finish.
 
@@ -125,11 +137,13 @@ def run_study(
         raise ParameterError(f"engine {engine!r}: allowed {', '.join(ENGINES)}")
     if scheduler is not None and engine != "dask":
         raise ParameterError("--scheduler needs --engine dask")
-    if batch < 1:
-        raise ParameterError(f"batch = {batch} is out of range: allowed [1, inf)")
     count = workers or os.cpu_count() or 1
     if count < 1:
         raise ParameterError(f"workers = {count} is out of range: allowed [1, inf)")
+    if batch is None:
+        batch = default_batch(definition, 1 if engine == "serial" else count)
+    if batch < 1:
+        raise ParameterError(f"batch = {batch} is out of range: allowed [1, inf)")
     store = ResultStore(folder, definition)
     todo = [i for i in range(definition.size) if i not in store.done]
     total, done = definition.size, definition.size - len(todo)

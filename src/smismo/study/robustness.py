@@ -18,12 +18,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from smismo import plant
 from smismo.config import Configuration, dumps_config
@@ -44,7 +46,14 @@ from smismo.study.uncertainty import (
     uncertainty_to_document,
 )
 
-__all__ = ["METRICS", "RunSpec", "StudyDefinition", "evaluate_runs"]
+__all__ = [
+    "METRICS",
+    "RunSpec",
+    "StudyDefinition",
+    "batch_arguments",
+    "evaluate_runs",
+    "prepare_run",
+]
 
 Kind = Literal["montecarlo", "sensitivity"]
 
@@ -259,16 +268,36 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
                 status, metrics = _simulate_stepwise(definition, controller, spec)
                 rows[spec.index] = _row(spec, status, metrics, names)
             continue
-        prepared = []
+        noise = _noise_buffer(len(group), definition.scenario.samples)
+        prepared: list[tuple[Any, ...]] = []
         for spec in group:
             try:
-                prepared.append((spec, *_prepare(definition, controller, spec)))
+                slot = noise[len(prepared)]
+                prepared.append((spec, *prepare_run(definition, controller, spec, slot)))
             except SmismoError:
                 rows[spec.index] = _row(spec, "unreachable", {}, names)
         if prepared:
-            for spec, status, metrics in _simulate_group(definition, controller, prepared):
+            batch = _simulate_group(definition, controller, prepared, noise[: len(prepared)])
+            for spec, status, metrics in batch:
                 rows[spec.index] = _row(spec, status, metrics, names)
     return [rows[spec.index] for spec in specs]
+
+
+_BUFFERS = threading.local()
+
+
+def _noise_buffer(count: int, samples: int) -> NDArray[np.float64]:
+    """An uninitialised (count, samples, 3) array, reused across calls on each thread.
+
+    A fresh array of a batch's noise (some MB) costs more in page faults than drawing the
+    noise into it; the buffer only grows.
+    """
+    buffer: NDArray[np.float64] | None = getattr(_BUFFERS, "noise", None)
+    if buffer is None or buffer.shape[0] < count or buffer.shape[1] != samples:
+        size = max(count, 0 if buffer is None or buffer.shape[1] != samples else buffer.shape[0])
+        buffer = np.empty((size, samples, 3))
+        _BUFFERS.noise = buffer
+    return buffer[:count]
 
 
 def _simulate_stepwise(
@@ -310,41 +339,75 @@ def _step_columns(step: StepMetrics) -> dict[str, float]:
     }
 
 
-def _prepare(
-    definition: StudyDefinition, controller: Realisation, spec: RunSpec
+def prepare_run(
+    definition: StudyDefinition,
+    controller: Realisation,
+    spec: RunSpec,
+    noise: NDArray[np.float64] | None = None,
 ) -> tuple[Any, ...]:
+    """What the batch kernel needs of run ``spec``.
+
+    Its mounted system, start state, controller start, noise (SI units, shape (N, 3),
+    drawn into ``noise`` if given) and load level [-]. Raises
+    :class:`~smismo.errors.SmismoError` where the run's plant cannot hold the scenario's
+    starting point.
+    """
     system, scenario = apply(spec.values, definition.system, definition.scenario)
     mounted = system.with_mounting(vertical=scenario.vertical)
     start = start_state(mounted, scenario, controller.design.model.operating_point)
     design_op = controller.design.model.operating_point
     scale = np.array([design_op.velocity, design_op.piston_pressure, design_op.rod_pressure])
-    noise = scenario.noise(scale, seed=list(spec.noise_seed))
+    noise = scenario.noise(scale, seed=list(spec.noise_seed), out=noise)
     level = spec.values.get("load_level", 1.0)
     return (mounted, start, bumpless_state(controller, start), noise, level)
 
 
-def _simulate_group(
-    definition: StudyDefinition, controller: Realisation, prepared: list[tuple[Any, ...]]
-) -> list[tuple[RunSpec, str, dict[str, float]]]:
+def batch_arguments(
+    definition: StudyDefinition,
+    controller: Realisation,
+    prepared: list[tuple[Any, ...]],
+    noise: NDArray[np.float64] | None = None,
+) -> tuple[tuple[Any, ...], NDArray[np.float64], NDArray[np.float64]]:
+    """The batch kernel's arguments for prepared runs, and its two output arrays.
+
+    ``prepared`` holds ``(spec, *prepare_run(...))`` per run; ``noise`` (B, N, 3), if
+    given, is the array their noise was drawn into (else their noise is stacked).
+    Returns ``(arguments, window, sums)``: ``run_batch(*arguments)`` fills ``window`` and
+    ``sums`` (the last two arguments).
+    """
     scenario = definition.scenario
-    window_start, window_end, step = _step_window(scenario)
+    window_start, window_end, _ = _step_window(scenario)
     count = len(prepared)
     states = np.stack([item[2].state() for item in prepared])
     constants = np.stack([plant.constants_row(plant.plant_constants(item[1])) for item in prepared])
     controllers = np.stack([item[3] for item in prepared]).reshape(count, controller.order)
-    noise = np.stack([item[4] for item in prepared])
+    if noise is None:
+        noise = np.stack([item[4] for item in prepared])
     levels = np.array([item[5] for item in prepared])
     window = np.full((count, max(window_end - window_start, 0)), np.nan)
     sums = np.zeros((count, len(SUMS)))
     max_substeps = max(substep_bound(item[1], scenario.sample_time) for item in prepared)
     c = controller
-    run_batch(
+    arguments = (
         states, constants, *c.stack(), np.ascontiguousarray(controllers),
         c.measurement_offset, c.reference_offset, c.command_offset,
         COMMAND_LIMIT if scenario.valve_limits else np.inf,
-        scenario.references(), definition.scenario.forces(), levels, noise, scenario.sample_time,
+        scenario.references(), scenario.forces(), levels, noise, scenario.sample_time,
         STEP_LIMIT, max_substeps, window_start, window_end, window, sums,
     )  # fmt: skip
+    return arguments, window, sums
+
+
+def _simulate_group(
+    definition: StudyDefinition,
+    controller: Realisation,
+    prepared: list[tuple[Any, ...]],
+    noise: NDArray[np.float64],
+) -> list[tuple[RunSpec, str, dict[str, float]]]:
+    scenario = definition.scenario
+    window_start, window_end, step = _step_window(scenario)
+    arguments, window, sums = batch_arguments(definition, controller, prepared, noise)
+    run_batch(*arguments)
     time = scenario.time()
     references = scenario.references()
     results: list[tuple[RunSpec, str, dict[str, float]]] = []

@@ -441,7 +441,6 @@ def _ranking(
             definition,
             folder,
             engine="serial" if quick else "local",
-            batch=len(definition.controllers),
         )
         return load_table(run.results)
 
