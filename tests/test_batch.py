@@ -33,10 +33,12 @@ MAX_SUBSTEPS, MAX_SUBSTEPS_AT = 40, 19
 """Steps per sample allowed here, and where the kernel takes that argument."""
 
 
-def _definition(samples: int, system: SystemParameters | None = None) -> StudyDefinition:
+def _definition(
+    samples: int, system: SystemParameters | None = None, controller: str = "lqi"
+) -> StudyDefinition:
     return StudyDefinition(
         kind="montecarlo",
-        controllers=("lqi",),
+        controllers=(controller,),
         samples=samples,
         seed=5,
         uncertainty=default_uncertainty(),
@@ -98,16 +100,27 @@ def test_each_scenario_of_a_batch_gets_its_own_result() -> None:
         np.testing.assert_array_equal(window[i], alone_window[0])
 
 
-def test_batch_kernel_with_spool_dynamics_matches_the_single_run_path() -> None:
-    system = SystemParameters(model=ModelOptions(spool_dynamics=True))
-    definition = _definition(3, system)
+@pytest.mark.parametrize(
+    ("controller", "system"),
+    [
+        ("lqi", SystemParameters(model=ModelOptions(spool_dynamics=True))),
+        ("lqi-gs", SystemParameters()),
+    ],
+    ids=["spool-dynamics", "scheduled"],
+)
+def test_batch_kernel_matches_the_single_run_path(
+    controller: str, system: SystemParameters
+) -> None:
+    definition = _definition(3, system, controller)
     columns = definition.columns()
     for row in evaluate_runs(definition, [0, 1, 2]):
         spec = definition.run(row[0])
         run_system, scenario = apply(spec.values, definition.system, definition.scenario)
-        controller = _controller(definition, spec.controller)
-        summary = summarise(simulate(run_system, controller, scenario, seed=list(spec.noise_seed)))
+        realisation = _controller(definition, spec.controller)
+        result = simulate(run_system, realisation, scenario, seed=list(spec.noise_seed))
+        summary = summarise(result)
         value = dict(zip(columns, row, strict=True))
         assert value["status"] == "ok"
         assert value["velocity_rmse [m/s]"] == pytest.approx(summary.velocity_rmse, rel=1e-9)
         assert value["energy_pump [J]"] == pytest.approx(summary.energy.pump, rel=1e-9)
+        assert value["saturation_time [s]"] == pytest.approx(summary.saturation_time, abs=1e-12)

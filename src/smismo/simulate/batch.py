@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from smismo._jit import jit_entry
 from smismo.plant import (
+    PlantConstants,
     air_expansion,
     bulk_modulus_with,
     clipped_openings,
@@ -43,8 +44,10 @@ from smismo.simulate.kernel import schedule_point
 __all__ = ["LANES", "SUMS", "run_batch"]
 
 LANES = 16
-"""Scenarios per group: the columns of the group's arrays (two AVX2 or one AVX-512
-register of doubles)."""
+"""Scenarios per group: the columns of the group's arrays (four AVX2 registers of doubles;
+faster than 8 columns, benchmarks/bench_batch.py)."""
+_SPOOL_COLUMN = PlantConstants._fields.index("spool_dynamics")
+"""Column of the spool-dynamics flag in :func:`smismo.plant.constants_row`."""
 
 SUMS = (
     "squared_velocity_error",
@@ -285,7 +288,7 @@ def _run_group(
         for i in range(order):
             z[i, lane] = initial_controllers[b, i]
         level[lane] = load_levels[b]
-    spool = table[22, 0] != 0.0
+    spool = table[_SPOOL_COLUMN, 0] != 0.0
     ctrl_a, ctrl_b = np.empty((order, order, lanes)), np.empty((order, 5, lanes))
     ctrl_c, ctrl_d = np.empty((2, order, lanes)), np.empty((2, 5, lanes))
     ctrl_e = np.empty((order, 2, lanes))
