@@ -380,11 +380,12 @@ def bulk_modulus_with(p: float, expansion: float, c: PlantConstants) -> float:
     chambers computes the powers in a loop of their own and vectorises the rest.
     """
     absolute = p + c.atmospheric_pressure
-    # Straight-line code (both sides of each choice evaluated, then selected): the form
-    # a compiler vectorises across chambers.
-    ratio = (1.0 - c.air_content) / c.air_content
+    # Straight-line code (each choice a selection between values): the form a compiler
+    # vectorises across chambers. The guards keep the unused branch free of 1/0.
+    positive = absolute if absolute > 0.0 else 1.0
+    ratio = (1.0 - c.air_content) / c.air_content if c.air_content > 0.0 else 0.0
     air = 1.0 / (ratio * expansion + 1.0)
-    aerated = 1.0 / (1.0 / c.bulk_modulus + air / (c.polytropic_index * absolute))
+    aerated = 1.0 / (1.0 / c.bulk_modulus + air / (c.polytropic_index * positive))
     beta = aerated if c.air_content > 0.0 else c.bulk_modulus
     y = absolute / c.cavitation_pressure
     beta = beta * (y * (2.0 - y)) if y < 1.0 else beta
