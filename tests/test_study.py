@@ -141,7 +141,7 @@ def test_killed_study_restarted_gives_the_same_table(tmp_path: Path) -> None:
         "--controllers",
         "lqi",
         "--samples",
-        "40",
+        "160",  # five batches: the kill lands with four of them to go
         "--seed",
         "5",
         "--engine",

@@ -43,9 +43,9 @@ from smismo.simulate.kernel import schedule_point
 
 __all__ = ["LANES", "SUMS", "run_batch"]
 
-LANES = 16
-"""Scenarios per group: the columns of the group's arrays (four AVX2 registers of doubles;
-faster than 8 columns, benchmarks/bench_batch.py)."""
+LANES = 32
+"""Scenarios per group: the columns of the group's arrays (measured: 8 columns 300, 16
+columns 258, 32 columns 244 ns per scenario and sample on one core)."""
 _SPOOL_COLUMN = PlantConstants._fields.index("spool_dynamics")
 """Column of the spool-dynamics flag in :func:`smismo.plant.constants_row`."""
 
