@@ -66,6 +66,23 @@ SUMS = (
 
 
 @jit_entry
+def _openings(
+    x: NDArray[np.float64], u: NDArray[np.float64], spool: bool, out: NDArray[np.float64]
+) -> None:
+    """Valve openings [-] of every column into ``out``, shape (2, L).
+
+    The clipped commands, or with spool dynamics the clipped spool positions
+    (:func:`smismo.plant.valve_openings`).
+    """
+    if spool:
+        for lane in range(x.shape[1]):
+            out[0, lane], out[1, lane] = clipped_openings(x[4, lane], x[6, lane])
+    else:
+        for lane in range(x.shape[1]):
+            out[0, lane], out[1, lane] = clipped_openings(u[0, lane], u[1, lane])
+
+
+@jit_entry
 def _rates(
     x: NDArray[np.float64],
     u: NDArray[np.float64],
@@ -73,14 +90,15 @@ def _rates(
     table: NDArray[np.float64],
     spool: bool,
     beta: NDArray[np.float64],
+    opening: NDArray[np.float64],
     out: NDArray[np.float64],
 ) -> None:
     """State derivatives of every column: ``out[:, l] = f(x[:, l], u[:, l], force[l])``.
 
     The power functions of the bulk moduli (library calls) come first in a loop of their
-    own (``beta``, shape (2, L), is scratch space); the rest of the bulk moduli and of the
-    state equations follows in loops without branches between columns, which the
-    compiler vectorises.
+    own; the rest of the bulk moduli and of the state equations follows in loops without
+    branches between columns, which the compiler vectorises. ``beta`` and ``opening``,
+    shape (2, L), are scratch space.
     """
     lanes = x.shape[1]
     for lane in range(lanes):
@@ -91,14 +109,14 @@ def _rates(
         c = constants_at(table, lane)
         beta[0, lane] = bulk_modulus_with(x[2, lane], beta[0, lane], c)
         beta[1, lane] = bulk_modulus_with(x[3, lane], beta[1, lane], c)
+    _openings(x, u, spool, opening)
+    for lane in range(lanes):
+        c = constants_at(table, lane)
+        out[0, lane], out[1, lane], out[2, lane], out[3, lane] = state_rates(
+            x[0, lane], x[1, lane], x[2, lane], x[3, lane], opening[0, lane], opening[1, lane],
+            force[lane], beta[0, lane], beta[1, lane], c,
+        )  # fmt: skip
     if spool:
-        for lane in range(lanes):
-            c = constants_at(table, lane)
-            x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane])
-            out[0, lane], out[1, lane], out[2, lane], out[3, lane] = state_rates(
-                x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane],
-                beta[0, lane], beta[1, lane], c,
-            )  # fmt: skip
         for lane in range(lanes):
             c = constants_at(table, lane)
             out[4, lane], out[5, lane] = spool_rates(
@@ -108,14 +126,6 @@ def _rates(
             out[6, lane], out[7, lane] = spool_rates(
                 x[6, lane], x[7, lane], u[1, lane], c.rod_spool_frequency, c.rod_spool_damping
             )
-    else:
-        for lane in range(lanes):
-            c = constants_at(table, lane)
-            x_vp, x_vr = clipped_openings(u[0, lane], u[1, lane])
-            out[0, lane], out[1, lane], out[2, lane], out[3, lane] = state_rates(
-                x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane],
-                beta[0, lane], beta[1, lane], c,
-            )  # fmt: skip
 
 
 @jit_entry
@@ -136,6 +146,7 @@ def _plant_step(
     k4: NDArray[np.float64],
     trial: NDArray[np.float64],
     beta: NDArray[np.float64],
+    opening: NDArray[np.float64],
 ) -> None:
     """Advance every column over one sample: classical RK4, steps sized per column.
 
@@ -144,31 +155,29 @@ def _plant_step(
     """
     n, lanes = x.shape
     most = 1
+    _openings(x, u, spool, opening)
     for lane in range(lanes):
         c = constants_at(table, lane)
-        if spool:
-            x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane])
-        else:
-            x_vp, x_vr = clipped_openings(u[0, lane], u[1, lane])
+        x_vp, x_vr = opening[0, lane], opening[1, lane]
         rate = rate_bound(x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, c)
         wanted = math.ceil(sample_time * rate / step_limit) if math.isfinite(rate) else 1
         steps[lane] = min(max(wanted, 1), max_substeps)
         h[lane] = sample_time / steps[lane]
         most = max(most, steps[lane])
     for step in range(most):
-        _rates(x, u, force, table, spool, beta, k1)
+        _rates(x, u, force, table, spool, beta, opening, k1)
         for i in range(n):
             for lane in range(lanes):
                 trial[i, lane] = x[i, lane] + 0.5 * h[lane] * k1[i, lane]
-        _rates(trial, u, force, table, spool, beta, k2)
+        _rates(trial, u, force, table, spool, beta, opening, k2)
         for i in range(n):
             for lane in range(lanes):
                 trial[i, lane] = x[i, lane] + 0.5 * h[lane] * k2[i, lane]
-        _rates(trial, u, force, table, spool, beta, k3)
+        _rates(trial, u, force, table, spool, beta, opening, k3)
         for i in range(n):
             for lane in range(lanes):
                 trial[i, lane] = x[i, lane] + h[lane] * k3[i, lane]
-        _rates(trial, u, force, table, spool, beta, k4)
+        _rates(trial, u, force, table, spool, beta, opening, k4)
         for i in range(n):
             for lane in range(lanes):
                 advanced = x[i, lane] + h[lane] / 6.0 * (
@@ -310,7 +319,7 @@ def _run_group(
         np.empty((n, lanes)),
         np.empty((n, lanes)),
     )
-    trial, beta = np.empty((n, lanes)), np.empty((2, lanes))
+    trial, beta, opening = np.empty((n, lanes)), np.empty((2, lanes)), np.empty((2, lanes))
     sums = np.zeros((len(SUMS) - 1, lanes))
     previous = np.zeros((7, lanes))
     alive = np.ones(lanes, np.bool_)
@@ -357,7 +366,7 @@ def _run_group(
                 sums[1, lane] += (x[3, lane] - references[k, 1]) ** 2
                 if abs(raw[0, lane]) >= 1.0 or abs(raw[1, lane]) >= 1.0:
                     sums[2, lane] += 1.0
-        for lane in range(lanes):
+        for lane in range(lanes):  # the openings of the single-run metrics (result.openings)
             c = constants_at(table, lane)
             if spool:
                 x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane])
@@ -370,7 +379,7 @@ def _run_group(
                 previous[j, lane] = flows[j]
         _plant_step(
             x, u, force, table, spool, sample_time, step_limit, max_substeps, steps, h,
-            k1, k2, k3, k4, trial, beta,
+            k1, k2, k3, k4, trial, beta, opening,
         )  # fmt: skip
     for lane in range(lanes):
         for j in range(len(SUMS) - 1):

@@ -290,12 +290,11 @@ def _noise_buffer(count: int, samples: int) -> NDArray[np.float64]:
     """An uninitialised (count, samples, 3) array, reused across calls on each thread.
 
     A fresh array of a batch's noise (some MB) costs more in page faults than drawing the
-    noise into it; the buffer only grows.
+    noise into it; the buffer is replaced only when too small or of other samples.
     """
     buffer: NDArray[np.float64] | None = getattr(_BUFFERS, "noise", None)
     if buffer is None or buffer.shape[0] < count or buffer.shape[1] != samples:
-        size = max(count, 0 if buffer is None or buffer.shape[1] != samples else buffer.shape[0])
-        buffer = np.empty((size, samples, 3))
+        buffer = np.empty((count, samples, 3))
         _BUFFERS.noise = buffer
     return buffer[:count]
 
