@@ -201,6 +201,34 @@ def _blend_column(
 
 
 @jit_entry
+def _schedule_columns(
+    schedule: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    stack_a: NDArray[np.float64],
+    stack_b: NDArray[np.float64],
+    stack_c: NDArray[np.float64],
+    stack_d: NDArray[np.float64],
+    stack_e: NDArray[np.float64],
+    ctrl_a: NDArray[np.float64],
+    ctrl_b: NDArray[np.float64],
+    ctrl_c: NDArray[np.float64],
+    ctrl_d: NDArray[np.float64],
+    ctrl_e: NDArray[np.float64],
+) -> None:
+    """Each column's controller matrices at its position ``positions[l]`` [m].
+
+    :func:`smismo.simulate.kernel.schedule_matrices` per column.
+    """
+    for lane in range(positions.shape[0]):
+        j, upper, t = schedule_point(schedule, positions[lane])
+        _blend_column(stack_a, j, upper, t, ctrl_a, lane)
+        _blend_column(stack_b, j, upper, t, ctrl_b, lane)
+        _blend_column(stack_c, j, upper, t, ctrl_c, lane)
+        _blend_column(stack_d, j, upper, t, ctrl_d, lane)
+        _blend_column(stack_e, j, upper, t, ctrl_e, lane)
+
+
+@jit_entry
 def _controller_step(
     z: NDArray[np.float64],
     w: NDArray[np.float64],
@@ -301,13 +329,8 @@ def _run_group(
     ctrl_a, ctrl_b = np.empty((order, order, lanes)), np.empty((order, 5, lanes))
     ctrl_c, ctrl_d = np.empty((2, order, lanes)), np.empty((2, 5, lanes))
     ctrl_e = np.empty((order, 2, lanes))
-    j0, upper0, t0 = schedule_point(schedule, 0.0)
-    for lane in range(lanes):
-        _blend_column(stack_a, j0, upper0, t0, ctrl_a, lane)
-        _blend_column(stack_b, j0, upper0, t0, ctrl_b, lane)
-        _blend_column(stack_c, j0, upper0, t0, ctrl_c, lane)
-        _blend_column(stack_d, j0, upper0, t0, ctrl_d, lane)
-        _blend_column(stack_e, j0, upper0, t0, ctrl_e, lane)
+    matrices = (stack_a, stack_b, stack_c, stack_d, stack_e, ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e)
+    _schedule_columns(schedule, np.zeros(lanes), *matrices)
     w = np.empty((5, lanes))
     u, raw = np.empty((2, lanes)), np.empty((2, lanes))
     z_next = np.empty((order, lanes))
@@ -346,13 +369,7 @@ def _run_group(
             w[3, lane] = references[k, 0] - reference_offset[0]
             w[4, lane] = references[k, 1] - reference_offset[1]
         if scheduled:
-            for lane in range(lanes):
-                j, upper, t = schedule_point(schedule, x[0, lane])
-                _blend_column(stack_a, j, upper, t, ctrl_a, lane)
-                _blend_column(stack_b, j, upper, t, ctrl_b, lane)
-                _blend_column(stack_c, j, upper, t, ctrl_c, lane)
-                _blend_column(stack_d, j, upper, t, ctrl_d, lane)
-                _blend_column(stack_e, j, upper, t, ctrl_e, lane)
+            _schedule_columns(schedule, x[0], *matrices)
         _controller_step(
             z, w, ctrl_a, ctrl_b, ctrl_c, ctrl_d, ctrl_e, command_offset, command_limit,
             u, raw, z_next,
