@@ -8,7 +8,7 @@ import dataclasses
 import control as ct
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -66,10 +66,16 @@ _matrices = arrays(
 )
 
 
+_SUBNORMAL = np.full((3, 3), 2.22507386e-311 + 0j)
+_SUBNORMAL[0, 0] = 0.0
+"""A singular matrix whose determinant numpy computes as nan (found by hypothesis)."""
+
+
 @settings(max_examples=200, deadline=None)
 @given(_matrices)
+@example(matrix=_SUBNORMAL)
 def test_rga_rows_and_columns_sum_to_one(matrix: np.ndarray) -> None:
-    if abs(np.linalg.det(matrix)) < 1e-3:
+    if not abs(np.linalg.det(matrix)) >= 1e-3:  # singular or nearly: no RGA (nan-safe)
         return
     rga = relative_gain_array(matrix)
     np.testing.assert_allclose(rga.sum(axis=0), 1.0, atol=1e-8)
