@@ -26,24 +26,19 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numba
 import numpy as np
 from bench_closed_loop import _c_library, _pointer
 
+from smismo.control import Realisation
 from smismo.scenario import preset
-from smismo.simulate import simulate
-from smismo.simulate.batch import LANES, run_batch
+from smismo.simulate import prepare_batch, simulate
+from smismo.simulate.batch import PreparedBatch
+from smismo.simulate.batch_kernel import LANES
 from smismo.study.comparison import summarise
 from smismo.study.engines import run_study
-from smismo.study.robustness import (
-    StudyDefinition,
-    _controller,
-    batch_arguments,
-    evaluate_runs,
-    prepare_run,
-)
+from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.uncertainty import apply, default_uncertainty
 
 SEQUENTIAL = 64
@@ -74,22 +69,28 @@ def main() -> None:
     definition = _definition(count)
     indices = list(range(count))
     controller = _controller(definition, "lqi")
+    assert isinstance(controller, Realisation)
     evaluate_runs(definition, indices[:4])  # compile
     threads = numba.get_num_threads()
 
     start = time.perf_counter()
     specs = [definition.run(i) for i in indices]
-    prepared = [(spec, *prepare_run(definition, controller, spec)) for spec in specs]
+    systems = [apply(s.values, definition.system, definition.scenario)[0] for s in specs]
+    prepared = prepare_batch(
+        systems, controller, definition.scenario, [list(s.noise_seed) for s in specs],
+        load_levels=[s.values["load_level"] for s in specs],
+        noise_levels=[s.values["noise_level"] for s in specs],
+    )  # fmt: skip
     t_prepare = time.perf_counter() - start
-    scale = np.abs(prepared[0][4]).max(axis=0)  # any scale: the cost is the same
+    scale = np.array([0.03, 7.8e6, 2e6])  # any scale: the cost is the same
     slot = np.empty((definition.scenario.samples, 3))
     t_noise = _seconds(
         lambda: [definition.scenario.noise(scale, list(s.noise_seed), slot) for s in specs]
     )
-    arguments, _, sums = batch_arguments(definition, controller, prepared)
-    kernel_all = _seconds(lambda: run_batch(*arguments))
+    sums = prepared.run().sums
+    kernel_all = _seconds(prepared.run)
     numba.set_num_threads(1)
-    kernel_one = _seconds(lambda: run_batch(*arguments))
+    kernel_one = _seconds(prepared.run)
     numba.set_num_threads(threads)
     study_in_process = _seconds(lambda: evaluate_runs(definition, indices))
     engine_count = 4 * count  # worker start-up (imports, cached kernels) amortised
@@ -97,7 +98,7 @@ def main() -> None:
         study = Path(folder) / "study"
         engine = _seconds(lambda: run_study(_definition(engine_count), study, engine="local"))
 
-    t_c, agreement = _c_peer(arguments, sums, SEQUENTIAL)
+    t_c, agreement = _c_peer(prepared, sums, SEQUENTIAL)
 
     def sequential() -> None:
         for index in indices[:SEQUENTIAL]:
@@ -134,11 +135,17 @@ def main() -> None:
     print("target: 3000 scenarios/s on 2 cores")
 
 
-def _c_peer(arguments: tuple[Any, ...], sums: np.ndarray, count: int) -> tuple[float, float]:
+def _c_peer(prepared: PreparedBatch, sums: np.ndarray, count: int) -> tuple[float, float]:
     """Seconds per scenario of the plain C loop, and its largest velocity RMSE gap."""
-    (states, constants, *stacks, controllers, y0, r0, u0, limit, references, base_forces,
-     levels, noise, sample_time, step_limit, max_substeps) = arguments[:20]  # fmt: skip
-    a, b, c, d, e = (np.ascontiguousarray(m[0]) for m in stacks[1:])
+    runs, scenario = prepared.runs, prepared.scenario
+    states, constants, controllers = runs.initial_states, runs.constants, runs.initial_controllers
+    levels, noise = runs.load_levels, runs.noise
+    arrays = prepared.controller.arrays()
+    a, b, c, d, e = (np.ascontiguousarray(m[0]) for m in arrays[1:6])
+    y0, r0, u0 = arrays.measurement_offset, arrays.reference_offset, arrays.command_offset
+    limit, references, base_forces = prepared.limit, scenario.references(), scenario.forces()
+    sample_time, step_limit = scenario.sample_time, prepared.step_limit
+    max_substeps = prepared.max_substeps
     samples = references.shape[0]
     out_states, out_commands = np.empty((samples, 4)), np.empty((samples, 2))
     with tempfile.TemporaryDirectory() as folder:

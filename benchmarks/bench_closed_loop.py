@@ -40,7 +40,7 @@ from smismo.control import design, design_model, realise
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulate import STEP_LIMIT, simulate, substep_bound
-from smismo.simulate.kernel import run_closed_loop
+from smismo.simulate.kernel import LinearPlant, RunLog, run_closed_loop
 from smismo.simulate.run import _setup
 from smismo.study import design_point
 
@@ -90,36 +90,23 @@ def main() -> None:
     lqi = design("lqi", design_model(op), domain="continuous")  # the peer's gains too
     controller = realise(lqi)
     setup = _setup(SYSTEM, controller, SCENARIO, None)
+    begin = setup.begin
     n = SCENARIO.samples
-    c = np.array([float(value) for value in setup.constants[:22]])
+    c = np.array([float(value) for value in begin.constants[:22]])
+    no_model = LinearPlant(np.zeros((4, 4)), np.zeros((4, 3)), np.zeros(4), np.zeros(3))
+    controller_arrays = controller.arrays()
+    initial_state = begin.start.state()
+    log = RunLog(
+        np.empty((n, 4)), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, controller.order)),
+        np.empty((n, 5)),
+    )  # fmt: skip
 
     def kernel() -> None:
         run_closed_loop(
-            setup.initial_state,
-            setup.constants,
-            False,
-            np.zeros((4, 4)),
-            np.zeros((4, 3)),
-            np.zeros(4),
-            np.zeros(3),
-            *controller.stack(),
-            setup.initial_controller,
-            controller.measurement_offset,
-            controller.reference_offset,
-            controller.command_offset,
-            1.0,
-            setup.references,
-            setup.forces,
-            setup.noise,
-            SCENARIO.sample_time,
-            STEP_LIMIT,
-            MAX_SUBSTEPS,
-            np.empty((n, 4)),
-            np.empty((n, 2)),
-            np.empty((n, 2)),
-            np.empty((n, controller.order)),
-            np.empty((n, 5)),
-        )
+            initial_state, begin.constants, False, no_model, controller_arrays,
+            begin.controller_state, 1.0, setup.references, setup.forces, setup.noise,
+            SCENARIO.sample_time, STEP_LIMIT, MAX_SUBSTEPS, log,
+        )  # fmt: skip
 
     with tempfile.TemporaryDirectory() as folder:
         library = _c_library(Path(folder))
@@ -127,14 +114,14 @@ def main() -> None:
         arrays = [
             np.ascontiguousarray(x, dtype=np.float64)
             for x in (
-                setup.initial_state,
+                initial_state,
                 c,
                 controller.a,
                 controller.b,
                 controller.c,
                 controller.d,
                 controller.e,
-                setup.initial_controller,
+                begin.controller_state,
                 controller.measurement_offset,
                 controller.reference_offset,
                 controller.command_offset,
@@ -191,7 +178,7 @@ def main() -> None:
 
 
 def _python_control_peer(lqi: Any, setup: Any, ours: Any) -> tuple[float, float]:
-    constants = setup.constants
+    constants = setup.begin.constants
     k, k_i = lqi.state_gain, lqi.integral_gain
     y0, _, u0 = lqi.model.offsets()
     scratch = np.empty(4)
@@ -206,7 +193,8 @@ def _python_control_peer(lqi: Any, setup: Any, ours: Any) -> tuple[float, float]
     closed = ct.nlsys(update, None, inputs=["v_ref", "p_ref", "F_ext"], states=6, outputs=6)
     times = SCENARIO.time()
     inputs = np.vstack([setup.references.T, setup.forces])
-    initial = np.concatenate([setup.initial_state, setup.initial_controller])  # bumpless, as smismo
+    begin = setup.begin
+    initial = np.concatenate([begin.start.state(), begin.controller_state])  # bumpless, as smismo
     # The controller acts every 1 ms in smismo: the solver may not step over that either.
     options = {"solve_ivp_kwargs": {"max_step": SCENARIO.sample_time, "rtol": 1e-6}}
     response = ct.input_output_response(closed, times, inputs, initial, **options)

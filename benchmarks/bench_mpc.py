@@ -16,10 +16,12 @@ and for the MPC OSQP's own solve times and iterations where it ran.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-from smismo.control import design, design_model, realise
+from smismo.control import Sample, design, design_model, realise
 from smismo.control.mpc import predictive_controller
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
@@ -32,20 +34,22 @@ SYSTEM = SystemParameters()
 SCENARIO = preset("thesis-vertical")
 
 
-def _loop(step: object, setup: object) -> np.ndarray:
+def _loop(step: Callable[..., Sample], setup: Any) -> np.ndarray:
     """Wall time of every controller step [s] over the scenario."""
-    x = setup.initial_state.copy()  # type: ignore[attr-defined]
-    z = setup.initial_controller.copy()  # type: ignore[attr-defined]
+    begin = setup.begin
+    x = begin.start.state()
+    z = begin.controller_state.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
-    bound = substep_bound(setup.system, SCENARIO.sample_time)  # type: ignore[attr-defined]
+    bound = substep_bound(begin.system, SCENARIO.sample_time)
     times = np.empty(SCENARIO.samples)
     for k in range(SCENARIO.samples):
-        measured = x[1:4] + setup.noise[k]  # type: ignore[attr-defined]
+        measured = x[1:4] + setup.noise[k]
         start = time.perf_counter()
-        u, _, z = step(z, measured, setup.references[k])  # type: ignore[attr-defined, operator]
+        sample = step(z, measured, setup.references[k])
         times[k] = time.perf_counter() - start
+        z = sample.state
         plant_step(
-            x, u.copy(), float(setup.forces[k]), setup.constants,  # type: ignore[attr-defined]
+            x, sample.command.copy(), float(setup.forces[k]), begin.constants,
             SCENARIO.sample_time, STEP_LIMIT, bound, *scratch,
         )  # fmt: skip
     return times
@@ -68,7 +72,7 @@ def main() -> None:
     _loop(mpc.session().step, setup)  # warm-up
     session = mpc.session()
     mpc_times = _loop(session.step, setup)
-    peer_times = _loop(lambda z, y, r: lqi.step(z, y, r), setup)
+    peer_times = _loop(lqi.session().step, setup)
     print(f"{SCENARIO.name}, {SCENARIO.samples} samples of {1e3 * SCENARIO.sample_time:g} ms")
     _describe("mpc+aw", mpc_times)
     _describe("lqi+aw (peer)", peer_times)

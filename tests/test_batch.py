@@ -3,34 +3,27 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 import numba
 import numpy as np
 import pytest
 
+from smismo.control import Realisation
+from smismo.errors import ParameterError
 from smismo.params import ModelOptions, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
-from smismo.simulate.batch import LANES, SUMS, run_batch
+from smismo.simulate import prepare_batch, simulate, simulate_batch
+from smismo.simulate.batch import PreparedBatch
+from smismo.simulate.batch_kernel import LANES, SUMS
 from smismo.study.comparison import summarise
-from smismo.study.robustness import (
-    StudyDefinition,
-    _controller,
-    batch_arguments,
-    evaluate_runs,
-    prepare_run,
-)
+from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.uncertainty import apply, default_uncertainty
 
 SHORT = dataclasses.replace(preset("thesis-horizontal"), duration=2.5, metrics_step=2.0)
-PER_SCENARIO = (0, 1, 8, 15, 16)
-"""Positions of the per-scenario inputs among the kernel's arguments (states, constants,
-controller starts, load levels, noise); the last two arguments are its outputs."""
 MASS, BULK_MODULUS = 5, 13
 """Columns of :func:`smismo.plant.constants_row`."""
-MAX_SUBSTEPS, MAX_SUBSTEPS_AT = 40, 19
-"""Steps per sample allowed here, and where the kernel takes that argument."""
+MAX_SUBSTEPS = 40
+"""Steps per sample allowed here."""
 
 
 def _definition(
@@ -47,24 +40,22 @@ def _definition(
     )
 
 
-def _arguments(definition: StudyDefinition) -> list[Any]:
+def _prepared(definition: StudyDefinition) -> PreparedBatch:
     controller = _controller(definition, "lqi")
+    assert isinstance(controller, Realisation)
     specs = [definition.run(i) for i in range(definition.size)]
-    prepared = [(spec, *prepare_run(definition, controller, spec)) for spec in specs]
-    arguments, _, _ = batch_arguments(definition, controller, prepared)
-    return list(arguments)
+    systems = [apply(s.values, definition.system, definition.scenario)[0] for s in specs]
+    return prepare_batch(
+        systems, controller, definition.scenario, [list(s.noise_seed) for s in specs],
+        load_levels=[s.values["load_level"] for s in specs],
+        noise_levels=[s.values["noise_level"] for s in specs],
+    )  # fmt: skip
 
 
-def _run(arguments: list[Any], rows: slice) -> tuple[np.ndarray, np.ndarray]:
-    """Run the scenarios ``rows`` of ``arguments`` alone; their (window, sums)."""
-    chosen = list(arguments)
-    for position in PER_SCENARIO:
-        chosen[position] = np.ascontiguousarray(arguments[position][rows])
-    count = chosen[0].shape[0]
-    window = chosen[-2] = np.full((count, arguments[-2].shape[1]), np.nan)
-    sums = chosen[-1] = np.zeros((count, len(SUMS)))
-    run_batch(*chosen)
-    return window, sums
+def _run(prepared: PreparedBatch, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Run the scenarios ``rows`` alone; their (window, sums)."""
+    result = prepared.select(rows).run()
+    return result.window, result.sums
 
 
 def test_each_scenario_of_a_batch_gets_its_own_result() -> None:
@@ -72,17 +63,16 @@ def test_each_scenario_of_a_batch_gets_its_own_result() -> None:
     its group and a diverging one: every scenario's result is that of its run alone,
     bit for bit, on any number of threads."""
     definition = _definition(LANES + 3)
-    arguments = _arguments(definition)
-    constants = arguments[1]
+    prepared = dataclasses.replace(_prepared(definition), max_substeps=MAX_SUBSTEPS)
+    constants = prepared.runs.constants
     constants[2, MASS] = 1e-6  # diverges
     constants[5, BULK_MODULUS] *= 1000.0  # a stiffer fluid: more steps per sample
-    arguments[MAX_SUBSTEPS_AT] = MAX_SUBSTEPS
 
-    window, sums = _run(arguments, slice(None))
+    window, sums = _run(prepared, slice(None))
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        window_one, sums_one = _run(arguments, slice(None))
+        window_one, sums_one = _run(prepared, slice(None))
     finally:
         numba.set_num_threads(threads)
     np.testing.assert_array_equal(sums, sums_one)
@@ -91,13 +81,32 @@ def test_each_scenario_of_a_batch_gets_its_own_result() -> None:
     completed = sums[:, SUMS.index("completed")]
     assert completed[2] < SHORT.samples
     assert all(completed[i] == SHORT.samples for i in range(definition.size) if i != 2)
-    one_step = list(arguments)
-    one_step[MAX_SUBSTEPS_AT] = 1  # the stiff scenario did take more than one step
+    assert prepared.run().status[2] == "diverged"
+    one_step = dataclasses.replace(prepared, max_substeps=1)  # the stiff one took more
     assert not np.array_equal(_run(one_step, slice(5, 6))[1][0], sums[5])
     for i in range(definition.size):
-        alone_window, alone_sums = _run(arguments, slice(i, i + 1))
+        alone_window, alone_sums = _run(prepared, slice(i, i + 1))
         np.testing.assert_array_equal(sums[i], alone_sums[0])
         np.testing.assert_array_equal(window[i], alone_window[0])
+
+
+def test_front_door_names_its_sums_and_reports_bad_input() -> None:
+    definition = _definition(2)
+    controller = _controller(definition, "lqi")
+    assert isinstance(controller, Realisation)
+    system = SystemParameters()
+    result = simulate_batch([system, system], controller, SHORT, seeds=[1, 1])
+    np.testing.assert_array_equal(result.sums[0], result.sums[1])  # same plant, same seed
+    assert result.total("pump")[0] == result.energies()["pump"][0] > 0.0
+    assert result.velocity_rmse[0] == pytest.approx(
+        np.sqrt(result.total("squared_velocity_error")[0] / SHORT.samples)
+    )
+    with pytest.raises(ParameterError, match="no batch sum 'pumps'"):
+        result.total("pumps")
+    with pytest.raises(ParameterError, match="seeds: 1 seeds for 2 runs"):
+        simulate_batch([system, system], controller, SHORT, seeds=[1])
+    with pytest.raises(ParameterError, match="sample time"):
+        simulate_batch([system], controller, dataclasses.replace(SHORT, sample_time=2e-3), [1])
 
 
 @pytest.mark.parametrize(

@@ -110,7 +110,8 @@ def test_scenario_file_round_trip(capsys: pytest.CaptureFixture[str], tmp_path: 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["simulate", "--controller", "pid"], "invalid choice"),
+        (["simulate", "--controller", "pid"], "unknown controller 'pid': allowed fsf,"),
+        (["compare", "--controllers", " , "], "no controller given"),
         (["simulate"], "required: --controller"),
         (["simulate", "--controller", "lqr", "--anti-windup", "on"], "no integrator"),
         (["simulate", "--controller", "lqi", "--seed", "-1"], "--seed -1"),

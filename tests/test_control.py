@@ -9,13 +9,13 @@ import pytest
 from scipy.linalg import solve_continuous_are, solve_discrete_are
 
 from smismo.control import (
-    CONTROLLERS,
     ControllerDesign,
     design,
     design_fsf,
     design_lqi,
     design_lqr,
     design_model,
+    names,
     realise,
 )
 from smismo.control.model import DesignModel
@@ -132,7 +132,7 @@ def _interconnection(design_: ControllerDesign, anti_windup: bool = False) -> np
     return np.block([[a_d + b_d @ d_y, b_d @ controller.c], [b_y, controller.a]])
 
 
-@pytest.mark.parametrize("name", CONTROLLERS)
+@pytest.mark.parametrize("name", names(thesis=True))
 def test_discrete_realisation_closes_the_designed_loop(model: DesignModel, name: str) -> None:
     result = design(name, model, domain="discrete")
     expected = result.closed_loop_poles
@@ -178,12 +178,6 @@ def test_lqg_i_observer(model: DesignModel) -> None:
     )
     assert np.all(result.observer_poles.real < 0)
     assert result.measured == ("v", "p_r")
-
-
-def test_integral_presets_are_the_designs_with_integrators(model: DesignModel) -> None:
-    from smismo.control.presets import INTEGRAL_CONTROLLERS
-
-    assert tuple(n for n in CONTROLLERS if design(n, model).has_integrator) == INTEGRAL_CONTROLLERS
 
 
 def test_anti_windup_only_with_an_integrator(model: DesignModel) -> None:

@@ -38,16 +38,20 @@ def _random_inputs(
     return z, measurement, reference
 
 
-@pytest.mark.parametrize(("base", "name"), [("lqi", "lqi"), ("lqg-i", "lqg-i")])
-def test_without_limits_it_is_the_lq_controller(model: DesignModel, base: str, name: str) -> None:
-    predictive = predictive_controller(model, base=base)
+@pytest.mark.parametrize(("estimator", "name"), [(False, "lqi"), (True, "lqg-i")])
+def test_without_limits_it_is_the_lq_controller(
+    model: DesignModel, estimator: bool, name: str
+) -> None:
+    predictive = predictive_controller(model, estimator=estimator)
+    assert predictive.name == ("mpc-kf" if estimator else "mpc")
+    assert predictive.estimates == estimator
     linear = realise(design(name, model))
     session = predictive.session(limit=np.inf)
     rng = np.random.default_rng(3)
     for _ in range(50):
         z, measurement, reference = _random_inputs(predictive, rng)
-        u, _, z_next = session.step(z, measurement, reference)
-        u_lq, _, z_lq = linear.step(z, measurement, reference, limit=np.inf)
+        u, _, z_next, _ = session.step(z, measurement, reference)
+        u_lq, _, z_lq, _ = linear.step(z, measurement, reference, limit=np.inf)
         np.testing.assert_allclose(u, u_lq, rtol=0, atol=1e-9)
         np.testing.assert_allclose(z_next, z_lq, rtol=1e-12, atol=1e-12)
     assert not session.solve_times  # the free optimum was always feasible
@@ -63,7 +67,7 @@ def test_constrained_move_is_the_bounded_least_squares_solution(model: DesignMod
     for _ in range(40):
         z, measurement, reference = _random_inputs(controller, rng)
         z = z * 30.0  # large integrator states: plans far beyond the limits
-        u, raw, _ = session.step(z, measurement, reference)
+        u, raw, _, _ = session.step(z, measurement, reference)
         dr = reference - controller.reference_offset
         xi = np.concatenate([measurement - controller.measurement_offset, z])
         steady = controller.steady_command @ dr
@@ -128,7 +132,6 @@ def _design_point(system: SystemParameters, scenario: Scenario) -> OperatingPoin
         ({"horizon": 0}, "horizon"),
         ({"horizon": 500}, "horizon"),
         ({"horizon": 2.5}, "horizon"),
-        ({"base": "fsf"}, "base"),
     ],
 )
 def test_bad_settings_are_rejected(

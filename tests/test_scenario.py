@@ -70,8 +70,8 @@ def test_partial_scenario_file(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "error", "message"),
     [
-        ("duration = -1.0\n", ParameterError, r"scenario.duration = -1 is out of range"),
-        ("sample_time = 30.0\n", ParameterError, "allowed \\(0, duration\\]"),
+        ("duration = -1.0\n", ParameterError, r"scenario.duration = -1 s is out of range"),
+        ("sample_time = 30.0\n", ParameterError, r"allowed \(0, duration\] = \(0, 20\] s"),
         ("noise_level = -0.1\n", ParameterError, "noise_level"),
         ("seed = -3\n", ParameterError, "seed"),
         ("dureation = 3.0\n", ConfigError, "unknown key 'dureation'"),

@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from smismo.control import CONTROLLERS, Realisation, design, design_model, realise
+from smismo.control import Realisation, design, design_model, names, realise
 from smismo.control.synthesis import Domain
 from smismo.params import ModelOptions, OperatingCondition, SystemParameters
 from smismo.scenario import LoadProfile, ReferenceSegment, Scenario, preset
@@ -98,7 +98,7 @@ def test_bumpless_start_holds_the_operating_point() -> None:
     ],
 )
 def test_nonlinear_runs_stay_finite(scenario: Scenario) -> None:
-    for name in CONTROLLERS:
+    for name in names(thesis=True):
         result = simulate(SYSTEM, _controller(name, scenario), scenario)
         assert not result.diverged
         assert np.all(np.isfinite(result.state)) and np.all(np.isfinite(result.command))
@@ -131,9 +131,9 @@ def test_continuous_lqr_at_1khz_is_flagged_not_nan() -> None:
 @pytest.fixture(scope="module")
 def linear_comparison() -> dict[str, object]:
     runs = compare_controllers(
-        SYSTEM, OperatingCondition(), CONTROLLERS, preset("thesis-linear"), plant="linear"
+        SYSTEM, OperatingCondition(), names(thesis=True), preset("thesis-linear"), plant="linear"
     )
-    return {run.summary.controller: run.summary for run in runs}
+    return {run.summary.label: run.summary for run in runs}
 
 
 def test_table_7_4_shape_integral_action_removes_the_steady_state_error(
@@ -171,7 +171,7 @@ def test_nonlinear_comparisons_run_with_and_without_anti_windup(scenario: str) -
         preset(scenario),
         anti_windup=(False, True),
     )
-    names = [run.summary.controller for run in runs]
+    names = [run.summary.label for run in runs]
     assert names == ["fsf-i", "fsf-i+aw", "lqi", "lqi+aw", "lqg-i", "lqg-i+aw"]
     for run in runs:
         summary = run.summary
@@ -188,7 +188,7 @@ def test_scheduling_holds_the_whole_stroke_where_the_mid_stroke_design_does_not(
     runs = compare_controllers(
         SYSTEM, OperatingCondition(), ["lqg-i", "lqg-i-gs", "lqi-gs"], scenario
     )
-    by_name = {run.summary.controller: run for run in runs}
+    by_name = {run.summary.label: run for run in runs}
     for run in runs:
         assert not run.summary.diverged
     assert (

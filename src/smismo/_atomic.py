@@ -1,13 +1,23 @@
-"""Atomic file output: a file is either the previous one or the complete new one."""
+"""Atomic output: a file or a folder is either the previous one or the complete new one.
+
+Files are written to a temporary file in their folder and renamed into place
+(:func:`write_bytes_atomic`); a whole folder is built as a hidden sibling and swapped in
+when complete (:func:`atomic_folder`). :func:`prepare_folder` checks and creates an output
+folder before anything is written into it.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["write_bytes_atomic", "write_text_atomic"]
+from smismo.errors import OutputError
+
+__all__ = ["atomic_folder", "prepare_folder", "write_bytes_atomic", "write_text_atomic"]
 
 
 def _read_umask() -> int:
@@ -56,3 +66,79 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     """Write UTF-8 ``text`` to ``path`` atomically (see :func:`write_bytes_atomic`)."""
     return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+# --- folders ---------------------------------------------------------------------------
+#
+# A folder is replaced in one move: the new one is built as a hidden sibling
+# ``.<name>.partial-<pid>``; when it is complete the old folder is moved aside
+# (``.<name>.old-<pid>``), the new one renamed into place and the old one removed. An
+# interrupted run (SIGINT, SIGKILL, power loss) leaves the previous folder where it was;
+# the next run removes the leftovers and, should it find the folder moved aside but not
+# replaced, puts it back first.
+
+
+def prepare_folder(path: str | os.PathLike[str]) -> Path:
+    """Create the output folder if needed; its parent must exist.
+
+    Raises
+    ------
+    OutputError
+        If the parent folder is missing, or the path is a file or not writable.
+    """
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"output folder {folder} is a file, not a folder")
+    if not folder.parent.exists():
+        raise OutputError(f"output folder {folder}: its parent {folder.parent} does not exist")
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as error:
+        raise OutputError(f"cannot create output folder {folder}: {error.strerror}") from None
+    if not os.access(folder, os.W_OK):
+        raise OutputError(f"output folder {folder} is not writable")
+    return folder
+
+
+def _siblings(target: Path, kind: str) -> list[Path]:
+    return sorted(target.parent.glob(f".{target.name}.{kind}-*"))
+
+
+def _recover(target: Path) -> None:
+    """Put back a report moved aside by an interrupted swap; drop stale partial folders."""
+    old = _siblings(target, "old")
+    if old and not target.exists():
+        os.replace(old[-1], target)
+        old = old[:-1]
+    for leftover in [*old, *_siblings(target, "partial")]:
+        shutil.rmtree(leftover, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def atomic_folder(target: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a fresh folder to fill; on success it replaces ``target`` in one move.
+
+    Raises
+    ------
+    OutputError
+        If the parent folder is missing or ``target`` is a file.
+    """
+    final = Path(target)
+    if not final.parent.is_dir():
+        raise OutputError(f"output folder {final}: its parent {final.parent} does not exist")
+    if final.exists() and not final.is_dir():
+        raise OutputError(f"output folder {final} is a file, not a folder")
+    _recover(final)
+    partial = final.parent / f".{final.name}.partial-{os.getpid()}"
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir()
+    try:
+        yield partial
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    aside = final.parent / f".{final.name}.old-{os.getpid()}"
+    if final.exists():
+        os.replace(final, aside)
+    os.replace(partial, final)
+    shutil.rmtree(aside, ignore_errors=True)

@@ -18,8 +18,11 @@ from collections.abc import Callable
 from typing import Any, Final, TypeVar, cast
 
 import numba
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_entry"]
+__all__ = ["carray", "jit", "jit_entry", "stack_buffer"]
 
 _Function = TypeVar("_Function", bound=Callable[..., Any])
 _ERROR_MODEL: Final = "numpy"
@@ -52,3 +55,26 @@ def jit(function: _Function) -> _Function:
     """
     compiled = numba.njit(cache=True, nogil=True, error_model=_ERROR_MODEL, inline="always")
     return cast(_Function, compiled(function))
+
+
+@intrinsic
+def _stack_buffer(typingctx: Any, count: Any) -> Any:  # pragma: no cover - compiled only
+    if not isinstance(count, types.IntegerLiteral):
+        return None
+    size = count.literal_value
+
+    def codegen(context: Any, builder: Any, signature: Any, arguments: Any) -> Any:
+        return cgutils.alloca_once(builder, context.get_value_type(types.float64), size=size)
+
+    return types.CPointer(types.float64)(count), codegen
+
+
+stack_buffer = cast(Callable[[int], Any], _stack_buffer)
+"""``stack_buffer(N)``: a pointer to N float64 on the compiled function's stack (N constant).
+
+``numba.carray(stack_buffer(N), shape)`` is an array that lives as long as the call:
+scratch space the compiler keeps in registers where it can, which a heap array (that it
+must assume other arrays may alias) never is. Compiled code only.
+"""
+carray = cast(Callable[..., Any], numba.carray)  # type: ignore[attr-defined]
+"""``numba.carray(pointer, shape)``: an array over memory a pointer gives (compiled code)."""

@@ -30,7 +30,14 @@ from smismo.errors import ConfigError, ParameterError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.units import BAR, LITRE_PER_MINUTE
 
-__all__ = ["Configuration", "dumps_config", "load_config", "loads_config", "save_config"]
+__all__ = [
+    "Configuration",
+    "dumps_config",
+    "field_lines",
+    "load_config",
+    "loads_config",
+    "save_config",
+]
 
 _HEADER = """\
 # smismo configuration: a SMISMO system and the operating point it is linearised at.
@@ -149,17 +156,32 @@ def save_config(config: Configuration, path: str | os.PathLike[str]) -> Path:
 
 
 def _section(name: str, part: Any) -> list[str]:
-    lines = [f"[{name}]"]
-    for item in dataclasses.fields(part):
-        value = getattr(part, item.name)
+    return [f"[{name}]", *field_lines(part), ""]
+
+
+def field_lines(part: Any, names: tuple[str, ...] | None = None) -> list[str]:
+    """TOML lines ``key = value  # [unit] doc`` of a validated dataclass's fields.
+
+    Parameters
+    ----------
+    part : dataclass
+        Fields declared with :func:`smismo.params.quantity` (and plain bools).
+    names : tuple of str, optional
+        The fields to write, in this order; every field by default.
+    """
+    items = {item.name: item for item in dataclasses.fields(part)}
+    lines = []
+    for name in items if names is None else names:
+        item = items[name]
+        value = getattr(part, name)
         unit = item.metadata.get("unit", "")
         doc = item.metadata.get("doc", "")
-        comment = " ".join(filter(None, [f"[{unit}]" if unit else "", doc, _hint(value, unit)]))
+        shown = "-" if unit == "1" else unit
+        comment = " ".join(filter(None, [f"[{shown}]" if unit else "", doc, _hint(value, unit)]))
         if value is None:
-            lines.append(f"# {item.name} = ...  # {comment}")
+            lines.append(f"# {name} = ...  # {comment}")
         else:
-            lines.append(f"{item.name} = {_toml_value(value)}  # {comment}".rstrip(" #"))
-    lines.append("")
+            lines.append(f"{name} = {_toml_value(value)}  # {comment}".rstrip(" #"))
     return lines
 
 
@@ -168,6 +190,8 @@ def _toml_value(value: object) -> str:
         return "true" if value else "false"
     if isinstance(value, float) and math.isinf(value):
         return "inf" if value > 0 else "-inf"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     return repr(value)
 
 

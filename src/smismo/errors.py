@@ -1,13 +1,16 @@
 """Exceptions raised by smismo.
 
 Every error a user can cause derives from :class:`SmismoError`; the command line turns
-it into one line on stderr and exit status 2.
+it into one line on stderr and exit status 2. Each also derives from the built-in error it
+is (a bad value is a ``ValueError``, an unusable output folder an ``OSError``), so code
+that knows nothing of smismo catches them as usual.
 """
 
 from __future__ import annotations
 
 __all__ = [
     "ConfigError",
+    "OutputError",
     "ParameterError",
     "SmismoError",
     "UnitError",
@@ -27,11 +30,15 @@ class UnitError(SmismoError, ValueError):
     """A quantity could not be parsed or carries the wrong unit."""
 
 
-class ConfigError(SmismoError):
+class ConfigError(SmismoError, ValueError):
     """A configuration file is missing, unreadable or malformed."""
 
 
-class UnreachableOperatingPoint(SmismoError):  # noqa: N818 - names the condition, as in the thesis
+class OutputError(SmismoError, OSError):
+    """An output folder or file cannot be used."""
+
+
+class UnreachableOperatingPoint(SmismoError, ValueError):  # noqa: N818 - names the condition, as in the thesis
     """The valves cannot hold the requested steady state.
 
     Parameters

@@ -30,6 +30,7 @@ from smismo import plant
 from smismo._jit import jit_entry
 from smismo.errors import ParameterError
 from smismo.params import SystemParameters
+from smismo.plant import POWER_FLOWS, VALVE_LIMIT
 
 __all__ = [
     "POWER_FLOWS",
@@ -176,7 +177,9 @@ def rmse(response: ArrayLike, reference: ArrayLike, where: ArrayLike | None = No
     return float(np.sqrt(np.mean(error**2)))
 
 
-def saturation_time(raw_command: ArrayLike, sample_time: float, limit: float = 1.0) -> float:
+def saturation_time(
+    raw_command: ArrayLike, sample_time: float, limit: float = VALVE_LIMIT
+) -> float:
     """Time [s] during which at least one valve command is at or beyond its limit.
 
     Parameters
@@ -247,24 +250,12 @@ def _power_samples(
     c: plant.PlantConstants,
 ) -> NDArray[np.float64]:
     """:func:`smismo.plant.power_flows_at` at each sample, shape (N, 7) [W]."""
-    out = np.empty((state.shape[0], 7))
+    out = np.empty((state.shape[0], len(POWER_FLOWS)))
     for i in range(state.shape[0]):
         flows = plant.power_flows_at(state[i], openings[i, 0], openings[i, 1], force[i], c)
-        for j in range(7):
+        for j in range(len(POWER_FLOWS)):
             out[i, j] = flows[j]
     return out
-
-
-POWER_FLOWS = (
-    "pump",
-    "tank_return",
-    "piston_valve_loss",
-    "rod_valve_loss",
-    "mechanical_work",
-    "friction_loss",
-    "gravity_work",
-)
-"""Names of the power flows, in the order of :func:`smismo.plant.power_flows_at`."""
 
 
 def power_flows(

@@ -27,6 +27,9 @@ from smismo.errors import ParameterError
 from smismo.units import BAR, KILONEWTON, LITRE_PER_MINUTE
 
 __all__ = [
+    "ANY",
+    "NON_NEGATIVE",
+    "POSITIVE",
     "Bound",
     "Cylinder",
     "Fluid",
@@ -35,6 +38,7 @@ __all__ = [
     "OperatingCondition",
     "Supply",
     "SystemParameters",
+    "Validated",
     "Valve",
     "quantity",
 ]
@@ -103,8 +107,13 @@ def quantity(
     return field(default=default, metadata=metadata)
 
 
-class _Validated:
-    """Mixin: check every field against its metadata after construction."""
+class Validated:
+    """Mixin: check every field against its metadata after construction.
+
+    Number fields declared with :func:`quantity` are checked against their range (and
+    stored as floats); fields whose default is a bool must be bools. ``section`` names the
+    class in error messages; :meth:`_check_relations` checks constraints between fields.
+    """
 
     __slots__ = ()
     section: ClassVar[str] = ""
@@ -157,7 +166,7 @@ def _number(value: float) -> str:
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class Cylinder(_Validated):
+class Cylinder(Validated):
     """Geometry of the differential cylinder.
 
     Attributes
@@ -215,7 +224,7 @@ class Cylinder(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class Valve(_Validated):
+class Valve(Validated):
     """A 4/3 proportional valve metering one chamber (thesis: MOOG D633).
 
     Attributes
@@ -265,7 +274,7 @@ class RodValve(Valve):
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class Fluid(_Validated):
+class Fluid(Validated):
     """Hydraulic oil and its entrained air (thesis eq. 4.9).
 
     Attributes
@@ -293,7 +302,7 @@ class Fluid(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class Supply(_Validated):
+class Supply(Validated):
     """Constant-pressure pump and tank line.
 
     Attributes
@@ -319,7 +328,7 @@ class Supply(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class Load(_Validated):
+class Load(Validated):
     """The moved inertia, its friction and the cylinder's mounting.
 
     Attributes
@@ -361,7 +370,7 @@ class Load(_Validated):
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class ModelOptions(_Validated):
+class ModelOptions(Validated):
     """What the thesis model leaves out, made explicit and documented.
 
     Attributes
@@ -436,7 +445,7 @@ class SystemParameters:
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
-class OperatingCondition(_Validated):
+class OperatingCondition(Validated):
     """Where to linearise: the steady motion the valves are to hold.
 
     Exactly one of ``rod_pressure`` and ``piston_pressure`` is given; the thesis fixes

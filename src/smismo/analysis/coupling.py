@@ -38,6 +38,8 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.plant import INPUT_NAMES
 
 __all__ = [
+    "DEFAULT_FREQUENCY_COUNT",
+    "FREQUENCY_DECADES",
     "PAIRINGS",
     "CouplingMap",
     "checked_frequencies",
@@ -53,9 +55,15 @@ PAIRINGS: dict[str, tuple[str, str]] = {"primary": ("v", "p_r"), "secondary": ("
 """Output pairs of the square plant: the thesis' control strategy and its alternative."""
 
 
-def default_frequencies(count: int = 500) -> NDArray[np.float64]:
+DEFAULT_FREQUENCY_COUNT = 500
+"""Frequencies of a coupling analysis when none are given."""
+FREQUENCY_DECADES = (-1.0, 3.0)
+"""The thesis' figure range, 0.1 to 1000 rad/s, as powers of ten."""
+
+
+def default_frequencies(count: int = DEFAULT_FREQUENCY_COUNT) -> NDArray[np.float64]:
     """``count`` log-spaced frequencies from 0.1 to 1000 rad/s (the thesis' figure range)."""
-    return np.logspace(-1.0, 3.0, count)
+    return np.logspace(*FREQUENCY_DECADES, count)
 
 
 def checked_frequencies(omega: ArrayLike) -> NDArray[np.float64]:

@@ -29,9 +29,12 @@ from smismo.plant import INPUT_NAMES
 from smismo.trim import OperatingPoint, operating_point_for
 
 __all__ = [
+    "CHOSEN_FRACTIONS",
+    "DEFAULT_POSITION_COUNT",
     "PoleZeroMap",
     "StrokeModes",
     "checked_positions",
+    "chosen_positions",
     "default_positions",
     "modes_along_stroke",
     "operating_points_along_stroke",
@@ -40,6 +43,15 @@ __all__ = [
 
 DEFAULT_POSITION_COUNT = 200
 """Positions of a stroke sweep when none are given."""
+
+
+CHOSEN_FRACTIONS = (0.1, 0.5, 0.9)
+"""The thesis' chosen positions as fractions of the stroke (0.185, 0.928, 1.67 m)."""
+
+
+def chosen_positions(system: SystemParameters) -> NDArray[np.float64]:
+    """The thesis' chosen positions of ``system``: 10, 50 and 90 % of its stroke [m]."""
+    return np.array(CHOSEN_FRACTIONS) * system.cylinder.stroke
 
 
 def default_positions(

@@ -7,9 +7,9 @@ import sys
 import time
 from typing import Any
 
+from smismo._atomic import atomic_folder
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
-from smismo.report.folder import atomic_folder
 from smismo.report.thesis_report import write_report
 from smismo.study.thesis import run_thesis_study
 

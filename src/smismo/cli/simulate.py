@@ -9,12 +9,15 @@ import math
 from pathlib import Path
 from typing import Any
 
+from smismo._atomic import prepare_folder
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.progress import Progress
-from smismo.control import CONTROLLERS
-from smismo.report import prepare_folder, save_figure, write_csv
+from smismo.control import catalogue
+from smismo.control.controller import label
+from smismo.errors import ParameterError
+from smismo.report import save_figure, write_csv
 from smismo.report.describe import describe_condition
 from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
 from smismo.report.tables import comparison_table, margins_table, step_time_table, write_table
@@ -27,21 +30,21 @@ from smismo.scenario import (
     save_scenario,
 )
 from smismo.simulate import SIGNALS, SimulationResult
-from smismo.study.comparison import (
-    ALL_CONTROLLERS,
-    WITH_INTEGRATORS,
-    ComparisonRun,
-    compare_controllers,
-)
+from smismo.study.comparison import ComparisonRun, compare_controllers
 
-__all__ = ["add_simulation_commands"]
+__all__ = ["add_simulation_commands", "controller_name", "controller_names"]
 
 
 def add_simulation_commands(commands: Any) -> None:
     """Register ``simulate``, ``compare`` and ``scenario``."""
+    everything = ", ".join(catalogue.names())
     single = commands.add_parser("simulate", help="run one controller through a scenario")
     single.add_argument(
-        "--controller", required=True, choices=ALL_CONTROLLERS, help="the controller"
+        "--controller",
+        required=True,
+        type=controller_name,
+        metavar="NAME",
+        help=f"the controller: one of {everything}",
     )
     _common(single)
     single.set_defaults(run=_simulate)
@@ -49,9 +52,9 @@ def add_simulation_commands(commands: Any) -> None:
     several = commands.add_parser("compare", help="compare controllers on a scenario")
     several.add_argument(
         "--controllers",
-        default=",".join(CONTROLLERS),
+        default=",".join(catalogue.names(thesis=True)),
         metavar="LIST",
-        help=f"comma separated of {','.join(ALL_CONTROLLERS)} (default the thesis' five)",
+        help=f"comma separated of {everything}, or all (default the thesis' five)",
     )
     _common(several)
     several.set_defaults(run=_compare)
@@ -89,7 +92,13 @@ def _common(parser: argparse.ArgumentParser) -> None:
         "--anti-windup",
         choices=["off", "on", "both"],
         default="off",
-        help="back-calculation anti-windup of integral controllers",
+        help="anti-windup of the controllers that have integrators or dynamics",
+    )
+    group.add_argument(
+        "--tracking-time",
+        type=quantity("time"),
+        metavar="T",
+        help="anti-windup time constant [s] (default the scenario's, 0.1 s)",
     )
     group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
     group.add_argument("--json", action="store_true", help="print the metrics as JSON")
@@ -110,6 +119,8 @@ def _chosen_scenario(args: argparse.Namespace) -> Scenario:
         scenario = dataclasses.replace(scenario, vertical=True)
     if args.duration is not None:
         scenario = _with_duration(scenario, args.duration)
+    if args.tracking_time is not None:
+        scenario = dataclasses.replace(scenario, tracking_time=args.tracking_time)
     if args.seed is not None and args.seed < 0:
         raise CommandLineError(f"--seed {args.seed}: allowed [0, inf) integers")
     return scenario
@@ -126,15 +137,20 @@ def _anti_windup(choice: str) -> tuple[bool, ...]:
     return {"off": (False,), "on": (True,), "both": (False, True)}[choice]
 
 
-def _controllers(text: str) -> list[str]:
-    names = [name.strip() for name in text.split(",") if name.strip()]
-    unknown = [name for name in names if name not in ALL_CONTROLLERS]
-    if unknown or not names:
-        raise CommandLineError(
-            f"--controllers: unknown controller {unknown[0] if unknown else '(none)'!r} "
-            f"(allowed: {', '.join(ALL_CONTROLLERS)})"
-        )
-    return list(dict.fromkeys(names))
+def controller_name(text: str) -> str:
+    """An argparse ``type``: a name the controller catalogue has."""
+    try:
+        return catalogue.entry(text).name
+    except ParameterError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def controller_names(text: str, flag: str = "--controllers") -> list[str]:
+    """Controller names from a comma-separated list (or ``all``), checked by the catalogue."""
+    try:
+        return list(catalogue.parse_names(text))
+    except ParameterError as error:
+        raise CommandLineError(f"{flag}: {error}") from None
 
 
 def _run(
@@ -212,31 +228,33 @@ def _finite(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    if args.anti_windup != "off" and args.controller not in WITH_INTEGRATORS:
+    if args.anti_windup != "off" and not catalogue.entry(args.controller).winds_up:
         raise CommandLineError(
             f"{args.controller} has no integrator: --anti-windup applies to "
-            f"{', '.join(WITH_INTEGRATORS)}"
+            f"{', '.join(catalogue.names(winds_up=True))}"
         )
     runs, folder, caption = _run(args, [args.controller])
     if folder is not None:
         for run in runs:
-            stem = run.summary.controller.replace("+", "_")
+            stem = _stem(run)
             save_figure(run_figure(run.result), folder, f"run_{stem}", caption)
             _write_series(folder, f"timeseries_{stem}", run.result)
     _report(runs, folder, caption, args.json)
     return 0
 
 
+def _stem(run: ComparisonRun) -> str:
+    return label(run.summary.controller, run.summary.anti_windup, "_")
+
+
 def _compare(args: argparse.Namespace) -> int:
-    runs, folder, caption = _run(args, _controllers(args.controllers))
+    runs, folder, caption = _run(args, controller_names(args.controllers))
     if folder is not None:
         results = [run.result for run in runs]
         for name, draw in COMPARISON_FIGURES.items():
             save_figure(draw(results), folder, f"compare_{name}", caption)
         for run in runs:
-            _write_series(
-                folder, f"timeseries_{run.summary.controller.replace('+', '_')}", run.result
-            )
+            _write_series(folder, f"timeseries_{_stem(run)}", run.result)
     _report(runs, folder, caption, args.json)
     return 0
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 import tomllib
@@ -10,17 +11,17 @@ from pathlib import Path
 from typing import Any
 
 from smismo._atomic import write_text_atomic
-from smismo.cli._parser import CommandLineError, show_or_write
+from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
-from smismo.cli.simulate import _controllers
+from smismo.cli.simulate import controller_names
+from smismo.control import catalogue
 from smismo.errors import ConfigError
 from smismo.report import save_figure
 from smismo.report.study_figures import distribution_figure, sensitivity_figure
 from smismo.report.tables import write_table
 from smismo.scenario import PRESETS, load_scenario, preset
-from smismo.study.comparison import ALL_CONTROLLERS
 from smismo.study.engines import ENGINES, run_study
 from smismo.study.ranking import rank_controllers, ranking_table
 from smismo.study.robustness import StudyDefinition
@@ -46,7 +47,7 @@ def add_study_command(commands: Any) -> None:
         sub = kinds.add_parser(kind, help=summary, description=summary)
         sub.add_argument(
             "--controllers", default="lqi,lqg-i", metavar="LIST",
-            help=f"comma separated, of {','.join(ALL_CONTROLLERS)}, or all (default lqi,lqg-i)",
+            help=f"comma separated, of {','.join(catalogue.names())}, or all (default lqi,lqg-i)",
         )  # fmt: skip
         sub.add_argument(
             "--samples", type=int, default=100 if kind == "montecarlo" else 5, metavar="N",
@@ -60,6 +61,10 @@ def add_study_command(commands: Any) -> None:
         )  # fmt: skip
         sub.add_argument("--config", metavar="FILE", help="the nominal system (TOML)")
         sub.add_argument("--anti-windup", action="store_true", help="with anti-windup")
+        sub.add_argument(
+            "--tracking-time", type=quantity("time"), metavar="T",
+            help="anti-windup time constant [s] (default the scenario's, 0.1 s)",
+        )  # fmt: skip
         sub.add_argument("--engine", choices=ENGINES, default="local", help="where to run")
         sub.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, tcp://host:port")
         sub.add_argument("--workers", type=int, metavar="N", help="worker processes (all cores)")
@@ -120,11 +125,11 @@ def _run(args: argparse.Namespace) -> int:
         if args.scenario in PRESETS and not Path(args.scenario).exists()
         else load_scenario(args.scenario)
     )
+    if args.tracking_time is not None:
+        scenario = dataclasses.replace(scenario, tracking_time=args.tracking_time)
     definition = StudyDefinition(
         kind=args.kind,
-        controllers=tuple(
-            ALL_CONTROLLERS if args.controllers == "all" else _controllers(args.controllers)
-        ),
+        controllers=tuple(controller_names(args.controllers)),
         samples=args.samples,
         seed=args.seed,
         uncertainty=_load_uncertainty(args.uncertainty),

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo.control.realisation import Realisation
+from smismo.control.controller import Controller
 
 __all__ = ["LoopMargins", "loop_margins"]
 
@@ -60,13 +60,13 @@ class LoopMargins:
 
 
 def loop_margins(
-    controller: Realisation, frequencies: NDArray[np.float64] | None = None
+    controller: Controller, frequencies: NDArray[np.float64] | None = None
 ) -> LoopMargins:
     """Margins of ``controller`` on its design model (at mid-stroke for a scheduled one).
 
     Parameters
     ----------
-    controller : Realisation
+    controller : Controller
     frequencies : ndarray, optional
         [rad/s], up to the Nyquist frequency; 600 log-spaced ones by default.
     """

@@ -17,10 +17,11 @@ the free optimum (the LQI's plan, ``-H^-1 F xi``) leaves the limits; otherwise t
 is the exact solution and no solver is needed. Should OSQP not converge, the sample falls
 back to the clipped LQI command.
 
-An MPC is not a linear realisation: it runs on the step-by-step path of the simulator
-(:func:`smismo.simulate.simulate` dispatches it there), where each step's wall time is
-recorded. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent, which
-gives the bumpless start and the small-signal margins.
+An MPC is not a linear realisation: it is the other final kind of
+:class:`~smismo.control.controller.Controller`, and runs on the step-by-step path of the
+simulator (:func:`smismo.simulate.simulate` dispatches it there), where each step's wall
+time is recorded. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent,
+which gives the state update, the bumpless start and the small-signal margins.
 
 OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``.
 
@@ -33,9 +34,9 @@ Examples
 ...                           rod_pressure=20e5)
 >>> controller = predictive_controller(design_model(op), horizon=10)
 >>> session = controller.session()
->>> u, raw, z = session.step(controller.initial_state(), controller.measurement_offset,
-...                          controller.reference_offset)
->>> bool(abs(u - controller.command_offset).max() < 1e-6)
+>>> sample = session.step(controller.initial_state(), controller.measurement_offset,
+...                       controller.reference_offset)
+>>> bool(abs(sample.command - controller.command_offset).max() < 1e-6)
 True
 """
 
@@ -44,15 +45,22 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, final
 
 import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo.control.controller import (
+    COMMAND_LIMIT,
+    DEFAULT_TRACKING_TIME,
+    Controller,
+    ControllerSession,
+    Sample,
+)
 from smismo.control.model import DesignModel
-from smismo.control.presets import LQI_WEIGHTS, design
-from smismo.control.realisation import COMMAND_LIMIT, DEFAULT_TRACKING_TIME, Realisation, realise
+from smismo.control.presets import LQI_WEIGHTS, thesis_lqg_i, thesis_lqi
+from smismo.control.realisation import realise
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, RICCATI_SOLVER, augmented_model
 from smismo.errors import ParameterError, SmismoError
 
@@ -77,9 +85,13 @@ def _osqp() -> Any:
     return osqp
 
 
+@final
 @dataclass(frozen=True, slots=True)
-class PredictiveController(Realisation):
+class PredictiveController(Controller):
     """The LQI with the valve limits as constraints (see the module notes).
+
+    The fields of :class:`~smismo.control.controller.Controller` are those of the
+    unconstrained LQI (or LQG-I), and:
 
     Attributes
     ----------
@@ -115,20 +127,8 @@ class PredictiveController(Realisation):
         """
         return PredictiveSession(self, limit)
 
-    def step(
-        self,
-        z: NDArray[np.float64],
-        measurement: NDArray[np.float64],
-        reference: NDArray[np.float64],
-        *,
-        position: float = 0.0,
-        limit: float = COMMAND_LIMIT,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """One sample from a cold start: ``(u, planned u, next z)``."""
-        return self.session(limit).step(z, measurement, reference)
 
-
-class PredictiveSession:
+class PredictiveSession(ControllerSession):
     """The solver of one run: call :meth:`step` once per sample, in order.
 
     Attributes
@@ -150,9 +150,9 @@ class PredictiveSession:
     def __init__(self, controller: PredictiveController, limit: float) -> None:
         import scipy.sparse as sparse
 
+        super().__init__(controller, limit)
         osqp = _osqp()
-        self._controller = controller
-        self._limit = float(limit)
+        self._predictive = controller
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         moves = controller.hessian.shape[0]
         self._solver = osqp.OSQP()
@@ -176,11 +176,6 @@ class PredictiveSession:
         self.fallbacks = 0
         self.excess = -np.inf
 
-    @property
-    def controller(self) -> PredictiveController:
-        """The controller this session runs."""
-        return self._controller
-
     def _solve(
         self,
         gradient: NDArray[np.float64],
@@ -202,42 +197,53 @@ class PredictiveSession:
         on_high, on_low = np.abs(move - high[:2]) < _SNAP, np.abs(move - low[:2]) < _SNAP
         return np.where(on_high, high[:2], np.where(on_low, low[:2], move))
 
+    def command(
+        self,
+        z: NDArray[np.float64],
+        w: NDArray[np.float64],
+        c: NDArray[np.float64],
+        d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(planned u, the unconstrained LQI's u)`` of the sample.
+
+        The plan lies within the limits up to OSQP's tolerance (the sample clips it).
+        """
+        p = self._predictive
+        dr = w[3:]
+        xi = np.concatenate([p.estimate @ np.concatenate([z, w]), z[-2:]])
+        steady = p.steady_command @ dr
+        deviation = xi - p.steady_state @ dr
+        unconstrained = p.command_offset + steady - p.lqi_gain @ deviation
+        low = np.tile(-self._limit - p.command_offset - steady, p.horizon)
+        high = np.tile(self._limit - p.command_offset - steady, p.horizon)
+        plan = p.free_plan @ deviation
+        if np.all(plan >= low) and np.all(plan <= high):  # the free optimum is feasible
+            raw = p.command_offset + steady + plan[:2]
+        else:
+            move = self._solve(p.gradient @ deviation, low, high)
+            raw = unconstrained if move is None else p.command_offset + steady + move
+        return raw, unconstrained
+
     def step(
         self,
         z: NDArray[np.float64],
         measurement: NDArray[np.float64],
         reference: NDArray[np.float64],
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """One sample: ``(u, planned u, next z)``.
-
-        The plan lies within the limits up to OSQP's tolerance; ``u`` is it clipped.
-        """
+        *,
+        position: float = 0.0,
+    ) -> Sample:
+        """One sample (:meth:`ControllerSession.step`), its wall time recorded."""
         start = time.perf_counter()
-        c = self._controller
-        dr = reference - c.reference_offset
-        w = np.concatenate([measurement - c.measurement_offset, dr])
-        xi = np.concatenate([c.estimate @ np.concatenate([z, w]), z[-2:]])
-        steady = c.steady_command @ dr
-        deviation = xi - c.steady_state @ dr
-        unconstrained = c.command_offset + steady - c.lqi_gain @ deviation
-        low = np.tile(-self._limit - c.command_offset - steady, c.horizon)
-        high = np.tile(self._limit - c.command_offset - steady, c.horizon)
-        plan = c.free_plan @ deviation
-        if np.all(plan >= low) and np.all(plan <= high):  # the free optimum is feasible
-            raw = c.command_offset + steady + plan[:2]
-        else:
-            move = self._solve(c.gradient @ deviation, low, high)
-            raw = unconstrained if move is None else c.command_offset + steady + move
-        command = np.clip(raw, -self._limit, self._limit)
-        z_next = c.a @ z + c.b @ w + c.e @ (command - unconstrained)
+        sample = super().step(z, measurement, reference, position=position)
         self.step_times.append(time.perf_counter() - start)
-        return command, raw, z_next
+        return sample
 
 
 def predictive_controller(
     model: DesignModel,
     *,
-    base: str = "lqi",
+    estimator: bool = False,
+    name: str | None = None,
     horizon: int = DEFAULT_HORIZON,
     sample_time: float = DEFAULT_SAMPLE_TIME,
     anti_windup: bool = False,
@@ -248,9 +254,12 @@ def predictive_controller(
     Parameters
     ----------
     model : DesignModel
-    base : {"lqi", "lqg-i"}
+    estimator : bool
         The controller made aware of the limits: the LQI on the measured states
-        (``"mpc"``), or the LQG-I, on its Kalman filter's estimate (``"mpc-kf"``).
+        (False), or the LQG-I, on its Kalman filter's estimate (True).
+    name : str, optional
+        The controller's name; ``"mpc"``, or ``"mpc-kf"`` with the estimator, by default
+        (the catalogue's names).
     horizon : int
         ``N`` [samples], 1 to 200.
     sample_time : float
@@ -268,9 +277,8 @@ def predictive_controller(
     if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
         raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
     _osqp()
-    if base not in ("lqi", "lqg-i"):
-        raise ParameterError(f"predictive controller base {base!r}: allowed lqi, lqg-i")
-    lqi = design(base, model, domain="discrete", sample_time=sample_time)
+    base = thesis_lqg_i if estimator else thesis_lqi
+    lqi = base(model, domain="discrete", sample_time=sample_time)
     realised = realise(lqi, anti_windup=anti_windup, tracking_time=tracking_time)
     phi, gamma = augmented_model(model, "discrete", sample_time)
     reference_input = np.vstack([np.zeros((3, 2)), sample_time * np.eye(2)])
@@ -285,8 +293,8 @@ def predictive_controller(
     # Steady state of the LQI loop for a reference deviation: xi_s = (I - Phi + Gamma K)^-1 G_r
     steady_state = np.linalg.solve(np.eye(5) - phi + gamma @ gain, reference_input)
     hessian, gradient = _condensed(phi, gamma, q, r, np.asarray(riccati), horizon)
-    fields = {f.name: getattr(realised, f.name) for f in dataclasses.fields(Realisation)}
-    fields["name"] = "mpc" if base == "lqi" else "mpc-kf"
+    fields = {f.name: getattr(realised, f.name) for f in dataclasses.fields(Controller)}
+    fields["name"] = name or ("mpc-kf" if estimator else "mpc")
     return PredictiveController(
         **fields,
         horizon=horizon,

@@ -1,16 +1,12 @@
-"""The thesis' controller tunings (SPEC 5, thesis Tables 7.1-7.3) as named presets.
+"""The thesis' controller tunings (SPEC 5, thesis Tables 7.1-7.3) and the designs they make.
 
-``design(name, model)`` returns the design of the preset ``name``; the LQG-I noise weights,
-which the thesis does not print, are chosen here and documented below. Beyond the thesis,
-``"hinf"`` is the mixed-sensitivity H-infinity controller of :mod:`smismo.control.hinf`
-with its default weights.
+Each ``thesis_*`` function designs one of the thesis' controllers with its printed tuning;
+the LQG-I noise weights, which the thesis does not print, are chosen here and documented
+below. :mod:`smismo.control.catalogue` names them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
-from smismo.control.hinf import design_hinf
 from smismo.control.model import DesignModel
 from smismo.control.synthesis import (
     DEFAULT_SAMPLE_TIME,
@@ -22,19 +18,21 @@ from smismo.control.synthesis import (
     design_lqi,
     design_lqr,
 )
-from smismo.errors import ParameterError
+from smismo.params import OperatingCondition
 
 __all__ = [
-    "CONTROLLERS",
-    "DESIGNS",
     "FSF_I_POLES",
     "FSF_POLES",
-    "INTEGRAL_CONTROLLERS",
     "LQG_MEASUREMENT_NOISE",
     "LQG_PROCESS_NOISE",
     "LQI_WEIGHTS",
     "LQR_WEIGHTS",
-    "design",
+    "THESIS_NOISE_LEVEL",
+    "thesis_fsf",
+    "thesis_fsf_i",
+    "thesis_lqg_i",
+    "thesis_lqi",
+    "thesis_lqr",
 ]
 
 FSF_POLES = (-9.23, -15.32 + 52.4j, -15.32 - 52.4j)
@@ -45,12 +43,15 @@ LQR_WEIGHTS = ((1e5, 1e-9, 1e-8), (1e-3, 1e-3))
 """LQR Q on [v, p_p, p_r] and R on [x_vp, x_vr] (thesis Table 7.1)."""
 LQI_WEIGHTS = ((0.0, 0.0, 0.0, 3e5, 1e-9), (1.0, 1.0))
 """LQI Q on [v, p_p, p_r, x_i,v, x_i,p] and R (thesis Tables 7.2 and 7.3)."""
-_NOISE_FRACTION = 0.1
-_LINEARISATION_VELOCITY = 0.03
-_LINEARISATION_ROD_PRESSURE = 20e5
+THESIS_NOISE_LEVEL = 0.1
+"""The sensor noise of the thesis' nonlinear scenarios (its figure 7.30): white, with a
+standard deviation of 10 % of each signal's value at the linearisation point [-]."""
+_LINEARISATION = OperatingCondition()
+"""The thesis' linearisation point (Table 6.11), which the noise level refers to."""
+assert _LINEARISATION.rod_pressure is not None
 LQG_MEASUREMENT_NOISE = (
-    (_NOISE_FRACTION * _LINEARISATION_VELOCITY) ** 2 * DEFAULT_SAMPLE_TIME,
-    (_NOISE_FRACTION * _LINEARISATION_ROD_PRESSURE) ** 2 * DEFAULT_SAMPLE_TIME,
+    (THESIS_NOISE_LEVEL * _LINEARISATION.velocity) ** 2 * DEFAULT_SAMPLE_TIME,
+    (THESIS_NOISE_LEVEL * _LINEARISATION.rod_pressure) ** 2 * DEFAULT_SAMPLE_TIME,
 )
 """Measurement noise intensities of v and p_r: the 10 % sensor noise of the thesis
 scenarios (3 mm/s and 2 bar per 1 ms sample) as continuous intensities, sigma^2 T."""
@@ -61,50 +62,44 @@ its fastest pole stays near 320 rad/s, well inside a 1 kHz controller's reach. p
 is not measured, is estimated with a time constant of about 0.25 s (the thesis' filter
 took about 4 s to converge on it)."""
 
-_Builder = Callable[[DesignModel, Domain, float], ControllerDesign]
-_BUILDERS: dict[str, _Builder] = {
-    "fsf": lambda m, d, t: design_fsf(m, FSF_POLES, domain=d, sample_time=t),
-    "fsf-i": lambda m, d, t: design_fsf_i(m, FSF_I_POLES, domain=d, sample_time=t),
-    "lqr": lambda m, d, t: design_lqr(m, *LQR_WEIGHTS, domain=d, sample_time=t),
-    "lqi": lambda m, d, t: design_lqi(m, *LQI_WEIGHTS, domain=d, sample_time=t),
-    "lqg-i": lambda m, d, t: design_lqg_i(
-        m,
+
+def thesis_fsf(
+    model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
+) -> ControllerDesign:
+    """The thesis' FSF: pole placement at :data:`FSF_POLES`."""
+    return design_fsf(model, FSF_POLES, domain=domain, sample_time=sample_time)
+
+
+def thesis_fsf_i(
+    model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
+) -> ControllerDesign:
+    """The thesis' FSF-I: pole placement with integrators at :data:`FSF_I_POLES`."""
+    return design_fsf_i(model, FSF_I_POLES, domain=domain, sample_time=sample_time)
+
+
+def thesis_lqr(
+    model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
+) -> ControllerDesign:
+    """The thesis' LQR with the weights :data:`LQR_WEIGHTS`."""
+    return design_lqr(model, *LQR_WEIGHTS, domain=domain, sample_time=sample_time)
+
+
+def thesis_lqi(
+    model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
+) -> ControllerDesign:
+    """The thesis' LQI with the weights :data:`LQI_WEIGHTS`."""
+    return design_lqi(model, *LQI_WEIGHTS, domain=domain, sample_time=sample_time)
+
+
+def thesis_lqg_i(
+    model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
+) -> ControllerDesign:
+    """The thesis' LQG-I: the LQI on a Kalman filter with the noise weights chosen here."""
+    return design_lqg_i(
+        model,
         *LQI_WEIGHTS,
         process_noise=LQG_PROCESS_NOISE,
         measurement_noise=LQG_MEASUREMENT_NOISE,
-        domain=d,
-        sample_time=t,
-    ),
-}
-CONTROLLERS = tuple(_BUILDERS)
-"""Names of the thesis' controllers."""
-_BUILDERS["hinf"] = lambda m, d, t: design_hinf(m, sample_time=t)
-DESIGNS = tuple(_BUILDERS)
-"""Every preset: the thesis' controllers and the H-infinity controller."""
-INTEGRAL_CONTROLLERS = ("fsf-i", "lqi", "lqg-i")
-"""The presets with integral action (and so with anti-windup)."""
-
-
-def design(
-    name: str,
-    model: DesignModel,
-    *,
-    domain: Domain = "discrete",
-    sample_time: float = DEFAULT_SAMPLE_TIME,
-) -> ControllerDesign:
-    """Design the thesis controller ``name`` on ``model``.
-
-    Parameters
-    ----------
-    name : str
-        One of :data:`DESIGNS`.
-    model : DesignModel
-    domain : {"discrete", "continuous"}
-        Discrete (for the sampled controller, the default) or continuous as in the thesis
-        (H-infinity is always synthesised in continuous time and discretised).
-    sample_time : float
-        Controller sample time [s].
-    """
-    if name not in _BUILDERS:
-        raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(DESIGNS)}")
-    return _BUILDERS[name](model, domain, sample_time)
+        domain=domain,
+        sample_time=sample_time,
+    )

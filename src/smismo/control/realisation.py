@@ -1,23 +1,23 @@
-"""One controller shape: every design becomes a discrete state-space realisation.
+"""The linear kind of controller: every linear design becomes a discrete realisation.
 
-At each sample ``k`` the controller reads ``w = [y - y_0; r - r_0]`` (the measured
-``[v, p_p, p_r]`` and the references ``[v_ref, p_r,ref]`` as deviations from the operating
-point) and computes
+At each sample ``k`` the realisation reads ``w = [y - y_0; r - r_0]`` and computes
 
     u_raw = u_0 + C z + D w
     u     = clip(u_raw, -1, 1)                       (the valve limits)
     z    <- A z + B w + E (u - u_raw)
 
-``E`` feeds the saturation back: into a Kalman filter (which must see the command the
-valves really got), into the states of a dynamic error-feedback controller (H-infinity,
-observer-form anti-windup, see ``_error_feedback``) and, with anti-windup, into the
-integrators by back-calculation,
+(:mod:`smismo.control.controller`). ``E`` feeds the saturation back: into a Kalman filter
+(which must see the command the valves really got), into the states of a dynamic
+error-feedback controller (H-infinity, observer-form anti-windup, see ``_error_feedback``)
+and, with anti-windup, into the integrators by back-calculation,
 ``dx_i = -(T / T_t) K_i^-1 (u - u_raw)``, which drives the integrators towards the values at
 which the unsaturated command equals the saturated one with the tracking time ``T_t``.
 The default ``T_t = 0.1 s`` lies between the two time scales of saturation here: single
 samples clipped by sensor noise (1 ms), which should not unwind the integrators, and the
-seconds-long saturation of an unreachable velocity, which should. This shape is all the
-simulator runs.
+seconds-long saturation of an unreachable velocity, which should.
+
+A gain-scheduled realisation holds the realisations of one design method at a grid of
+positions and interpolates their matrices on the measured piston position.
 """
 
 from __future__ import annotations
@@ -25,11 +25,20 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import final
 
 import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo.control.controller import (
+    COMMAND_LIMIT,
+    DEFAULT_TRACKING_TIME,
+    Controller,
+    ControllerArrays,
+    ControllerSession,
+    Matrices,
+)
 from smismo.control.synthesis import ControllerDesign
 from smismo.errors import ParameterError
 
@@ -37,136 +46,46 @@ __all__ = [
     "COMMAND_LIMIT",
     "DEFAULT_TRACKING_TIME",
     "Realisation",
-    "ScheduledRealisation",
     "realise",
     "realise_scheduled",
 ]
 
-Matrices = tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-]
-"""The realisation's ``(A, B, C, D, E)``."""
-Stack = tuple[
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-]
-"""Grid positions and the matrices stacked per grid point, as the kernels take them."""
 
-COMMAND_LIMIT = 1.0
-"""Valve commands saturate at +-1."""
-DEFAULT_TRACKING_TIME = 0.1
-"""Anti-windup back-calculation time constant [s] (see the module notes)."""
-
-
+@final
 @dataclass(frozen=True, slots=True)
-class Realisation:
-    """A controller as the simulator runs it (see the module notes for the equations).
+class Realisation(Controller):
+    """A linear controller as the simulator runs it (see the module notes for the equations).
 
-    Attributes
-    ----------
-    name : str
-    sample_time : float
-        [s].
-    a, b, c, d, e : ndarray
-        Shapes (n_z, n_z), (n_z, 5), (2, n_z), (2, 5), (n_z, 2).
-    measurement_offset : ndarray, shape (3,)
-        y_0 = ``[v, p_p, p_r]`` at the operating point (SI units).
-    reference_offset : ndarray, shape (2,)
-        r_0 = ``[v, p_r]`` at the operating point.
-    command_offset : ndarray, shape (2,)
-        u_0 = ``[x_vp, x_vr]`` at the operating point.
-    estimate : ndarray, shape (3, n_z + 5)
-        The state estimate is ``y_0 + estimate @ [z; w]`` (the measurement itself for
-        controllers without an observer).
-    anti_windup : bool
-    design : ControllerDesign
-    """
-
-    name: str
-    sample_time: float
-    a: NDArray[np.float64]
-    b: NDArray[np.float64]
-    c: NDArray[np.float64]
-    d: NDArray[np.float64]
-    e: NDArray[np.float64]
-    measurement_offset: NDArray[np.float64]
-    reference_offset: NDArray[np.float64]
-    command_offset: NDArray[np.float64]
-    estimate: NDArray[np.float64]
-    anti_windup: bool
-    design: ControllerDesign
-
-    @property
-    def order(self) -> int:
-        """Number of controller states n_z."""
-        return int(self.a.shape[0])
-
-    def initial_state(self) -> NDArray[np.float64]:
-        """Controller state at the operating point (zeros), shape (n_z,)."""
-        return np.zeros(self.order)
-
-    def at(self, position: float) -> Matrices:
-        """The matrices ``(A, B, C, D, E)`` in use at piston position ``position`` [m]."""
-        return self.a, self.b, self.c, self.d, self.e
-
-    def stack(self) -> Stack:
-        """Schedule and matrices as the kernels take them: positions (G,), A (G, n_z, n_z), ...
-
-        One grid point for a fixed controller.
-        """
-        a, b, c, d, e = (np.ascontiguousarray(m[None]) for m in self.at(0.0))
-        return np.zeros(1), a, b, c, d, e
-
-    def step(
-        self,
-        z: NDArray[np.float64],
-        measurement: NDArray[np.float64],
-        reference: NDArray[np.float64],
-        *,
-        position: float = 0.0,
-        limit: float = COMMAND_LIMIT,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """One sample in plain numpy (the reference path): ``(u, u_raw, next z)``."""
-        a, b, c, d, e = self.at(position)
-        w = np.concatenate(
-            [measurement - self.measurement_offset, reference - self.reference_offset]
-        )
-        raw = self.command_offset + c @ z + d @ w
-        command = np.clip(raw, -limit, limit)
-        return command, raw, a @ z + b @ w + e @ (command - raw)
-
-
-@dataclass(frozen=True, slots=True)
-class ScheduledRealisation(Realisation):
-    """A controller whose matrices follow the measured piston position (gain scheduling).
-
-    Realisations of one design method at a grid of positions; between grid points the
-    matrices are interpolated linearly in the position (clamped at the ends), which keeps
-    the controller state and the commands continuous (bumpless). ``a`` ... ``e`` are those
-    of the grid point nearest mid-stroke; the offsets are the same at every grid point
-    (the steady state does not depend on the position).
+    The fields of :class:`~smismo.control.controller.Controller`, and a schedule:
 
     Attributes
     ----------
     positions : ndarray, shape (G,)
-        Grid of piston positions [m], increasing.
+        Grid of piston positions [m] of a scheduled realisation, increasing; empty for a
+        fixed one. Between grid points the matrices are interpolated linearly in the
+        position (clamped at the ends), which keeps the controller state and the commands
+        continuous (bumpless); the offsets are the same at every grid point (the steady
+        state does not depend on the position).
     members : tuple of Realisation
-        The realisation at each grid position.
+        The fixed realisation at each grid position (empty for a fixed one).
     """
 
     positions: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     members: tuple[Realisation, ...] = ()
 
+    @property
+    def scheduled(self) -> bool:
+        """Whether the matrices follow the measured position."""
+        return bool(self.members)
+
+    def session(self, limit: float = COMMAND_LIMIT) -> ControllerSession:
+        """A run of the realisation in numpy (the reference path)."""
+        return _LinearSession(self, limit)
+
     def at(self, position: float) -> Matrices:
-        """Interpolated ``(A, B, C, D, E)`` at ``position`` [m]."""
+        """The matrices ``(A, B, C, D, E)`` in use at piston position ``position`` [m]."""
+        if not self.members:
+            return self.a, self.b, self.c, self.d, self.e
         grid = self.positions
         x = min(max(position, grid[0]), grid[-1])
         j = int(min(np.searchsorted(grid, x, side="right") - 1, grid.size - 2))
@@ -176,13 +95,36 @@ class ScheduledRealisation(Realisation):
             (1.0 - t) * m0 + t * m1 for m0, m1 in zip(_matrices(low), _matrices(high), strict=True)
         )
 
-    def stack(self) -> Stack:
-        """Positions (G,) and the stacked matrices, shapes (G, ...)."""
-        a, b, c, d, e = (
-            np.ascontiguousarray(np.stack(group))
-            for group in zip(*map(_matrices, self.members), strict=True)
-        )
-        return self.positions, a, b, c, d, e
+    def arrays(self) -> ControllerArrays:
+        """The realisation as the compiled kernels take it (one grid point when fixed)."""
+        if self.members:
+            schedule = self.positions
+            a, b, c, d, e = (
+                np.ascontiguousarray(np.stack(group))
+                for group in zip(*map(_matrices, self.members), strict=True)
+            )
+        else:
+            schedule = np.zeros(1)
+            a, b, c, d, e = (np.ascontiguousarray(m[None]) for m in _matrices(self))
+        return ControllerArrays(
+            schedule, a, b, c, d, e,
+            self.measurement_offset, self.reference_offset, self.command_offset,
+        )  # fmt: skip
+
+
+class _LinearSession(ControllerSession):
+    """A realisation during one run: its command is its linear law's."""
+
+    def command(
+        self,
+        z: NDArray[np.float64],
+        w: NDArray[np.float64],
+        c: NDArray[np.float64],
+        d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``u_0 + C z + D w``, twice: the command is the linear law's."""
+        raw = self.controller.command_offset + c @ z + d @ w
+        return raw, raw
 
 
 def _matrices(realisation: Realisation) -> Matrices:
@@ -193,9 +135,10 @@ def realise_scheduled(
     designs: Sequence[ControllerDesign],
     positions: Sequence[float] | NDArray[np.float64],
     *,
+    name: str,
     anti_windup: bool = False,
     tracking_time: float = DEFAULT_TRACKING_TIME,
-) -> ScheduledRealisation:
+) -> Realisation:
     """Realise designs made at a grid of positions into one scheduled controller.
 
     Parameters
@@ -204,6 +147,8 @@ def realise_scheduled(
         One design of the same method at each position.
     positions : sequence of float
         The grid [m], strictly increasing, at least two.
+    name : str
+        The scheduled controller's name.
     anti_windup, tracking_time
         As for :func:`realise`.
 
@@ -222,9 +167,11 @@ def realise_scheduled(
     if len(shapes) != 1 or len({member.name for member in members}) != 1:
         raise ParameterError("scheduled designs must all be of the same method")
     middle = members[int(np.argmin(np.abs(grid - 0.5 * (grid[0] + grid[-1]))))]
-    fields = {name: getattr(middle, name) for name in _FIELDS}
-    fields["name"] = f"{middle.name}-gs"
-    return ScheduledRealisation(**fields, positions=grid, members=members)
+    fields = {key: getattr(middle, key) for key in _FIELDS}
+    fields["name"] = name
+    fields["positions"] = grid
+    fields["members"] = members
+    return Realisation(**fields)
 
 
 _FIELDS = tuple(f.name for f in dataclasses.fields(Realisation))
@@ -296,6 +243,7 @@ def realise(
         estimate=blocks["estimate"],
         anti_windup=anti_windup,
         design=design,
+        tracking_time=tracking,
     )
 
 

@@ -8,77 +8,84 @@ of positions, denser towards both ends of the stroke, and follows the measured p
 
 Examples
 --------
+>>> from smismo.control.presets import thesis_lqi
 >>> from smismo.params import OperatingCondition, SystemParameters
->>> controller = scheduled_controller("lqi-gs", SystemParameters(), OperatingCondition())
->>> controller.name, controller.positions.size
-('lqi-gs', 13)
+>>> controller = scheduled_controller(
+...     thesis_lqi, SystemParameters(), OperatingCondition(), name="lqi-gs"
+... )
+>>> controller.name, controller.positions.size, controller.scheduled
+('lqi-gs', 13, True)
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smismo.control.model import design_model
-from smismo.control.presets import design
-from smismo.control.realisation import (
-    DEFAULT_TRACKING_TIME,
-    ScheduledRealisation,
-    realise_scheduled,
-)
-from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, Domain
-from smismo.errors import ParameterError
+from smismo.control.controller import DEFAULT_TRACKING_TIME
+from smismo.control.model import DesignModel, design_model
+from smismo.control.realisation import Realisation, realise_scheduled
+from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, ControllerDesign, Domain
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.trim import operating_point_for
 
-__all__ = ["SCHEDULED", "schedule_positions", "scheduled_controller"]
+__all__ = ["SCHEDULE_GRID", "DesignMethod", "schedule_positions", "scheduled_controller"]
 
-SCHEDULED = {"lqi-gs": "lqi", "lqg-i-gs": "lqg-i"}
-"""The gain-scheduled controllers and the design method each schedules."""
-_GRID = (0.01, 0.03, 0.06, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 0.94, 0.97, 0.99)
+
+class DesignMethod(Protocol):
+    """A design method: a design on a model, in a domain, at a sample time."""
+
+    def __call__(
+        self, model: DesignModel, *, domain: Domain, sample_time: float
+    ) -> ControllerDesign:
+        """Design on ``model``."""
+        ...
+
+
+SCHEDULE_GRID = (0.01, 0.03, 0.06, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 0.94, 0.97, 0.99)
 """Default grid as fractions of the stroke: denser where the dynamics change fastest."""
 
 
 def schedule_positions(system: SystemParameters) -> NDArray[np.float64]:
     """The default grid of positions [m] for ``system``'s stroke."""
-    return np.array(_GRID) * system.cylinder.stroke
+    return np.array(SCHEDULE_GRID) * system.cylinder.stroke
 
 
 def scheduled_controller(
-    name: str,
+    method: DesignMethod,
     system: SystemParameters,
     condition: OperatingCondition,
     *,
+    name: str,
     positions: ArrayLike | None = None,
     domain: Domain = "discrete",
     sample_time: float = DEFAULT_SAMPLE_TIME,
     anti_windup: bool = False,
     tracking_time: float = DEFAULT_TRACKING_TIME,
-) -> ScheduledRealisation:
-    """Design the method of ``name`` at every grid position and schedule it.
+) -> Realisation:
+    """Design ``method`` at every grid position and schedule it.
 
     Parameters
     ----------
-    name : {"lqi-gs", "lqg-i-gs"}
+    method : callable
+        The design method, e.g. :func:`smismo.control.presets.thesis_lqi`.
     system : SystemParameters
         With the mounting it will run in.
     condition : OperatingCondition
         The steady motion to linearise about (its position is replaced by each grid point).
+    name : str
+        The scheduled controller's name.
     positions : array_like, optional
         Grid [m]; :func:`schedule_positions` by default.
     domain, sample_time, anti_windup, tracking_time
         As for :func:`smismo.control.design` and :func:`smismo.control.realise`.
     """
-    if name not in SCHEDULED:
-        raise ParameterError(
-            f"unknown scheduled controller {name!r}: allowed {', '.join(SCHEDULED)}"
-        )
     grid = schedule_positions(system) if positions is None else np.asarray(positions, dtype=float)
     designs = [
-        design(
-            SCHEDULED[name],
+        method(
             design_model(
                 operating_point_for(system, dataclasses.replace(condition, position=float(x)))
             ),
@@ -87,4 +94,6 @@ def scheduled_controller(
         )
         for x in grid
     ]
-    return realise_scheduled(designs, grid, anti_windup=anti_windup, tracking_time=tracking_time)
+    return realise_scheduled(
+        designs, grid, name=name, anti_windup=anti_windup, tracking_time=tracking_time
+    )

@@ -12,7 +12,7 @@ import functools
 import math
 from collections.abc import Sequence
 
-from smismo.control import CONTROLLERS
+from smismo.control import catalogue
 from smismo.control.margins import loop_margins
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.simulation_figures import COMPARISON_FIGURES
@@ -68,7 +68,7 @@ def _figures(report: Report, stem: str, caption: str, runs: Sequence[ComparisonR
 
 
 def _by_name(runs: Sequence[ComparisonRun]) -> dict[str, ComparisonRun]:
-    return {run.summary.controller: run for run in runs}
+    return {run.summary.label: run for run in runs}
 
 
 def _gain_scheduling(report: Report, study: ThesisStudy) -> None:
@@ -267,7 +267,9 @@ def _ranking(report: Report, study: ThesisStudy) -> None:
             continue
         ranked = rank_controllers(outcome.value)
         winners[name] = ranked[0]
-        thesis_best[name] = next(entry for entry in ranked if entry.controller in CONTROLLERS)
+        thesis_best[name] = next(
+            entry for entry in ranked if catalogue.entry(entry.controller).thesis
+        )
         header, rows = ranking_table(ranked)
         report.add(
             Table(
@@ -289,7 +291,9 @@ def _verdict(winners: dict[str, Ranked], thesis_best: dict[str, Ranked], study: 
         "of the draws)"
         for name, entry in winners.items()
     )
-    new = sorted({entry.controller for entry in winners.values()} - set(CONTROLLERS))
+    new = sorted(
+        {e.controller for e in winners.values() if not catalogue.entry(e.controller).thesis}
+    )
     among = "; ".join(
         f"{name}: {entry.controller} ({1e3 * entry.velocity_rmse:.2f} mm/s, p_r "
         f"{entry.rod_pressure_rmse / BAR:.2f} bar)"

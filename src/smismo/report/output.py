@@ -1,4 +1,4 @@
-"""Writing results: folders, CSV tables and figures, every file atomically.
+"""Writing results: CSV tables and figures, every file atomically.
 
 A file appears complete or not at all: each is written to a temporary file in its folder
 and renamed into place, so an interrupted run never leaves a half-written figure or table.
@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from smismo._atomic import write_bytes_atomic, write_text_atomic
+from smismo._atomic import prepare_folder, write_bytes_atomic, write_text_atomic
 from smismo.errors import SmismoError
 
 if TYPE_CHECKING:
@@ -27,32 +27,6 @@ __all__ = ["FIGURE_FORMATS", "new_figure", "prepare_folder", "save_figure", "wri
 FIGURE_FORMATS = ("png", "svg")
 """Every figure is written in these formats."""
 _DPI = 150
-
-
-class OutputError(SmismoError):
-    """An output folder cannot be used."""
-
-
-def prepare_folder(path: str | os.PathLike[str]) -> Path:
-    """Create the output folder if needed; its parent must exist.
-
-    Raises
-    ------
-    OutputError
-        If the parent folder is missing, or the path is a file or not writable.
-    """
-    folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"output folder {folder} is a file, not a folder")
-    if not folder.parent.exists():
-        raise OutputError(f"output folder {folder}: its parent {folder.parent} does not exist")
-    try:
-        folder.mkdir(exist_ok=True)
-    except OSError as error:
-        raise OutputError(f"cannot create output folder {folder}: {error.strerror}") from None
-    if not os.access(folder, os.W_OK):
-        raise OutputError(f"output folder {folder} is not writable")
-    return folder
 
 
 def write_csv(

@@ -37,7 +37,7 @@ def run_figure(result: SimulationResult) -> Figure:
     velocity.plot(t, result.velocity, label="velocity v")
     velocity.set(ylabel="velocity [m/s]")
     piston.plot(t, result.piston_pressure / BAR, label="p_p")
-    if result.controller.startswith("lqg"):
+    if result.estimates:
         piston.plot(t, result.estimate[:, 1] / BAR, ":", label="p_p estimate")
     piston.set(ylabel="piston pressure [bar]")
     rod.plot(t, result.rod_pressure_reference / BAR, "k--", lw=1, label="reference")
@@ -49,9 +49,7 @@ def run_figure(result: SimulationResult) -> Figure:
     load.plot(t, result.external_force / KILONEWTON, color="C3", label="F_ext")
     load.set(ylabel="external force [kN]", xlabel="time t [s]")
     _grid(axes[:, 0])
-    figure.suptitle(
-        f"{result.controller.upper()} on the {result.plant} plant: {result.scenario.name}"
-    )
+    figure.suptitle(f"{result.label.upper()} on the {result.plant} plant: {result.scenario.name}")
     return figure
 
 
@@ -73,7 +71,7 @@ def velocity_comparison(results: Sequence[SimulationResult]) -> Figure:
         first.time[every], first.velocity_reference[every], "k--", lw=1, label="reference"
     )
     for result in results:
-        overview.plot(result.time[every], result.velocity[every], lw=1, label=result.controller)
+        overview.plot(result.time[every], result.velocity[every], lw=1, label=result.label)
     overview.set(ylabel="velocity v [m/s]", title="Velocity")
     step = first.scenario.measured_step
     window = (
@@ -81,7 +79,7 @@ def velocity_comparison(results: Sequence[SimulationResult]) -> Figure:
     )
     zoom.plot(first.time[window], first.velocity_reference[window], "k--", lw=1, label="reference")
     for result in results:
-        zoom.plot(result.time[window], result.velocity[window], lw=1, label=result.controller)
+        zoom.plot(result.time[window], result.velocity[window], lw=1, label=result.label)
     zoom.set(
         ylabel="velocity v [m/s]",
         xlabel="time t [s]",
@@ -106,11 +104,9 @@ def pressure_comparison(results: Sequence[SimulationResult]) -> Figure:
         first.time[every], first.rod_pressure_reference[every] / BAR, "k--", lw=1, label="reference"
     )
     for result in results:
-        rod.plot(
-            result.time[every], result.rod_pressure[every] / BAR, lw=1, label=result.controller
-        )
+        rod.plot(result.time[every], result.rod_pressure[every] / BAR, lw=1, label=result.label)
         piston.plot(
-            result.time[every], result.piston_pressure[every] / BAR, lw=1, label=result.controller
+            result.time[every], result.piston_pressure[every] / BAR, lw=1, label=result.label
         )
     rod.set(ylabel="rod pressure p_r [bar]", title="Rod-side pressure")
     piston.set(
@@ -129,7 +125,7 @@ def openings_comparison(results: Sequence[SimulationResult]) -> Figure:
     for axis, result in zip(axes[:, 0], results, strict=True):
         axis.plot(result.time[every], result.openings[every, 0], lw=1, label="x_vp")
         axis.plot(result.time[every], result.openings[every, 1], lw=1, label="x_vr")
-        axis.set(ylabel="opening [-]", ylim=(-1.1, 1.1), title=result.controller)
+        axis.set(ylabel="opening [-]", ylim=(-1.1, 1.1), title=result.label)
     axes[-1, 0].set(xlabel="time t [s]")
     _grid(axes[:, 0])
     figure.suptitle(f"Valve openings: {first.scenario.name} ({first.plant} plant)")

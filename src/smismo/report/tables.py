@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from smismo._atomic import write_text_atomic
-from smismo.control import Realisation
+from smismo.control.controller import Controller
 from smismo.control.margins import LoopMargins, loop_margins
 from smismo.control.mpc import PredictiveController
 from smismo.report.output import write_csv
@@ -50,7 +50,7 @@ def write_table(
 
 def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[list[str]]]:
     """The thesis' metrics (units in the names), one column per controller."""
-    header = ["metric", *(summary.controller for summary in summaries)]
+    header = ["metric", *(summary.label for summary in summaries)]
     rows: list[tuple[str, Callable[[RunSummary], float], str]] = [
         ("e_ss [%]", lambda s: s.step.steady_state_error, "{:.3g}"),
         ("overshoot [%]", lambda s: s.step.overshoot, "{:.3g}"),
@@ -76,13 +76,10 @@ def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[l
     return header, body
 
 
-def margins_label(controller: Realisation) -> str:
+def margins_label(controller: Controller) -> str:
     """A controller's name in the margins table."""
-    return (
-        controller.name
-        + ("+aw" if controller.anti_windup else "")
-        + (" (limits inactive)" if isinstance(controller, PredictiveController) else "")
-    )
+    inactive = " (limits inactive)" if isinstance(controller, PredictiveController) else ""
+    return controller.label + inactive
 
 
 def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
@@ -94,7 +91,7 @@ def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
 
 
 def margins_table(
-    controllers: Sequence[Realisation], margins: Sequence[LoopMargins] | None = None
+    controllers: Sequence[Controller], margins: Sequence[LoopMargins] | None = None
 ) -> tuple[list[str], list[list[str]]]:
     """Sensitivity peaks and guaranteed margins of each controller (one column each).
 
@@ -140,7 +137,7 @@ def step_time_table(results: Sequence[SimulationResult]) -> tuple[list[str], lis
         over = 100.0 * np.count_nonzero(times > result.scenario.sample_time) / times.size
         rows.append(
             [
-                result.controller,
+                result.label,
                 f"{1e6 * times.mean():.0f}",
                 f"{1e6 * np.percentile(times, 99.9):.0f}",
                 f"{1e6 * times.max():.0f}",

@@ -28,6 +28,7 @@ from scipy.io import savemat
 
 from smismo._atomic import write_bytes_atomic, write_text_atomic
 from smismo.config import Configuration, dumps_config
+from smismo.control.controller import label
 from smismo.report.analysis_figures import (
     modes_figure,
     pole_zero_figure,
@@ -576,9 +577,8 @@ def _comparison(report: Report, study: ThesisStudy, name: str, number: int, titl
             f"{name}_{kind}", f"{caption}: {scenario.name}", functools.partial(draw, results)
         )
     for run in runs:
-        report.series[f"series_{name}_{run.summary.controller.replace('+', '_')}"] = _series(
-            run.result
-        )
+        stem = label(run.summary.controller, run.summary.anti_windup, "_")
+        report.series[f"series_{name}_{stem}"] = _series(run.result)
 
 
 def _series(result: SimulationResult) -> tuple[list[str], list[np.ndarray]]:
@@ -595,7 +595,7 @@ def _series(result: SimulationResult) -> tuple[list[str], list[np.ndarray]]:
         "rod_pressure_reference",
         "external_force",
     ]
-    if result.controller.startswith("lqg"):
+    if result.estimates:
         keep += ["estimated_velocity", "estimated_piston_pressure", "estimated_rod_pressure"]
     return [f"{k} [{SIGNALS[k]}]" for k in keep], [signals[k] for k in keep]
 
@@ -605,7 +605,7 @@ def _summary_of(runs: Sequence[ComparisonRun], controller: str) -> Any:
 
 
 def _linear_text(runs: Sequence[ComparisonRun]) -> str:
-    tau = {run.summary.controller: run.summary.step.time_constant for run in runs}
+    tau = {run.summary.label: run.summary.step.time_constant for run in runs}
     thesis = THESIS["controllers"]["table_7_4"]
     errors = ", ".join(
         f"{name.upper()} {100 * (tau[name] / thesis[name]['tau'] - 1):+.0f} %" for name in tau
@@ -625,12 +625,12 @@ def _linear_text(runs: Sequence[ComparisonRun]) -> str:
 
 def _nonlinear_text(name: str) -> Callable[[Sequence[ComparisonRun]], str]:
     def text(runs: Sequence[ComparisonRun]) -> str:
-        rmse = {run.summary.controller: run.summary.velocity_rmse for run in runs}
+        rmse = {run.summary.label: run.summary.velocity_rmse for run in runs}
         plain = {k: v for k, v in rmse.items() if "+aw" not in k}
         best = min(plain, key=lambda k: plain[k])
         expected = THESIS["conclusion"][name]
         verdict = "holds here" if best == expected else "does not hold here"
-        saturation = {run.summary.controller: run.summary.saturation_time for run in runs}
+        saturation = {run.summary.label: run.summary.saturation_time for run in runs}
         reason = (
             "LQI feeds the measured p_p back and the 10 % sensor noise on it (15 bar at the "
             "vertical operating pressure) keeps its valves at their limits for "
@@ -791,7 +791,7 @@ def write_report(
     """Write the report of ``study`` into ``folder`` (which must exist and be empty).
 
     Every file is written atomically; for the whole folder see
-    :func:`smismo.report.folder.atomic_folder`.
+    :func:`smismo._atomic.atomic_folder`.
     """
     target = Path(folder)
     figures_dir, data_dir = target / "figures", target / "data"

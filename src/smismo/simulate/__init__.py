@@ -1,4 +1,4 @@
-"""The closed-loop simulator: plant + controller realisation + scenario.
+"""The closed-loop simulator: plant + controller + scenario.
 
 >>> from smismo.control import design, design_model, realise
 >>> from smismo.params import SystemParameters
@@ -8,21 +8,27 @@
 >>> op = find_operating_point(system, velocity=0.03, external_force=100e3, rod_pressure=20e5)
 >>> controller = realise(design("lqi", design_model(op)))
 >>> result = simulate(system, controller, preset("thesis-linear"), plant="linear")
->>> result.velocity.shape, bool(abs(result.velocity[1999] - 0.03) < 1e-4)
-((20000,), True)
+>>> result.velocity.shape, bool(abs(result.velocity[1999] - 0.03) < 1e-4), result.label
+((20000,), True, 'lqi')
 """
 
 from __future__ import annotations
 
+from smismo.simulate.batch import BatchResult, prepare_batch, simulate_batch
 from smismo.simulate.result import SIGNALS, SimulationResult
-from smismo.simulate.run import STEP_LIMIT, PlantKind, simulate, simulate_reference, substep_bound
+from smismo.simulate.run import PlantKind, simulate, simulate_reference
+from smismo.simulate.setup import STEP_LIMIT, run_start, substep_bound
 
 __all__ = [
     "SIGNALS",
     "STEP_LIMIT",
+    "BatchResult",
     "PlantKind",
     "SimulationResult",
+    "prepare_batch",
+    "run_start",
     "simulate",
+    "simulate_batch",
     "simulate_reference",
     "substep_bound",
 ]

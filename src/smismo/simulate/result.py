@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant
+from smismo.control.controller import label
 from smismo.params import SystemParameters
 from smismo.scenario import Scenario
 
@@ -46,7 +47,11 @@ class SimulationResult(plant.StateSignals):
         The simulated system (mounting of the scenario applied).
     scenario : Scenario
     controller : str
-        Name of the controller, with ``"+aw"`` when anti-windup was on.
+        Name of the controller.
+    anti_windup : bool
+        Whether its anti-windup was on.
+    estimates : bool
+        Whether it ran on a state estimate (a Kalman filter), which ``estimate`` holds.
     plant : {"nonlinear", "linear"}
     seed : int or tuple of int
         Seed of the measurement noise.
@@ -77,6 +82,8 @@ class SimulationResult(plant.StateSignals):
     system: SystemParameters
     scenario: Scenario
     controller: str
+    anti_windup: bool
+    estimates: bool
     plant: str
     seed: int | tuple[int, ...]
     time: NDArray[np.float64]
@@ -89,6 +96,11 @@ class SimulationResult(plant.StateSignals):
     estimate: NDArray[np.float64]
     completed: int
     step_time: NDArray[np.float64] | None = None
+
+    @property
+    def label(self) -> str:
+        """The controller's name with ``+aw`` when anti-windup was on."""
+        return label(self.controller, self.anti_windup)
 
     @property
     def diverged(self) -> bool:

@@ -1,4 +1,4 @@
-"""Run a controller realisation on the plant through a scenario.
+"""Run a controller on the plant through a scenario.
 
 :func:`simulate` prepares the arrays and calls the compiled kernel (a predictive
 controller, which solves a programme per sample, runs on the step-by-step loop of
@@ -10,7 +10,6 @@ between samples: slow, and the trusted reference the kernel is tested against.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -19,52 +18,30 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo import plant as physics
+from smismo.control.controller import Controller
 from smismo.control.mpc import PredictiveController
-from smismo.control.realisation import COMMAND_LIMIT, Realisation
-from smismo.errors import ParameterError, UnreachableOperatingPoint
+from smismo.control.realisation import Realisation
+from smismo.errors import ParameterError
 from smismo.linear import state_matrices
 from smismo.openloop import integrate_interval
 from smismo.params import SystemParameters
 from smismo.scenario import Scenario
-from smismo.simulate.kernel import run_closed_loop
+from smismo.simulate.kernel import MAX_ORDER, LinearPlant, RunLog, run_closed_loop
 from smismo.simulate.result import SimulationResult
+from smismo.simulate.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.simulate.stepwise import run_stepwise
-from smismo.trim import OperatingPoint, find_operating_point
+from smismo.trim import OperatingPoint
 
-__all__ = [
-    "STEP_LIMIT",
-    "PlantKind",
-    "bumpless_state",
-    "simulate",
-    "simulate_reference",
-    "start_state",
-    "substep_bound",
-]
+__all__ = ["PlantKind", "simulate", "simulate_reference"]
 
 PlantKind = Literal["nonlinear", "linear"]
-STEP_LIMIT = 1.0
-"""Largest |lambda| h of a Runge-Kutta step: a margin of 2.8 to RK4's stability limit on
-the real axis, for dynamics that grow within a sample."""
-
-
-def substep_bound(
-    system: SystemParameters, sample_time: float, step_limit: float = STEP_LIMIT
-) -> int:
-    """Most Runge-Kutta steps a sample can need: from the plant's global fastest rate."""
-    rate = physics.fastest_rate(physics.plant_constants(system))
-    return max(1, math.ceil(sample_time * rate / step_limit))
 
 
 @dataclass(frozen=True, slots=True)
 class _Setup:
     """Everything a run needs, as arrays: shared by the kernel and the reference path."""
 
-    system: SystemParameters
-    constants: physics.PlantConstants
-    start: OperatingPoint
-    initial_state: NDArray[np.float64]
-    initial_controller: NDArray[np.float64]
+    begin: RunStart
     references: NDArray[np.float64]
     forces: NDArray[np.float64]
     noise: NDArray[np.float64]
@@ -73,95 +50,51 @@ class _Setup:
 
 def _setup(
     system: SystemParameters,
-    controller: Realisation,
+    controller: Controller,
     scenario: Scenario,
     seed: int | Sequence[int] | None,
 ) -> _Setup:
-    if abs(controller.sample_time - scenario.sample_time) > 1e-12 * scenario.sample_time:
-        raise ParameterError(
-            f"controller sample time {controller.sample_time:g} s differs from the "
-            f"scenario's {scenario.sample_time:g} s"
-        )
-    mounted = system.with_mounting(vertical=scenario.vertical)
-    references = scenario.references()
-    forces = scenario.forces()
-    design_point = controller.design.model.operating_point
-    scale = np.array(
-        [design_point.velocity, design_point.piston_pressure, design_point.rod_pressure]
-    )
+    begin = run_start(system, controller, scenario)
     chosen_seed: int | tuple[int, ...] = (
         scenario.seed if seed is None else int(seed) if isinstance(seed, int) else tuple(seed)
     )
-    start = start_state(mounted, scenario, design_point)
-    z0 = bumpless_state(controller, start)
     return _Setup(
-        system=mounted,
-        constants=physics.plant_constants(mounted),
-        start=start,
-        initial_state=start.state(),
-        initial_controller=z0,
-        references=references,
-        forces=forces,
-        noise=scenario.noise(scale, chosen_seed),
+        begin=begin,
+        references=scenario.references(),
+        forces=scenario.forces(),
+        noise=scenario.noise(begin.noise_scale, chosen_seed),
         seed=chosen_seed,
     )
 
 
-def start_state(
-    system: SystemParameters, scenario: Scenario, fallback: OperatingPoint
-) -> OperatingPoint:
-    """The steady state a run starts from: the first references held at the first load.
-
-    Where ``system`` cannot hold it, the run starts from ``fallback`` (the controller's
-    linearisation point) at the scenario's start position instead.
-    """
-    velocity = float(scenario.velocity_reference_at(0.0))
-    force = float(scenario.load.at(0.0))
-    position = (
-        system.cylinder.mid_stroke if scenario.start_position is None else scenario.start_position
-    )
-    try:
-        return find_operating_point(
-            system,
-            velocity=velocity,
-            external_force=force,
-            position=position,
-            rod_pressure=float(scenario.rod_pressure_reference),
-        )
-    except UnreachableOperatingPoint:
-        return dataclasses.replace(fallback, system=system, position=position)
-
-
-def bumpless_state(controller: Realisation, start: OperatingPoint) -> NDArray[np.float64]:
-    """Controller state that holds ``start`` with no initial jump (least squares).
-
-    At a steady state the controller state is a fixed point, ``z = A z + B w``, and it
-    commands the openings that hold it, ``C z + D w = u - u_0``.
-    """
-    order = controller.order
-    if order == 0:
-        return np.zeros(0)
-    measured = np.array([start.velocity, start.piston_pressure, start.rod_pressure])
-    w = np.concatenate(
-        [measured - controller.measurement_offset, measured[[0, 2]] - controller.reference_offset]
-    )
-    a, b, c, d, _ = controller.at(start.position)
-    lhs = np.vstack([np.eye(order) - a, c])
-    rhs = np.concatenate([b @ w, start.command() - controller.command_offset - d @ w])
-    solution, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
-    return np.asarray(solution)
-
-
 def _linear_plant(
-    controller: Realisation, system: SystemParameters
-) -> tuple[OperatingPoint, NDArray[np.float64], NDArray[np.float64]]:
+    controller: Controller, system: SystemParameters
+) -> tuple[OperatingPoint, LinearPlant]:
     """The 4-state linear model at the controller's operating point, ZOH-discretised."""
     op = dataclasses.replace(controller.design.model.operating_point, system=system)
     a, b, e = state_matrices(op, include_position=True)
     sampled = ct.c2d(
         ct.ss(a[:4, :4], np.column_stack([b[:4], e[:4]]), np.eye(4), 0), controller.sample_time
     )
-    return op, np.asarray(sampled.A), np.asarray(sampled.B)
+    model = LinearPlant(
+        transition=np.asarray(sampled.A),
+        inputs=np.asarray(sampled.B),
+        offset=np.ascontiguousarray(op.state()[:4], dtype=np.float64),
+        operating_inputs=np.array([op.piston_opening, op.rod_opening, op.external_force]),
+    )
+    return op, model
+
+
+def _contiguous(model: LinearPlant) -> LinearPlant:
+    """The model with C-contiguous matrices, as the compiled kernel takes them."""
+    return model._replace(
+        transition=np.ascontiguousarray(model.transition),
+        inputs=np.ascontiguousarray(model.inputs),
+    )
+
+
+_NO_LINEAR_PLANT = LinearPlant(np.zeros((4, 4)), np.zeros((4, 3)), np.zeros(4), np.zeros(3))
+"""What the kernels are given when they run the nonlinear plant."""
 
 
 def _linear_start(
@@ -184,22 +117,26 @@ def _linear_start(
 
 def simulate(
     system: SystemParameters,
-    controller: Realisation,
+    controller: Controller,
     scenario: Scenario,
     *,
     plant: PlantKind = "nonlinear",
     seed: int | Sequence[int] | None = None,
     step_limit: float = STEP_LIMIT,
 ) -> SimulationResult:
-    """Run ``controller`` on the plant through ``scenario`` with the compiled kernel.
+    """Run ``controller`` on the plant through ``scenario``.
+
+    A :class:`~smismo.control.realisation.Realisation` runs in the compiled kernel, a
+    :class:`~smismo.control.mpc.PredictiveController` on the step-by-step path (the same
+    plant steps).
 
     Parameters
     ----------
     system : SystemParameters
         The plant; the scenario's mounting is applied to it.
-    controller : Realisation
-        From :func:`smismo.control.realise` (or a
-        :class:`~smismo.control.mpc.PredictiveController`), at the scenario's sample time.
+    controller : Controller
+        From :func:`smismo.control.build` (or :func:`smismo.control.realise`), at the
+        scenario's sample time.
     scenario : Scenario
     plant : {"nonlinear", "linear"}
         The nonlinear plant, or the linear model at the controller's operating point.
@@ -221,104 +158,73 @@ def simulate(
     setup = _setup(system, controller, scenario, seed)
     if not 0.0 < step_limit <= 2.5:
         raise ParameterError(f"step_limit = {step_limit:g} is out of range: allowed (0, 2.5]")
+    begin = setup.begin
     n_samples = scenario.samples
     if plant == "linear":
-        op, transition, inputs = _linear_plant(controller, setup.system)
-        initial = _linear_start(op, setup.start, transition, inputs)
-        offset = op.state()[:4]
-        linear_inputs = np.array([op.piston_opening, op.rod_opening, op.external_force])
+        op, model = _linear_plant(controller, begin.system)
+        initial = _linear_start(op, begin.start, model.transition, model.inputs)
         width = 4
     else:
-        transition, inputs = np.zeros((4, 4)), np.zeros((4, 3))
-        initial, offset, linear_inputs = setup.initial_state, np.zeros(4), np.zeros(3)
+        model = _NO_LINEAR_PLANT
+        initial = begin.start.state()
         width = initial.size
-    states = np.full((n_samples, width), np.nan)
-    commands = np.full((n_samples, 2), np.nan)
-    raw = np.full((n_samples, 2), np.nan)
-    controller_states = np.full((n_samples, controller.order), np.nan)
-    inputs_log = np.full((n_samples, 5), np.nan)
-    limit = COMMAND_LIMIT if scenario.valve_limits else np.inf
+    log = RunLog(
+        states=np.full((n_samples, width), np.nan),
+        commands=np.full((n_samples, 2), np.nan),
+        raw=np.full((n_samples, 2), np.nan),
+        controller=np.full((n_samples, controller.order), np.nan),
+        inputs=np.full((n_samples, 5), np.nan),
+    )
+    max_substeps = substep_bound(begin.system, scenario.sample_time, step_limit)
+    step_times = None
     if isinstance(controller, PredictiveController):
         step_times = np.full(n_samples, np.nan)
         completed = run_stepwise(
-            controller.session(limit), initial, setup.constants, plant == "linear",
-            transition, inputs, offset, linear_inputs, setup.initial_controller,
-            setup.references, setup.forces, setup.noise, scenario.sample_time,
-            float(step_limit), substep_bound(setup.system, scenario.sample_time, step_limit),
-            states, commands, raw, controller_states, inputs_log, step_times,
+            controller.session(begin.limit), initial, begin.constants, plant == "linear",
+            model, begin.controller_state, setup.references, setup.forces, setup.noise,
+            scenario.sample_time, float(step_limit), max_substeps, log, step_times,
         )  # fmt: skip
-        return _result(
-            setup, controller, scenario, plant, states, commands, raw, controller_states,
-            inputs_log, completed, step_times,
+    else:
+        assert isinstance(controller, Realisation)
+        if controller.order > MAX_ORDER:
+            raise ParameterError(
+                f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"
+            )
+        completed = run_closed_loop(
+            np.ascontiguousarray(initial, dtype=np.float64), begin.constants, plant == "linear",
+            _contiguous(model), controller.arrays(), np.ascontiguousarray(begin.controller_state),
+            begin.limit, setup.references, setup.forces, setup.noise, scenario.sample_time,
+            float(step_limit), max_substeps, log,
         )  # fmt: skip
-    completed = run_closed_loop(
-        np.ascontiguousarray(initial, dtype=np.float64),
-        setup.constants,
-        plant == "linear",
-        np.ascontiguousarray(transition),
-        np.ascontiguousarray(inputs),
-        np.ascontiguousarray(offset, dtype=np.float64),
-        np.ascontiguousarray(linear_inputs, dtype=np.float64),
-        *controller.stack(),
-        np.ascontiguousarray(setup.initial_controller),
-        controller.measurement_offset,
-        controller.reference_offset,
-        controller.command_offset,
-        limit,
-        setup.references,
-        setup.forces,
-        setup.noise,
-        scenario.sample_time,
-        float(step_limit),
-        substep_bound(setup.system, scenario.sample_time, step_limit),
-        states,
-        commands,
-        raw,
-        controller_states,
-        inputs_log,
-    )
-    return _result(
-        setup,
-        controller,
-        scenario,
-        plant,
-        states,
-        commands,
-        raw,
-        controller_states,
-        inputs_log,
-        completed,
-    )
+    return _result(setup, controller, scenario, plant, log, completed, step_times)
 
 
 def _result(
     setup: _Setup,
-    controller: Realisation,
+    controller: Controller,
     scenario: Scenario,
     plant: str,
-    states: NDArray[np.float64],
-    commands: NDArray[np.float64],
-    raw: NDArray[np.float64],
-    controller_states: NDArray[np.float64],
-    inputs_log: NDArray[np.float64],
+    log: RunLog,
     completed: int,
     step_time: NDArray[np.float64] | None = None,
 ) -> SimulationResult:
-    measurement = states[:, 1:4] + setup.noise
+    measurement = log.states[:, 1:4] + setup.noise
     estimate = (
         controller.measurement_offset
-        + np.hstack([controller_states, inputs_log]) @ controller.estimate.T
+        + np.hstack([log.controller, log.inputs]) @ controller.estimate.T
     )
     return SimulationResult(
-        system=setup.system,
+        system=setup.begin.system,
         scenario=scenario,
-        controller=controller.name + ("+aw" if controller.anti_windup else ""),
+        controller=controller.name,
+        anti_windup=controller.anti_windup,
+        estimates=controller.estimates,
         plant=plant,
         seed=setup.seed,
         time=scenario.time(),
-        state=states,
-        command=commands,
-        raw_command=raw,
+        state=log.states,
+        command=log.commands,
+        raw_command=log.raw,
         reference=setup.references,
         external_force=setup.forces,
         measurement=measurement,
@@ -330,7 +236,7 @@ def _result(
 
 def simulate_reference(
     system: SystemParameters,
-    controller: Realisation,
+    controller: Controller,
     scenario: Scenario,
     *,
     seed: int | Sequence[int] | None = None,
@@ -338,53 +244,34 @@ def simulate_reference(
 ) -> SimulationResult:
     """The same closed loop on the nonlinear plant, in Python, with ``solve_ivp`` (DOP853).
 
-    Slow (a solver call per sample); the reference the compiled kernel is checked against.
+    Slow (a solver call per sample); the reference the compiled kernel is checked
+    against. The controller runs its numpy sample
+    (:meth:`~smismo.control.controller.ControllerSession.step`).
     """
     setup = _setup(system, controller, scenario, seed)
+    begin = setup.begin
     n_samples = scenario.samples
-    states = np.empty((n_samples, setup.initial_state.size))
-    commands = np.empty((n_samples, 2))
-    raw = np.empty((n_samples, 2))
-    controller_states = np.empty((n_samples, controller.order))
-    inputs_log = np.empty((n_samples, 5))
-    x = setup.initial_state.copy()
-    z = setup.initial_controller.copy()
-    t = scenario.sample_time
-    limit = COMMAND_LIMIT if scenario.valve_limits else np.inf
-    session = controller.session(limit) if isinstance(controller, PredictiveController) else None
-    for k in range(n_samples):
-        states[k] = x
-        measured = x[1:4] + setup.noise[k]
-        inputs_log[k] = np.concatenate(
-            [
-                measured - controller.measurement_offset,
-                setup.references[k] - controller.reference_offset,
-            ]
-        )
-        controller_states[k] = z
-        if session is not None:
-            commands[k], raw[k], z = session.step(z, measured, setup.references[k])
-        else:
-            commands[k], raw[k], z = controller.step(
-                z, measured, setup.references[k], position=float(x[0]), limit=limit
-            )
-        x = integrate_interval(
-            setup.constants,
-            x,
-            commands[k],
-            setup.forces[k],
-            np.array([k * t, (k + 1) * t]),
-            rtol=rtol,
-        )[-1]
-    return _result(
-        setup,
-        controller,
-        scenario,
-        "nonlinear",
-        states,
-        commands,
-        raw,
-        controller_states,
-        inputs_log,
-        n_samples,
+    log = RunLog(
+        states=np.empty((n_samples, begin.start.state().size)),
+        commands=np.empty((n_samples, 2)),
+        raw=np.empty((n_samples, 2)),
+        controller=np.empty((n_samples, controller.order)),
+        inputs=np.empty((n_samples, 5)),
     )
+    x = begin.start.state()
+    z = begin.controller_state.copy()
+    t = scenario.sample_time
+    session = controller.session(begin.limit)
+    for k in range(n_samples):
+        log.states[k] = x
+        log.controller[k] = z
+        measured = x[1:4] + setup.noise[k]
+        sample = session.step(z, measured, setup.references[k], position=float(x[0]))
+        log.inputs[k], log.commands[k], log.raw[k], z = (
+            sample.input, sample.command, sample.raw, sample.state,
+        )  # fmt: skip
+        x = integrate_interval(
+            begin.constants, x, sample.command, setup.forces[k], np.array([k * t, (k + 1) * t]),
+            rtol=rtol,
+        )[-1]  # fmt: skip
+    return _result(setup, controller, scenario, "nonlinear", log, n_samples)

@@ -1,11 +1,13 @@
 """The step-by-step closed loop, for controllers that are not a linear realisation.
 
 A predictive controller solves an optimisation problem at every sample, in Python (OSQP);
-this loop calls it once per sample and advances the plant with the compiled kernel's own
-:func:`~smismo.simulate.kernel.plant_step` (the same physics, the same Runge-Kutta steps)
-or the linear model's zero-order-hold transition. It has the arguments and the outputs of
-:func:`~smismo.simulate.kernel.run_closed_loop`, and records each controller step's wall
-time.
+this loop runs its session's closed-loop sample
+(:meth:`~smismo.control.controller.ControllerSession.step`) once per sample and advances the
+plant with the compiled kernel's own :func:`~smismo.simulate.kernel.plant_step` (the same
+physics, the same Runge-Kutta steps) or the linear model's zero-order-hold transition. It
+takes the arguments of :func:`~smismo.simulate.kernel.run_closed_loop` with a session in
+place of the controller's arrays, fills the same :class:`~smismo.simulate.kernel.RunLog`,
+and records each controller step's wall time.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from numpy.typing import NDArray
 
 from smismo.control.mpc import PredictiveSession
 from smismo.plant import PlantConstants
-from smismo.simulate.kernel import plant_step
+from smismo.simulate.kernel import LinearPlant, RunLog, plant_step
 
 __all__ = ["run_stepwise"]
 
@@ -27,10 +29,7 @@ def run_stepwise(
     initial_state: NDArray[np.float64],
     c: PlantConstants,
     linear: bool,
-    transition: NDArray[np.float64],
-    input_matrix: NDArray[np.float64],
-    linear_offset: NDArray[np.float64],
-    linear_inputs: NDArray[np.float64],
+    model: LinearPlant,
     initial_controller: NDArray[np.float64],
     references: NDArray[np.float64],
     forces: NDArray[np.float64],
@@ -38,11 +37,7 @@ def run_stepwise(
     sample_time: float,
     step_limit: float,
     max_substeps: int,
-    states_out: NDArray[np.float64],
-    commands_out: NDArray[np.float64],
-    raw_out: NDArray[np.float64],
-    controller_out: NDArray[np.float64],
-    inputs_out: NDArray[np.float64],
+    log: RunLog,
     step_times_out: NDArray[np.float64],
 ) -> int:
     """Run the closed loop sample by sample; see ``run_closed_loop`` for the arguments.
@@ -53,30 +48,30 @@ def run_stepwise(
     x = initial_state.copy()
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
-    controller = session.controller
     for k in range(references.shape[0]):
         if not np.all(np.isfinite(x)):
             return k
-        states_out[k] = x + (linear_offset if linear else 0.0)
-        measured = states_out[k, 1:4] + noise[k]
-        inputs_out[k, :3] = measured - controller.measurement_offset
-        inputs_out[k, 3:] = references[k] - controller.reference_offset
-        controller_out[k] = z
+        log.states[k] = x + (model.offset if linear else 0.0)
+        measured = log.states[k, 1:4] + noise[k]
+        log.controller[k] = z
         count = len(session.step_times)
-        commands_out[k], raw_out[k], z = session.step(z, measured, references[k])
+        sample = session.step(z, measured, references[k])
+        log.inputs[k], log.commands[k], log.raw[k], z = (
+            sample.input, sample.command, sample.raw, sample.state,
+        )  # fmt: skip
         step_times_out[k] = session.step_times[count]
         if linear:
             deviation = np.array(
                 [
-                    commands_out[k, 0] - linear_inputs[0],
-                    commands_out[k, 1] - linear_inputs[1],
-                    forces[k] - linear_inputs[2],
+                    log.commands[k, 0] - model.operating_inputs[0],
+                    log.commands[k, 1] - model.operating_inputs[1],
+                    forces[k] - model.operating_inputs[2],
                 ]
             )
-            x = transition @ x + input_matrix @ deviation
-        elif math.isfinite(float(commands_out[k].sum())):
+            x = model.transition @ x + model.inputs @ deviation
+        elif math.isfinite(float(log.commands[k].sum())):
             plant_step(
-                x, commands_out[k].copy(), float(forces[k]), c, sample_time, step_limit,
+                x, log.commands[k].copy(), float(forces[k]), c, sample_time, step_limit,
                 max_substeps, *scratch,
             )  # fmt: skip
         else:

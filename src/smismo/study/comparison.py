@@ -18,10 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from smismo.control import Realisation, design, design_model, realise
-from smismo.control.mpc import predictive_controller
-from smismo.control.presets import DESIGNS, INTEGRAL_CONTROLLERS
-from smismo.control.scheduling import SCHEDULED, scheduled_controller
+from smismo.control import catalogue
+from smismo.control.controller import Controller, label
 from smismo.control.synthesis import Domain
 from smismo.errors import ParameterError
 from smismo.metrics import (
@@ -38,9 +36,6 @@ from smismo.simulate import PlantKind, SimulationResult, simulate
 from smismo.trim import OperatingPoint, operating_point_for
 
 __all__ = [
-    "ALL_CONTROLLERS",
-    "PREDICTIVE",
-    "WITH_INTEGRATORS",
     "ComparisonRun",
     "RunSummary",
     "build_controller",
@@ -68,6 +63,9 @@ class RunSummary:
     Attributes
     ----------
     controller : str
+        The controller's name.
+    anti_windup : bool
+        Whether its anti-windup was on.
     step : StepMetrics
         Of the velocity at the scenario's measured step (NaN without one).
     velocity_rmse : float
@@ -86,6 +84,7 @@ class RunSummary:
     """
 
     controller: str
+    anti_windup: bool
     step: StepMetrics
     velocity_rmse: float
     rod_pressure_rmse: float
@@ -94,10 +93,15 @@ class RunSummary:
     energy: EnergyBalance
     diverged: bool
 
+    @property
+    def label(self) -> str:
+        """The controller's name with ``+aw`` when anti-windup was on."""
+        return label(self.controller, self.anti_windup)
+
     def as_dict(self) -> dict[str, float | str | bool]:
-        """Flat metrics by name (SI units)."""
+        """Flat metrics by name (SI units); ``controller`` is the label."""
         return {
-            "controller": self.controller,
+            "controller": self.label,
             **self.step.as_dict(),
             "velocity_rmse": self.velocity_rmse,
             "rod_pressure_rmse": self.rod_pressure_rmse,
@@ -114,7 +118,7 @@ class ComparisonRun:
 
     result: SimulationResult
     summary: RunSummary
-    controller: Realisation
+    controller: Controller
 
 
 END_FRACTION = 0.1
@@ -147,6 +151,7 @@ def summarise(result: SimulationResult) -> RunSummary:
     )
     return RunSummary(
         controller=result.controller,
+        anti_windup=result.anti_windup,
         step=metrics,
         velocity_rmse=math.nan
         if result.diverged
@@ -170,14 +175,6 @@ def design_point(
     return operating_point_for(system.with_mounting(vertical=scenario.vertical), condition)
 
 
-PREDICTIVE = {"mpc": "lqi", "mpc-kf": "lqg-i"}
-"""The predictive controllers and the controller each makes aware of the valve limits."""
-ALL_CONTROLLERS = (*DESIGNS, *SCHEDULED, *PREDICTIVE)
-"""Every controller ``compare`` and the studies can run by name."""
-WITH_INTEGRATORS = (*INTEGRAL_CONTROLLERS, "hinf", *SCHEDULED, *PREDICTIVE)
-"""The controllers anti-windup applies to: with integrators, or dynamic (H-infinity)."""
-
-
 def build_controller(
     name: str,
     system: SystemParameters,
@@ -186,31 +183,21 @@ def build_controller(
     *,
     domain: Domain = "discrete",
     anti_windup: bool = False,
-) -> Realisation:
+) -> Controller:
     """Design and realise controller ``name`` for ``scenario`` (its mounting, sample time).
 
-    The thesis' controllers, H-infinity and the predictive ones are designed at the
-    linearisation point; the scheduled ones (``lqi-gs``, ``lqg-i-gs``) at a grid of
-    positions along the stroke.
+    :func:`smismo.control.catalogue.build` on the scenario's mounting of ``system``, with
+    the scenario's sample time and anti-windup tracking time.
     """
-    mounted = system.with_mounting(vertical=scenario.vertical)
-    if name in PREDICTIVE:
-        return predictive_controller(
-            design_model(design_point(system, condition, scenario)),
-            base=PREDICTIVE[name],
-            sample_time=scenario.sample_time,
-            anti_windup=anti_windup,
-        )
-    if name in SCHEDULED:
-        return scheduled_controller(
-            name, mounted, condition, domain=domain, sample_time=scenario.sample_time,
-            anti_windup=anti_windup,
-        )  # fmt: skip
-    if name not in DESIGNS:
-        raise ParameterError(f"unknown controller {name!r}: allowed {', '.join(ALL_CONTROLLERS)}")
-    model = design_model(design_point(system, condition, scenario))
-    designed = design(name, model, domain=domain, sample_time=scenario.sample_time)
-    return realise(designed, anti_windup=anti_windup and designed.winds_up)
+    return catalogue.build(
+        name,
+        system.with_mounting(vertical=scenario.vertical),
+        condition,
+        sample_time=scenario.sample_time,
+        domain=domain,
+        anti_windup=anti_windup,
+        tracking_time=scenario.tracking_time,
+    )
 
 
 def compare_controllers(
@@ -233,13 +220,14 @@ def compare_controllers(
     condition : OperatingCondition
         The linearisation point (thesis Tables 7.5, 7.7).
     controllers : sequence of str
-        Names of :data:`ALL_CONTROLLERS`.
+        Names of the catalogue (:mod:`smismo.control.catalogue`).
     scenario : Scenario
     plant : {"nonlinear", "linear"}
     domain : {"discrete", "continuous"}
         Design domain (discrete: for the sampled controller).
     anti_windup : sequence of bool
-        Run each integral controller with each setting; ``(False, True)`` runs both.
+        Run each controller that has anti-windup with each setting; ``(False, True)`` runs
+        both.
     seed : int, optional
         Noise seed (the scenario's by default); the same for every controller.
     progress : callable, optional
@@ -253,13 +241,13 @@ def compare_controllers(
         raise ParameterError("no controllers to compare")
     plan = []
     for name in controllers:
-        integral = name in WITH_INTEGRATORS
-        for aw in [aw for aw in dict.fromkeys(anti_windup) if integral or not aw] or [False]:
+        winds_up = catalogue.entry(name).winds_up
+        for aw in [aw for aw in dict.fromkeys(anti_windup) if winds_up or not aw] or [False]:
             plan.append((name, aw))
     runs = []
     for done, (name, aw) in enumerate(plan):
         if progress is not None:
-            progress(done, len(plan), name + ("+aw" if aw else ""))
+            progress(done, len(plan), label(name, aw))
         controller = build_controller(
             name, system, condition, scenario, domain=domain, anti_windup=aw
         )

@@ -22,7 +22,7 @@ from typing import Any, Literal
 import numba
 
 from smismo.errors import ConfigError, ParameterError, SmismoError
-from smismo.simulate.batch import LANES
+from smismo.simulate.batch_kernel import LANES
 from smismo.study.robustness import StudyDefinition, evaluate_runs
 from smismo.study.store import ResultStore
 
@@ -61,7 +61,7 @@ def evaluate_single_threaded(
 
 
 def default_batch(definition: StudyDefinition, workers: int) -> int:
-    """Runs per batch: up to :data:`~smismo.simulate.batch.LANES` of each controller.
+    """Runs per batch: up to :data:`~smismo.simulate.batch_kernel.LANES` of each controller.
 
     A batch fills the batch kernel's groups (its runs are grouped by controller) while
     there are runs enough for every worker; small batches also lose little work to an

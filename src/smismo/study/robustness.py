@@ -18,27 +18,25 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
 
-from smismo import plant
 from smismo.config import Configuration, dumps_config
-from smismo.control import Realisation
-from smismo.control.mpc import PredictiveController
-from smismo.control.realisation import COMMAND_LIMIT
+from smismo.control import catalogue
+from smismo.control.controller import Controller
+from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError, SmismoError
-from smismo.metrics import POWER_FLOWS, StepMetrics, step_metrics
+from smismo.metrics import StepMetrics, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
+from smismo.plant import POWER_FLOWS
 from smismo.scenario import Scenario, dumps_scenario
-from smismo.simulate.batch import SUMS, run_batch
-from smismo.simulate.run import STEP_LIMIT, bumpless_state, simulate, start_state, substep_bound
-from smismo.study.comparison import ALL_CONTROLLERS, build_controller, summarise
+from smismo.simulate import simulate, simulate_batch
+from smismo.simulate.batch import BatchResult
+from smismo.study.comparison import build_controller, summarise
 from smismo.study.uncertainty import (
     PARAMETERS,
     UncertainParameters,
@@ -46,14 +44,7 @@ from smismo.study.uncertainty import (
     uncertainty_to_document,
 )
 
-__all__ = [
-    "METRICS",
-    "RunSpec",
-    "StudyDefinition",
-    "batch_arguments",
-    "evaluate_runs",
-    "prepare_run",
-]
+__all__ = ["METRICS", "RunSpec", "StudyDefinition", "evaluate_runs", "run_plants"]
 
 Kind = Literal["montecarlo", "sensitivity"]
 
@@ -147,11 +138,8 @@ class StudyDefinition:
             raise ParameterError(f"study kind {self.kind!r}: allowed montecarlo, sensitivity")
         if not self.controllers:
             raise ParameterError("no controllers to study")
-        unknown = [name for name in self.controllers if name not in ALL_CONTROLLERS]
-        if unknown:
-            raise ParameterError(
-                f"unknown controller {unknown[0]!r}: allowed {', '.join(ALL_CONTROLLERS)}"
-            )
+        for name in self.controllers:
+            catalogue.entry(name)  # raises for a name the catalogue does not have
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
             raise ParameterError(
                 f"samples N = {self.samples!r} is out of range: allowed [1, inf) integers"
@@ -214,7 +202,7 @@ class StudyDefinition:
 
 
 @lru_cache(maxsize=64)
-def _controller(definition: StudyDefinition, name: str) -> Realisation:
+def _controller(definition: StudyDefinition, name: str) -> Controller:
     """The controller ``name`` designed at the nominal linearisation point (once per process)."""
     return build_controller(
         name,
@@ -223,17 +211,6 @@ def _controller(definition: StudyDefinition, name: str) -> Realisation:
         definition.scenario,
         anti_windup=definition.anti_windup,
     )
-
-
-def _step_window(scenario: Scenario) -> tuple[int, int, float | None]:
-    step = scenario.measured_step
-    if step is None:
-        return 0, 0, None
-    references = scenario.references()[:, 0]
-    start = int(np.searchsorted(scenario.time(), step - 1e-9))
-    changes = np.flatnonzero(references[start + 1 :] != references[start])
-    end = start + 1 + int(changes[0]) if changes.size else scenario.samples
-    return start - 1, end, step
 
 
 def _row(spec: RunSpec, status: str, metrics: dict[str, float], names: Sequence[str]) -> list[Any]:
@@ -249,11 +226,12 @@ def _row(spec: RunSpec, status: str, metrics: dict[str, float], names: Sequence[
 
 
 def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[list[Any]]:
-    """Simulate the runs ``indices`` with the batch kernel and return their table rows.
+    """Simulate the runs ``indices`` and return their table rows.
 
-    Rows follow :meth:`StudyDefinition.columns`; the status is ``ok``, ``diverged`` (the
-    state stopped being finite; its metrics are NaN) or ``unreachable`` (the run's plant
-    cannot hold the scenario's starting point).
+    Linear controllers run in the batch kernel (:func:`smismo.simulate.simulate_batch`),
+    predictive ones step by step. Rows follow :meth:`StudyDefinition.columns`; the status
+    is ``ok``, ``diverged`` (the state stopped being finite; its metrics are NaN) or
+    ``unreachable`` (the run's plant cannot hold the scenario's starting point).
     """
     specs = [definition.run(int(i)) for i in indices]
     names = definition.uncertainty.names
@@ -263,44 +241,18 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
         if not group:
             continue
         controller = _controller(definition, controller_name)
-        if isinstance(controller, PredictiveController):
+        if isinstance(controller, Realisation):
+            for spec, status, metrics in run_plants(definition, controller, group):
+                rows[spec.index] = _row(spec, status, metrics, names)
+        else:
             for spec in group:
                 status, metrics = _simulate_stepwise(definition, controller, spec)
-                rows[spec.index] = _row(spec, status, metrics, names)
-            continue
-        noise = _noise_buffer(len(group), definition.scenario.samples)
-        prepared: list[tuple[Any, ...]] = []
-        for spec in group:
-            try:
-                slot = noise[len(prepared)]
-                prepared.append((spec, *prepare_run(definition, controller, spec, slot)))
-            except SmismoError:
-                rows[spec.index] = _row(spec, "unreachable", {}, names)
-        if prepared:
-            batch = _simulate_group(definition, controller, prepared, noise[: len(prepared)])
-            for spec, status, metrics in batch:
                 rows[spec.index] = _row(spec, status, metrics, names)
     return [rows[spec.index] for spec in specs]
 
 
-_BUFFERS = threading.local()
-
-
-def _noise_buffer(count: int, samples: int) -> NDArray[np.float64]:
-    """An uninitialised (count, samples, 3) array, reused across calls on each thread.
-
-    A fresh array of a batch's noise (some MB) costs more in page faults than drawing the
-    noise into it; the buffer is replaced only when too small or of other samples.
-    """
-    buffer: NDArray[np.float64] | None = getattr(_BUFFERS, "noise", None)
-    if buffer is None or buffer.shape[0] < count or buffer.shape[1] != samples:
-        buffer = np.empty((count, samples, 3))
-        _BUFFERS.noise = buffer
-    return buffer[:count]
-
-
 def _simulate_stepwise(
-    definition: StudyDefinition, controller: PredictiveController, spec: RunSpec
+    definition: StudyDefinition, controller: Controller, spec: RunSpec
 ) -> tuple[str, dict[str, float]]:
     """One run of a predictive controller on the step-by-step path: status and metrics.
 
@@ -338,98 +290,56 @@ def _step_columns(step: StepMetrics) -> dict[str, float]:
     }
 
 
-def prepare_run(
-    definition: StudyDefinition,
-    controller: Realisation,
-    spec: RunSpec,
-    noise: NDArray[np.float64] | None = None,
-) -> tuple[Any, ...]:
-    """What the batch kernel needs of run ``spec``.
-
-    Its mounted system, start state, controller start, noise (SI units, shape (N, 3),
-    drawn into ``noise`` if given) and load level [-]. Raises
-    :class:`~smismo.errors.SmismoError` where the run's plant cannot hold the scenario's
-    starting point.
-    """
-    system, scenario = apply(spec.values, definition.system, definition.scenario)
-    mounted = system.with_mounting(vertical=scenario.vertical)
-    start = start_state(mounted, scenario, controller.design.model.operating_point)
-    design_op = controller.design.model.operating_point
-    scale = np.array([design_op.velocity, design_op.piston_pressure, design_op.rod_pressure])
-    noise = scenario.noise(scale, seed=list(spec.noise_seed), out=noise)
-    level = spec.values.get("load_level", 1.0)
-    return (mounted, start, bumpless_state(controller, start), noise, level)
-
-
-def batch_arguments(
-    definition: StudyDefinition,
-    controller: Realisation,
-    prepared: list[tuple[Any, ...]],
-    noise: NDArray[np.float64] | None = None,
-) -> tuple[tuple[Any, ...], NDArray[np.float64], NDArray[np.float64]]:
-    """The batch kernel's arguments for prepared runs, and its two output arrays.
-
-    ``prepared`` holds ``(spec, *prepare_run(...))`` per run; ``noise`` (B, N, 3), if
-    given, is the array their noise was drawn into (else their noise is stacked).
-    Returns ``(arguments, window, sums)``: ``run_batch(*arguments)`` fills ``window`` and
-    ``sums`` (the last two arguments).
-    """
-    scenario = definition.scenario
-    window_start, window_end, _ = _step_window(scenario)
-    count = len(prepared)
-    states = np.stack([item[2].state() for item in prepared])
-    constants = np.stack([plant.constants_row(plant.plant_constants(item[1])) for item in prepared])
-    controllers = np.stack([item[3] for item in prepared]).reshape(count, controller.order)
-    if noise is None:
-        noise = np.stack([item[4] for item in prepared])
-    levels = np.array([item[5] for item in prepared])
-    window = np.full((count, max(window_end - window_start, 0)), np.nan)
-    sums = np.zeros((count, len(SUMS)))
-    max_substeps = max(substep_bound(item[1], scenario.sample_time) for item in prepared)
-    c = controller
-    arguments = (
-        states, constants, *c.stack(), np.ascontiguousarray(controllers),
-        c.measurement_offset, c.reference_offset, c.command_offset,
-        COMMAND_LIMIT if scenario.valve_limits else np.inf,
-        scenario.references(), scenario.forces(), levels, noise, scenario.sample_time,
-        STEP_LIMIT, max_substeps, window_start, window_end, window, sums,
-    )  # fmt: skip
-    return arguments, window, sums
-
-
-def _simulate_group(
-    definition: StudyDefinition,
-    controller: Realisation,
-    prepared: list[tuple[Any, ...]],
-    noise: NDArray[np.float64],
+def run_plants(
+    definition: StudyDefinition, controller: Realisation, specs: Sequence[RunSpec]
 ) -> list[tuple[RunSpec, str, dict[str, float]]]:
-    scenario = definition.scenario
-    window_start, window_end, step = _step_window(scenario)
-    arguments, window, sums = batch_arguments(definition, controller, prepared, noise)
-    run_batch(*arguments)
-    time = scenario.time()
-    references = scenario.references()
-    results: list[tuple[RunSpec, str, dict[str, float]]] = []
-    for i, item in enumerate(prepared):
-        total = sums[i]
-        completed = int(total[SUMS.index("completed")])
-        if completed < scenario.samples:
-            results.append((item[0], "diverged", {}))
+    """Runs ``specs`` of one linear controller in the batch kernel: status and metrics each.
+
+    Each run's uncertain values are put into the nominal system; its load level and noise
+    level scale the scenario's.
+    """
+    systems: list[SystemParameters] = []
+    chosen: list[RunSpec] = []
+    results: dict[int, tuple[RunSpec, str, dict[str, float]]] = {}
+    for spec in specs:
+        try:
+            system, _ = apply(spec.values, definition.system, definition.scenario)
+        except SmismoError:
+            results[spec.index] = (spec, "unreachable", {})
             continue
-        n = scenario.samples
-        metrics = {
-            "velocity_rmse": math.sqrt(total[0] / n),
-            "rod_pressure_rmse": math.sqrt(total[1] / n),
-            "saturation_time": total[2] * scenario.sample_time,
-            **{f"energy_{name}": total[3 + j] for j, name in enumerate(POWER_FLOWS)},
-        }
-        if step is not None:
-            measured = step_metrics(
-                time[window_start:window_end],
-                window[i],
-                references[window_start:window_end, 0],
-                step_time=step,
-            )
-            metrics.update(_step_columns(measured))
-        results.append((item[0], "ok", metrics))
-    return results
+        systems.append(system)
+        chosen.append(spec)
+    uncertain = definition.uncertainty.names
+    batch = simulate_batch(
+        systems,
+        controller,
+        definition.scenario,
+        seeds=[list(spec.noise_seed) for spec in chosen],
+        load_levels=[s.values["load_level"] for s in chosen] if "load_level" in uncertain else None,
+        noise_levels=[s.values["noise_level"] for s in chosen]
+        if "noise_level" in uncertain
+        else None,
+    )
+    for i, spec in enumerate(chosen):
+        results[spec.index] = (spec, batch.status[i], _batch_metrics(batch, i))
+    return [results[spec.index] for spec in specs]
+
+
+def _batch_metrics(batch: BatchResult, i: int) -> dict[str, float]:
+    """Run ``i``'s table columns from the batch (none unless it finished)."""
+    if batch.status[i] != "ok":
+        return {}
+    energies = batch.energies()
+    metrics = {
+        "velocity_rmse": float(batch.velocity_rmse[i]),
+        "rod_pressure_rmse": float(batch.rod_pressure_rmse[i]),
+        "saturation_time": float(batch.saturation_time[i]),
+        **{f"energy_{name}": float(energies[name][i]) for name in POWER_FLOWS},
+    }
+    step = batch.scenario.measured_step
+    if step is not None:
+        measured = step_metrics(
+            batch.window_time(), batch.window[i], batch.window_reference(), step_time=step
+        )
+        metrics.update(_step_columns(measured))
+    return metrics

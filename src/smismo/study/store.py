@@ -18,9 +18,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from smismo._atomic import write_text_atomic
+from smismo._atomic import prepare_folder, write_text_atomic
 from smismo.errors import ConfigError
-from smismo.report.output import prepare_folder
 from smismo.study.robustness import StudyDefinition
 
 __all__ = ["ResultStore"]

@@ -39,24 +39,22 @@ from smismo.analysis import (
     step_comparison,
     structural_properties,
 )
+from smismo.analysis.coupling import default_frequencies
+from smismo.analysis.stroke import DEFAULT_POSITION_COUNT, chosen_positions
 from smismo.analysis.structure import characteristic_scale
-from smismo.control import CONTROLLERS
+from smismo.control import catalogue
 from smismo.errors import SmismoError
 from smismo.linear import linearise, modes
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
-from smismo.study.comparison import (
-    ALL_CONTROLLERS,
-    ComparisonRun,
-    compare_controllers,
-    design_point,
-)
+from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
 from smismo.study.engines import run_study
 from smismo.study.robustness import StudyDefinition
 from smismo.study.summary import StudyTable, load_table
 from smismo.study.uncertainty import default_uncertainty
 from smismo.thesis import THESIS
 from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
+from smismo.units import BAR, KILONEWTON
 
 __all__ = [
     "BEYOND_CONTROLLERS",
@@ -68,18 +66,31 @@ __all__ = [
     "run_thesis_study",
 ]
 
-THESIS_POSITIONS = (0.1, 0.5, 0.9)
-"""Chosen positions as fractions of the stroke (0.185, 0.928, 1.67 m in the thesis)."""
 VELOCITIES = (0.01, 0.03, 0.05)
 """Velocities of the thesis' mode figures [m/s]."""
-NONLINEAR_CONTROLLERS = ("fsf-i", "lqi", "lqg-i")
-"""The controllers the thesis took to the nonlinear plant (its 7.9)."""
-SCHEDULING_COMPARISON = ("lqi", "lqi-gs", "lqg-i", "lqg-i-gs")
-"""Mid-stroke designs against scheduled ones on the full-stroke scenario."""
-BEYOND_CONTROLLERS = ("hinf", "mpc", "mpc-kf")
+QUICK_POSITION_COUNT = 50
+"""Positions of the stroke sweeps with ``quick``."""
+QUICK_FREQUENCY_COUNT = 200
+"""Frequencies of the coupling analysis with ``quick``."""
+THESIS_CONTROLLERS = catalogue.names(thesis=True)
+"""The thesis' five controllers, compared on the linear model (its 7.8)."""
+NONLINEAR_CONTROLLERS = catalogue.names(thesis=True, integral=True)
+"""The controllers the thesis took to the nonlinear plant (its 7.9): those with integral
+action, FSF-I, LQI and LQG-I."""
+SCHEDULING_COMPARISON = tuple(
+    name
+    for scheduled in catalogue.names(scheduled=True)
+    for name in (catalogue.entry(scheduled).base or scheduled, scheduled)
+)
+"""Mid-stroke designs against the scheduled ones on the full-stroke scenario: LQI, LQI-GS,
+LQG-I, LQG-I-GS."""
+BASELINES = SCHEDULING_COMPARISON[::2]
+"""The thesis' controllers the ones beyond it are set against: the LQI and the LQG-I, on
+which the scheduled and the predictive controllers are built."""
+BEYOND_CONTROLLERS = catalogue.names(thesis=False, scheduled=False)
 """The controllers beyond the thesis run on its scenarios (with anti-windup where it
-applies) and on the valve-capacity scenario."""
-CAPACITY_COMPARISON = ("lqi", "lqg-i", *BEYOND_CONTROLLERS)
+applies) and on the valve-capacity scenario: H-infinity and the predictive ones."""
+CAPACITY_COMPARISON = (*BASELINES, *BEYOND_CONTROLLERS)
 """The controllers on the valve-capacity scenario."""
 RANKING_SAMPLES = 16
 """Monte Carlo draws per mounting of the ranking."""
@@ -175,7 +186,7 @@ class ThesisStudy:
     @property
     def chosen_positions(self) -> np.ndarray:
         """The chosen positions [m]: 10, 50 and 90 % of the stroke."""
-        return np.array(THESIS_POSITIONS) * self.system.cylinder.stroke
+        return chosen_positions(self.system)
 
 
 def _attempt(function: Callable[[], Any]) -> Outcome:
@@ -191,12 +202,12 @@ def _constant_bulk_modulus(system: SystemParameters) -> SystemParameters:
 
 def _operating_point_case(system: SystemParameters, row: dict[str, Any]) -> OperatingPoint:
     given = {
-        "rod_pressure" if row["given"] == "p_r" else "piston_pressure": row[row["given"]] * 1e5
+        "rod_pressure" if row["given"] == "p_r" else "piston_pressure": row[row["given"]] * BAR
     }
     return find_operating_point(
         system.with_mounting(vertical=row["vertical"]),
         velocity=row["v"],
-        external_force=row["F_ext"] * 1e3,
+        external_force=row["F_ext"] * KILONEWTON,
         **given,
     )
 
@@ -255,9 +266,9 @@ def run_thesis_study(
         if progress is not None and index < len(steps):
             progress(index, len(steps), steps[index])
 
-    count = 50 if quick else 200
-    omega = np.logspace(-1.0, 3.0, 200 if quick else 500)
-    positions = np.array(THESIS_POSITIONS) * system.cylinder.stroke
+    count = QUICK_POSITION_COUNT if quick else DEFAULT_POSITION_COUNT
+    omega = default_frequencies(QUICK_FREQUENCY_COUNT) if quick else default_frequencies()
+    positions = chosen_positions(system)
     analysis_system = _constant_bulk_modulus(system)
 
     section(0)
@@ -337,7 +348,7 @@ def run_thesis_study(
     section(4)
     comparisons["linear"] = _attempt(
         lambda: compare_controllers(
-            system, condition, CONTROLLERS, scenarios["linear"], plant="linear"
+            system, condition, THESIS_CONTROLLERS, scenarios["linear"], plant="linear"
         )
     )
     for index, name in ((5, "horizontal"), (6, "vertical")):
@@ -413,7 +424,7 @@ def ranking_definition(
     """The Monte Carlo study that ranks every controller (anti-windup where it applies)."""
     return StudyDefinition(
         kind="montecarlo",
-        controllers=ALL_CONTROLLERS,
+        controllers=catalogue.names(),
         samples=samples,
         seed=RANKING_SEED,
         uncertainty=default_uncertainty(),

@@ -1,0 +1,182 @@
+"""Component laws: chamber volumes, valve openings and flows, friction, end stops, force."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import jit
+from smismo.plant.constants import PlantConstants
+from smismo.plant.laws import (
+    clip_unit,
+    signed_sqrt,
+    signed_sqrt_inverse,
+    signed_sqrt_slope,
+    smooth_sign,
+)
+
+__all__ = [
+    "chamber_volumes",
+    "clipped_openings",
+    "end_stop_force",
+    "end_stop_slopes",
+    "friction_force",
+    "piston_force",
+    "piston_pressure_for_flow",
+    "rod_pressure_for_flow",
+    "valve_flow_slopes",
+    "valve_flows",
+    "valve_openings",
+]
+
+
+@jit
+def chamber_volumes(x_p: float, c: PlantConstants) -> tuple[float, float]:
+    """Chamber volumes (V_p, V_r) [m^3] at piston position ``x_p`` [m], clipped to the stroke."""
+    x = min(max(x_p, 0.0), c.stroke)
+    return (
+        c.dead_volume_piston + c.piston_area * x,
+        c.dead_volume_rod + c.rod_area * (c.stroke - x),
+    )
+
+
+@jit
+def valve_openings(
+    state: NDArray[np.float64], command: NDArray[np.float64], c: PlantConstants
+) -> tuple[float, float]:
+    """Effective valve openings (x_vp, x_vr) [-] in [-1, 1].
+
+    The clipped command, or with spool dynamics the clipped spool positions.
+    """
+    if c.spool_dynamics:
+        return clipped_openings(state[4], state[6])
+    return clipped_openings(command[0], command[1])
+
+
+@jit
+def clipped_openings(piston: float, rod: float) -> tuple[float, float]:
+    """Valve openings (x_vp, x_vr) [-]: commands or spool positions clipped to [-1, 1].
+
+    The scalar form of :func:`valve_openings`: the arguments are the commands, or with
+    spool dynamics the spool positions.
+    """
+    return clip_unit(piston), clip_unit(rod)
+
+
+@jit
+def valve_flows(
+    x_vp: float, x_vr: float, p_p: float, p_r: float, c: PlantConstants
+) -> tuple[float, float]:
+    """Valve flows (Q_p into the piston chamber, Q_r out of the rod chamber) [m^3/s].
+
+    Parameters
+    ----------
+    x_vp, x_vr : float
+        Valve openings [-] in [-1, 1]; the sign chooses the line (SPEC 1.2).
+    p_p, p_r : float
+        Chamber gauge pressures [Pa].
+    c : PlantConstants
+    """
+    width = c.laminar_pressure
+    if x_vp >= 0.0:
+        q_p = c.piston_flow_gain * x_vp * signed_sqrt(c.supply_pressure - p_p, width)
+    else:
+        q_p = c.piston_flow_gain * x_vp * signed_sqrt(p_p - c.tank_pressure, width)
+    if x_vr >= 0.0:
+        q_r = c.rod_flow_gain * x_vr * signed_sqrt(p_r - c.tank_pressure, width)
+    else:
+        q_r = c.rod_flow_gain * x_vr * signed_sqrt(c.supply_pressure - p_r, width)
+    return q_p, q_r
+
+
+@jit
+def piston_pressure_for_flow(x_vp: float, q_p: float, c: PlantConstants) -> float:
+    """The piston-side pressure p_p [Pa] at which opening ``x_vp`` passes flow ``q_p`` [m^3/s].
+
+    The inverse of :func:`valve_flows` in the pressure; ``x_vp`` must not be zero.
+    """
+    root = q_p / (c.piston_flow_gain * x_vp)
+    if x_vp >= 0.0:
+        return c.supply_pressure - signed_sqrt_inverse(root, c.laminar_pressure)
+    return c.tank_pressure + signed_sqrt_inverse(root, c.laminar_pressure)
+
+
+@jit
+def rod_pressure_for_flow(x_vr: float, q_r: float, c: PlantConstants) -> float:
+    """The rod-side pressure p_r [Pa] at which opening ``x_vr`` passes flow ``q_r`` [m^3/s].
+
+    The inverse of :func:`valve_flows` in the pressure; ``x_vr`` must not be zero.
+    """
+    root = q_r / (c.rod_flow_gain * x_vr)
+    if x_vr >= 0.0:
+        return c.tank_pressure + signed_sqrt_inverse(root, c.laminar_pressure)
+    return c.supply_pressure - signed_sqrt_inverse(root, c.laminar_pressure)
+
+
+@jit
+def valve_flow_slopes(
+    x_vp: float, x_vr: float, p_p: float, p_r: float, c: PlantConstants
+) -> tuple[float, float, float, float]:
+    """Partial derivatives (dQ_p/dx_vp, dQ_p/dp_p, dQ_r/dx_vr, dQ_r/dp_r) of the flows."""
+    width = c.laminar_pressure
+    if x_vp >= 0.0:
+        dp = c.supply_pressure - p_p
+        dq_p_dx = c.piston_flow_gain * signed_sqrt(dp, width)
+        dq_p_dp = -c.piston_flow_gain * x_vp * signed_sqrt_slope(dp, width)
+    else:
+        dp = p_p - c.tank_pressure
+        dq_p_dx = c.piston_flow_gain * signed_sqrt(dp, width)
+        dq_p_dp = c.piston_flow_gain * x_vp * signed_sqrt_slope(dp, width)
+    if x_vr >= 0.0:
+        dp = p_r - c.tank_pressure
+        dq_r_dx = c.rod_flow_gain * signed_sqrt(dp, width)
+        dq_r_dp = c.rod_flow_gain * x_vr * signed_sqrt_slope(dp, width)
+    else:
+        dp = c.supply_pressure - p_r
+        dq_r_dx = c.rod_flow_gain * signed_sqrt(dp, width)
+        dq_r_dp = -c.rod_flow_gain * x_vr * signed_sqrt_slope(dp, width)
+    return dq_p_dx, dq_p_dp, dq_r_dx, dq_r_dp
+
+
+@jit
+def friction_force(v: float, c: PlantConstants) -> float:
+    """Viscous and (smoothed) Coulomb friction opposing the motion, B_v v + F_c sign(v) [N]."""
+    return c.viscous_friction * v + c.coulomb_friction * smooth_sign(v, c.friction_velocity)
+
+
+@jit
+def end_stop_force(x_p: float, v: float, c: PlantConstants) -> float:
+    """Contact force of the end stops on the piston [N]: zero inside the stroke."""
+    if x_p < 0.0:
+        push = c.end_stop_stiffness * (-x_p) - c.end_stop_damping * v
+        return max(push, 0.0)
+    if x_p > c.stroke:
+        push = c.end_stop_stiffness * (x_p - c.stroke) + c.end_stop_damping * v
+        return -max(push, 0.0)
+    return 0.0
+
+
+@jit
+def end_stop_slopes(x_p: float, v: float, c: PlantConstants) -> tuple[float, float]:
+    """Derivatives (dF/dx_p, dF/dv) of :func:`end_stop_force`."""
+    if end_stop_force(x_p, v, c) != 0.0:
+        return -c.end_stop_stiffness, -c.end_stop_damping
+    return 0.0, 0.0
+
+
+@jit
+def piston_force(
+    x_p: float, v: float, p_p: float, p_r: float, f_ext: float, c: PlantConstants
+) -> float:
+    """Net force on the moving mass, m dv/dt [N] (SPEC 1.2 plus end stops).
+
+    ``A_p p_p - A_r p_r - B_v v - F_c sign(v) - F_ext - m g sin(inclination) + F_stop``.
+    """
+    return (
+        c.piston_area * p_p
+        - c.rod_area * p_r
+        - friction_force(v, c)
+        - f_ext
+        - c.weight_force
+        + end_stop_force(x_p, v, c)
+    )

@@ -1,0 +1,142 @@
+"""The plant's constants: one flat tuple of floats (SI units) for compiled code."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import jit
+from smismo.params import SystemParameters
+
+__all__ = ["PlantConstants", "constants_at", "constants_row", "plant_constants"]
+
+
+class PlantConstants(NamedTuple):
+    """Every constant the plant equations need, as plain floats in SI units.
+
+    Built from :class:`smismo.params.SystemParameters` by :func:`plant_constants`; a flat
+    tuple so that compiled code reads it without any lookup.
+    """
+
+    piston_area: float
+    """A_p [m^2]."""
+    rod_area: float
+    """A_r [m^2]."""
+    stroke: float
+    """L [m]."""
+    dead_volume_piston: float
+    """V_p0 [m^3]."""
+    dead_volume_rod: float
+    """V_r0 [m^3]."""
+    mass: float
+    """m [kg]."""
+    viscous_friction: float
+    """B_v [N s/m]."""
+    coulomb_friction: float
+    """F_c [N]."""
+    weight_force: float
+    """m g sin(inclination) [N]."""
+    supply_pressure: float
+    """p_s [Pa]."""
+    tank_pressure: float
+    """p_t [Pa]."""
+    piston_flow_gain: float
+    """k_v of the piston-side valve [m^3/s/Pa^0.5]."""
+    rod_flow_gain: float
+    """k_v of the rod-side valve [m^3/s/Pa^0.5]."""
+    bulk_modulus: float
+    """beta_0 [Pa]."""
+    air_content: float
+    """eps_a [-]."""
+    polytropic_index: float
+    """Polytropic index of air [-]."""
+    atmospheric_pressure: float
+    """p_atm [Pa]."""
+    laminar_pressure: float
+    """Width of the regularised orifice law [Pa]."""
+    friction_velocity: float
+    """Width of the smoothed sign(v) [m/s]."""
+    cavitation_pressure: float
+    """Absolute pressure below which beta_e tapers to zero [Pa]."""
+    end_stop_stiffness: float
+    """[N/m]."""
+    end_stop_damping: float
+    """[N s/m]."""
+    spool_dynamics: bool
+    """Whether the spool states are present."""
+    piston_spool_frequency: float
+    """[rad/s]."""
+    piston_spool_damping: float
+    """[-]."""
+    rod_spool_frequency: float
+    """[rad/s]."""
+    rod_spool_damping: float
+    """[-]."""
+
+
+def plant_constants(system: SystemParameters) -> PlantConstants:
+    """Flatten a parameter set into the constants of the plant equations.
+
+    Parameters
+    ----------
+    system : SystemParameters
+        The system to simulate.
+
+    Returns
+    -------
+    PlantConstants
+        Plain floats in SI units.
+    """
+    cylinder, load, fluid, model = system.cylinder, system.load, system.fluid, system.model
+    return PlantConstants(
+        piston_area=cylinder.piston_area,
+        rod_area=cylinder.rod_area,
+        stroke=cylinder.stroke,
+        dead_volume_piston=cylinder.dead_volume_piston,
+        dead_volume_rod=cylinder.dead_volume_rod,
+        mass=load.mass,
+        viscous_friction=load.viscous_friction,
+        coulomb_friction=load.coulomb_friction,
+        weight_force=load.weight_force,
+        supply_pressure=system.supply.supply_pressure,
+        tank_pressure=system.supply.tank_pressure,
+        piston_flow_gain=system.piston_valve.flow_gain,
+        rod_flow_gain=system.rod_valve.flow_gain,
+        bulk_modulus=fluid.bulk_modulus,
+        air_content=fluid.air_content,
+        polytropic_index=fluid.polytropic_index,
+        atmospheric_pressure=fluid.atmospheric_pressure,
+        laminar_pressure=model.laminar_pressure,
+        friction_velocity=model.friction_velocity,
+        cavitation_pressure=model.cavitation_pressure,
+        end_stop_stiffness=model.end_stop_stiffness,
+        end_stop_damping=model.end_stop_damping,
+        spool_dynamics=model.spool_dynamics,
+        piston_spool_frequency=system.piston_valve.spool_natural_frequency,
+        piston_spool_damping=system.piston_valve.spool_damping_ratio,
+        rod_spool_frequency=system.rod_valve.spool_natural_frequency,
+        rod_spool_damping=system.rod_valve.spool_damping_ratio,
+    )
+
+
+@jit
+def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
+    """Rebuild :class:`PlantConstants` from column ``lane`` of a (27, L) table in compiled code.
+
+    The table holds one plant per column (:func:`constants_row` as columns), the layout
+    of the batch kernel, whose loops run over the columns.
+    """
+    t, j = table, lane
+    return PlantConstants(
+        t[0, j], t[1, j], t[2, j], t[3, j], t[4, j], t[5, j], t[6, j], t[7, j], t[8, j],
+        t[9, j], t[10, j], t[11, j], t[12, j], t[13, j], t[14, j], t[15, j], t[16, j],
+        t[17, j], t[18, j], t[19, j], t[20, j], t[21, j], t[22, j] != 0.0, t[23, j],
+        t[24, j], t[25, j], t[26, j],
+    )  # fmt: skip
+
+
+def constants_row(c: PlantConstants) -> NDArray[np.float64]:
+    """The constants as one float array (the spool flag as 0 or 1), for batches of plants."""
+    return np.array([float(value) for value in c])

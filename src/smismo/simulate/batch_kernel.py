@@ -1,0 +1,390 @@
+"""The batch kernel: many closed-loop scenarios side by side, parallel over the cores (numba).
+
+Each scenario of a batch has its own plant (a row of constants: mass, bulk modulus,
+friction, supply pressure, valve gains, ...), its own load level, its own noise and start;
+all share one controller realisation and the reference. Scenarios run in groups of
+:data:`LANES`, one group per task of the thread pool: within a group every quantity is an
+array with one column per scenario and every loop runs over the columns innermost, so the
+compiler evaluates the plant (:func:`smismo.plant.state_rates`, the one source of the
+physics) for several scenarios in one vector instruction. Each scenario keeps its own
+Runge-Kutta steps, sized by its own local rate by the rule of the single-run kernel
+(:func:`smismo.simulate.loop.substeps`); a scenario that needs fewer steps than its group's
+slowest sits the extra ones out. The closed-loop sample is the single-run kernel's
+(:mod:`smismo.simulate.loop`), with one lane per scenario.
+
+Nothing is logged per sample: the kernel keeps what the metrics need, the velocity around
+the measured step and running sums (squared tracking errors, saturated samples, the
+trapezoidal integrals of the power flows). :func:`smismo.simulate.batch.simulate_batch`
+is its front door.
+
+Scenarios are independent: a scenario's result does not depend on the batch or the group
+it runs in, nor on the number of threads (the operations per scenario are those of a
+scalar loop, in the same order; no fast-math reassociation).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import jit_entry
+from smismo.control.controller import COMMAND_LIMIT, ControllerArrays
+from smismo.plant import (
+    POWER_FLOWS,
+    PlantConstants,
+    air_expansion,
+    bulk_modulus_with,
+    clipped_openings,
+    constants_at,
+    power_flows,
+    rate_bound,
+    spool_rates,
+    state_rates,
+)
+from smismo.simulate.loop import (
+    controller_input,
+    controller_sample,
+    lane_law,
+    schedule_law,
+    substeps,
+)
+
+__all__ = ["LANES", "SUMS", "BatchOutputs", "BatchRuns", "BatchShared", "run_batch"]
+
+LANES = 32
+"""Scenarios per group: the columns of the group's arrays (measured: 8 columns 300, 16
+columns 258, 32 columns 244 ns per scenario and sample on one core)."""
+_SPOOL_COLUMN = PlantConstants._fields.index("spool_dynamics")
+"""Column of the spool-dynamics flag in :func:`smismo.plant.constants_row`."""
+
+SUMS = (
+    "squared_velocity_error",
+    "squared_rod_pressure_error",
+    "saturated_samples",
+    *POWER_FLOWS,
+    "completed",
+)
+"""The running sums the batch kernel returns per scenario, in this order: the energies
+are the integrals of :data:`smismo.plant.POWER_FLOWS` [J]."""
+_FLOWS = len(POWER_FLOWS)
+_FIRST_FLOW = SUMS.index(POWER_FLOWS[0])
+
+
+@jit_entry
+def _openings(
+    x: NDArray[np.float64], u: NDArray[np.float64], spool: bool, out: NDArray[np.float64]
+) -> None:
+    """Valve openings [-] of every column into ``out``, shape (2, L).
+
+    The clipped commands, or with spool dynamics the clipped spool positions
+    (:func:`smismo.plant.valve_openings`).
+    """
+    if spool:
+        for lane in range(x.shape[1]):
+            out[0, lane], out[1, lane] = clipped_openings(x[4, lane], x[6, lane])
+    else:
+        for lane in range(x.shape[1]):
+            out[0, lane], out[1, lane] = clipped_openings(u[0, lane], u[1, lane])
+
+
+@jit_entry
+def _rates(
+    x: NDArray[np.float64],
+    u: NDArray[np.float64],
+    force: NDArray[np.float64],
+    table: NDArray[np.float64],
+    spool: bool,
+    beta: NDArray[np.float64],
+    opening: NDArray[np.float64],
+    out: NDArray[np.float64],
+) -> None:
+    """State derivatives of every column: ``out[:, l] = f(x[:, l], u[:, l], force[l])``.
+
+    The power functions of the bulk moduli (library calls) come first in a loop of their
+    own; the rest of the bulk moduli and of the state equations follows in loops without
+    branches between columns, which the compiler vectorises. ``beta`` and ``opening``,
+    shape (2, L), are scratch space.
+    """
+    lanes = x.shape[1]
+    for lane in range(lanes):
+        c = constants_at(table, lane)
+        beta[0, lane] = air_expansion(x[2, lane], c)
+        beta[1, lane] = air_expansion(x[3, lane], c)
+    for lane in range(lanes):
+        c = constants_at(table, lane)
+        beta[0, lane] = bulk_modulus_with(x[2, lane], beta[0, lane], c)
+        beta[1, lane] = bulk_modulus_with(x[3, lane], beta[1, lane], c)
+    _openings(x, u, spool, opening)
+    for lane in range(lanes):
+        c = constants_at(table, lane)
+        out[0, lane], out[1, lane], out[2, lane], out[3, lane] = state_rates(
+            x[0, lane], x[1, lane], x[2, lane], x[3, lane], opening[0, lane], opening[1, lane],
+            force[lane], beta[0, lane], beta[1, lane], c,
+        )  # fmt: skip
+    if spool:
+        for lane in range(lanes):
+            c = constants_at(table, lane)
+            out[4, lane], out[5, lane] = spool_rates(
+                x[4, lane], x[5, lane], u[0, lane], c.piston_spool_frequency,
+                c.piston_spool_damping,
+            )  # fmt: skip
+            out[6, lane], out[7, lane] = spool_rates(
+                x[6, lane], x[7, lane], u[1, lane], c.rod_spool_frequency, c.rod_spool_damping
+            )
+
+
+@jit_entry
+def _plant_step(
+    x: NDArray[np.float64],
+    u: NDArray[np.float64],
+    force: NDArray[np.float64],
+    table: NDArray[np.float64],
+    spool: bool,
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    steps: NDArray[np.int64],
+    h: NDArray[np.float64],
+    k1: NDArray[np.float64],
+    k2: NDArray[np.float64],
+    k3: NDArray[np.float64],
+    k4: NDArray[np.float64],
+    trial: NDArray[np.float64],
+    beta: NDArray[np.float64],
+    opening: NDArray[np.float64],
+) -> None:
+    """Advance every column over one sample: classical RK4, steps sized per column.
+
+    Column ``l`` takes :func:`~smismo.simulate.loop.substeps` steps, from its local rate.
+    """
+    n, lanes = x.shape
+    most = 1
+    _openings(x, u, spool, opening)
+    for lane in range(lanes):
+        c = constants_at(table, lane)
+        x_vp, x_vr = opening[0, lane], opening[1, lane]
+        rate = rate_bound(x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, c)
+        steps[lane] = substeps(rate, sample_time, step_limit, max_substeps)
+        h[lane] = sample_time / steps[lane]
+        most = max(most, steps[lane])
+    for step in range(most):
+        _rates(x, u, force, table, spool, beta, opening, k1)
+        for i in range(n):
+            for lane in range(lanes):
+                trial[i, lane] = x[i, lane] + 0.5 * h[lane] * k1[i, lane]
+        _rates(trial, u, force, table, spool, beta, opening, k2)
+        for i in range(n):
+            for lane in range(lanes):
+                trial[i, lane] = x[i, lane] + 0.5 * h[lane] * k2[i, lane]
+        _rates(trial, u, force, table, spool, beta, opening, k3)
+        for i in range(n):
+            for lane in range(lanes):
+                trial[i, lane] = x[i, lane] + h[lane] * k3[i, lane]
+        _rates(trial, u, force, table, spool, beta, opening, k4)
+        for i in range(n):
+            for lane in range(lanes):
+                advanced = x[i, lane] + h[lane] / 6.0 * (
+                    k1[i, lane] + 2.0 * k2[i, lane] + 2.0 * k3[i, lane] + k4[i, lane]
+                )
+                x[i, lane] = advanced if step < steps[lane] else x[i, lane]
+
+
+class BatchRuns(NamedTuple):
+    """The scenarios of a batch, one row each (SI units).
+
+    Attributes
+    ----------
+    initial_states : ndarray, shape (B, n)
+        Plant states at t = 0.
+    constants : ndarray, shape (B, 27)
+        Plant constants (:func:`smismo.plant.constants_row`).
+    initial_controllers : ndarray, shape (B, n_z)
+        Controller states at t = 0 (bumpless).
+    load_levels : ndarray, shape (B,)
+        Factors on the shared load profile [-].
+    noise : ndarray, shape (B, N, 3)
+        Measurement noise on ``[v, p_p, p_r]``.
+    """
+
+    initial_states: NDArray[np.float64]
+    constants: NDArray[np.float64]
+    initial_controllers: NDArray[np.float64]
+    load_levels: NDArray[np.float64]
+    noise: NDArray[np.float64]
+
+
+class BatchShared(NamedTuple):
+    """What the scenarios of a batch share (SI units).
+
+    Attributes
+    ----------
+    references : ndarray, shape (N, 2)
+        ``[v_ref, p_r,ref]``.
+    base_forces : ndarray, shape (N,)
+        The load profile [N], scaled per scenario by ``BatchRuns.load_levels``.
+    command_limit : float
+        Valve limit [-].
+    sample_time, step_limit, max_substeps
+        As in :func:`smismo.simulate.kernel.run_closed_loop`.
+    window_start, window_end : int
+        Samples whose velocity is kept (the measured step).
+    """
+
+    references: NDArray[np.float64]
+    base_forces: NDArray[np.float64]
+    command_limit: float
+    sample_time: float
+    step_limit: float
+    max_substeps: int
+    window_start: int
+    window_end: int
+
+
+class BatchOutputs(NamedTuple):
+    """What the batch kernel fills in.
+
+    Attributes
+    ----------
+    window : ndarray, shape (B, window_end - window_start)
+        The velocity in the window of the measured step [m/s].
+    sums : ndarray, shape (B, len(SUMS))
+        The running sums of :data:`SUMS` (``completed``: samples run).
+    """
+
+    window: NDArray[np.float64]
+    sums: NDArray[np.float64]
+
+
+@jit_entry
+def _run_group(
+    first: int, last: int, runs: BatchRuns, controller: ControllerArrays, shared: BatchShared,
+    out: BatchOutputs,
+) -> None:  # fmt: skip
+    """Scenarios ``first`` to ``last - 1`` (at most :data:`LANES`) as the columns of a group."""
+    references, base_forces, command_limit = (
+        shared.references, shared.base_forces, shared.command_limit,
+    )  # fmt: skip
+    sample_time, step_limit, max_substeps = (
+        shared.sample_time, shared.step_limit, shared.max_substeps,
+    )  # fmt: skip
+    window_start, window_end = shared.window_start, shared.window_end
+    lanes = last - first
+    samples = references.shape[0]
+    constants, noise = runs.constants, runs.noise
+    n = runs.initial_states.shape[1]
+    order = controller.a.shape[1]
+    scheduled = controller.schedule.shape[0] > 1
+    table = np.empty((constants.shape[1], lanes))
+    x = np.empty((n, lanes))
+    z = np.empty((order, lanes))
+    level = np.empty(lanes)
+    for lane in range(lanes):
+        b = first + lane
+        for j in range(constants.shape[1]):
+            table[j, lane] = constants[b, j]
+        for i in range(n):
+            x[i, lane] = runs.initial_states[b, i]
+        for i in range(order):
+            z[i, lane] = runs.initial_controllers[b, i]
+        level[lane] = runs.load_levels[b]
+    spool = table[_SPOOL_COLUMN, 0] != 0.0
+    law = lane_law(order, lanes)
+    schedule_law(controller, np.zeros(lanes), law)
+    w = np.empty((5, lanes))
+    u, raw = np.empty((2, lanes)), np.empty((2, lanes))
+    z_next = np.empty((order, lanes))
+    force = np.empty(lanes)
+    steps, h = np.empty(lanes, np.int64), np.empty(lanes)
+    k1, k2, k3, k4 = (
+        np.empty((n, lanes)),
+        np.empty((n, lanes)),
+        np.empty((n, lanes)),
+        np.empty((n, lanes)),
+    )
+    trial, beta, opening = np.empty((n, lanes)), np.empty((2, lanes)), np.empty((2, lanes))
+    sums = np.zeros((len(SUMS) - 1, lanes))
+    previous = np.zeros((_FLOWS, lanes))
+    alive = np.ones(lanes, np.bool_)
+    completed = np.full(lanes, samples, np.int64)
+    for k in range(samples):
+        running = False
+        for lane in range(lanes):
+            if alive[lane]:
+                for i in range(n):
+                    if not math.isfinite(x[i, lane]):
+                        alive[lane] = False
+                if alive[lane]:
+                    running = True
+                else:
+                    completed[lane] = k
+        if not running:
+            break
+        for lane in range(lanes):
+            force[lane] = base_forces[k] * level[lane]
+        for lane in range(lanes):
+            b = first + lane
+            controller_input(
+                controller, x[1, lane] + noise[b, k, 0], x[2, lane] + noise[b, k, 1],
+                x[3, lane] + noise[b, k, 2], references[k, 0], references[k, 1], w, lane,
+            )  # fmt: skip
+        if scheduled:
+            schedule_law(controller, x[0], law)
+        controller_sample(
+            law, controller.command_offset, command_limit, z, w, u, raw, z_next, lanes
+        )
+        if window_start <= k < window_end:
+            for lane in range(lanes):
+                out.window[first + lane, k - window_start] = x[1, lane]
+        for lane in range(lanes):
+            if alive[lane]:
+                sums[0, lane] += (x[1, lane] - references[k, 0]) ** 2
+                sums[1, lane] += (x[3, lane] - references[k, 1]) ** 2
+                if abs(raw[0, lane]) >= COMMAND_LIMIT or abs(raw[1, lane]) >= COMMAND_LIMIT:
+                    sums[2, lane] += 1.0
+        for lane in range(lanes):  # the openings of the single-run metrics (result.openings)
+            c = constants_at(table, lane)
+            if spool:
+                x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane])
+            else:
+                x_vp, x_vr = u[0, lane], u[1, lane]
+            flows = power_flows(x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane], c)
+            for j in range(_FLOWS):
+                if alive[lane] and k > 0:
+                    trapezoid = 0.5 * (previous[j, lane] + flows[j]) * sample_time
+                    sums[_FIRST_FLOW + j, lane] += trapezoid
+                previous[j, lane] = flows[j]
+        _plant_step(
+            x, u, force, table, spool, sample_time, step_limit, max_substeps, steps, h,
+            k1, k2, k3, k4, trial, beta, opening,
+        )  # fmt: skip
+    for lane in range(lanes):
+        for j in range(len(SUMS) - 1):
+            out.sums[first + lane, j] = sums[j, lane]
+        out.sums[first + lane, len(SUMS) - 1] = completed[lane]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def run_batch(
+    runs: BatchRuns, controller: ControllerArrays, shared: BatchShared, out: BatchOutputs
+) -> None:
+    """Run ``B`` scenarios of ``N`` samples each.
+
+    Parameters
+    ----------
+    runs : BatchRuns
+        The scenarios.
+    controller : ControllerArrays
+        The shared controller realisation.
+    shared : BatchShared
+        References, load profile, limits and step sizing.
+    out : BatchOutputs
+        Receives the window and the sums.
+    """
+    count = runs.initial_states.shape[0]
+    groups = (count + LANES - 1) // LANES
+    for g in numba.prange(groups):
+        _run_group(g * LANES, min(count, (g + 1) * LANES), runs, controller, shared, out)
