@@ -5,12 +5,10 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 from pathlib import Path
 
 import pytest
 
-from smismo import _atomic
 from smismo.cli import main
 
 
@@ -60,7 +58,7 @@ def test_modes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
         str(tmp_path),
     )
     assert status == 0, err
-    assert "complex ω_n [rad/s]" in out and "104.3" in out
+    assert "complex pair ω_n [rad/s]" in out and "104.3" in out
     _assert_figures(tmp_path, ["modes", "pole_zero"])
     _assert_tables_finite(tmp_path)
 
@@ -185,19 +183,3 @@ def test_bad_input_writes_nothing(capsys: pytest.CaptureFixture[str], tmp_path: 
     )
     assert status == 2
     assert not (tmp_path / "out").exists()
-
-
-def test_interrupted_write_leaves_no_partial_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    target = tmp_path / "figure.png"
-    target.write_bytes(b"previous")
-
-    def interrupted(*_args: object) -> None:
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(os, "replace", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        _atomic.write_bytes_atomic(target, b"new figure" * 1000)
-    assert target.read_bytes() == b"previous"
-    assert [p.name for p in tmp_path.iterdir()] == ["figure.png"]

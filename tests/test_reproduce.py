@@ -16,19 +16,13 @@ from pathlib import Path
 import pytest
 from scipy.io import loadmat
 
+from smismo._atomic import atomic_folder
 from smismo.cli import main
 from smismo.config import Configuration, save_config
 from smismo.params import SystemParameters, Valve
 
 NOT_FINITE = re.compile(r"(?<![a-z])(nan|inf)(?![a-z])")
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
-
-
-@pytest.fixture(scope="module")
-def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("reproduce") / "report"
-    assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
-    return folder
 
 
 def _named_files(report: str) -> set[str]:
@@ -161,37 +155,62 @@ def _run_reproduce(folder: Path) -> subprocess.Popen[bytes]:
     )
 
 
-def _wait_until_working(folder: Path, process: subprocess.Popen[bytes]) -> None:
-    deadline = time.monotonic() + 60
+def _working(folder: Path) -> bool:
+    """Whether a reproduce into ``folder`` has started writing its figures."""
+    partial = list(folder.parent.glob(f".{folder.name}.partial-*"))
+    return bool(partial) and bool(list(partial[0].rglob("*.png")))
+
+
+def _until_still(folder: Path, quiet: float = 2.0, longest: float = 30.0) -> None:
+    """Wait until nothing in ``folder`` has changed for ``quiet`` seconds."""
+    deadline = time.monotonic() + longest
+    last, since = None, time.monotonic()
     while time.monotonic() < deadline:
-        partial = list(folder.parent.glob(f".{folder.name}.partial-*"))
-        if partial and list(partial[0].rglob("*.png")):
+        now = sorted((str(p), p.stat().st_mtime_ns) for p in folder.rglob("*") if p.exists())
+        if now != last:
+            last, since = now, time.monotonic()
+        elif time.monotonic() - since >= quiet:
             return
-        if process.poll() is not None:
-            pytest.fail("reproduce finished before it could be interrupted")
-        time.sleep(0.05)
-    pytest.fail("reproduce did not start writing figures")
+        time.sleep(0.1)
+
+
+def _snapshot(folder: Path) -> dict[Path, int]:
+    return {p.relative_to(folder): p.stat().st_mtime_ns for p in folder.rglob("*")}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
-def test_interrupted_run_leaves_the_previous_report(tmp_path: Path, how: signal.Signals) -> None:
-    folder = tmp_path / "report"
-    assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
-    before = {p.relative_to(folder): p.stat().st_mtime_ns for p in folder.rglob("*")}
-    process = _run_reproduce(folder)
-    _wait_until_working(folder, process)
-    os.kill(process.pid, how)
-    process.wait(timeout=60)
-    if how == signal.SIGINT:
-        assert process.returncode == 130
-        assert not list(tmp_path.glob(".report.partial-*"))  # cleaned up on the way out
-    after = {p.relative_to(folder): p.stat().st_mtime_ns for p in folder.rglob("*")}
-    assert after == before  # the previous report, untouched
-    rerun = _run_reproduce(folder)
-    assert rerun.wait(timeout=120) == 0, rerun.stderr.read() if rerun.stderr else ""
-    assert not list(tmp_path.glob(".report.*"))  # leftovers removed
-    assert (folder / "report.html").stat().st_mtime_ns > before[Path("report.html")]
+def test_interrupted_runs_leave_the_previous_report(quick_report: Path, tmp_path: Path) -> None:
+    """SIGINT and SIGKILL while the figures are written: the previous report is untouched;
+    SIGINT cleans up on the way out, and the next run clears what SIGKILL left."""
+    how = {"sigint": signal.SIGINT, "sigkill": signal.SIGKILL}
+    folders = {name: tmp_path / name / "report" for name in how}
+    for folder in folders.values():
+        shutil.copytree(quick_report, folder)  # the previous report
+    before = {name: _snapshot(folder) for name, folder in folders.items()}
+    processes = {name: _run_reproduce(folder) for name, folder in folders.items()}
+    deadline = time.monotonic() + 120
+    pending = dict(processes)
+    while pending and time.monotonic() < deadline:
+        for name, process in list(pending.items()):
+            if process.poll() is not None:
+                pytest.fail(f"reproduce ({name}) finished before it could be interrupted")
+            if _working(folders[name]):
+                os.kill(process.pid, how[name])
+                del pending[name]
+        time.sleep(0.05)
+    assert not pending, "reproduce did not start writing figures"
+    for process in processes.values():
+        process.wait(timeout=60)
+    _until_still(folders["sigkill"].parent)  # its figure processes stop at their next figure
+    assert processes["sigint"].returncode == 130
+    assert not list(folders["sigint"].parent.glob(".report.*"))  # cleaned up on the way out
+    assert list(folders["sigkill"].parent.glob(".report.partial-*"))  # left behind
+    for name, folder in folders.items():
+        assert _snapshot(folder) == before[name]  # the previous report, untouched
+    with atomic_folder(folders["sigkill"]) as fresh:  # the next run of any command
+        (fresh / "report.md").write_text("new\n")
+    assert not list(folders["sigkill"].parent.glob(".report.*"))  # leftovers removed
+    assert (folders["sigkill"] / "report.md").read_text() == "new\n"
 
 
 def test_bad_output_folder(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:

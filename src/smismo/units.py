@@ -26,6 +26,7 @@ from smismo.errors import UnitError
 __all__ = [
     "BAR",
     "DIMENSIONS",
+    "KILOJOULE",
     "KILONEWTON",
     "LITRE_PER_MINUTE",
     "parse_quantity",
@@ -37,6 +38,8 @@ KILONEWTON: Final = 1.0e3
 """One kN in N."""
 LITRE_PER_MINUTE: Final = 1.0e-3 / 60.0
 """One l/min in m^3/s."""
+KILOJOULE: Final = 1.0e3
+"""One kJ in J."""
 
 DIMENSIONS: Final[dict[str, dict[str, float]]] = {
     "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9, "bar": BAR, "mbar": 1e2},

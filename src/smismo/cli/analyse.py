@@ -1,13 +1,16 @@
 """``smismo analyse modes|steps|rga|svd``: the thesis' system analysis (chapter 6).
 
-Each writes PNG and SVG figures and CSV tables into ``--out DIR`` and prints a short
-table (or, with ``--json``, the numbers) on stdout.
+Each computes first, then writes PNG and SVG figures and CSV tables into ``--out DIR`` and
+prints a short table (or, with ``--json``, the numbers) on stdout; the tables are those of
+the report (:mod:`smismo.report.analysis_tables`). Nothing is written when the input is bad
+or the analysis cannot be computed.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -15,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from smismo._atomic import prepare_folder
 from smismo.analysis import (
     PAIRINGS,
     CouplingMap,
@@ -24,14 +28,15 @@ from smismo.analysis import (
     step_comparison,
     structural_properties,
 )
-from smismo.analysis.stroke import checked_positions
+from smismo.analysis.coupling import DEFAULT_FREQUENCY_COUNT
+from smismo.analysis.stroke import DEFAULT_POSITION_COUNT, checked_positions, chosen_positions
 from smismo.analysis.structure import characteristic_scale
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.errors import UnitError
 from smismo.params import OperatingCondition, SystemParameters
-from smismo.report import prepare_folder, save_figure, write_csv
+from smismo.report import save_figure, write_csv
 from smismo.report.analysis_figures import (
     modes_figure,
     pole_zero_figure,
@@ -40,14 +45,33 @@ from smismo.report.analysis_figures import (
     step_figure,
     svd_figure,
 )
+from smismo.report.analysis_tables import (
+    Rows,
+    coupling_series,
+    coupling_table,
+    modes_table,
+    pole_zero_series,
+    step_series,
+    step_table,
+    structure_table,
+    svd_table,
+)
 from smismo.report.describe import describe_condition, describe_operating_point
-from smismo.trim import OperatingPoint, operating_point_for
+from smismo.trim import operating_point_for
 from smismo.units import BAR, parse_quantity
 
 __all__ = ["add_analyse_command"]
 
-_THESIS_FRACTIONS = (0.1, 0.5, 0.9)
-"""Default chosen positions: 10, 50 and 90 % of the stroke (0.185, 0.928, 1.67 m)."""
+Writer = Callable[[Path], object]
+"""Writes one output into the folder."""
+Outcome = tuple[str, dict[str, Any], list[Writer]]
+"""What an analysis gives: the text to print, the numbers for ``--json``, its outputs."""
+Analysis = Callable[[argparse.Namespace, SystemParameters, OperatingCondition, np.ndarray], Outcome]
+_DEFAULT_FREQUENCIES = f"0.1:1000:{DEFAULT_FREQUENCY_COUNT}"
+_RGA = ("|lambda_11|", "|lambda_12|", "RGA number")
+"""The columns of ``rga_*.csv`` besides position and frequency."""
+_SVD = ("sigma_max", "sigma_min", "condition number")
+"""The columns of ``svd_*.csv`` besides position and frequency."""
 
 
 def add_analyse_command(commands: Any) -> None:
@@ -71,22 +95,23 @@ def add_analyse_command(commands: Any) -> None:
         )
         group.add_argument("--out", metavar="DIR", required=True, help="folder for figures and CSV")
         group.add_argument("--json", action="store_true", help="print the numbers as JSON")
-        _ANALYSIS_OPTIONS[name](group)
+        _OPTIONS[name](group)
         sub.set_defaults(run=_runner(run))
 
 
 def _stroke_options(group: argparse._ArgumentGroup) -> None:
     group.add_argument(
-        "--count", type=int, default=200, metavar="N", help="positions of the stroke sweep"
-    )
+        "--count", type=int, default=DEFAULT_POSITION_COUNT, metavar="N",
+        help=f"positions of the stroke sweep (default {DEFAULT_POSITION_COUNT})",
+    )  # fmt: skip
 
 
 def _frequency_options(group: argparse._ArgumentGroup) -> None:
     group.add_argument(
         "--frequencies",
-        default="0.1:1000:500",
+        default=_DEFAULT_FREQUENCIES,
         metavar="LOW:HIGH[:N]",
-        help="log-spaced frequencies [rad/s] (default 0.1:1000:500)",
+        help=f"log-spaced frequencies [rad/s] (default {_DEFAULT_FREQUENCIES})",
     )
     group.add_argument(
         "--pairing",
@@ -135,28 +160,23 @@ def _steps_options(group: argparse._ArgumentGroup) -> None:
     )
 
 
-_ANALYSIS_OPTIONS: dict[str, Callable[[argparse._ArgumentGroup], None]] = {
+_OPTIONS: dict[str, Callable[[argparse._ArgumentGroup], None]] = {
     "modes": _modes_options,
     "steps": _steps_options,
     "rga": _rga_options,
     "svd": _svd_options,
 }
 
-_Analysis = Callable[
-    [argparse.Namespace, SystemParameters, OperatingCondition, np.ndarray, Path],
-    tuple[str, dict[str, Any]],
-]
 
-
-def _runner(analysis: _Analysis) -> Callable[[argparse.Namespace], int]:
+def _runner(analysis: Analysis) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         plant, chosen = condition(args)
         positions = checked_positions(plant, _positions(args.positions, plant))
-        if hasattr(args, "frequencies"):
-            _frequencies(args.frequencies)  # reject a bad range before writing anything
+        text, numbers, outputs = analysis(args, plant, chosen, positions)
         folder = prepare_folder(args.out)
-        text, numbers = analysis(args, plant, chosen, positions, folder)
-        print(json.dumps(numbers, indent=1) if args.json else text)
+        for write in outputs:
+            write(folder)
+        print(json.dumps(numbers, indent=1) if args.json else f"{text}\nwrote {folder}/")
         return 0
 
     return run
@@ -165,13 +185,16 @@ def _runner(analysis: _Analysis) -> Callable[[argparse.Namespace], int]:
 def _positions(text: str | None, system: SystemParameters) -> np.ndarray:
     stroke = system.cylinder.stroke
     if text is None:
-        return np.array(_THESIS_FRACTIONS) * stroke
+        return chosen_positions(system)
     values = []
-    for token in filter(None, (part.strip() for part in text.split(","))):
-        if token.endswith("%"):
-            values.append(parse_quantity(token, "fraction") * stroke)
-        else:
-            values.append(parse_quantity(token, "length"))
+    try:
+        for token in filter(None, (part.strip() for part in text.split(","))):
+            if token.endswith("%"):
+                values.append(parse_quantity(token, "fraction") * stroke)
+            else:
+                values.append(parse_quantity(token, "length"))
+    except UnitError as error:
+        raise CommandLineError(f"--positions: {error}") from None
     if not values:
         raise CommandLineError("--positions: give at least one position")
     return np.array(values)
@@ -191,20 +214,16 @@ def _frequencies(text: str) -> np.ndarray:
     parts = text.split(":")
     try:
         low, high = parse_quantity(parts[0], "frequency"), parse_quantity(parts[1], "frequency")
-        count = int(parts[2]) if len(parts) > 2 else 500
+        count = int(parts[2]) if len(parts) > 2 else DEFAULT_FREQUENCY_COUNT
     except (IndexError, ValueError):
         raise CommandLineError(
-            f"--frequencies {text!r}: expected LOW:HIGH[:N] in rad/s, e.g. 0.1:1000:500"
+            f"--frequencies {text!r}: expected LOW:HIGH[:N] in rad/s, e.g. {_DEFAULT_FREQUENCIES}"
         ) from None
     if len(parts) > 3 or not 0.0 < low < high or count < 1:
         raise CommandLineError(
             f"--frequencies {text!r}: empty frequency range; need 0 < LOW < HIGH and N >= 1"
         )
     return np.logspace(np.log10(low), np.log10(high), count)
-
-
-def _f(value: float) -> str:
-    return f"{value:.3g}" if np.isfinite(value) else "none"
 
 
 def _pairings(choice: str) -> list[str]:
@@ -217,6 +236,19 @@ def _count(args: argparse.Namespace) -> int:
     return int(args.count)
 
 
+def _printed(title: str, rows: Rows) -> str:
+    header, body = rows
+    return f"{title}\n{table(header, body)}"
+
+
+def _figure(draw: Callable[[], Any], stem: str, caption: str) -> Writer:
+    return lambda folder: save_figure(draw(), folder, stem, caption)
+
+
+def _csv(name: str, header: list[str], columns: list[Any]) -> Writer:
+    return lambda folder: write_csv(folder / name, header, columns)
+
+
 # --- the four analyses -----------------------------------------------------------------
 
 
@@ -225,22 +257,40 @@ def _modes(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-    folder: Path,
-) -> tuple[str, dict[str, Any]]:
+) -> Outcome:
     velocities = (
         _list(args.velocities, "velocity", "--velocities") if args.velocities else [chosen.velocity]
     )
-    results = [
-        modes_along_stroke(plant, dataclasses.replace(chosen, velocity=v), count=_count(args))
-        for v in velocities
-    ]
-    labels = [f"v = {v:g} m/s" for v in velocities]
-    save_figure(modes_figure(results, labels), folder, "modes", describe_condition(plant, chosen))
+    count = _count(args)
+    conditions = [dataclasses.replace(chosen, velocity=v) for v in velocities]
+    results = [modes_along_stroke(plant, c, count=count) for c in conditions]
     maps = [
         pole_zero_map(operating_point_for(plant, dataclasses.replace(chosen, position=float(x))))
         for x in positions
     ]
-    save_figure(pole_zero_figure(maps), folder, "pole_zero", describe_condition(plant, chosen))
+    at_chosen = [modes_along_stroke(plant, c, positions) for c in conditions]
+    caption = describe_condition(plant, chosen)
+    labels = [f"v = {v:g} m/s" for v in velocities]
+    header, columns = _modes_csv(velocities, results)
+    outputs = [
+        _figure(lambda: modes_figure(results, labels), "modes", caption),
+        _figure(lambda: pole_zero_figure(maps), "pole_zero", caption),
+        _csv("modes.csv", header, columns),
+        _csv("pole_zero.csv", *pole_zero_series(maps)),
+    ]
+    text = _printed(f"Modes along the stroke ({caption})", modes_table(at_chosen))
+    numbers = {
+        "velocities": velocities,
+        "positions": results[0].positions.tolist(),
+        "poles": [[[[p.real, p.imag] for p in row] for row in r.modes.poles] for r in results],
+        "damping": [r.modes.damping.tolist() for r in results],
+        "natural_frequency": [r.modes.natural_frequency.tolist() for r in results],
+    }
+    return text, numbers, outputs
+
+
+def _modes_csv(velocities: list[float], results: list[Any]) -> tuple[list[str], list[Any]]:
+    """Every pole of every sweep, one row per velocity and position."""
     header = ["velocity [m/s]", "x_p [m]", "x_p [% of stroke]"]
     n = results[0].modes.poles.shape[1]
     for k in range(n):
@@ -256,69 +306,11 @@ def _modes(
             row = [velocity, x, 100 * result.stroke_fraction[i]]
             for k in range(n):
                 pole = result.modes.poles[i, k]
-                row += [
-                    pole.real,
-                    pole.imag,
-                    result.modes.damping[i, k],
-                    result.modes.natural_frequency[i, k],
-                ]
+                row += [pole.real, pole.imag, result.modes.damping[i, k],
+                        result.modes.natural_frequency[i, k]]  # fmt: skip
             for column, value in zip(columns, row, strict=True):
                 column.append(value)
-    write_csv(folder / "modes.csv", header, columns)
-    _write_pole_zero_csv(folder / "pole_zero.csv", maps)
-    rows = []
-    for velocity in velocities:
-        chosen_modes = modes_along_stroke(
-            plant, dataclasses.replace(chosen, velocity=velocity), positions
-        )
-        frequency, damping = chosen_modes.complex_pair()
-        real = chosen_modes.real_pole()
-        for i, x in enumerate(chosen_modes.positions):
-            rows.append(
-                (
-                    f"{velocity:g}",
-                    f"{x:.3f}",
-                    f"{real[i]:.4g}",
-                    f"{frequency[i]:.4g}",
-                    f"{damping[i]:.3f}",
-                )
-            )
-    text = (
-        f"Modes along the stroke ({describe_condition(plant, chosen)})\n"
-        + table(
-            ("v [m/s]", "x_p [m]", "real pole [rad/s]", "complex ω_n [rad/s]", "complex ζ [-]"),
-            rows,
-        )
-        + f"\nwrote {folder}/modes.(png|svg|csv), pole_zero.(png|svg|csv)"
-    )
-    numbers = {
-        "velocities": velocities,
-        "positions": results[0].positions.tolist(),
-        "poles": [[[[p.real, p.imag] for p in row] for row in r.modes.poles] for r in results],
-        "damping": [r.modes.damping.tolist() for r in results],
-        "natural_frequency": [r.modes.natural_frequency.tolist() for r in results],
-    }
-    return text, numbers
-
-
-def _write_pole_zero_csv(path: Path, maps: list[Any]) -> None:
-    kinds, positions, channels, real, imag = [], [], [], [], []
-    for pole_zero in maps:
-        entries = [("pole", "", p) for p in pole_zero.poles]
-        entries += [("invariant zero", ",".join(pole_zero.outputs), z) for z in pole_zero.zeros]
-        for (output, valve), zeros in pole_zero.channel_zeros.items():
-            entries += [("channel zero", f"{valve}->{output}", z) for z in zeros]
-        for kind, channel, value in entries:
-            kinds.append(kind)
-            positions.append(pole_zero.operating_point.position)
-            channels.append(channel)
-            real.append(value.real)
-            imag.append(value.imag)
-    write_csv(
-        path,
-        ["x_p [m]", "kind", "channel", "real [rad/s]", "imag [rad/s]"],
-        [positions, kinds, channels, real, imag],
-    )
+    return header, columns
 
 
 def _couplings(
@@ -327,10 +319,10 @@ def _couplings(
     chosen: OperatingCondition,
     positions: np.ndarray,
     scale: Callable[[str], np.ndarray | None] | None = None,
-) -> list[CouplingMap]:
+) -> dict[str, CouplingMap]:
     omega = _frequencies(args.frequencies)
-    return [
-        coupling_along_stroke(
+    return {
+        pairing: coupling_along_stroke(
             plant,
             chosen,
             positions,
@@ -339,7 +331,7 @@ def _couplings(
             output_scale=None if scale is None else scale(pairing),
         )
         for pairing in _pairings(args.pairing)
-    ]
+    }
 
 
 def _rga(
@@ -347,74 +339,32 @@ def _rga(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-    folder: Path,
-) -> tuple[str, dict[str, Any]]:
+) -> Outcome:
     couplings = _couplings(args, plant, chosen, positions)
+    stroke = np.linspace(0.0, plant.cylinder.stroke, _count(args))
+    sweeps = {
+        pairing: coupling_along_stroke(plant, chosen, stroke, coupling.omega, outputs=pairing)
+        for pairing, coupling in couplings.items()
+    }
     caption = describe_condition(plant, chosen)
-    save_figure(rga_figure(couplings), folder, "rga", caption)
-    rows: list[tuple[str, ...]] = []
-    numbers: dict[str, Any] = {}
-    stroke_positions = np.linspace(0.0, plant.cylinder.stroke, _count(args))
-    for pairing, coupling in zip(_pairings(args.pairing), couplings, strict=True):
-        sweep = coupling_along_stroke(
-            plant, chosen, stroke_positions, coupling.omega, outputs=pairing
-        )
-        save_figure(rga_map_figure(sweep), folder, f"rga_map_{pairing}", caption)
-        _write_frequency_csv(
-            folder / f"rga_{pairing}.csv",
-            coupling,
-            {
-                "|lambda_11| [-]": coupling.diagonal_gain,
-                "|lambda_12| [-]": coupling.off_diagonal_gain,
-                "RGA number [-]": coupling.rga_number,
-            },
-        )
-        _write_frequency_csv(
-            folder / f"rga_map_{pairing}.csv", sweep, {"RGA number [-]": sweep.rga_number}
-        )
-        for i, x in enumerate(coupling.positions):
-            number = coupling.rga_number[i]
-            peak = int(np.argmax(number))
-            rows.append(
-                (
-                    f"{pairing} [{', '.join(coupling.outputs)}]",
-                    f"{x:.3f}",
-                    f"{number[0]:.3g}",
-                    f"{number[peak]:.3g}",
-                    f"{coupling.omega[peak]:.3g}",
-                    _f(coupling.crossing_frequency(i)),
-                )
-            )
-        numbers[pairing] = {
+    outputs = [_figure(lambda: rga_figure(list(couplings.values())), "rga", caption)]
+    for pairing, sweep in sweeps.items():
+        outputs += [
+            _figure(functools.partial(rga_map_figure, sweep), f"rga_map_{pairing}", caption),
+            _csv(f"rga_{pairing}.csv", *coupling_series(couplings[pairing], keep=_RGA)),
+            _csv(f"rga_map_{pairing}.csv", *coupling_series(sweep, keep=("RGA number",))),
+        ]
+    numbers = {
+        pairing: {
             "outputs": list(coupling.outputs),
             "positions": coupling.positions.tolist(),
             "omega": coupling.omega.tolist(),
             "rga_number": coupling.rga_number.tolist(),
             "lambda_11_abs": coupling.diagonal_gain.tolist(),
         }
-    text = (
-        f"Relative gain array ({caption})\n"
-        + table(
-            (
-                "pairing",
-                "x_p [m]",
-                f"RGA no. at {couplings[0].omega[0]:.3g} rad/s",
-                "peak RGA no.",
-                "at [rad/s]",
-                "|λ11| = |λ12| at [rad/s]",
-            ),
-            rows,
-        )
-        + f"\nwrote {folder}/rga.(png|svg), rga_map_*.(png|svg|csv), rga_*.csv"
-    )
-    return text, numbers
-
-
-def _write_frequency_csv(path: Path, coupling: CouplingMap, values: dict[str, np.ndarray]) -> None:
-    n, m = coupling.positions.size, coupling.omega.size
-    columns = [np.repeat(coupling.positions, m), np.tile(coupling.omega, n)]
-    columns += [np.asarray(v).reshape(-1) for v in values.values()]
-    write_csv(path, ["x_p [m]", "omega [rad/s]", *values], columns)
+        for pairing, coupling in couplings.items()
+    }
+    return _printed(f"Relative gain array ({caption})", coupling_table(couplings)), numbers, outputs
 
 
 def _svd(
@@ -422,8 +372,7 @@ def _svd(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-    folder: Path,
-) -> tuple[str, dict[str, Any]]:
+) -> Outcome:
     points = [
         operating_point_for(plant, dataclasses.replace(chosen, position=float(x)))
         for x in positions
@@ -440,101 +389,48 @@ def _svd(
         f"{scale('primary')[1] / BAR:g} bar"
     )
     caption = f"{describe_condition(plant, chosen)}; {scaling}"
-    save_figure(svd_figure(couplings), folder, "svd", caption)
-    rows: list[tuple[str, ...]] = []
-    numbers: dict[str, Any] = {}
+    entries = [
+        (op.position, measured, structural_properties(op, measured))
+        for op in points
+        for measured in (("v", "p_p", "p_r"), ("v", "p_r"))
+    ]
+    outputs = [_figure(lambda: svd_figure(list(couplings.values())), "svd", caption)]
     unit = "SI per unit opening" if args.unscaled else "-"
-    for pairing, coupling in zip(_pairings(args.pairing), couplings, strict=True):
-        _write_frequency_csv(
-            folder / f"svd_{pairing}.csv",
-            coupling,
-            {
-                f"sigma_max [{unit}]": coupling.singular_values[..., 0],
-                f"sigma_min [{unit}]": coupling.singular_values[..., -1],
-                "condition number [-]": coupling.condition_number,
-            },
-        )
-        for i, x in enumerate(coupling.positions):
-            gamma = coupling.condition_number[i]
-            rows.append(
-                (
-                    f"{pairing} [{', '.join(coupling.outputs)}]",
-                    f"{x:.3f}",
-                    f"{gamma[0]:.4g}",
-                    f"{gamma.max():.4g}",
-                    f"{coupling.omega[int(np.argmax(gamma))]:.3g}",
-                )
-            )
-        numbers[pairing] = {
+    outputs += [
+        _csv(f"svd_{pairing}.csv", *coupling_series(coupling, keep=_SVD, singular_unit=unit))
+        for pairing, coupling in couplings.items()
+    ]
+    structure = structure_table(entries)
+    ranks = [f"{name} [-]" if name.endswith("rank") else name for name in structure[0]]
+    outputs.append(_csv("structure.csv", ranks, list(zip(*structure[1], strict=True))))
+    numbers: dict[str, Any] = {
+        pairing: {
             "outputs": list(coupling.outputs),
             "positions": coupling.positions.tolist(),
             "omega": coupling.omega.tolist(),
             "singular_values": coupling.singular_values.tolist(),
             "condition_number": coupling.condition_number.tolist(),
         }
-    structure_rows, structure_numbers = _structure(points)
-    write_csv(
-        folder / "structure.csv",
-        [
-            "x_p [m]",
-            "measured",
-            "controllability rank [-]",
-            "controllability condition [-]",
-            "observability rank [-]",
-            "observability condition [-]",
-        ],
-        list(zip(*structure_rows, strict=True)),
-    )
-    numbers["structure"] = structure_numbers
+        for pairing, coupling in couplings.items()
+    }
+    numbers["structure"] = [
+        {
+            "position": position,
+            "measured": list(measured),
+            "controllability_rank": s.controllability_rank,
+            "controllability_condition": s.controllability_condition,
+            "observability_rank": s.observability_rank,
+            "observability_condition": s.observability_condition,
+            "hankel_singular_values": s.hankel_singular_values.tolist(),
+        }
+        for position, measured, s in entries
+    ]
     text = (
-        f"Singular values ({caption})\n"
-        + table(
-            (
-                "pairing",
-                "x_p [m]",
-                f"γ at {couplings[0].omega[0]:.3g} rad/s",
-                "max γ",
-                "at [rad/s]",
-            ),
-            rows,
-        )
-        + "\n\nControllability and observability (states scaled by v, p_s)\n"
-        + table(
-            ("x_p [m]", "measured", "ctrb rank", "ctrb cond.", "obsv rank", "obsv cond."),
-            [tuple(str(c) for c in row) for row in structure_rows],
-        )
-        + f"\nwrote {folder}/svd.(png|svg), svd_*.csv, structure.csv"
+        _printed(f"Singular values ({caption})", svd_table(couplings))
+        + "\n\n"
+        + _printed("Controllability and observability (states scaled by v, p_s)", structure)
     )
-    return text, numbers
-
-
-def _structure(points: list[OperatingPoint]) -> tuple[list[tuple[Any, ...]], list[dict[str, Any]]]:
-    rows, numbers = [], []
-    for op in points:
-        for measured in (("v", "p_p", "p_r"), ("v", "p_r")):
-            result = structural_properties(op, measured)
-            rows.append(
-                (
-                    f"{op.position:.3f}",
-                    " ".join(measured),
-                    result.controllability_rank,
-                    f"{result.controllability_condition:.3g}",
-                    result.observability_rank,
-                    f"{result.observability_condition:.3g}",
-                )
-            )
-            numbers.append(
-                {
-                    "position": op.position,
-                    "measured": list(measured),
-                    "controllability_rank": result.controllability_rank,
-                    "controllability_condition": result.controllability_condition,
-                    "observability_rank": result.observability_rank,
-                    "observability_condition": result.observability_condition,
-                    "hankel_singular_values": result.hankel_singular_values.tolist(),
-                }
-            )
-    return rows, numbers
+    return text, numbers, outputs
 
 
 def _steps(
@@ -542,72 +438,42 @@ def _steps(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-    folder: Path,
-) -> tuple[str, dict[str, Any]]:
+) -> Outcome:
     if args.stages < 1:
         raise CommandLineError(f"--stages {args.stages}: need at least 1")
-    rows, numbers = [], []
-    for index, x in enumerate(positions, start=1):
-        op = operating_point_for(plant, dataclasses.replace(chosen, position=float(x)))
-        result = step_comparison(
-            op,
+    results = [
+        step_comparison(
+            operating_point_for(plant, dataclasses.replace(chosen, position=float(x))),
             valve=args.valve,
             step=args.step,
             stages=args.stages,
             stage_duration=args.stage_duration,
         )
-        stem = f"steps_{index}"
-        save_figure(step_figure(result), folder, stem, describe_operating_point(op))
-        run, linear = result.nonlinear, result.linear_state
-        write_csv(
-            folder / f"{stem}.csv",
-            [
-                "time [s]",
-                "x_vp [-]",
-                "x_vr [-]",
-                "v nonlinear [m/s]",
-                "v linear [m/s]",
-                "p_p nonlinear [Pa]",
-                "p_p linear [Pa]",
-                "p_r nonlinear [Pa]",
-                "p_r linear [Pa]",
-            ],
-            [
-                run.time,
-                run.command[:, 0],
-                run.command[:, 1],
-                run.velocity,
-                linear[:, 1],
-                run.piston_pressure,
-                linear[:, 2],
-                run.rod_pressure,
-                linear[:, 3],
-            ],
-        )
-        deviations = result.deviations()
-        for stage, (dv, dpp, dpr) in enumerate(deviations, start=1):
-            rows.append(
-                (
-                    f"{op.position:.3f}",
-                    str(stage),
-                    f"{1e3 * dv:.4f}",
-                    f"{dpp / BAR:.3f}",
-                    f"{dpr / BAR:.3f}",
-                )
-            )
-        numbers.append(
+        for x in positions
+    ]
+    outputs: list[Writer] = []
+    for index, result in enumerate(results, start=1):
+        caption = describe_operating_point(result.operating_point)
+        outputs += [
+            _figure(functools.partial(step_figure, result), f"steps_{index}", caption),
+            _csv(f"steps_{index}.csv", *step_series(result)),
+        ]
+    numbers = {
+        "valve": args.valve,
+        "step": args.step,
+        "positions": [
             {
-                "position": op.position,
+                "position": result.operating_point.position,
                 "stage_ends": result.stage_ends.tolist(),
-                "velocity_deviation": deviations[:, 0].tolist(),
-                "piston_pressure_deviation": deviations[:, 1].tolist(),
-                "rod_pressure_deviation": deviations[:, 2].tolist(),
+                "velocity_deviation": result.deviations()[:, 0].tolist(),
+                "piston_pressure_deviation": result.deviations()[:, 1].tolist(),
+                "rod_pressure_deviation": result.deviations()[:, 2].tolist(),
             }
-        )
-    text = (
+            for result in results
+        ],
+    }
+    title = (
         f"Step of {args.valve} by {args.step:g} in {args.stages} stage(s): "
-        f"|linear - nonlinear| at each stage end ({describe_condition(plant, chosen)})\n"
-        + table(("x_p [m]", "stage", "Δv [mm/s]", "Δp_p [bar]", "Δp_r [bar]"), rows)
-        + f"\nwrote {folder}/steps_*.(png|svg|csv)"
+        f"|linear - nonlinear| at each stage end ({describe_condition(plant, chosen)})"
     )
-    return text, {"valve": args.valve, "step": args.step, "positions": numbers}
+    return _printed(title, step_table(results, positions=True)), numbers, outputs

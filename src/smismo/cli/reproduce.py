@@ -10,7 +10,7 @@ from typing import Any
 from smismo._atomic import atomic_folder
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
-from smismo.report.thesis_report import write_report
+from smismo.report.thesis import write_report
 from smismo.study.thesis import run_thesis_study
 
 __all__ = ["add_reproduce_command"]

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from smismo.control.controller import Controller
 
-__all__ = ["LoopMargins", "loop_margins"]
+__all__ = ["LoopMargins", "guaranteed_margins", "loop_margins"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,8 +90,20 @@ def loop_margins(
         if s_i > input_peak:
             input_peak, peak_at = float(s_i), float(w)
         output_peak = max(output_peak, float(s_o))
-    inverse = 1.0 / input_peak
+    guaranteed, phase = guaranteed_margins(input_peak)
+    return LoopMargins(input_peak, output_peak, guaranteed, phase, peak_at)
+
+
+def guaranteed_margins(peak: float) -> tuple[tuple[float, float], float]:
+    """What a sensitivity peak ``M_s`` [-] guarantees: gain factors (low, high), phase [deg].
+
+    Every simultaneous gain change in ``[1 / (1 + 1 / M_s), 1 / (1 - 1 / M_s)]`` and every
+    phase change up to ``2 arcsin(1 / (2 M_s))`` (the disk margin).
+
+    >>> guaranteed_margins(1.0)
+    ((0.5, inf), 60.00000000000001)
+    """
+    inverse = 1.0 / peak
     low = 1.0 / (1.0 + inverse)
     high = 1.0 / (1.0 - inverse) if inverse < 1.0 else math.inf
-    phase = math.degrees(2.0 * math.asin(min(1.0, 0.5 * inverse)))
-    return LoopMargins(input_peak, output_peak, (low, high), phase, peak_at)
+    return (low, high), math.degrees(2.0 * math.asin(min(1.0, 0.5 * inverse)))

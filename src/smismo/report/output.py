@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from smismo._atomic import prepare_folder, write_bytes_atomic, write_text_atomic
+from smismo._csv import cell
 from smismo.errors import SmismoError
 
 if TYPE_CHECKING:
@@ -53,14 +54,8 @@ def write_csv(
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
     for row in zip(*arrays, strict=True):
-        writer.writerow([_cell(value) for value in row])
+        writer.writerow([cell(value) for value in row])
     return write_text_atomic(path, buffer.getvalue())
-
-
-def _cell(value: object) -> str:
-    if isinstance(value, float | np.floating):
-        return repr(float(value))
-    return str(value)
 
 
 def new_figure(

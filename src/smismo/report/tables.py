@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +16,11 @@ from smismo.control.mpc import PredictiveController
 from smismo.report.output import write_csv
 from smismo.simulate import SimulationResult
 from smismo.study.comparison import RunSummary
+from smismo.units import BAR, KILOJOULE
 
 __all__ = [
+    "COMPARISON_METRICS",
+    "Metric",
     "comparison_table",
     "margins_label",
     "margins_table",
@@ -48,30 +52,75 @@ def write_table(
     ]
 
 
-def comparison_table(summaries: Sequence[RunSummary]) -> tuple[list[str], list[list[str]]]:
-    """The thesis' metrics (units in the names), one column per controller."""
+@dataclass(frozen=True, slots=True)
+class Metric:
+    """A row of the comparison table.
+
+    Attributes
+    ----------
+    key : str
+        Its name in the thesis' tables (``smismo/data/thesis.json``), or ``""``.
+    label : str
+        The row's label, unit in brackets.
+    value : callable
+        Its value of a run's summary, in the label's unit.
+    pattern : str
+        How the value is written.
+    """
+
+    key: str
+    label: str
+    value: Callable[[RunSummary], float]
+    pattern: str
+
+
+COMPARISON_METRICS = (
+    Metric("e_ss", "e_ss [%]", lambda s: s.step.steady_state_error, "{:.3g}"),
+    Metric("overshoot", "overshoot [%]", lambda s: s.step.overshoot, "{:.3g}"),
+    Metric("undershoot", "undershoot [%]", lambda s: s.step.undershoot, "{:.3g}"),
+    Metric("t_s", "t_s (2 %) [s]", lambda s: s.step.settling_time, "{:.3g}"),
+    Metric("t_r", "t_r (10-90 %) [s]", lambda s: s.step.rise_time, "{:.3g}"),
+    Metric("tau", "tau (63 %) [s]", lambda s: s.step.time_constant, "{:.3g}"),
+    Metric("rmse", "RMSE v [m/s]", lambda s: s.velocity_rmse, "{:.4f}"),
+    Metric("", "RMSE p_r [bar]", lambda s: s.rod_pressure_rmse / BAR, "{:.3g}"),
+    Metric("", "RMSE v, outer 10 % of stroke [m/s]", lambda s: s.end_rmse, "{:.4f}"),
+    Metric("", "valve saturation [s]", lambda s: s.saturation_time, "{:.3g}"),
+    Metric("", "pump energy [kJ]", lambda s: s.energy.pump / KILOJOULE, "{:.4g}"),
+    Metric(
+        "", "piston valve loss [kJ]", lambda s: s.energy.piston_valve_loss / KILOJOULE, "{:.4g}"
+    ),
+    Metric("", "rod valve loss [kJ]", lambda s: s.energy.rod_valve_loss / KILOJOULE, "{:.4g}"),
+    Metric("", "work on load [kJ]", lambda s: s.energy.mechanical_work / KILOJOULE, "{:.4g}"),
+)
+"""The comparison table's rows, the thesis' metrics first."""
+
+
+def comparison_table(
+    summaries: Sequence[RunSummary],
+    thesis: Mapping[str, Mapping[str, float]] | None = None,
+) -> tuple[list[str], list[list[str]]]:
+    """The thesis' metrics (units in the names), one column per controller.
+
+    Parameters
+    ----------
+    summaries : sequence of RunSummary
+    thesis : mapping, optional
+        The thesis' values by controller name and metric key; each is added in brackets
+        after the run's own (runs without anti-windup, as the thesis ran them).
+    """
     header = ["metric", *(summary.label for summary in summaries)]
-    rows: list[tuple[str, Callable[[RunSummary], float], str]] = [
-        ("e_ss [%]", lambda s: s.step.steady_state_error, "{:.3g}"),
-        ("overshoot [%]", lambda s: s.step.overshoot, "{:.3g}"),
-        ("undershoot [%]", lambda s: s.step.undershoot, "{:.3g}"),
-        ("t_s (2 %) [s]", lambda s: s.step.settling_time, "{:.3g}"),
-        ("t_r (10-90 %) [s]", lambda s: s.step.rise_time, "{:.3g}"),
-        ("tau (63 %) [s]", lambda s: s.step.time_constant, "{:.3g}"),
-        ("RMSE v [m/s]", lambda s: s.velocity_rmse, "{:.4f}"),
-        ("RMSE p_r [bar]", lambda s: s.rod_pressure_rmse / 1e5, "{:.3g}"),
-        ("RMSE v, outer 10 % of stroke [m/s]", lambda s: s.end_rmse, "{:.4f}"),
-        ("valve saturation [s]", lambda s: s.saturation_time, "{:.3g}"),
-        ("pump energy [kJ]", lambda s: s.energy.pump / 1e3, "{:.4g}"),
-        ("piston valve loss [kJ]", lambda s: s.energy.piston_valve_loss / 1e3, "{:.4g}"),
-        ("rod valve loss [kJ]", lambda s: s.energy.rod_valve_loss / 1e3, "{:.4g}"),
-        ("work on load [kJ]", lambda s: s.energy.mechanical_work / 1e3, "{:.4g}"),
-    ]
     body = [
-        [label, *(_format(fmt, value(summary), label, summary) for summary in summaries)]
-        for label, value, fmt in rows
+        [metric.label, *(_format(metric, summary) for summary in summaries)]
+        for metric in COMPARISON_METRICS
     ]
-    body = [row for row in body if any(cell != "n/a" for cell in row[1:])]  # drop empty rows
+    keep = [any(cell != "n/a" for cell in row[1:]) for row in body]  # drop empty rows
+    if thesis is not None:
+        for metric, row in zip(COMPARISON_METRICS, body, strict=True):
+            for i, summary in enumerate(summaries, start=1):
+                printed = thesis.get(summary.controller, {}).get(metric.key) if metric.key else None
+                if printed is not None and not summary.anti_windup:
+                    row[i] = f"{row[i]} ({printed:g})"
+    body = [row for row, kept in zip(body, keep, strict=True) if kept]
     body.append(["diverged", *("yes" if summary.diverged else "no" for summary in summaries)])
     return header, body
 
@@ -82,10 +131,11 @@ def margins_label(controller: Controller) -> str:
     return controller.label + inactive
 
 
-def _format(pattern: str, value: float, label: str, summary: RunSummary) -> str:
+def _format(metric: Metric, summary: RunSummary) -> str:
+    value = metric.value(summary)
     if np.isfinite(value):
-        return pattern.format(value)
-    if label.startswith("t_s") and not summary.diverged and np.isfinite(summary.step.step_time):
+        return metric.pattern.format(value)
+    if metric.key == "t_s" and not summary.diverged and np.isfinite(summary.step.step_time):
         return "not settled"  # outside the 2 % band at the end of the step's window
     return "n/a"
 

@@ -31,10 +31,12 @@ from scipy import stats
 
 from smismo.errors import ParameterError
 from smismo.study.summary import StudyTable
+from smismo.units import BAR, KILOJOULE
 
-__all__ = ["Ranked", "rank_controllers", "ranking_table"]
+__all__ = ["CONFIDENCE", "Ranked", "rank_controllers", "ranking_table"]
 
-_CONFIDENCE = 0.95
+CONFIDENCE = 0.95
+"""Confidence level of the paired differences' intervals [-]."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -153,7 +155,7 @@ def _paired(differences: list[float]) -> tuple[float, tuple[float, float]]:
     if values.size < 2:
         return mean, (math.nan, math.nan)
     half = float(
-        stats.t.ppf(0.5 + _CONFIDENCE / 2, values.size - 1)
+        stats.t.ppf(0.5 + CONFIDENCE / 2, values.size - 1)
         * values.std(ddof=1)
         / math.sqrt(values.size)
     )
@@ -193,9 +195,9 @@ def ranking_table(ranked: list[Ranked]) -> tuple[list[str], list[list[str]]]:
                 f"{1e3 * entry.velocity_rmse_p95:.2f}",
                 to_first,
                 f"{100 * entry.best_share:.0f}",
-                f"{entry.rod_pressure_rmse / 1e5:.3g}",
+                f"{entry.rod_pressure_rmse / BAR:.3g}",
                 f"{entry.saturation_time:.3g}",
-                f"{entry.pump_energy / 1e3:.4g}",
+                f"{entry.pump_energy / KILOJOULE:.4g}",
             ]
         )
     return header, rows

@@ -12,25 +12,17 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from smismo._atomic import prepare_folder, write_text_atomic
+from smismo._csv import cell
 from smismo.errors import ConfigError
 from smismo.study.robustness import StudyDefinition
 
 __all__ = ["ResultStore"]
-
-
-def _cell(value: Any) -> str:
-    """Integers and strings as they are, floats in their shortest exact form."""
-    if isinstance(value, str | bool | int) and not isinstance(value, float):
-        return str(value)
-    number = float(value)
-    return "nan" if math.isnan(number) else repr(number)
 
 
 class ResultStore:
@@ -95,7 +87,7 @@ class ResultStore:
         """Append finished rows (flushed at once, so a killed study keeps them)."""
         lines = []
         for row in rows:
-            lines.append(",".join(_cell(value) for value in row) + "\n")
+            lines.append(",".join(cell(value) for value in row) + "\n")
             self._done.add(int(row[0]))
         with self.runs.open("a", encoding="utf-8") as stream:
             stream.write("".join(lines))

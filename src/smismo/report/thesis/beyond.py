@@ -8,12 +8,18 @@ uncertain parameters. Every statement with a number is computed from the study.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
-import math
 from collections.abc import Sequence
 
-from smismo.control import catalogue
-from smismo.control.margins import loop_margins
+import numpy as np
+
+from smismo.control import PredictiveController, catalogue
+from smismo.control.controller import COMMAND_LIMIT
+from smismo.control.margins import LoopMargins, guaranteed_margins, loop_margins
+from smismo.control.scheduling import SCHEDULE_GRID
+from smismo.errors import SmismoError
+from smismo.linear import linearise, modes
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.simulation_figures import COMPARISON_FIGURES
 from smismo.report.tables import (
@@ -22,12 +28,14 @@ from smismo.report.tables import (
     margins_table,
     step_time_table,
 )
-from smismo.study.comparison import ComparisonRun
-from smismo.study.ranking import Ranked, rank_controllers, ranking_table
-from smismo.study.thesis import RANKING_SEED, ThesisStudy, comparison_runs
+from smismo.report.thesis.introduction import shortened
+from smismo.study.comparison import END_FRACTION, ComparisonRun
+from smismo.study.ranking import CONFIDENCE, Ranked, rank_controllers, ranking_table
+from smismo.study.thesis import BASELINES, RANKING_SEED, ThesisStudy, comparison_runs
 from smismo.study.uncertainty import PARAMETERS, default_uncertainty, uncertainty_to_document
 from smismo.thesis import THESIS
-from smismo.units import BAR
+from smismo.trim import operating_point_for
+from smismo.units import BAR, KILONEWTON
 
 __all__ = ["beyond_the_thesis"]
 
@@ -73,62 +81,97 @@ def _by_name(runs: Sequence[ComparisonRun]) -> dict[str, ComparisonRun]:
 
 def _gain_scheduling(report: Report, study: ThesisStudy) -> None:
     report.add(Heading("8.1 Gain scheduling along the stroke", level=3))
-    report.add(
-        Paragraph(
-            "The scheduled LQI and LQG-I are designed at 13 positions from 1 % to 99 % of the "
-            "stroke and interpolate their matrices on the measured position (bumpless); they "
-            "run on the full-stroke scenario, 0.02 m to L - 0.02 m and back at 0.05 m/s "
-            "against 100 kN with 10 % noise, where the pressure dynamics change several-fold."
-        )
-    )
+    scenario = study.scenarios.get("full-stroke")
     outcome = study.comparisons.get("full-stroke")
-    if outcome is None or not outcome.ok:
+    if scenario is None or outcome is None or not outcome.ok:
         report.add(Paragraph(f"Not run: {outcome.error if outcome else 'missing'}"))
         return
     runs = comparison_runs(study, "full-stroke")
-    _table(report, "comparison_full_stroke", "full-stroke: the whole run", runs)
-    end = {name: run.summary.end_rmse for name, run in _by_name(runs).items()}
-    lqg, lqg_gs = end.get("lqg-i", math.nan), end.get("lqg-i-gs", math.nan)
-    lqi, lqi_gs = end.get("lqi", math.nan), end.get("lqi-gs", math.nan)
+    scheduled = [run for run in runs if catalogue.entry(run.summary.controller).scheduled]
+    margin = scenario.start_position or 0.0
+    speed = max(abs(segment.value) for segment in scenario.velocity_reference)
+    load = float(np.max(np.abs(scenario.load.forces)))
     report.add(
         Paragraph(
-            "In the outer 10 % of the stroke the mid-stroke LQG-I tracks with an RMSE of "
-            f"{lqg:.4f} m/s, the scheduled one with {lqg_gs:.4f} m/s; the mid-stroke LQI with "
-            f"{lqi:.4f} m/s, scheduled {lqi_gs:.4f} m/s. Near the cap end the piston chamber "
-            "holds a few hundred cm^3 and the plant is several times faster than at "
-            "mid-stroke: the Kalman filter's mid-stroke model no longer matches it."
+            f"The scheduled {' and '.join(_upper(r.summary.controller) for r in scheduled)} are "
+            f"designed at {len(SCHEDULE_GRID)} positions from {100 * SCHEDULE_GRID[0]:g} % to "
+            f"{100 * SCHEDULE_GRID[-1]:g} % of the stroke and interpolate their matrices on the "
+            "measured position (bumpless); they run on the full-stroke scenario, "
+            f"{margin:g} m to L - {margin:g} m and back at {speed:g} m/s against "
+            f"{load / KILONEWTON:g} kN with {100 * scenario.noise_level:g} % noise."
+        )
+    )
+    _table(report, "comparison_full_stroke", "full-stroke: the whole run", runs)
+    end = {name: run.summary.end_rmse for name, run in _by_name(runs).items()}
+    pairs = [
+        (base, name)
+        for name in catalogue.names(scheduled=True)
+        for base in [catalogue.entry(name).base]
+        if base is not None and base in end and name in end
+    ]
+    fraction = 100 * END_FRACTION
+    report.add(
+        Paragraph(
+            f"In the outer {fraction:g} % of the stroke the velocity RMSE is "
+            + "; ".join(
+                f"{end[base]:.4f} m/s with the mid-stroke {_upper(base)}, {end[name]:.4f} m/s "
+                "scheduled"
+                for base, name in pairs
+            )
+            + ". "
+            + _cap_end(study)
         )
     )
     _figures(report, "full_stroke", "full stroke", runs)
 
 
+def _upper(name: str) -> str:
+    return name.upper()
+
+
+def linearised_pair(op: object) -> complex:
+    """The complex pole of the linear model at operating point ``op`` (upper half) [rad/s]."""
+    poles = modes(linearise(op)).poles  # type: ignore[arg-type]
+    pair = poles[poles.imag > 0]
+    return complex(pair[0]) if pair.size else complex("nan")
+
+
+def _cap_end(study: ThesisStudy) -> str:
+    """How much smaller and faster the plant is at the schedule's cap end than mid-stroke."""
+    system = study.system
+    grid = np.array(SCHEDULE_GRID) * system.cylinder.stroke
+    condition = study.condition
+    middle = operating_point_for(system, condition)
+    near = operating_point_for(system, dataclasses.replace(condition, position=float(grid[0])))
+    volume = system.cylinder.dead_volume_piston + system.cylinder.piston_area * grid[0]
+    mid_volume = system.cylinder.dead_volume_piston + system.cylinder.piston_area * middle.position
+    fast = abs(linearised_pair(near))
+    slow = abs(linearised_pair(middle))
+    return (
+        f"At {grid[0]:.3g} m the piston chamber holds {1e6 * volume:.0f} cm^3 against "
+        f"{1e3 * mid_volume:.1f} l at mid-stroke, and the plant's complex pair is "
+        f"{fast / slow:.1f} times as fast ({fast:.0f} against {slow:.0f} rad/s): a mid-stroke "
+        "model no longer matches it there."
+    )
+
+
 def _merged(study: ThesisStudy, name: str) -> list[ComparisonRun]:
     """The thesis' LQI and LQG-I (with anti-windup on the nonlinear plant), then the new."""
-    suffix = "" if name == "linear" else "+aw"
-    thesis = _by_name(comparison_runs(study, name))
-    picked = [thesis[c + suffix] for c in ("lqi", "lqg-i") if c + suffix in thesis]
+    anti_windup = name != "linear"
+    thesis = {
+        run.summary.controller: run
+        for run in comparison_runs(study, name)
+        if run.summary.anti_windup == anti_windup
+    }
+    picked = [thesis[base] for base in BASELINES if base in thesis]
     return picked + comparison_runs(study, f"beyond-{name}")
 
 
 def _robust_and_predictive(report: Report, study: ThesisStudy) -> None:
     report.add(Heading("8.2 H-infinity and predictive control", level=3))
-    report.add(
-        Paragraph(
-            "**hinf** is the suboptimal H-infinity controller (1.1 times the optimal gamma) "
-            "of the mixed-sensitivity problem on the tracking errors of v and p_r: |S| below "
-            "the inverse of W1 (both loops faster than 10 rad/s, sensitivity peak below 2, "
-            "steady-state error below 1e-4), |K S| below 10 on the scaled commands, and a 30 % "
-            "valve disturbance weighted so that the controller damps the piston-mass mode "
-            "rather than cancelling it. **mpc** is the thesis' discrete LQI solving, at every "
-            "sample, its own cost over 20 samples with the LQI's Riccati matrix as terminal "
-            "cost and the valve limits as constraints (OSQP); without active limits it is the "
-            "LQI exactly. **mpc-kf** is the same on the LQG-I's Kalman filter. The thesis' LQI "
-            "and LQG-I are shown beside them. On the nonlinear plant every controller runs "
-            "with anti-windup: back-calculation of the integrators, and for H-infinity, "
-            "which has none, its states driven by the applied commands (observer form, "
-            "poles from 10 rad/s)."
-        )
-    )
+    runs = [run for key in ("beyond-linear", "beyond-horizontal")
+            for run in comparison_runs(study, key)]  # fmt: skip
+    report.add(Paragraph(_beyond_text(runs)))
     for name in ("linear", "horizontal", "vertical"):
         outcome = study.comparisons.get(f"beyond-{name}")
         if outcome is None or not outcome.ok:
@@ -139,17 +182,90 @@ def _robust_and_predictive(report: Report, study: ThesisStudy) -> None:
     capacity = study.comparisons.get("valve-capacity")
     if capacity is not None and capacity.ok:
         runs = comparison_runs(study, "valve-capacity")
-        report.add(
-            Paragraph(
-                "At the valve capacity: velocity steps of +-0.06 m/s against 100 kN without "
-                "noise. Extending at 0.06 m/s while holding 20 bar is beyond the rod valve's "
-                "reach, so the valves stay at their limits for seconds."
-            )
-        )
+        report.add(Paragraph(_capacity_intro(study)))
         _table(report, "beyond_valve_capacity", "valve-capacity", runs)
         report.add(Paragraph(_capacity_text(runs)))
         _figures(report, "valve_capacity", "valve capacity", runs)
     _step_times(report, study)
+
+
+def _beyond_text(runs: Sequence[ComparisonRun]) -> str:
+    """What H-infinity and the predictive controllers are, from the controllers that ran."""
+    parts = []
+    hinf = next((run.controller for run in runs if run.controller.design.feedback is not None),
+                None)  # fmt: skip
+    if hinf is not None:
+        tuning = hinf.design.tuning
+        bandwidth = tuning["bandwidth [rad/s]"]
+        assert isinstance(bandwidth, list)
+        gamma, optimal = float(tuning["gamma"]), float(tuning["optimal gamma"])  # type: ignore[arg-type]
+        parts.append(
+            f"**{hinf.name}** is the suboptimal H-infinity controller ({gamma / optimal:.2g} "
+            "times the optimal gamma) of the mixed-sensitivity problem on the tracking errors "
+            "of v and p_r: |S| below the inverse of W1 (both loops faster than "
+            f"{min(bandwidth):g} rad/s, sensitivity peak below {tuning['sensitivity peak M']:g}, "
+            f"steady-state error below {tuning['steady-state error A']:g}), |K S| below "
+            f"{1.0 / float(tuning['effort weight']):g} on the scaled commands, and a "  # type: ignore[arg-type]
+            f"{100 * float(tuning['input disturbance weight']):g} % valve disturbance "  # type: ignore[arg-type]
+            "weighted so that the controller damps the piston-mass mode rather than "
+            "cancelling it."
+        )
+    predictive = [
+        run.controller for run in runs if isinstance(run.controller, PredictiveController)
+    ]
+    seen: dict[str, PredictiveController] = {}
+    for controller in predictive:
+        assert isinstance(controller, PredictiveController)
+        seen.setdefault(controller.name, controller)
+    for name, controller in seen.items():
+        base = catalogue.entry(name).base or "lqi"
+        on = "its Kalman filter's estimate" if controller.estimates else "the measured states"
+        parts.append(
+            f"**{name}** is the thesis' discrete {_upper(base)} on {on}, solving at every sample "
+            f"its own cost over {controller.horizon} samples with the LQI's Riccati matrix as "
+            "terminal cost and the valve limits as constraints (OSQP); without active limits "
+            f"it is the {_upper(base)} exactly."
+        )
+    tracking = sorted({run.controller.tracking_time for run in runs if run.controller.anti_windup})
+    if tracking:
+        times = ", ".join(f"{t:g}" for t in tracking)
+        poles = ", ".join(f"{1.0 / t:g}" for t in tracking)
+        parts.append(
+            f"The thesis' {' and '.join(map(_upper, BASELINES))} are shown beside them. On the "
+            "nonlinear plant every controller runs with anti-windup: back-calculation of the "
+            f"integrators with a tracking time of {times} s, and for H-infinity, which has "
+            "none, its states driven by the applied commands (observer form, poles from "
+            f"{poles} rad/s)."
+        )
+    return " ".join(parts)
+
+
+def _capacity_intro(study: ThesisStudy) -> str:
+    """The valve-capacity scenario, and why the valves cannot follow it."""
+    scenario = study.scenarios["valve-capacity"]
+    step = max(abs(segment.value) for segment in scenario.velocity_reference)
+    load = float(np.max(np.abs(scenario.load.forces)))
+    noise = "without noise" if scenario.noise_level == 0.0 else (
+        f"with {100 * scenario.noise_level:g} % noise")  # fmt: skip
+    text = (
+        f"At the valve capacity: velocity steps of +-{step:g} m/s against "
+        f"{load / KILONEWTON:g} kN {noise}."
+    )
+    try:
+        operating_point_for(
+            study.system,
+            dataclasses.replace(
+                study.condition, velocity=step, external_force=load,
+                rod_pressure=scenario.rod_pressure_reference, piston_pressure=None,
+            ),
+        )  # fmt: skip
+    except SmismoError as error:
+        text += (
+            f" Extending at {step:g} m/s while holding {scenario.rod_pressure_reference / BAR:g} "
+            f"bar is beyond the valves' reach ({' '.join(str(error).split())}), so the valves "
+            "stay at their limits for seconds."
+        )
+    return text
 
 
 def _capacity_text(runs: Sequence[ComparisonRun]) -> str:
@@ -158,7 +274,7 @@ def _capacity_text(runs: Sequence[ComparisonRun]) -> str:
     planned = {
         name: float(abs(run.result.raw_command).max())
         for name, run in by_name.items()
-        if name.startswith("mpc")
+        if isinstance(run.controller, PredictiveController)
     }
     parts = [
         f"{name} {value:.2f} bar" for name, value in sorted(pressure.items(), key=lambda x: x[1])
@@ -168,7 +284,8 @@ def _capacity_text(runs: Sequence[ComparisonRun]) -> str:
         "The rod pressure's RMSE, best first: "
         + ", ".join(parts)
         + f". The largest planned command of the predictive controllers: {limits} (the "
-        "limit is 1): they plan within the limits, where the others' commands are clipped."
+        f"limit is {COMMAND_LIMIT:g}): they plan within the limits, where the others' "
+        "commands are clipped."
     )
 
 
@@ -188,8 +305,8 @@ def _step_times(report: Report, study: ThesisStudy) -> None:
         Table(
             name="mpc_step_times",
             caption="Wall time per control step of the predictive controllers on this machine "
-            "(sample time 1 ms): the programme update, the solve where the limits bind, the "
-            "integrator and filter update",
+            f"(sample time {1e3 * results[0].scenario.sample_time:g} ms): the programme update, "
+            "the solve where the limits bind, the integrator and filter update",
             header=tuple(header),
             rows=tuple(map(tuple, rows)),
         )
@@ -234,10 +351,21 @@ def _margins(report: Report, study: ThesisStudy) -> None:
             + ", ".join(
                 f"{name} {m.input_peak:.3g} ({m.phase_margin:.0f} deg)" for name, m in labelled
             )
-            + ". A peak of 1 is the LQ optimum's guarantee (gain factors from 0.5 up, 60 deg); "
-            "a peak of 7 leaves about 15 % of gain change. The predictive controllers have "
-            "the margins of the LQ law they extend while the limits are inactive."
+            + f". {_guarantees(labelled[-1][1])} The predictive controllers have the margins "
+            "of the LQ law they extend while the limits are inactive."
         )
+    )
+
+
+def _guarantees(weakest: LoopMargins) -> str:
+    """What the LQ optimum's peak of 1 and the weakest loop's peak guarantee."""
+    (low, _), phase = guaranteed_margins(1.0)
+    (weak_low, weak_high), _ = guaranteed_margins(weakest.input_peak)
+    change = 100 * min(1.0 - weak_low, weak_high - 1.0)
+    return (
+        f"A peak of 1 is the LQ optimum's guarantee (gain factors from {low:g} up, "
+        f"{phase:.0f} deg); the weakest, {weakest.input_peak:.3g}, leaves {change:.0f} % of "
+        "gain change."
     )
 
 
@@ -255,7 +383,8 @@ def _ranking(report: Report, study: ThesisStudy) -> None:
             + "), the same draws and the same noise for each "
             "(paired), with anti-windup where it applies. The ranking puts controllers that "
             "finished every draw first, then orders by the mean velocity RMSE; the paired "
-            "difference to the first with its 95 % interval tells whether places are apart."
+            f"difference to the first with its {100 * CONFIDENCE:g} % interval tells whether "
+            "places are apart."
         )
     )
     winners: dict[str, Ranked] = {}
@@ -300,7 +429,7 @@ def _verdict(winners: dict[str, Ranked], thesis_best: dict[str, Ranked], study: 
         for name, entry in thesis_best.items()
     )
     rerun = (
-        "(A quick report: 10 s scenarios and few draws; without `--quick` the full ones.)"
+        f"(A quick report: {shortened(study)}; without `--quick` the full ones.)"
         if study.quick
         else f"`smismo study montecarlo --controllers all --anti-windup --samples "
         f"{study.ranking_samples} --seed {RANKING_SEED} --scenario thesis-horizontal --out DIR` "

@@ -1,0 +1,187 @@
+"""Writing the thesis report into a folder: documents, figures, data and provenance.
+
+``report.html`` (self-contained), ``report.md``, ``figures/`` (PNG, SVG), ``data/`` (a CSV
+per table and time series, all of them in one ``.mat`` file), ``manifest.json`` (what
+produced it), ``config.toml`` and ``scenario_*.toml``. Figures are drawn on all cores
+where processes can be forked: each child inherits the figure builders (never pickled)
+and reports each figure it wrote on a queue.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import multiprocessing
+import os
+import platform
+import sys
+from collections.abc import Callable, Sequence
+from datetime import UTC, datetime
+from importlib.metadata import version
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.io import savemat
+
+from smismo._atomic import write_bytes_atomic, write_text_atomic
+from smismo._csv import series_text
+from smismo.config import Configuration, dumps_config
+from smismo.errors import OutputError
+from smismo.report.document import Report, to_html, to_markdown
+from smismo.report.output import save_figure, write_csv
+from smismo.scenario import dumps_scenario
+from smismo.study.thesis import ThesisStudy
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure as MatplotlibFigure
+
+__all__ = ["manifest", "render_figures", "write_data", "write_report_files"]
+
+Progress = Callable[[int, int, str], None]
+Builders = dict[str, "Callable[[], MatplotlibFigure]"]
+
+
+def manifest(study: ThesisStudy, command: str) -> dict[str, Any]:
+    """What produced the report: versions, platform, scenarios and seeds, timings."""
+    packages = {
+        name: version(name)
+        for name in ("smismo", "numpy", "scipy", "control", "numba", "matplotlib")
+    }
+    return {
+        "produced": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": command,
+        "quick": study.quick,
+        "thesis_system": study.is_thesis_system,
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "packages": packages,
+        "scenarios": {
+            name: {"file": f"scenario_{name}.toml", "seed": s.seed, "noise_level": s.noise_level}
+            for name, s in study.scenarios.items()
+        },
+        "timings_s": study.timings,
+    }
+
+
+def write_data(report: Report, folder: Path, stem: str = "smismo_thesis") -> None:
+    """Every table and time series of ``report`` as CSV, and all of them in ``stem.mat``."""
+    mat: dict[str, Any] = {}
+    for table in report.tables:
+        cells = (
+            [list(column) for column in zip(*table.rows, strict=True)]
+            if table.rows
+            else [[] for _ in table.header]
+        )
+        write_csv(folder / f"{table.name}.csv", list(table.header), cells)
+        mat[table.name] = {
+            "header": np.array(table.header, dtype=object),
+            "rows": np.array(table.rows, dtype=object),
+        }
+    for name, (header, columns) in report.series.items():
+        write_text_atomic(folder / f"{name}.csv", series_text(header, columns))
+        mat[name] = {"header": np.array(header, dtype=object), "values": np.column_stack(columns)}
+    buffer = io.BytesIO()
+    savemat(buffer, mat, do_compression=True, long_field_names=True)
+    write_bytes_atomic(folder / f"{stem}.mat", buffer.getvalue())
+
+
+def _render_share(
+    builders: Builders, stems: Sequence[str], folder: str, done: Any, parent: int
+) -> None:
+    """A child's share of the figures: draw and save each, then say so on ``done``.
+
+    It stops as soon as its parent ``parent`` is gone (killed), and leaves quietly if the
+    folder went with it.
+    """
+    for stem in stems:
+        if os.getppid() != parent:
+            return
+        try:
+            save_figure(builders[stem](), folder, stem)
+        except OSError:
+            if os.getppid() != parent:
+                return
+            raise
+        done.put(stem)
+
+
+def render_figures(
+    builders: Builders, folder: Path, progress: Progress | None = None, total: int = 0
+) -> dict[str, bytes]:
+    """Draw and save every figure, on all cores where processes can be forked.
+
+    Returns
+    -------
+    dict of str to bytes
+        The PNG of each figure, for embedding.
+
+    Raises
+    ------
+    OutputError
+        If a child process drawing figures failed.
+    """
+    stems = list(builders)
+    workers = min(len(stems), os.cpu_count() or 1)
+    total = total or len(stems)
+    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("fork")
+        done = context.SimpleQueue()
+        children = [
+            context.Process(
+                target=_render_share,
+                args=(builders, stems[i::workers], str(folder), done, os.getpid()),
+            )
+            for i in range(workers)
+        ]
+        for child in children:
+            child.start()
+        for count in range(len(stems)):
+            while done.empty():
+                if any(child.exitcode not in (None, 0) for child in children):
+                    for child in children:
+                        child.kill()
+                    raise OutputError(f"drawing the figures into {folder} failed")
+                children[0].join(0.05)
+            stem = done.get()
+            if progress is not None:
+                progress(count + 1, total, f"figure {stem}")
+        for child in children:
+            child.join()
+    else:
+        for count, stem in enumerate(stems):
+            if progress is not None:
+                progress(count, total, f"figure {stem}")
+            save_figure(builders[stem](), folder, stem)
+    return {stem: (folder / f"{stem}.png").read_bytes() for stem in stems}
+
+
+def write_report_files(
+    report: Report,
+    study: ThesisStudy,
+    folder: Path,
+    *,
+    title: str,
+    command: str,
+    progress: Progress | None = None,
+) -> None:
+    """Write ``report`` of ``study`` into ``folder`` (which must exist), every file atomically."""
+    figures_dir, data_dir = folder / "figures", folder / "data"
+    figures_dir.mkdir(exist_ok=True)
+    data_dir.mkdir(exist_ok=True)
+    total = len(report.figures) + 2
+    images = render_figures(report.figures, figures_dir, progress, total)
+    if progress is not None:
+        progress(total - 2, total, "tables and data")
+    write_data(report, data_dir)
+    if progress is not None:
+        progress(total - 1, total, "report")
+    write_text_atomic(
+        folder / "config.toml",
+        dumps_config(Configuration(system=study.system, operating_point=study.condition)),
+    )
+    for name, scenario in study.scenarios.items():
+        write_text_atomic(folder / f"scenario_{name}.toml", dumps_scenario(scenario))
+    write_text_atomic(folder / "manifest.json", json.dumps(manifest(study, command), indent=1))
+    write_text_atomic(folder / "report.md", to_markdown(title, report.blocks))
+    write_text_atomic(folder / "report.html", to_html(title, report.blocks, images))

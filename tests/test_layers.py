@@ -1,0 +1,66 @@
+"""Imports flow one way: each module imports only from its own layer or the ones below.
+
+The layers of shared/DESIGN.md, bottom first; a module of a layer may import modules of
+the layers before it (and of its own package), never of the layers after it.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SOURCE = Path(__file__).parents[1] / "src" / "smismo"
+LAYERS = (
+    ("errors", "_jit", "_atomic", "_csv", "units", "thesis"),
+    ("params",),
+    ("config",),
+    ("plant",),
+    ("openloop", "trim"),
+    ("linear",),
+    ("analysis", "control"),
+    ("scenario",),
+    ("simulate",),
+    ("metrics",),
+    ("study",),
+    ("report",),
+    ("cli", "__main__", "__init__"),
+)
+"""Each layer's top-level modules and packages of smismo."""
+RANK = {name: rank for rank, layer in enumerate(LAYERS) for name in layer}
+
+
+def _top(module: str) -> str:
+    name = module.split(".")[1]
+    return "__init__" if name == "__version__" else name
+
+
+def _modules() -> list[Path]:
+    return sorted(SOURCE.rglob("*.py"))
+
+
+def _imports(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module == "smismo" and node.level == 0:
+            found += [f"smismo.{alias.name}" for alias in node.names]  # from smismo import plant
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.append(node.module)
+        elif isinstance(node, ast.Import):
+            found += [alias.name for alias in node.names]
+    return [name for name in found if name.startswith("smismo.")]
+
+
+def test_every_module_has_a_layer() -> None:
+    tops = {path.relative_to(SOURCE).parts[0].removesuffix(".py") for path in _modules()}
+    assert tops <= set(RANK), sorted(tops - set(RANK))
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SOURCE)))
+def test_imports_flow_down_the_layers(path: Path) -> None:
+    own = path.relative_to(SOURCE).parts[0].removesuffix(".py")
+    for module in _imports(path):
+        target = _top(module)
+        assert RANK[target] <= RANK[own], f"{own} (layer {RANK[own]}) imports {module}"

@@ -1,0 +1,173 @@
+"""The report's pieces on their own: documents, tables, and prose computed from results."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smismo.analysis import modes_along_stroke
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.report.analysis_tables import coupling_series, modes_table, number
+from smismo.report.document import Figure, Heading, Paragraph, Report, Table, to_html, to_markdown
+from smismo.report.tables import comparison_table, markdown_table, write_table
+from smismo.report.thesis.comparisons import linear_text, nonlinear_text
+from smismo.report.thesis.introduction import listed
+from smismo.report.thesis.operating_points import implied_weight_force
+from smismo.scenario import preset
+from smismo.study.comparison import ComparisonRun, compare_controllers
+from smismo.thesis import THESIS
+from smismo.trim import find_operating_point
+
+SYSTEM = SystemParameters()
+
+
+def _blocks() -> list[Heading | Paragraph | Table | Figure]:
+    return [
+        Heading("1 A <section>"),
+        Paragraph("Some **bold**, *italic* and `code` & more."),
+        Table(
+            name="numbers",
+            caption="A table",
+            header=("metric", "value [m/s]"),
+            rows=(("v", "0.03"),),
+        ),
+        Figure(stem="plot", caption="A figure"),
+    ]
+
+
+def test_markdown_keeps_the_text_and_links_data_and_figures() -> None:
+    text = to_markdown("Title", _blocks())
+    assert text.startswith("# Title\n\n## 1 A <section>\n\nSome **bold**")
+    assert "*Table: A table* ([data/numbers.csv](data/numbers.csv))" in text
+    assert "| metric | value [m/s] |\n|:---|---:|\n| v | 0.03 |" in text
+    assert "![A figure](figures/plot.png)" in text and "(figures/plot.svg)" in text
+
+
+def test_html_escapes_marks_up_and_embeds_the_figures() -> None:
+    page = to_html("Title <&>", _blocks(), {"plot": b"\x89PNG fake"})
+    assert "<title>Title &lt;&amp;&gt;</title>" in page
+    assert "<h2>1 A &lt;section&gt;</h2>" in page
+    assert "<strong>bold</strong>, <em>italic</em> and <code>code</code> &amp; more" in page
+    assert '<table id="numbers">' in page and "<td>0.03</td>" in page
+    assert 'src="data:image/png;base64,iVBORyBmYWtl"' in page
+    assert "http://" not in page and "https://" not in page
+
+
+def test_report_collects_figures_and_tables() -> None:
+    report = Report()
+    report.add(*_blocks()[:3])
+    report.figure("plot", "A figure", lambda: None)  # type: ignore[arg-type, return-value]
+    assert [table.name for table in report.tables] == ["numbers"]
+    assert list(report.figures) == ["plot"] and isinstance(report.blocks[-1], Figure)
+
+
+def test_markdown_table_and_write_table(tmp_path: Path) -> None:
+    assert markdown_table(["a [-]", "b [s]"], [["x", "1"]]) == (
+        "| a [-] | b [s] |\n|:---|---:|\n| x | 1 |\n"
+    )
+    written = write_table(tmp_path, "t", ["a [-]", "b [s]"], [["x", "1"], ["y", "2"]])
+    assert [path.name for path in written] == ["t.md", "t.csv"]
+    assert (tmp_path / "t.csv").read_text() == "a [-],b [s]\nx,1\ny,2\n"
+
+
+@pytest.fixture(scope="module")
+def linear_runs() -> list[ComparisonRun]:
+    scenario = dataclasses.replace(preset("thesis-linear"), duration=10.0)
+    return compare_controllers(
+        SYSTEM, OperatingCondition(), ["fsf", "lqi"], scenario, plant="linear"
+    )
+
+
+@pytest.fixture(scope="module")
+def nonlinear_runs() -> list[ComparisonRun]:
+    scenario = dataclasses.replace(
+        preset("thesis-horizontal"), duration=10.0, tracking_time=0.25, noise_level=0.07
+    )
+    return compare_controllers(
+        SYSTEM, OperatingCondition(), ["fsf-i", "lqg-i"], scenario, anti_windup=(False, True)
+    )
+
+
+def test_comparison_table_puts_the_thesis_beside_runs_without_anti_windup(
+    nonlinear_runs: list[ComparisonRun],
+) -> None:
+    thesis = THESIS["controllers"]["table_7_6"]
+    header, rows = comparison_table([run.summary for run in nonlinear_runs], thesis)
+    assert header == ["metric", "fsf-i", "fsf-i+aw", "lqg-i", "lqg-i+aw"]
+    rmse = next(row for row in rows if row[0] == "RMSE v [m/s]")
+    assert rmse[1].endswith(f"({thesis['fsf-i']['rmse']:g})") and "(" not in rmse[2]
+    assert rows[-1] == ["diverged", "no", "no", "no", "no"]
+    plain_header, plain = comparison_table([run.summary for run in nonlinear_runs])
+    assert plain_header == header and all("(" not in cell for row in plain for cell in row[1:])
+
+
+def test_linear_text_follows_its_inputs(linear_runs: list[ComparisonRun]) -> None:
+    thesis = THESIS["controllers"]["table_7_4"]
+    text = linear_text(linear_runs, thesis)
+    tau = {run.summary.controller: run.summary.step.time_constant for run in linear_runs}
+    assert f"FSF {100 * (tau['fsf'] / thesis['fsf']['tau'] - 1):+.0f} %" in text
+    assert "1 kHz controller" in text
+    changed = {**thesis, "fsf": {**thesis["fsf"], "tau": 2 * tau["fsf"]}}
+    assert "FSF -50 %" in linear_text(linear_runs, changed)
+
+
+def test_nonlinear_text_follows_its_inputs(nonlinear_runs: list[ComparisonRun]) -> None:
+    thesis = THESIS["controllers"]["table_7_6"]
+    text = nonlinear_text(nonlinear_runs, thesis, "lqi", "horizontal", 80e5)
+    assert "back-calculation, 0.25 s" in text  # the scenario's tracking time
+    assert "the 7 % sensor noise on it is 5.6 bar" in text  # 7 % of 80 bar
+    assert "FSF-I feeds the measured p_p back" in text
+    assert "LQG-I estimates p_p from v and p_r" in text
+    assert "(LQI best horizontal) does not hold here" in text
+    undershoots = [row["undershoot"] for row in thesis.values()]
+    assert f"{min(undershoots):g}-{max(undershoots):g} %" in text
+    other = nonlinear_text(nonlinear_runs, thesis, "lqg-i", "vertical", 150e5)
+    assert "holds here" in other and "10.5 bar at the vertical operating pressure" in other
+
+
+def test_implied_weight_force_follows_the_printed_row() -> None:
+    op = find_operating_point(
+        SYSTEM.with_mounting(vertical=True), velocity=0.03, external_force=100e3,
+        rod_pressure=20e5,
+    )  # fmt: skip
+    row = next(r for r in THESIS["operating_points"]["rows"] if r["vertical"])
+    assert implied_weight_force(row, op) == pytest.approx(118.5e3, abs=100.0)
+    lower = {**row, "p_p": row["p_p"] - 1.0}
+    assert implied_weight_force(row, op) - implied_weight_force(lower, op) == pytest.approx(
+        SYSTEM.cylinder.piston_area * 1e5
+    )
+
+
+def test_analysis_tables() -> None:
+    modes = modes_along_stroke(
+        SYSTEM.without_friction(), OperatingCondition(), np.array([0.185, 0.928])
+    )
+    header, rows = modes_table([modes], {0.185: 103.7})
+    assert header[-1] == "thesis ω_n [rad/s]" and [row[-1] for row in rows] == ["103.7", ""]
+    assert number(float("nan")) == "n/a" and number(1234.5, 2) == "1.2e+03"
+    assert listed(["a"]) == "a" and listed(["a", "b", "c"]) == "a, b and c"
+
+
+def test_coupling_series_keeps_the_columns_asked_for() -> None:
+    from smismo.analysis import coupling_along_stroke, default_frequencies
+
+    coupling = coupling_along_stroke(SYSTEM, OperatingCondition(), [0.928], default_frequencies(5))
+    header, columns = coupling_series(coupling, keep=("RGA number",))
+    assert header == ["x_p [m]", "omega [rad/s]", "RGA number [-]"]
+    assert all(column.shape == (5,) for column in columns)
+    full, _ = coupling_series(coupling, singular_unit="SI per unit opening")
+    assert "sigma_max [SI per unit opening]" in full and len(full) == 8
+
+
+def test_report_prose_has_no_number_it_did_not_compute(quick_report: Path) -> None:
+    """The prose of the thesis' system states the numbers of this run: spot checks."""
+    text = (quick_report / "report.md").read_text()
+    horizontal = text.split("## 6 Nonlinear plant, horizontal")[1].split("## 7")[0]
+    table = (quick_report / "data" / "comparison_horizontal.csv").read_text()
+    best = re.search(r"tracks best \((\d\.\d+) m/s\)", horizontal)
+    assert best is not None and best.group(1) in table  # the table holds the same RMSE
+    assert "cut to 10 s" in text  # the quick report says how it was shortened
