@@ -76,10 +76,9 @@ def ensure_browser() -> None:
 
 def test(extra: list[str]) -> None:
     ensure_browser()
-    _run([str(BIN / "ruff"), "check", "src", "tests", "benchmarks", "examples", "dev.py"])
-    _run(
-        [str(BIN / "ruff"), "format", "--check", "src", "tests", "benchmarks", "examples", "dev.py"]
-    )
+    checked = ["src", "tests", "benchmarks", "examples", "tools", "dev.py"]
+    _run([str(BIN / "ruff"), "check", *checked])
+    _run([str(BIN / "ruff"), "format", "--check", *checked])
     _run([str(BIN / "mypy")])
     _run([str(BIN / "python"), "-m", "pytest", "-q", *extra])
 

@@ -87,6 +87,29 @@ def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_pa
     assert [m["controller"] for m in json.loads(out)] == ["lqi", "lqi+aw", "lqg-i", "lqg-i+aw"]
 
 
+def test_tracking_time_reaches_the_anti_windup(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """--tracking-time and the scenario file's tracking_time set the same anti-windup."""
+    base = ["simulate", "--controller", "lqi", "--vertical", "--duration", "6",
+            "--anti-windup", "on", "--json"]  # fmt: skip
+    results = {}
+    for label, extra in (("default", []), ("flag", ["--tracking-time", "20ms"])):
+        status, out, err = _run(capsys, *base, *extra)
+        assert status == 0, err
+        (results[label],) = json.loads(out)
+    path = tmp_path / "fast.toml"
+    _run(capsys, "scenario", "--preset", "thesis-vertical", "--write", str(path))
+    path.write_text(path.read_text().replace("tracking_time = 0.1", "tracking_time = 0.02"))
+    status, out, err = _run(capsys, *base, "--scenario", str(path))
+    assert status == 0, err
+    (results["file"],) = json.loads(out)
+    assert results["flag"] == results["file"]
+    assert results["flag"]["velocity_rmse"] != results["default"]["velocity_rmse"]
+    status, _, err = _run(capsys, *base, "--tracking-time", "0")
+    assert status == 2 and "tracking_time = 0 s is out of range" in err
+
+
 def test_scenario_file_round_trip(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     path = tmp_path / "mine.toml"
     status, _, _ = _run(capsys, "scenario", "--preset", "thesis-vertical", "--write", str(path))

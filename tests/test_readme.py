@@ -40,21 +40,43 @@ for command in sys.argv[1:]:
 """Runs a group of README commands in order, in one process (they build on each other)."""
 
 
+_COST = {"study": 10.0, "compare": 6.0, "analyse": 2.0, "simulate": 1.0}
+"""Rough seconds a command takes, by its subcommand (others: a fraction of a second)."""
+
+
+def _units(commands: list[str]) -> list[list[str]]:
+    """Commands in runs that must keep their order: one that writes a file with the next
+    that reads it; every other command alone."""
+    units: list[list[str]] = []
+    for command in commands:
+        if units and "--write" in units[-1][-1].split():
+            written = units[-1][-1].split()[units[-1][-1].split().index("--write") + 1]
+            if written in command.split():
+                units[-1].append(command)
+                continue
+        units.append([command])
+    return units
+
+
+def _cost(unit: list[str]) -> float:
+    return sum(_COST.get(command.split()[1], 0.2) for command in unit)
+
+
 @pytest.mark.slow
 def test_command_examples_succeed(tmp_path: Path) -> None:
-    """Every command of the README's ``sh`` blocks, each block's in order, two blocks at a
-    time (the machine has two cores)."""
+    """Every command of the README's ``sh`` blocks, two processes at a time (two cores)."""
     (tmp_path / "out").mkdir()
     blocks = re.findall(r"```sh\n(.*?)```", README, flags=re.DOTALL)
-    groups = [
-        [line.split("  #")[0].strip() for line in block.splitlines() if line.startswith("smismo ")]
+    commands = [
+        line.split("  #")[0].strip()
         for block in blocks
+        for line in block.splitlines()
+        if line.startswith("smismo ")
     ]
-    groups = [group for group in groups if group]
-    assert sum(map(len, groups)) > 10
+    assert len(commands) > 10
     lanes: list[list[str]] = [[], []]
-    for group in sorted(groups, key=len, reverse=True):  # balance the two processes
-        min(lanes, key=len).extend(group)
+    for unit in sorted(_units(commands), key=_cost, reverse=True):
+        min(lanes, key=lambda lane: sum(_cost([c]) for c in lane)).extend(unit)
     processes = [
         subprocess.Popen(
             [sys.executable, "-c", _RUN_GROUP, *lane],
@@ -64,7 +86,6 @@ def test_command_examples_succeed(tmp_path: Path) -> None:
             text=True,
         )
         for lane in lanes
-        if lane
     ]
     for process in processes:
         _, err = process.communicate(timeout=600)

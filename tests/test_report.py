@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
+import os
 import re
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +21,7 @@ from smismo.report.tables import comparison_table, markdown_table, write_table
 from smismo.report.thesis.comparisons import linear_text, nonlinear_text
 from smismo.report.thesis.introduction import listed
 from smismo.report.thesis.operating_points import implied_weight_force
+from smismo.report.thesis.writer import render_figures
 from smismo.scenario import preset
 from smismo.study.comparison import ComparisonRun, compare_controllers
 from smismo.thesis import THESIS
@@ -171,3 +176,32 @@ def test_report_prose_has_no_number_it_did_not_compute(quick_report: Path) -> No
     best = re.search(r"tracks best \((\d\.\d+) m/s\)", horizontal)
     assert best is not None and best.group(1) in table  # the table holds the same RMSE
     assert "cut to 10 s" in text  # the quick report says how it was shortened
+
+
+def _slow_figure() -> object:
+    time.sleep(0.5)
+    from smismo.report.output import new_figure
+
+    figure, _ = new_figure()
+    return figure
+
+
+def _render_forever(folder: str) -> None:
+    builders = {f"figure_{i}": _slow_figure for i in range(40)}
+    render_figures(builders, Path(folder))  # type: ignore[arg-type]
+
+
+def test_figure_processes_stop_when_their_report_is_killed(tmp_path: Path) -> None:
+    context = multiprocessing.get_context("fork")
+    report = context.Process(target=_render_forever, args=(str(tmp_path),))
+    report.start()
+    deadline = time.monotonic() + 30
+    while not list(tmp_path.glob("*.png")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(report.pid, signal.SIGKILL)  # type: ignore[arg-type]
+    report.join()
+    time.sleep(2.0)  # longer than a figure: every child has seen its parent gone
+    written = sorted(tmp_path.glob("*.png"))
+    time.sleep(1.5)
+    assert sorted(tmp_path.glob("*.png")) == written  # nobody is drawing any more
+    assert 0 < len(written) < 40

@@ -155,23 +155,9 @@ def _run_reproduce(folder: Path) -> subprocess.Popen[bytes]:
     )
 
 
-def _working(folder: Path) -> bool:
-    """Whether a reproduce into ``folder`` has started writing its figures."""
-    partial = list(folder.parent.glob(f".{folder.name}.partial-*"))
-    return bool(partial) and bool(list(partial[0].rglob("*.png")))
-
-
-def _until_still(folder: Path, quiet: float = 2.0, longest: float = 30.0) -> None:
-    """Wait until nothing in ``folder`` has changed for ``quiet`` seconds."""
-    deadline = time.monotonic() + longest
-    last, since = None, time.monotonic()
-    while time.monotonic() < deadline:
-        now = sorted((str(p), p.stat().st_mtime_ns) for p in folder.rglob("*") if p.exists())
-        if now != last:
-            last, since = now, time.monotonic()
-        elif time.monotonic() - since >= quiet:
-            return
-        time.sleep(0.1)
+def _started(folder: Path) -> bool:
+    """Whether a reproduce into ``folder`` has begun building its new report."""
+    return bool(list(folder.parent.glob(f".{folder.name}.partial-*")))
 
 
 def _snapshot(folder: Path) -> dict[Path, int]:
@@ -180,8 +166,9 @@ def _snapshot(folder: Path) -> dict[Path, int]:
 
 @pytest.mark.slow
 def test_interrupted_runs_leave_the_previous_report(quick_report: Path, tmp_path: Path) -> None:
-    """SIGINT and SIGKILL while the figures are written: the previous report is untouched;
-    SIGINT cleans up on the way out, and the next run clears what SIGKILL left."""
+    """SIGINT and SIGKILL while the new report is being built: the previous report is
+    untouched; SIGINT cleans up on the way out, and the next run clears what SIGKILL left.
+    (That figure processes stop with a killed report is tested in test_report.py.)"""
     how = {"sigint": signal.SIGINT, "sigkill": signal.SIGKILL}
     folders = {name: tmp_path / name / "report" for name in how}
     for folder in folders.values():
@@ -189,19 +176,16 @@ def test_interrupted_runs_leave_the_previous_report(quick_report: Path, tmp_path
     before = {name: _snapshot(folder) for name, folder in folders.items()}
     processes = {name: _run_reproduce(folder) for name, folder in folders.items()}
     deadline = time.monotonic() + 120
-    pending = dict(processes)
-    while pending and time.monotonic() < deadline:
-        for name, process in list(pending.items()):
-            if process.poll() is not None:
-                pytest.fail(f"reproduce ({name}) finished before it could be interrupted")
-            if _working(folders[name]):
-                os.kill(process.pid, how[name])
-                del pending[name]
+    while not all(_started(folder) for folder in folders.values()):
+        assert time.monotonic() < deadline, "reproduce did not start"
+        for name, process in processes.items():
+            assert process.poll() is None, f"reproduce ({name}) ended before it was interrupted"
         time.sleep(0.05)
-    assert not pending, "reproduce did not start writing figures"
+    time.sleep(1.0)  # well into the study
+    for name, process in processes.items():
+        os.kill(process.pid, how[name])
     for process in processes.values():
         process.wait(timeout=60)
-    _until_still(folders["sigkill"].parent)  # its figure processes stop at their next figure
     assert processes["sigint"].returncode == 130
     assert not list(folders["sigint"].parent.glob(".report.*"))  # cleaned up on the way out
     assert list(folders["sigkill"].parent.glob(".report.partial-*"))  # left behind

@@ -332,3 +332,18 @@ def test_study_cli_writes_table_summary_and_figures(
         ]
     )
     assert other == 2  # the folder holds a different study
+
+
+def test_tracking_time_of_the_scenario_reaches_the_study_controllers() -> None:
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=10.0, tracking_time=0.02)
+    definition = StudyDefinition(
+        kind="montecarlo", controllers=("lqi", "hinf"), samples=1, seed=0,
+        uncertainty=default_uncertainty(), scenario=scenario, anti_windup=True,
+    )  # fmt: skip
+    for name in definition.controllers:
+        controller = _controller(definition, name)
+        assert controller.anti_windup and controller.tracking_time == 0.02
+    other = dataclasses.replace(
+        definition, scenario=dataclasses.replace(scenario, tracking_time=0.1)
+    )
+    assert other.fingerprint() != definition.fingerprint()

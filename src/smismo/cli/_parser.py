@@ -18,7 +18,7 @@ __all__ = ["CommandLineError", "Parser", "quantity", "show_or_write"]
 _NEGATIVE_NUMBER = re.compile(r"^-(?:\d|\.\d)")
 
 
-class CommandLineError(SmismoError):
+class CommandLineError(SmismoError, ValueError):
     """Bad command-line usage (unknown flag, missing or malformed value)."""
 
 

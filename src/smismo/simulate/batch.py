@@ -259,12 +259,13 @@ def prepare_batch(
     starts: list[RunStart] = []
     levels: list[float] = []
     for i, system in enumerate(systems):
-        run_scenario = scenario
         load, noise_level = loads[i], noises[i]
+        changes: dict[str, object] = {}
         if load is not None:
-            run_scenario = run_scenario.with_load_level(load)
+            changes["load"] = scenario.load.scaled(load)
         if noise_level is not None:
-            run_scenario = dataclasses.replace(run_scenario, noise_level=noise_level)
+            changes["noise_level"] = noise_level
+        run_scenario = dataclasses.replace(scenario, **changes) if changes else scenario  # type: ignore[arg-type]
         try:
             begin = run_start(system, controller, run_scenario)
         except SmismoError as error:

@@ -41,6 +41,7 @@ from smismo.study.uncertainty import (
     PARAMETERS,
     UncertainParameters,
     apply,
+    apply_to_system,
     uncertainty_to_document,
 )
 
@@ -303,7 +304,7 @@ def run_plants(
     results: dict[int, tuple[RunSpec, str, dict[str, float]]] = {}
     for spec in specs:
         try:
-            system, _ = apply(spec.values, definition.system, definition.scenario)
+            system = apply_to_system(spec.values, definition.system)
         except SmismoError:
             results[spec.index] = (spec, "unreachable", {})
             continue

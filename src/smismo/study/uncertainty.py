@@ -27,13 +27,15 @@ import numpy as np
 
 from smismo.errors import ConfigError, ParameterError
 from smismo.params import ANY, NON_NEGATIVE, POSITIVE, Bound, SystemParameters
-from smismo.scenario import LoadProfile, Scenario
+from smismo.scenario import Scenario
 
 __all__ = [
     "PARAMETERS",
     "Distribution",
     "UncertainParameters",
     "apply",
+    "apply_to_scenario",
+    "apply_to_system",
     "default_uncertainty",
     "uncertainty_from_document",
     "uncertainty_to_document",
@@ -184,6 +186,11 @@ def apply(
     ParameterError
         If a value is out of its parameter's range.
     """
+    return apply_to_system(values, system), apply_to_scenario(values, scenario)
+
+
+def apply_to_system(values: Mapping[str, float], system: SystemParameters) -> SystemParameters:
+    """The system with the drawn plant parameters of ``values`` put in (see :func:`apply`)."""
     load = system.load
     fluid = system.fluid
     supply = system.supply
@@ -204,18 +211,18 @@ def apply(
         factor = values["valve_flow_gain"]
         piston = dataclasses.replace(piston, nominal_flow=piston.nominal_flow * factor)
         rod = dataclasses.replace(rod, nominal_flow=rod.nominal_flow * factor)
-    changed = dataclasses.replace(
+    return dataclasses.replace(
         system, load=load, fluid=fluid, supply=supply, piston_valve=piston, rod_valve=rod
     )
+
+
+def apply_to_scenario(values: Mapping[str, float], scenario: Scenario) -> Scenario:
+    """The scenario with the drawn load level and noise level of ``values`` put in."""
     if "load_level" in values:
-        factor = values["load_level"]
-        profile = LoadProfile(
-            times=scenario.load.times, forces=tuple(f * factor for f in scenario.load.forces)
-        )
-        scenario = dataclasses.replace(scenario, load=profile)
+        scenario = scenario.with_load_level(values["load_level"])
     if "noise_level" in values:
         scenario = dataclasses.replace(scenario, noise_level=values["noise_level"])
-    return changed, scenario
+    return scenario
 
 
 def default_uncertainty() -> UncertainParameters:

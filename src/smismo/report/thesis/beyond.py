@@ -218,7 +218,7 @@ def _beyond_text(runs: Sequence[ComparisonRun]) -> str:
         assert isinstance(controller, PredictiveController)
         seen.setdefault(controller.name, controller)
     for name, controller in seen.items():
-        base = catalogue.entry(name).base or "lqi"
+        base = catalogue.entry(name).base or name
         on = "its Kalman filter's estimate" if controller.estimates else "the measured states"
         parts.append(
             f"**{name}** is the thesis' discrete {_upper(base)} on {on}, solving at every sample "
