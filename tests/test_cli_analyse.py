@@ -156,7 +156,7 @@ def test_steps_thesis_validation(capsys: pytest.CaptureFixture[str], tmp_path: P
         (["analyse", "rga", "--frequencies", "100:10"], "empty frequency range"),
         (["analyse", "rga", "--frequencies", "1:10:0"], "empty frequency range"),
         (["analyse", "rga", "--frequencies", "fast"], "expected LOW:HIGH"),
-        (["analyse", "modes", "--count", "1"], "at least 2"),
+        (["analyse", "modes", "--count", "1"], "allowed 2 to 100,000 positions"),
         (["analyse", "steps", "--step", "0.9"], "out of range"),
         (["analyse", "modes", "--velocities", "0.05", "--load", "270kN"], "x_vp would be"),
         (["analyse", "nothing"], "invalid choice"),

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from smismo.config import Configuration, dumps_config, load_config, loads_config, save_config
-from smismo.errors import ConfigError, ParameterError
+from smismo.errors import ConfigError, OutputError, ParameterError
 
 
 def test_round_trip_of_the_default(tmp_path: Path) -> None:
@@ -66,6 +66,6 @@ def test_missing_file(tmp_path: Path) -> None:
 
 
 def test_unwritable_destination(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="cannot write"):
+    with pytest.raises(OutputError, match=r"its folder .* does not exist"):
         save_config(Configuration(), tmp_path / "no" / "such" / "folder.toml")
     assert list(tmp_path.iterdir()) == []

@@ -17,7 +17,13 @@ from pathlib import Path
 
 from smismo.errors import OutputError
 
-__all__ = ["atomic_folder", "prepare_folder", "write_bytes_atomic", "write_text_atomic"]
+__all__ = [
+    "atomic_folder",
+    "check_folder",
+    "prepare_folder",
+    "write_bytes_atomic",
+    "write_text_atomic",
+]
 
 
 def _read_umask() -> int:
@@ -46,9 +52,18 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
         The destination path.
     """
     target = Path(path)
-    handle, temporary = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=".tmp", dir=target.parent
-    )
+    if not str(path):
+        raise OutputError("no file name given (an empty path)")
+    if target.is_dir():
+        raise OutputError(f"cannot write {target}: it is a folder, not a file")
+    if not target.parent.is_dir():
+        raise OutputError(f"cannot write {target}: its folder {target.parent} does not exist")
+    try:
+        handle, temporary = tempfile.mkstemp(
+            prefix=f".{target.name}.", suffix=".tmp", dir=target.parent
+        )
+    except OSError as error:
+        raise OutputError(f"cannot write {target}: {error.strerror}") from None
     try:
         os.chmod(temporary, 0o666 & ~_UMASK)  # mkstemp makes 0600; use the usual mode
         with os.fdopen(handle, "wb") as stream:
@@ -56,9 +71,11 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
             stream.flush()
             os.fsync(stream.fileno())
         os.replace(temporary, target)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary)
+        if isinstance(error, OSError) and not isinstance(error, OutputError):
+            raise OutputError(f"cannot write {target}: {error.strerror}") from None
         raise
     return target
 
@@ -78,6 +95,24 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
 # replaced, puts it back first.
 
 
+def check_folder(path: str | os.PathLike[str]) -> Path:
+    """Check that ``path`` can be made an output folder, without making it.
+
+    Raises
+    ------
+    OutputError
+        If the path is empty, a file, or its parent folder is missing.
+    """
+    if not str(path):
+        raise OutputError("output folder: none given (an empty path)")
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"output folder {folder} is a file, not a folder")
+    if not folder.parent.is_dir():
+        raise OutputError(f"output folder {folder}: its parent {folder.parent} does not exist")
+    return folder
+
+
 def prepare_folder(path: str | os.PathLike[str]) -> Path:
     """Create the output folder if needed; its parent must exist.
 
@@ -86,11 +121,7 @@ def prepare_folder(path: str | os.PathLike[str]) -> Path:
     OutputError
         If the parent folder is missing, or the path is a file or not writable.
     """
-    folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise OutputError(f"output folder {folder} is a file, not a folder")
-    if not folder.parent.exists():
-        raise OutputError(f"output folder {folder}: its parent {folder.parent} does not exist")
+    folder = check_folder(path)
     try:
         folder.mkdir(exist_ok=True)
     except OSError as error:
@@ -123,22 +154,33 @@ def atomic_folder(target: str | os.PathLike[str]) -> Iterator[Path]:
     OutputError
         If the parent folder is missing or ``target`` is a file.
     """
+    if not str(target):
+        raise OutputError("output folder: none given (an empty path)")
     final = Path(target)
     if not final.parent.is_dir():
         raise OutputError(f"output folder {final}: its parent {final.parent} does not exist")
     if final.exists() and not final.is_dir():
         raise OutputError(f"output folder {final} is a file, not a folder")
-    _recover(final)
     partial = final.parent / f".{final.name}.partial-{os.getpid()}"
-    shutil.rmtree(partial, ignore_errors=True)
-    partial.mkdir()
+    try:
+        _recover(final)
+        shutil.rmtree(partial, ignore_errors=True)
+        partial.mkdir()
+    except OSError as error:
+        raise OutputError(f"cannot write the folder {final}: {error.strerror}") from None
     try:
         yield partial
-    except BaseException:
+    except BaseException as error:
         shutil.rmtree(partial, ignore_errors=True)
+        if isinstance(error, OSError):  # name the folder asked for, not the one built
+            message = str(error).replace(str(partial), str(final))
+            raise OutputError(" ".join(message.split())) from None
         raise
     aside = final.parent / f".{final.name}.old-{os.getpid()}"
-    if final.exists():
-        os.replace(final, aside)
-    os.replace(partial, final)
+    try:
+        if final.exists():
+            os.replace(final, aside)
+        os.replace(partial, final)
+    except OSError as error:
+        raise OutputError(f"cannot replace the folder {final}: {error.strerror}") from None
     shutil.rmtree(aside, ignore_errors=True)

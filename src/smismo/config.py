@@ -36,6 +36,8 @@ __all__ = [
     "field_lines",
     "load_config",
     "loads_config",
+    "read_text",
+    "read_toml",
     "save_config",
 ]
 
@@ -85,14 +87,44 @@ def load_config(path: str | os.PathLike[str]) -> Configuration:
     ParameterError
         If a value is out of range (the message names the file, key, value and range).
     """
+    return loads_config(read_text(path, "configuration file"), source=str(path))
+
+
+def read_text(path: str | os.PathLike[str], what: str) -> str:
+    """The text of the file ``path`` that should be a ``what`` (e.g. "scenario file").
+
+    Raises
+    ------
+    ConfigError
+        If it is missing, a folder, unreadable, or not text (binary or not UTF-8); the
+        message names the file and what it was meant to be.
+    """
     source = Path(path)
+    if not str(path):
+        raise ConfigError(f"no {what} given (an empty path)")
     try:
-        text = source.read_text(encoding="utf-8")
+        data = source.read_bytes()
     except FileNotFoundError:
-        raise ConfigError(f"{source}: no such configuration file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{source}: cannot read the configuration file ({error})") from None
-    return loads_config(text, source=str(source))
+        raise ConfigError(f"{source}: no such {what}") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{source} is a folder, not a {what}") from None
+    except OSError as error:
+        raise ConfigError(f"{source}: cannot read the {what} ({error.strerror})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{source} is not a {what}: not UTF-8 text") from None
+    if "\x00" in text:
+        raise ConfigError(f"{source} is not a {what}: it holds NUL bytes (a binary file?)")
+    return text
+
+
+def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
+    """The TOML document of the file ``path`` that should be a ``what`` (see :func:`read_text`)."""
+    try:
+        return tomllib.loads(read_text(path, what))
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
 
 
 def loads_config(text: str, *, source: str = "<string>") -> Configuration:
@@ -146,13 +178,10 @@ def save_config(config: Configuration, path: str | os.PathLike[str]) -> Path:
 
     Raises
     ------
-    ConfigError
+    OutputError
         If the file cannot be written (e.g. its folder does not exist).
     """
-    try:
-        return write_text_atomic(path, dumps_config(config))
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot write the configuration file ({error})") from None
+    return write_text_atomic(path, dumps_config(config))
 
 
 def _section(name: str, part: Any) -> list[str]:

@@ -30,10 +30,45 @@ from smismo import plant
 from smismo.errors import ParameterError
 from smismo.params import SystemParameters
 
-__all__ = ["Trajectory", "integrate_interval", "simulate_open_loop"]
+__all__ = [
+    "MAX_SAMPLES",
+    "Trajectory",
+    "check_samples",
+    "integrate_interval",
+    "simulate_open_loop",
+]
 
 DEFAULT_SAMPLE_TIME = 1.0e-3
 """Default spacing of the output samples [s]."""
+MAX_SAMPLES = 5_000_000
+"""The most samples a simulated record may hold (1.4 h at 1 kHz): a closed-loop run keeps
+about 30 numbers a sample, some 1.2 GB at this size."""
+BYTES_PER_SAMPLE = 240
+"""What a closed-loop run keeps per sample, about [bytes] (states, commands, controller
+state and input, references, load, noise, measurement, estimate)."""
+
+
+def check_samples(count: float, what: str) -> None:
+    """Raise :class:`ParameterError` if ``count`` samples are more than :data:`MAX_SAMPLES`.
+
+    ``what`` says where the count comes from (``"scenario.duration = 1e+09 s"``).
+    """
+    if not count <= MAX_SAMPLES:
+        raise ParameterError(
+            f"{what} is {count:.3g} samples, about {_memory(count)} to simulate: allowed at "
+            f"most {MAX_SAMPLES:,} samples ({_memory(MAX_SAMPLES)})"
+        )
+
+
+def _memory(samples: float) -> str:
+    size = samples * BYTES_PER_SAMPLE
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB", "EB"):
+        if size < 1000.0:
+            return f"{size:.3g} {unit}"
+        size /= 1000.0
+    return f"{size:.3g} ZB"
+
+
 _ABSOLUTE_TOLERANCE = (1e-10, 1e-10, 1e-3, 1e-3, 1e-10, 1e-8, 1e-10, 1e-8)
 """Absolute tolerances per state: m, m/s, Pa, Pa, -, 1/s, -, 1/s."""
 _IMPLICIT = ("Radau", "BDF", "LSODA")
@@ -171,6 +206,7 @@ def simulate_open_loop(
     state = np.asarray(initial_state, dtype=np.float64).copy()
     if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0.0):
         raise ParameterError("breakpoints must be at least two strictly increasing times [s]")
+    check_samples((edges[-1] - edges[0]) / sample_time, f"a record of {edges[-1] - edges[0]:g} s")
     if held.shape != (edges.size - 1, 2):
         raise ParameterError(
             f"commands must have shape ({edges.size - 1}, 2), one row per interval; "

@@ -40,6 +40,8 @@ from smismo.plant import INPUT_NAMES
 __all__ = [
     "DEFAULT_FREQUENCY_COUNT",
     "FREQUENCY_DECADES",
+    "MAX_FREQUENCIES",
+    "MAX_RESPONSES",
     "PAIRINGS",
     "CouplingMap",
     "checked_frequencies",
@@ -59,6 +61,11 @@ DEFAULT_FREQUENCY_COUNT = 500
 """Frequencies of a coupling analysis when none are given."""
 FREQUENCY_DECADES = (-1.0, 3.0)
 """The thesis' figure range, 0.1 to 1000 rad/s, as powers of ten."""
+MAX_FREQUENCIES = 100_000
+"""The most frequencies of a coupling analysis."""
+MAX_RESPONSES = 5_000_000
+"""The most frequency responses (positions x frequencies) of one coupling analysis: each
+keeps its 2 x 2 gains, RGA and singular values (about 130 bytes)."""
 
 
 def default_frequencies(count: int = DEFAULT_FREQUENCY_COUNT) -> NDArray[np.float64]:
@@ -71,6 +78,10 @@ def checked_frequencies(omega: ArrayLike) -> NDArray[np.float64]:
     values = np.atleast_1d(np.asarray(omega, dtype=np.float64))
     if values.ndim != 1 or values.size == 0:
         raise ParameterError("empty frequency range: need at least one frequency [rad/s]")
+    if values.size > MAX_FREQUENCIES:
+        raise ParameterError(
+            f"{values.size:,} frequencies are too many: allowed at most {MAX_FREQUENCIES:,}"
+        )
     if not np.all(np.isfinite(values)) or np.any(values < 0.0):
         raise ParameterError("frequencies must be finite and >= 0 rad/s")
     return values
@@ -229,7 +240,13 @@ def coupling_along_stroke(
     if isinstance(outputs, str) and outputs not in PAIRINGS:
         raise ParameterError(f"unknown pairing {outputs!r}: allowed {', '.join(PAIRINGS)}")
     w = default_frequencies() if omega is None else checked_frequencies(omega)
-    points = operating_points_along_stroke(system, condition, checked_positions(system, positions))
+    chosen = checked_positions(system, positions)
+    if chosen.size * w.size > MAX_RESPONSES:
+        raise ParameterError(
+            f"{chosen.size:,} positions x {w.size:,} frequencies are "
+            f"{chosen.size * w.size:,} frequency responses: allowed at most {MAX_RESPONSES:,}"
+        )
+    points = operating_points_along_stroke(system, condition, chosen)
     matrices = [state_matrices(op) for op in points]
     a = np.stack([m[0] for m in matrices])
     b = np.stack([m[1] for m in matrices])

@@ -25,7 +25,12 @@ from numpy.typing import NDArray
 
 from smismo.errors import ParameterError
 from smismo.linear import linearise
-from smismo.openloop import DEFAULT_SAMPLE_TIME, Trajectory, simulate_open_loop
+from smismo.openloop import (
+    DEFAULT_SAMPLE_TIME,
+    Trajectory,
+    check_samples,
+    simulate_open_loop,
+)
 from smismo.plant import INPUT_NAMES
 from smismo.trim import OperatingPoint
 
@@ -112,6 +117,10 @@ def step_comparison(
         raise ParameterError(f"stages = {stages} is out of range: allowed [1, inf)")
     if not stage_duration > 0.0 or not lead >= 0.0:
         raise ParameterError("stage_duration must be > 0 s and lead >= 0 s")
+    check_samples(
+        (lead + stages * stage_duration) / DEFAULT_SAMPLE_TIME,
+        f"{stages} stages of {stage_duration:g} s",
+    )
     column = INPUT_NAMES.index(valve)
     start = operating_point.command()
     if not -1.0 <= start[column] + step <= 1.0:

@@ -31,6 +31,7 @@ from smismo.trim import OperatingPoint, operating_point_for
 __all__ = [
     "CHOSEN_FRACTIONS",
     "DEFAULT_POSITION_COUNT",
+    "MAX_POSITIONS",
     "PoleZeroMap",
     "StrokeModes",
     "checked_positions",
@@ -43,6 +44,8 @@ __all__ = [
 
 DEFAULT_POSITION_COUNT = 200
 """Positions of a stroke sweep when none are given."""
+MAX_POSITIONS = 100_000
+"""The most positions a sweep may have (a trim and an eigenvalue problem each)."""
 
 
 CHOSEN_FRACTIONS = (0.1, 0.5, 0.9)
@@ -58,8 +61,10 @@ def default_positions(
     system: SystemParameters, count: int = DEFAULT_POSITION_COUNT
 ) -> NDArray[np.float64]:
     """``count`` evenly spaced piston positions from 0 to L, ends included [m]."""
-    if count < 1:
-        raise ParameterError(f"position count = {count} is out of range: allowed [1, inf)")
+    if not 1 <= count <= MAX_POSITIONS:
+        raise ParameterError(
+            f"position count = {count} is out of range: allowed [1, {MAX_POSITIONS:,}]"
+        )
     return np.linspace(0.0, system.cylinder.stroke, count)
 
 

@@ -1,14 +1,21 @@
 """The ``smismo`` command line: ``main(argv) -> exit status``.
 
 Bad input of any kind prints one line to stderr and returns 2; nothing is half-written.
+Warnings are one line each (``smismo: warning: ...``); a reader that closes the pipe
+(``smismo linearise --json | head -1``) ends the command quietly, as Unix tools do; an
+error smismo did not foresee is one line too, with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from typing import TextIO
 
 from smismo import __version__
 from smismo.cli._parser import Parser, show_or_write
@@ -25,6 +32,9 @@ from smismo.linear import linearise, modes
 __all__ = ["main"]
 
 _USAGE_ERROR = 2
+_INTERNAL_ERROR = 1
+_BROKEN_PIPE = 141
+"""The status of a command whose output pipe was closed (128 + SIGPIPE)."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -41,26 +51,65 @@ def main(argv: Sequence[str] | None = None) -> int:
         Exit status: 0 on success, 2 on bad input.
     """
     parser = _parser()
-    try:
-        args = parser.parse_args(argv)
-        if args.command is None:
-            parser.print_help()
-            return 0
-        return int(args.run(args))
-    except SmismoError as error:
-        _report(error)
-        return _USAGE_ERROR
-    except OSError as error:
-        _report(error)
-        return _USAGE_ERROR
-    except KeyboardInterrupt:
-        print("smismo: interrupted", file=sys.stderr)
-        return 130
+    with _one_line_warnings():
+        try:
+            args = parser.parse_args(argv)
+            if args.command is None:
+                parser.print_help()
+                return 0
+            status = int(args.run(args))
+            sys.stdout.flush()  # here, where a closed pipe can still be answered
+            return status
+        except BrokenPipeError:
+            _silence_stdout()
+            return _BROKEN_PIPE
+        except SmismoError as error:
+            _report(error)
+            return _USAGE_ERROR
+        except OSError as error:
+            _report(error)
+            return _USAGE_ERROR
+        except MemoryError:
+            _report("not enough memory for this (a smaller run, sweep or study fits)")
+            return _USAGE_ERROR
+        except KeyboardInterrupt:
+            print("smismo: interrupted", file=sys.stderr)
+            return 130
+        except Exception as error:
+            _report(f"internal error ({type(error).__name__}: {error}); please report it")
+            return _INTERNAL_ERROR
 
 
-def _report(error: BaseException) -> None:
+def _report(error: BaseException | str) -> None:
     message = " ".join(str(error).split())
     print(f"smismo: error: {message}", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def _one_line_warnings() -> Iterator[None]:
+    """Warnings raised while a command runs, each as one line on stderr."""
+
+    def show(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
+        print(f"smismo: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = show
+        yield
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing it at exit cannot fail again."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
 
 
 def _parser() -> Parser:

@@ -54,7 +54,11 @@ def show_or_write(
     if destination is None:
         print(text, end="")
         return 0
+    if not destination:
+        raise CommandLineError("--write: no file name given (an empty path)")
     target = Path(destination)
+    if target.is_dir():
+        raise CommandLineError(f"{target} is a folder: give a file to write")
     if target.exists() and not force:
         raise CommandLineError(f"{target} exists; use --force to overwrite it")
     save(target)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from smismo._atomic import prepare_folder
+from smismo._atomic import check_folder, prepare_folder
 from smismo.analysis import (
     PAIRINGS,
     CouplingMap,
@@ -28,8 +28,13 @@ from smismo.analysis import (
     step_comparison,
     structural_properties,
 )
-from smismo.analysis.coupling import DEFAULT_FREQUENCY_COUNT
-from smismo.analysis.stroke import DEFAULT_POSITION_COUNT, checked_positions, chosen_positions
+from smismo.analysis.coupling import DEFAULT_FREQUENCY_COUNT, MAX_FREQUENCIES
+from smismo.analysis.stroke import (
+    DEFAULT_POSITION_COUNT,
+    MAX_POSITIONS,
+    checked_positions,
+    chosen_positions,
+)
 from smismo.analysis.structure import characteristic_scale
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.format import table
@@ -170,6 +175,7 @@ _OPTIONS: dict[str, Callable[[argparse._ArgumentGroup], None]] = {
 
 def _runner(analysis: Analysis) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
+        check_folder(args.out)  # a bad --out before any computing
         plant, chosen = condition(args)
         positions = checked_positions(plant, _positions(args.positions, plant))
         text, numbers, outputs = analysis(args, plant, chosen, positions)
@@ -223,6 +229,11 @@ def _frequencies(text: str) -> np.ndarray:
         raise CommandLineError(
             f"--frequencies {text!r}: empty frequency range; need 0 < LOW < HIGH and N >= 1"
         )
+    if count > MAX_FREQUENCIES:
+        raise CommandLineError(
+            f"--frequencies {text!r}: {count:,} frequencies are too many: allowed at most "
+            f"{MAX_FREQUENCIES:,}"
+        )
     return np.logspace(np.log10(low), np.log10(high), count)
 
 
@@ -231,8 +242,10 @@ def _pairings(choice: str) -> list[str]:
 
 
 def _count(args: argparse.Namespace) -> int:
-    if args.count < 2:
-        raise CommandLineError(f"--count {args.count}: need at least 2 positions")
+    if not 2 <= args.count <= MAX_POSITIONS:
+        raise CommandLineError(
+            f"--count {args.count}: out of range: allowed 2 to {MAX_POSITIONS:,} positions"
+        )
     return int(args.count)
 
 

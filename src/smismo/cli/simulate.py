@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from smismo._atomic import prepare_folder
+from smismo._atomic import check_folder, prepare_folder
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
@@ -156,9 +156,10 @@ def controller_names(text: str, flag: str = "--controllers") -> list[str]:
 def _run(
     args: argparse.Namespace, names: list[str]
 ) -> tuple[list[ComparisonRun], Path | None, str]:
+    if args.out is not None:
+        check_folder(args.out)  # a bad --out before any computing
     plant, chosen = condition(args)
     scenario = _chosen_scenario(args)
-    folder = prepare_folder(args.out) if args.out else None
     progress = Progress(quiet=args.quiet)
     try:
         runs = compare_controllers(
@@ -174,6 +175,7 @@ def _run(
         )
     finally:
         progress.close()
+    folder = prepare_folder(args.out) if args.out is not None else None
     mounted = plant.with_mounting(vertical=scenario.vertical)
     caption = (
         f"Linearised at {describe_condition(mounted, chosen)}; "

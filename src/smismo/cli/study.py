@@ -6,7 +6,6 @@ import argparse
 import dataclasses
 import json
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +15,7 @@ from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
 from smismo.cli.simulate import controller_names
+from smismo.config import read_toml
 from smismo.control import catalogue
 from smismo.errors import ConfigError
 from smismo.report import save_figure
@@ -96,12 +96,7 @@ def dumps_uncertainty(space: UncertainParameters) -> str:
 def _load_uncertainty(path: str | None) -> UncertainParameters:
     if path is None:
         return default_uncertainty()
-    try:
-        document = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such uncertainty file") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    document = read_toml(path, "uncertainty file")
     if set(document) != {"uncertainty"} or not isinstance(document["uncertainty"], dict):
         raise ConfigError(f"{path}: expected one [uncertainty] section")
     return uncertainty_from_document(document["uncertainty"], path)

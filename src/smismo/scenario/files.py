@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from smismo._atomic import write_text_atomic
-from smismo.config import field_lines
+from smismo.config import field_lines, read_toml
 from smismo.errors import ConfigError, ParameterError
 from smismo.scenario.model import LoadProfile, ReferenceSegment, Scenario
 
@@ -30,16 +29,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     ParameterError
         Values out of range (the message names the file).
     """
-    source = Path(path)
-    try:
-        document = tomllib.loads(source.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{source}: no such scenario file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{source}: cannot read the scenario file ({error})") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML ({error})") from None
-    return _from_document(document, str(source))
+    return _from_document(read_toml(path, "scenario file"), str(path))
 
 
 def _reject_unknown(source: str, keys: dict[str, Any], allowed: set[str], where: str) -> None:
@@ -66,6 +56,9 @@ def _from_document(document: dict[str, Any], source: str) -> Scenario:
             load = values["load"]
             if not isinstance(load, dict) or set(load) != {"times", "forces"}:
                 raise ConfigError(f"{source}: [load] needs exactly the keys times and forces")
+            for key, unit in (("times", "s"), ("forces", "N")):
+                if not isinstance(load[key], list):
+                    raise ConfigError(f"{source}: load.{key} must be a list of numbers [{unit}]")
             values["load"] = LoadProfile(times=tuple(load["times"]), forces=tuple(load["forces"]))
         return Scenario(**values)
     except ParameterError as error:
@@ -133,7 +126,4 @@ def _list(values: Sequence[float]) -> str:
 
 def save_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
     """Write a scenario file atomically."""
-    try:
-        return write_text_atomic(path, dumps_scenario(scenario))
-    except OSError as error:
-        raise ConfigError(f"{path}: cannot write the scenario file ({error})") from None
+    return write_text_atomic(path, dumps_scenario(scenario))

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from smismo.control.controller import DEFAULT_TRACKING_TIME
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME
 from smismo.errors import ParameterError
+from smismo.openloop import check_samples
 from smismo.params import ANY, NON_NEGATIVE, POSITIVE, OperatingCondition, Validated, quantity
 
 __all__ = ["LoadProfile", "ReferenceSegment", "Scenario"]
@@ -176,6 +177,10 @@ class Scenario(Validated):
             self._fail(
                 "sample_time", f"out of range: allowed (0, duration] = (0, {self.duration:g}] s"
             )
+        check_samples(
+            self.duration / self.sample_time,
+            f"scenario.duration = {self.duration:g} s at {self.sample_time:g} s a sample",
+        )
         segments = tuple(self.velocity_reference)
         if not all(isinstance(s, ReferenceSegment) for s in segments):
             raise ParameterError("velocity_reference: a list of [[velocity_reference]] segments")

@@ -10,9 +10,12 @@ table. Dask is the distributed engine (``--scheduler ADDRESS`` for an existing c
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import math
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -21,12 +24,13 @@ from typing import Any, Literal
 
 import numba
 
+from smismo._atomic import check_folder
 from smismo.errors import ConfigError, ParameterError, SmismoError
 from smismo.simulate.batch_kernel import LANES
-from smismo.study.robustness import StudyDefinition, evaluate_runs
+from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.store import ResultStore
 
-__all__ = ["ENGINES", "StudyRun", "default_batch", "run_study"]
+__all__ = ["ENGINES", "MAX_WORKERS", "StudyError", "StudyRun", "default_batch", "run_study"]
 
 Engine = Literal["serial", "local", "dask"]
 ENGINES = ("serial", "local", "dask")
@@ -52,12 +56,39 @@ class StudyRun:
     total: int
 
 
+NOISE_BUDGET = 512_000_000
+"""What a batch's noise may take in a worker [bytes]: long scenarios get smaller batches."""
+NOISE_BYTES = 24
+"""A sample's noise [bytes]: three float64."""
+MAX_WORKERS = 256
+"""The most worker processes a study may start."""
+MAX_LOSSES = 3
+"""How often worker processes may be lost (killed, out of memory) before a study stops."""
+_WATCH_PERIOD = 0.5
+"""How often a worker looks whether its parent is still there [s]."""
+
+
+class StudyError(SmismoError, RuntimeError):
+    """A study could not go on (its workers were lost); it can be resumed."""
+
+
 def evaluate_single_threaded(
     definition: StudyDefinition, indices: Sequence[int]
 ) -> list[list[Any]]:
     """:func:`evaluate_runs` on one thread (for worker processes sharing the cores)."""
     numba.set_num_threads(1)
     return evaluate_runs(definition, indices)
+
+
+def _watch_parent(parent: int) -> None:
+    """In a worker process: end it as soon as the process that started it is gone."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(_WATCH_PERIOD)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="smismo-parent-watch", daemon=True).start()
 
 
 def default_batch(definition: StudyDefinition, workers: int) -> int:
@@ -69,7 +100,8 @@ def default_batch(definition: StudyDefinition, workers: int) -> int:
     """
     controllers = len(definition.controllers)
     per_worker = math.ceil(definition.size / (controllers * max(workers, 1)))
-    return controllers * max(1, min(LANES, per_worker))
+    fitting = max(1, NOISE_BUDGET // (NOISE_BYTES * definition.scenario.samples * controllers))
+    return controllers * max(1, min(LANES, per_worker, fitting))
 
 
 def _batches(indices: Sequence[int], size: int) -> list[list[int]]:
@@ -138,51 +170,104 @@ def run_study(
     if scheduler is not None and engine != "dask":
         raise ParameterError("--scheduler needs --engine dask")
     count = workers or os.cpu_count() or 1
-    if count < 1:
-        raise ParameterError(f"workers = {count} is out of range: allowed [1, inf)")
+    if not 1 <= count <= MAX_WORKERS:
+        raise ParameterError(f"workers = {count} is out of range: allowed 1 to {MAX_WORKERS}")
     if batch is None:
         batch = default_batch(definition, 1 if engine == "serial" else count)
     if batch < 1:
         raise ParameterError(f"batch = {batch} is out of range: allowed [1, inf)")
-    store = ResultStore(folder, definition)
-    todo = [i for i in range(definition.size) if i not in store.done]
-    total, done = definition.size, definition.size - len(todo)
-    batches = _batches(todo, batch)
+    check_folder(folder)
+    for name in definition.controllers:  # a controller that cannot be built fails here
+        _controller(definition, name)
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(_dask_client(scheduler, count)) if engine == "dask" else None
+        store = stack.enter_context(ResultStore(folder, definition))
+        todo = [i for i in range(definition.size) if i not in store.done]
+        total, done = definition.size, definition.size - len(todo)
+        batches = _batches(todo, batch)
 
-    def finished(rows: list[list[Any]]) -> None:
-        nonlocal done
-        store.append(rows)
-        done += len(rows)
+        def finished(rows: list[list[Any]]) -> None:
+            nonlocal done
+            store.append(rows)
+            done += len(rows)
+            if progress is not None:
+                progress(done, total, f"{engine}: {done} of {total} runs")
+
         if progress is not None:
-            progress(done, total, f"{engine}: {done} of {total} runs")
+            progress(done, total, f"{engine}: {len(todo)} runs to go")
+        if engine == "serial":
+            threads = numba.get_num_threads()
+            numba.set_num_threads(1)
+            try:
+                for indices in batches:
+                    finished(evaluate_runs(definition, indices))
+            finally:
+                numba.set_num_threads(threads)
+        elif engine == "local" and batches:
+            _run_local(definition, batches, count, finished)
+        elif engine == "dask" and batches:
+            _run_dask(client, definition, batches, finished)
+        return StudyRun(results=store.finalise(), computed=len(todo), total=total)
+    raise AssertionError("unreachable")  # pragma: no cover
 
-    if progress is not None:
-        progress(done, total, f"{engine}: {len(todo)} runs to go")
-    if engine == "serial":
-        threads = numba.get_num_threads()
-        numba.set_num_threads(1)
+
+def _run_local(
+    definition: StudyDefinition,
+    batches: list[list[int]],
+    count: int,
+    finished: Callable[[list[list[Any]]], None],
+) -> None:
+    """The batches on worker processes; a pool that loses a worker is started again."""
+    context = multiprocessing.get_context("spawn")
+    pending = dict(enumerate(batches))
+    for _ in range(MAX_LOSSES + 1):
         try:
-            for indices in batches:
-                finished(evaluate_runs(definition, indices))
-        finally:
-            numba.set_num_threads(threads)
-    elif engine == "local" and batches:
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(max_workers=count, mp_context=context) as pool:
-            futures = [
-                pool.submit(evaluate_single_threaded, definition, indices) for indices in batches
-            ]
-            for future in concurrent.futures.as_completed(futures):
-                finished(future.result())
-    elif engine == "dask" and batches:
-        from distributed import as_completed
+            with concurrent.futures.ProcessPoolExecutor(
+                max_workers=count, mp_context=context, initializer=_watch_parent,
+                initargs=(os.getpid(),),
+            ) as pool:  # fmt: skip
+                futures = {
+                    pool.submit(evaluate_single_threaded, definition, indices): key
+                    for key, indices in pending.items()
+                }
+                for future in concurrent.futures.as_completed(futures):
+                    finished(future.result())
+                    del pending[futures[future]]
+            return
+        except concurrent.futures.process.BrokenProcessPool:
+            continue  # a worker was lost: the pool is started again for what is left
+    raise StudyError(
+        f"worker processes were lost {MAX_LOSSES + 1} times ({len(pending)} batches left); "
+        "the finished runs are kept: run the same command again to resume"
+    )
 
-        with _dask_client(scheduler, count) as client:
-            remote = client.scatter(definition, broadcast=True)
-            futures = [
-                client.submit(evaluate_single_threaded, remote, indices, pure=False)
-                for indices in batches
-            ]
-            for future in as_completed(futures):
-                finished(future.result())
-    return StudyRun(results=store.finalise(), computed=len(todo), total=total)
+
+def _run_dask(
+    client: Any,
+    definition: StudyDefinition,
+    batches: list[list[int]],
+    finished: Callable[[list[list[Any]]], None],
+) -> None:
+    """The batches on a Dask cluster, each retried on other workers if its worker is lost."""
+    from distributed import as_completed
+
+    remote = client.scatter(definition, broadcast=True)
+    futures = [
+        client.submit(evaluate_single_threaded, remote, indices, pure=False, retries=MAX_LOSSES)
+        for indices in batches
+    ]
+    try:
+        for future in as_completed(futures):
+            finished(future.result())
+    except (concurrent.futures.CancelledError, OSError) as error:
+        raise StudyError(
+            f"the Dask cluster lost this study's work ({type(error).__name__}); the finished "
+            "runs are kept: run the same command again to resume"
+        ) from None
+    except Exception as error:
+        if type(error).__name__ not in ("KilledWorker", "FutureCancelledError"):
+            raise
+        raise StudyError(
+            f"the Dask workers running this study were lost ({type(error).__name__}); the "
+            "finished runs are kept: run the same command again to resume"
+        ) from None

@@ -45,9 +45,22 @@ from smismo.study.uncertainty import (
     uncertainty_to_document,
 )
 
-__all__ = ["METRICS", "RunSpec", "StudyDefinition", "evaluate_runs", "run_plants"]
+__all__ = [
+    "MAX_RUNS",
+    "METRICS",
+    "STATUSES",
+    "RunSpec",
+    "StudyDefinition",
+    "evaluate_runs",
+    "run_plants",
+]
 
 Kind = Literal["montecarlo", "sensitivity"]
+MAX_RUNS = 10_000_000
+"""The most runs a study may have."""
+STATUSES = ("ok", "diverged", "unreachable")
+"""What a run's row can say of it: finished, its state stopped being finite, or its
+plant cannot hold the scenario's start (not simulated)."""
 
 METRICS = (
     "velocity_rmse",
@@ -149,6 +162,11 @@ class StudyDefinition:
             raise ParameterError(f"seed = {self.seed!r} is out of range: allowed [0, inf) integers")
         if self.kind == "sensitivity" and not self.uncertainty.names:
             raise ParameterError("a sensitivity study needs at least one uncertain parameter")
+        if self.size > MAX_RUNS:
+            raise ParameterError(
+                f"samples N = {self.samples:,} make {self.size:,} runs: allowed at most "
+                f"{MAX_RUNS:,} runs"
+            )
 
     @property
     def size(self) -> int:
@@ -159,6 +177,15 @@ class StudyDefinition:
             else self.samples * len(self.uncertainty.names)
         )
         return per_controller * len(self.controllers)
+
+    def identity(self, index: int) -> tuple[str, int, str]:
+        """Run ``index``'s controller, sample and varied parameter (without drawing it)."""
+        draw, controller = divmod(index, len(self.controllers))
+        name = self.controllers[controller]
+        if self.kind == "montecarlo":
+            return name, draw, ""
+        parameter, level = divmod(draw, self.samples)
+        return name, level, self.uncertainty.names[parameter]
 
     def run(self, index: int) -> RunSpec:
         """Run ``index`` (a pure function of the definition and the index)."""

@@ -1,0 +1,387 @@
+"""Bad input of every kind gets exit status 2, one ``smismo: error:`` line, nothing written.
+
+The corpus is generated over every command and every file it reads: flags, units, sizes,
+TOML types and keys, binary and empty files, folders where files belong, output paths.
+Each case runs in an empty folder of its own; afterwards the folder holds exactly the
+files the case put there.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from smismo.cli import main
+
+BINARY = bytes(range(256)) * 4
+"""A file that is no text at all."""
+NOT_TOML = b"[cylinder\nstroke = \n"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: the arguments and the files they name (``None``: a folder)."""
+
+    name: str
+    argv: tuple[str, ...]
+    files: dict[str, bytes | None] = field(default_factory=dict)
+    message: str = ""
+
+    def __str__(self) -> str:
+        return self.name
+
+
+OPERATING_COMMANDS = (
+    ("trim",),
+    ("linearise",),
+    ("analyse", "modes", "--out", "out"),
+    ("analyse", "steps", "--out", "out"),
+    ("analyse", "rga", "--out", "out", "--count", "5", "--frequencies", "1:10:5"),
+    ("analyse", "svd", "--out", "out", "--frequencies", "1:10:5"),
+    ("simulate", "--controller", "lqi", "--duration", "1", "--out", "out"),
+    ("compare", "--duration", "1", "--out", "out"),
+)
+"""Every command that takes the operating-point flags (writing into ``out`` where it can)."""
+QUANTITY_FLAGS = (
+    "--velocity",
+    "--load",
+    "--rod-pressure",
+    "--piston-pressure",
+    "--position",
+    "--mass",
+    "--air-content",
+)
+NOT_QUANTITIES = ("3 furlongs", "1e999", "nan", "fast", "", "-")
+"""Values that are no quantity of any flag: an unknown unit, infinity, NaN, text, nothing."""
+OUT_OF_RANGE = {
+    "--velocity": ("10", "unreachable"),
+    "--load": ("1e12", "unreachable"),
+    "--rod-pressure": ("500bar", "out of range"),
+    "--piston-pressure": ("-50bar", "out of range"),
+    "--position": ("100m", "outside the stroke"),
+    "--mass": ("0", "out of range"),
+    "--air-content": ("100%", "out of range"),
+}
+
+
+def _operating_point_cases() -> Iterator[Case]:
+    values = itertools.cycle(NOT_QUANTITIES)
+    for command in OPERATING_COMMANDS:
+        for flag in QUANTITY_FLAGS:
+            value = next(values)
+            yield Case(f"{command[0]}{command[1:2]}-{flag}={value!r}", (*command, flag, value))
+            if command[0] in ("trim", "linearise", "simulate"):
+                bad, message = OUT_OF_RANGE[flag]
+                yield Case(f"{command[0]}-{flag}={bad}", (*command, flag, bad), message=message)
+
+
+def _flag_cases() -> Iterator[Case]:
+    for command in (*OPERATING_COMMANDS, ("reproduce", "--out", "out"), ("config",)):
+        name = "-".join(command[:2]) if command[0] == "analyse" else command[0]
+        yield Case(f"{name}-unknown-flag", (*command, "--frobnicate"))
+        yield Case(f"{name}-missing-value", (*command, "--config"))
+    for argv in (
+        ("simulate", "--controller", "pid"),
+        ("simulate",),
+        ("simulate", "--controller", "lqr", "--anti-windup", "on"),
+        ("simulate", "--controller", "lqi", "--plant", "quantum"),
+        ("simulate", "--controller", "lqi", "--domain", "hybrid"),
+        ("simulate", "--controller", "lqi", "--anti-windup", "always"),
+        ("simulate", "--controller", "lqi", "--seed", "-1"),
+        ("simulate", "--controller", "lqi", "--seed", "1.5"),
+        ("simulate", "--controller", "lqi", "--rod-pressure", "20bar", "--piston-pressure", "8"),
+        ("simulate", "--controller", "lqi", "--open", "0.5"),
+        ("trim", "--open", "0.5", "0.2", "--velocity", "0.03"),
+        ("trim", "--open", "2", "0.2"),
+        ("compare", "--controllers", "lqi,xyz"),
+        ("compare", "--controllers", " , "),
+        ("compare", "--controllers", ""),
+        ("scenario", "--preset", "nope"),
+        ("analyse", "nothing", "--out", "out"),
+        ("analyse", "rga", "--pairing", "tertiary", "--out", "out"),
+        ("analyse", "steps", "--valve", "x_vq", "--out", "out"),
+        ("analyse", "steps", "--step", "0.9", "--out", "out"),
+        ("analyse", "steps", "--step", "5 meters", "--out", "out"),
+        ("analyse", "modes", "--positions", "2.5", "--out", "out"),
+        ("analyse", "modes", "--positions", "120%", "--out", "out"),
+        ("analyse", "modes", "--positions", "-1", "--out", "out"),
+        ("analyse", "modes", "--positions", ",", "--out", "out"),
+        ("analyse", "modes", "--positions", "half", "--out", "out"),
+        ("analyse", "modes", "--velocities", "0.01,abc", "--out", "out"),
+        ("analyse", "modes", "--velocities", ",", "--out", "out"),
+        ("analyse", "modes", "--count", "1", "--out", "out"),
+        ("analyse", "modes", "--count", "many", "--out", "out"),
+        ("analyse", "rga", "--frequencies", "100:10", "--out", "out"),
+        ("analyse", "rga", "--frequencies", "1:10:0", "--out", "out"),
+        ("analyse", "rga", "--frequencies", "fast", "--out", "out"),
+        ("analyse", "rga", "--frequencies", "1:10:5:7", "--out", "out"),
+        ("analyse", "rga", "--frequencies", "-1:10", "--out", "out"),
+        ("analyse", "steps", "--stages", "0", "--out", "out"),
+        ("analyse", "steps", "--stage-duration", "-1", "--out", "out"),
+        ("analyse", "steps", "--stage-duration", "0", "--out", "out"),
+        ("analyse", "modes"),
+        ("study", "montecarlo", "--out", "out", "--samples", "0"),
+        ("study", "montecarlo", "--out", "out", "--samples", "-3"),
+        ("study", "montecarlo", "--out", "out", "--samples", "two"),
+        ("study", "montecarlo", "--out", "out", "--seed", "-1"),
+        ("study", "montecarlo", "--out", "out", "--workers", "0"),
+        ("study", "montecarlo", "--out", "out", "--engine", "cloud"),
+        ("study", "montecarlo", "--out", "out", "--scheduler", "tcp://127.0.0.1:9"),
+        ("study", "montecarlo", "--out", "out", "--controllers", "pid"),
+        ("study", "montecarlo", "--out", "out", "--controllers", ""),
+        ("study", "montecarlo", "--out", "out", "--scenario", "no-such-preset"),
+        ("study", "montecarlo", "--out", "out", "--tracking-time", "0"),
+        ("study", "sensitivity", "--out", "out", "--samples", "0"),
+        ("study", "everything", "--out", "out"),
+        ("study", "montecarlo"),
+    ):
+        yield Case("-".join(argv)[:60], argv)
+
+
+def _size_cases() -> Iterator[Case]:
+    for argv, message in (
+        (("simulate", "--controller", "lqi", "--duration", "1e9", "--out", "out"), "samples"),
+        (("simulate", "--controller", "lqi", "--duration", "1e5"), "samples"),
+        (("simulate", "--controller", "lqi", "--duration", "0"), "duration"),
+        (("simulate", "--controller", "lqi", "--duration", "-2"), "duration"),
+        (("simulate", "--controller", "lqi", "--duration", "1e999"), "finite"),
+        (("simulate", "--controller", "mpc", "--duration", "1e9"), "samples"),
+        (("compare", "--duration", "1e9", "--out", "out"), "samples"),
+        (("analyse", "rga", "--frequencies", "0.1:1000:1000000000000", "--out", "out"), ""),
+        (("analyse", "svd", "--frequencies", "0.1:1000:1e12", "--out", "out"), ""),
+        (("analyse", "rga", "--count", "100000000000", "--out", "out"), ""),
+        (("analyse", "modes", "--count", "100000000000", "--out", "out"), ""),
+        (("analyse", "steps", "--positions", "50%", "--stage-duration", "1e9", "--out", "o"), ""),
+        (("analyse", "steps", "--stages", "1000000000", "--out", "out"), ""),
+        (("study", "montecarlo", "--samples", "1000000000000", "--out", "out"), "runs"),
+        (("study", "sensitivity", "--samples", "1000000000", "--out", "out"), "runs"),
+        (("study", "montecarlo", "--workers", "100000", "--out", "out"), "workers"),
+    ):
+        yield Case("size-" + "-".join(argv)[:50], argv, message=message)
+
+
+CONFIG_SECTIONS = {
+    "cylinder": ("piston_diameter", "rod_diameter", "stroke", "dead_volume_piston"),
+    "piston_valve": ("nominal_flow", "nominal_pressure_drop", "spool_natural_frequency"),
+    "rod_valve": ("nominal_flow", "spool_damping_ratio"),
+    "fluid": ("bulk_modulus", "air_content", "polytropic_index", "atmospheric_pressure"),
+    "supply": ("supply_pressure", "tank_pressure"),
+    "load": ("mass", "viscous_friction", "coulomb_friction", "inclination", "gravity"),
+    "model": ("laminar_pressure", "friction_velocity", "cavitation_pressure"),
+    "operating_point": ("velocity", "external_force", "position", "rod_pressure"),
+}
+WRONG_VALUES = ('"fast"', "[1.0, 2.0]", "true", "-1.0", "{a = 1}", "nan", "inf")
+
+
+def _config_documents() -> Iterator[tuple[str, bytes]]:
+    values = itertools.cycle(WRONG_VALUES)
+    for section, keys in CONFIG_SECTIONS.items():
+        for key in keys:
+            value = next(values)
+            if value == "-1.0" and key in ("velocity", "external_force", "inclination"):
+                value = '"fast"'  # these may be negative
+            yield f"{section}.{key}={value}", f"[{section}]\n{key} = {value}\n".encode()
+    yield "unknown-section", b"[pump]\npressure = 1.0\n"
+    yield "unknown-key", b"[cylinder]\nstrokes = 1.0\n"
+    yield "section-as-value", b"cylinder = 5\n"
+    yield "rod-too-thick", b"[cylinder]\nrod_diameter = 0.2\n"
+    yield "tank-above-supply", b"[supply]\ntank_pressure = 3e7\n"
+    yield "spool-as-number", b"[model]\nspool_dynamics = 1\n"
+    yield "both-pressures", b"[operating_point]\nrod_pressure = 2e6\npiston_pressure = 8e6\n"
+    yield "not-toml", NOT_TOML
+    yield "binary", BINARY
+    yield "nul-bytes", b"[cylinder]\nstroke = 1.0\x00\n"
+
+
+CONFIG_COMMANDS = (
+    ("trim",),
+    ("linearise",),
+    ("config",),
+    ("analyse", "modes", "--out", "out"),
+    ("simulate", "--controller", "lqi", "--duration", "1", "--out", "out"),
+    ("reproduce", "--quick", "--out", "out"),
+    ("study", "montecarlo", "--samples", "1", "--out", "out"),
+)
+
+
+def _config_cases() -> Iterator[Case]:
+    commands = itertools.cycle(CONFIG_COMMANDS)
+    for name, document in _config_documents():
+        command = next(commands)
+        yield Case(f"config-{name}-{command[0]}", (*command, "--config", "c.toml"),
+                   {"c.toml": document})  # fmt: skip
+    for command in CONFIG_COMMANDS:
+        yield Case(f"config-missing-{command[0]}", (*command, "--config", "none.toml"))
+        yield Case(
+            f"config-folder-{command[0]}", (*command, "--config", "c.toml"), {"c.toml": None}
+        )
+
+
+SCENARIO_DOCUMENTS = {
+    "duration-huge": b"duration = 1e9\n",
+    "duration-text": b'duration = "long"\n',
+    "duration-negative": b"duration = -1.0\n",
+    "sample-time-above-duration": b"sample_time = 30.0\n",
+    "sample-time-zero": b"sample_time = 0.0\n",
+    "name-number": b"name = 5\n",
+    "name-empty": b'name = ""\n',
+    "seed-negative": b"seed = -3\n",
+    "seed-float": b"seed = 1.5\n",
+    "seed-bool": b"seed = true\n",
+    "vertical-number": b"vertical = 1\n",
+    "valve-limits-text": b'valve_limits = "yes"\n',
+    "noise-negative": b"noise_level = -0.1\n",
+    "noise-list": b"noise_level = [0.1]\n",
+    "tracking-zero": b"tracking_time = 0.0\n",
+    "metrics-step-not-a-step": b"metrics_step = 3.0\n",
+    "start-negative": b"start_position = -1.0\n",
+    "unknown-key": b"dureation = 3.0\n",
+    "reference-number": b"velocity_reference = 5\n",
+    "reference-late-start": b"[[velocity_reference]]\nstart = 1.0\n",
+    "reference-unknown-key": b"[[velocity_reference]]\nstart = 0.0\nslope = 1.0\n",
+    "reference-text": b'[[velocity_reference]]\nstart = 0.0\nvalue = "fast"\n',
+    "reference-order": (
+        b"[[velocity_reference]]\nstart = 0.0\n[[velocity_reference]]\nstart = 0.0\n"
+    ),
+    "load-number": b"load = 5\n",
+    "load-missing-forces": b"[load]\ntimes = [0.0]\n",
+    "load-times-number": b"[load]\ntimes = 5\nforces = [1.0]\n",
+    "load-forces-text": b'[load]\ntimes = [0.0]\nforces = ["big"]\n',
+    "load-lengths": b"[load]\ntimes = [0.0, 1.0]\nforces = [1.0]\n",
+    "load-backwards": b"[load]\ntimes = [1.0, 0.0]\nforces = [1.0, 2.0]\n",
+    "load-empty": b"[load]\ntimes = []\nforces = []\n",
+    "not-toml": NOT_TOML,
+    "binary": BINARY,
+    "empty-name-key": b'"" = 1\n',
+}
+SCENARIO_COMMANDS = (
+    ("simulate", "--controller", "lqi", "--out", "out"),
+    ("compare", "--controllers", "lqi", "--out", "out"),
+    ("study", "montecarlo", "--samples", "1", "--out", "out"),
+)
+
+
+def _scenario_cases() -> Iterator[Case]:
+    commands = itertools.cycle(SCENARIO_COMMANDS)
+    for name, document in SCENARIO_DOCUMENTS.items():
+        command = next(commands)
+        yield Case(f"scenario-{name}-{command[0]}", (*command, "--scenario", "s.toml"),
+                   {"s.toml": document})  # fmt: skip
+    for command in SCENARIO_COMMANDS:
+        yield Case(f"scenario-missing-{command[0]}", (*command, "--scenario", "none.toml"))
+        yield Case(f"scenario-folder-{command[0]}", (*command, "--scenario", "s.toml"),
+                   {"s.toml": None})  # fmt: skip
+
+
+UNCERTAINTY_DOCUMENTS = {
+    "no-section": b"mass = {uniform = [1.0, 2.0]}\n",
+    "two-sections": b"[uncertainty]\n[other]\n",
+    "unknown-parameter": b"[uncertainty]\nlength = {uniform = [1.0, 2.0]}\n",
+    "bad-form": b"[uncertainty]\nmass = 5\n",
+    "unknown-kind": b"[uncertainty]\nmass = {triangular = [1.0, 2.0]}\n",
+    "one-bound": b"[uncertainty]\nmass = {uniform = [1.0]}\n",
+    "text-bounds": b'[uncertainty]\nmass = {uniform = ["a", "b"]}\n',
+    "negative-mass": b"[uncertainty]\nmass = {uniform = [-1.0, 2.0]}\n",
+    "reversed": b"[uncertainty]\nmass = {uniform = [2.0, 1.0]}\n",
+    "negative-std": b"[uncertainty]\nmass = {normal = [1e4, -1.0]}\n",
+    "air-content-one": b"[uncertainty]\nair_content = {uniform = [0.5, 1.0]}\n",
+    "infinite": b"[uncertainty]\nmass = {uniform = [1.0, inf]}\n",
+    "noise-negative": b"[uncertainty]\nnoise_level = {normal = [0.0, 0.1]}\n",
+    "not-toml": NOT_TOML,
+    "binary": BINARY,
+    "empty": b"",
+}
+
+
+def _uncertainty_cases() -> Iterator[Case]:
+    kinds = itertools.cycle(("montecarlo", "sensitivity"))
+    for name, document in UNCERTAINTY_DOCUMENTS.items():
+        kind = next(kinds)
+        yield Case(
+            f"uncertainty-{name}-{kind}",
+            ("study", kind, "--samples", "1", "--out", "out", "--uncertainty", "u.toml"),
+            {"u.toml": document},
+        )
+    study = ("study", "montecarlo", "--samples", "1", "--out", "out", "--uncertainty", "u.toml")
+    yield Case("uncertainty-missing", study)
+    yield Case("uncertainty-folder", study, {"u.toml": None}, "u.toml")
+
+
+def _output_cases() -> Iterator[Case]:
+    writers: tuple[tuple[str, ...], ...] = (
+        ("simulate", "--controller", "lqi", "--duration", "1"),
+        ("compare", "--controllers", "lqi", "--duration", "1"),
+        ("analyse", "modes", "--count", "3"),
+        ("study", "montecarlo", "--samples", "1"),
+        ("reproduce", "--quick"),
+    )
+    for command in writers:
+        yield Case(f"out-empty-{command[0]}", (*command, "--out", ""))
+        yield Case(f"out-file-{command[0]}", (*command, "--out", "f"), {"f": b"x"}, "f")
+        yield Case(f"out-no-parent-{command[0]}", (*command, "--out", "no/such/dir"))
+        yield Case(f"out-under-file-{command[0]}", (*command, "--out", "f/out"), {"f": b"x"})
+    files: tuple[tuple[tuple[str, ...], str], ...] = (
+        (("config", "--write"), "c.toml"),
+        (("scenario", "--write"), "s.toml"),
+        (("study", "uncertainty", "--write"), "u.toml"),
+    )
+    for command, target in files:
+        yield Case(f"write-empty-{command[0]}", (*command, ""))
+        yield Case(f"write-exists-{command[0]}", (*command, target), {target: b"keep"}, "exists")
+        yield Case(f"write-folder-{command[0]}", (*command, "d", "--force"), {"d": None})
+        yield Case(f"write-no-parent-{command[0]}", (*command, "no/such/file.toml"))
+
+
+CASES = [
+    *_operating_point_cases(),
+    *_flag_cases(),
+    *_size_cases(),
+    *_config_cases(),
+    *_scenario_cases(),
+    *_uncertainty_cases(),
+    *_output_cases(),
+]
+
+
+def _listing(folder: Path) -> dict[str, bytes | None]:
+    return {
+        str(path.relative_to(folder)): None if path.is_dir() else path.read_bytes()
+        for path in sorted(folder.rglob("*"))
+    }
+
+
+def test_the_corpus_is_large_and_its_names_are_distinct() -> None:
+    assert len(CASES) >= 150
+    names = [case.name for case in CASES]
+    duplicates = sorted({name for name in names if names.count(name) > 1})
+    assert not duplicates
+
+
+@pytest.mark.parametrize("case", CASES, ids=str)
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(
+    case: Case,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    for name, content in case.files.items():
+        if content is None:
+            (tmp_path / name).mkdir()
+        else:
+            (tmp_path / name).write_bytes(content)
+    before = _listing(tmp_path)
+    status = main(list(case.argv))
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert status == 2, (status, captured.err[-500:])
+    assert len(lines) == 1 and lines[0].startswith("smismo: error: "), captured.err[-2000:]
+    assert "Traceback" not in captured.err
+    assert case.message in lines[0]
+    assert ".partial-" not in lines[0] and ".tmp" not in lines[0]  # the user's paths only
+    assert captured.out == ""
+    assert _listing(tmp_path) == before  # nothing written, nothing removed
