@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import logging
 import math
 import multiprocessing
 import os
+import pickle
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -80,6 +82,12 @@ def evaluate_single_threaded(
     return evaluate_runs(definition, indices)
 
 
+def _evaluate_packed(packed: bytes, indices: Sequence[int]) -> list[list[Any]]:
+    """:func:`evaluate_single_threaded` of a pickled definition (a Dask task)."""
+    definition: StudyDefinition = pickle.loads(packed)  # our own, made by this study
+    return evaluate_single_threaded(definition, indices)
+
+
 def _watch_parent(parent: int) -> None:
     """In a worker process: end it as soon as the process that started it is gone."""
 
@@ -126,7 +134,11 @@ def _dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         return
     with (
         LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
     ):
@@ -251,9 +263,11 @@ def _run_dask(
     """The batches on a Dask cluster, each retried on other workers if its worker is lost."""
     from distributed import as_completed
 
-    remote = client.scatter(definition, broadcast=True)
+    # The definition goes with every task as bytes (a few kB), not scattered once:
+    # scattered data dies with the workers that hold it, and with it every task needing it.
+    packed = pickle.dumps(definition)
     futures = [
-        client.submit(evaluate_single_threaded, remote, indices, pure=False, retries=MAX_LOSSES)
+        client.submit(_evaluate_packed, packed, indices, pure=False, retries=MAX_LOSSES)
         for indices in batches
     ]
     try:

@@ -1,0 +1,189 @@
+"""Studies under faults: damaged files, lost workers, a killed study, two studies at once.
+
+Where the study can complete, its ``results.csv`` is byte-identical to an undisturbed run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from smismo.errors import ConfigError
+from smismo.scenario import preset, save_scenario
+from smismo.study.engines import run_study
+from smismo.study.robustness import StudyDefinition
+from smismo.study.store import DamagedRowsWarning, ResultStore
+from smismo.study.uncertainty import default_uncertainty
+
+SHORT = dataclasses.replace(preset("thesis-horizontal"), duration=2.5, metrics_step=2.0)
+
+
+def _definition() -> StudyDefinition:
+    return StudyDefinition(
+        kind="montecarlo",
+        controllers=("lqi", "fsf"),
+        samples=4,
+        seed=3,
+        uncertainty=default_uncertainty(),
+        scenario=SHORT,
+    )
+
+
+@pytest.fixture(scope="module")
+def undisturbed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("study") / "whole"
+    run_study(_definition(), folder, engine="serial")
+    return folder
+
+
+Damage = Callable[[list[bytes]], list[bytes]]
+DAMAGE: dict[str, tuple[Damage, int]] = {
+    "garbage line": (lambda lines: [*lines[:3], b"\x13garbage %%% here", *lines[3:]], 0),
+    "cut line then more rows": (
+        lambda lines: [*lines[:3], lines[3][:25] + lines[4], *lines[5:]],
+        2,
+    ),
+    "missing field": (lambda lines: [*lines[:2], lines[2].rsplit(b",", 1)[0], *lines[3:]], 1),
+    "5,junk": (lambda lines: [*lines[:-1], b"5,junk"], 1),
+    "999,junk": (lambda lines: [*lines, b"999,junk"], 0),
+    "non-UTF-8 bytes": (
+        lambda lines: [*lines[:2], lines[2][:10] + b"\xff\xfe" + lines[2][12:], *lines[3:]],
+        1,
+    ),
+    "wrong controller": (
+        lambda lines: [*lines[:1], lines[1].replace(b",lqi,", b",fsf,"), *lines[2:]],
+        1,
+    ),
+    "repeated row": (lambda lines: [*lines, lines[2]], 0),
+    "cut last line": (lambda lines: [*lines[:-1], lines[-1][:17]], 1),
+}
+"""How ``runs.csv`` is damaged (its lines, header first), and how many runs it destroys."""
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
+def test_damaged_rows_are_dropped_named_and_computed_again(
+    undisturbed: Path, tmp_path: Path, damage: str
+) -> None:
+    folder = tmp_path / "study"
+    shutil.copytree(undisturbed, folder)
+    (folder / "results.csv").unlink()
+    lines = (folder / "runs.csv").read_bytes().rstrip(b"\n").split(b"\n")
+    spoil, destroyed = DAMAGE[damage]
+    damaged = spoil(lines)
+    (folder / "runs.csv").write_bytes(b"\n".join(damaged) + b"\n")
+    with pytest.warns(DamagedRowsWarning, match=r"runs.csv: \d+ damaged rows? dropped \(lines? "):
+        run = run_study(_definition(), folder, engine="serial")
+    assert run.computed == destroyed
+    assert (folder / "results.csv").read_bytes() == (undisturbed / "results.csv").read_bytes()
+
+
+def test_a_damaged_definition_says_what_to_do(undisturbed: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "study"
+    shutil.copytree(undisturbed, folder)
+    manifest = folder / "study.json"
+    manifest.write_bytes(manifest.read_bytes()[:100])
+    with pytest.raises(ConfigError, match=r"study.json is damaged .* remove the folder"):
+        run_study(_definition(), folder, engine="serial")
+
+
+def test_a_second_study_on_the_same_folder_is_refused(tmp_path: Path) -> None:
+    folder = tmp_path / "study"
+    with ResultStore(folder, _definition()):
+        with pytest.raises(ConfigError, match="a study is already running in this folder"):
+            run_study(_definition(), folder, engine="serial")
+        assert not (folder / "results.csv").exists()
+    run_study(_definition(), folder, engine="serial")  # the lock went with the first
+    assert (folder / "results.csv").exists()
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _study(tmp_path: Path, folder: str, samples: int = 96) -> subprocess.Popen[bytes]:
+    scenario = tmp_path / "long.toml"
+    save_scenario(dataclasses.replace(SHORT, duration=20.0, metrics_step=8.0), scenario)
+    return subprocess.Popen(
+        [sys.executable, "-m", "smismo", "study", "montecarlo", "--controllers", "lqi",
+         "--samples", str(samples), "--seed", "9", "--engine", "local", "--workers", "2",
+         "--scenario", str(scenario), "--quiet", "--out", str(tmp_path / folder)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )  # fmt: skip
+
+
+def _until(condition: object, seconds: float = 120.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():  # type: ignore[operator]
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_workers_end_with_a_killed_study(tmp_path: Path) -> None:
+    process = _study(tmp_path, "killed", samples=400)
+    workers: list[int] = []
+
+    def started() -> bool:
+        workers[:] = [p for p in _children(process.pid) if _alive(p)]
+        return len(workers) >= 2 and (tmp_path / "killed" / "runs.csv").exists()
+
+    _until(started)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    _until(lambda: not any(_alive(pid) for pid in workers), seconds=10.0)
+
+
+@pytest.mark.slow
+def test_a_lost_worker_is_replaced_and_the_study_completes(tmp_path: Path) -> None:
+    reference = _study(tmp_path, "reference")
+    assert reference.wait(timeout=300) == 0
+    process = _study(tmp_path, "disturbed")
+    runs = tmp_path / "disturbed" / "runs.csv"
+    _until(lambda: runs.exists() and len(_busy(process.pid)) >= 1)
+    victim = _busy(process.pid)[0]
+    os.kill(victim, signal.SIGKILL)
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err.decode()[-500:]
+    expected = (tmp_path / "reference" / "results.csv").read_bytes()
+    assert (tmp_path / "disturbed" / "results.csv").read_bytes() == expected
+
+
+def _busy(pid: int) -> list[int]:
+    """The study's worker processes (not its resource tracker)."""
+    workers = []
+    for child in _children(pid):
+        try:
+            command = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"resource_tracker" not in command and _alive(child):
+            workers.append(child)
+    return workers
