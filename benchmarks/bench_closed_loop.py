@@ -98,7 +98,7 @@ def main() -> None:
     initial_state = begin.start.state()
     log = RunLog(
         np.empty((n, 4)), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, controller.order)),
-        np.empty((n, 5)),
+        np.empty((n, 5)), np.empty(4), np.empty(controller.order),
     )  # fmt: skip
 
     def kernel() -> None:

@@ -75,7 +75,9 @@ _SUBNORMAL[0, 0] = 0.0
 @given(_matrices)
 @example(matrix=_SUBNORMAL)
 def test_rga_rows_and_columns_sum_to_one(matrix: np.ndarray) -> None:
-    if not abs(np.linalg.det(matrix)) >= 1e-3:  # singular or nearly: no RGA (nan-safe)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        determinant = np.linalg.det(matrix)
+    if not abs(determinant) >= 1e-3:  # singular or nearly: no RGA (nan-safe)
         return
     rga = relative_gain_array(matrix)
     np.testing.assert_allclose(rga.sum(axis=0), 1.0, atol=1e-8)

@@ -11,7 +11,7 @@ import pytest
 from smismo.control import Realisation
 from smismo.errors import ParameterError
 from smismo.params import ModelOptions, SystemParameters
-from smismo.scenario import preset
+from smismo.scenario import LoadProfile, preset
 from smismo.simulate import prepare_batch, simulate, simulate_batch
 from smismo.simulate.batch import PreparedBatch
 from smismo.simulate.batch_kernel import LANES, SUMS
@@ -133,3 +133,21 @@ def test_batch_kernel_matches_the_single_run_path(
         assert value["velocity_rmse [m/s]"] == pytest.approx(summary.velocity_rmse, rel=1e-9)
         assert value["energy_pump [J]"] == pytest.approx(summary.energy.pump, rel=1e-9)
         assert value["saturation_time [s]"] == pytest.approx(summary.saturation_time, abs=1e-12)
+        assert value["lowest_pressure [Pa]"] == result.lowest_pressure
+        assert value["highest_pressure [Pa]"] == result.highest_pressure
+        for name, energy in summary.energy.as_dict().items():
+            if name != "residual_share":
+                assert value[f"energy_{name} [J]"] == pytest.approx(energy, rel=1e-9, abs=1e-6)
+        assert abs(value["energy_residual [J]"]) < 5e-3 * value["energy_pump [J]"]
+
+
+def test_a_batch_does_not_simulate_a_start_it_cannot_hold() -> None:
+    definition = _definition(2)
+    controller = _controller(definition, "lqi")
+    assert isinstance(controller, Realisation)
+    system = SystemParameters()
+    held = dataclasses.replace(SHORT, load=LoadProfile.constant(1e6))  # 1 MN
+    result = simulate_batch([system, system], controller, held, seeds=[1, 2])
+    assert result.status == ("unreachable", "unreachable")
+    assert "p_p would be" in result.errors[0]
+    assert np.isnan(result.sums).all()

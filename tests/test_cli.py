@@ -183,3 +183,43 @@ def test_installed_console_script_exits_2_without_traceback() -> None:
         [sys.executable, "-m", "smismo", "--version"], capture_output=True, text=True, check=False
     )
     assert completed.returncode == 0 and completed.stdout.startswith("smismo ")
+
+
+def test_a_reader_that_stops_early_gets_no_traceback(tmp_path: Path) -> None:
+    """``smismo ... | head`` closes the pipe: the command stops quietly with 141."""
+    script = Path(sys.executable).with_name("smismo")
+    command = [str(script), "analyse", "modes", "--json", "--count", "500"]
+    with subprocess.Popen(
+        [*command, "--out", str(tmp_path / "modes")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    ) as process:
+        assert process.stdout is not None and process.stderr is not None
+        assert process.stdout.read(100)  # some of the JSON, far less than all of it
+        process.stdout.close()
+        error = process.stderr.read().decode()
+        status = process.wait(timeout=120)
+    assert status == 141 and error == ""
+
+
+def test_progress_pads_every_line_to_one_width() -> None:
+    import io
+
+    from smismo.cli.progress import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    stream = Terminal()
+    progress = Progress(stream=stream)
+    progress(0, 3, "a long label that is longer than the thirty columns it gets")
+    progress(1.5, 3, "short")
+    progress.close()
+    lines = stream.getvalue().split("\r")[1:]
+    assert len({len(line) for line in lines[:3]}) == 1  # none longer, none shorter
+    assert "short" in lines[1] and "1/3" in lines[1] and "s left" in lines[1]
+    assert lines[-1] == "" and lines[2].strip() == ""
+    quiet = Terminal()
+    Progress(quiet=True, stream=quiet)(1, 3, "x")
+    assert quiet.getvalue() == ""

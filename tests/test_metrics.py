@@ -40,9 +40,22 @@ def test_second_order_overshoot() -> None:
     )
     response = -0.03 + 0.06 * unit
     m = step_metrics(T, response, _reference(), step_time=STEP)
-    assert m.overshoot == pytest.approx(
-        100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=1e-3
-    )
+    peak = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    assert m.overshoot == pytest.approx(100 * peak, rel=1e-3)
+    # stepinfo measures from 0 to the final 0.03: the same peak, twice the share
+    assert m.overshoot_stepinfo == pytest.approx(200 * peak, rel=1e-3)
+
+
+def test_stepinfo_convention_starts_from_zero() -> None:
+    """A step from -0.03 to 0.03 m/s starts 100 % below stepinfo's initial value 0; one
+    from 0 to 0.03 m/s gives both conventions alike."""
+    m = step_metrics(T, _first_order(0.1), _reference(), step_time=STEP)
+    assert m.undershoot == 0.0 and m.undershoot_stepinfo == pytest.approx(100.0, rel=1e-6)
+    assert m.overshoot_stepinfo == 0.0
+    from_zero = step_metrics(T, _first_order(0.1, 0.0), _reference(0.0), step_time=STEP)
+    assert from_zero.undershoot_stepinfo == from_zero.undershoot == 0.0
+    still = step_metrics(T, _first_order(0.1, 0.03, 0.0), _reference(0.03, 0.0), step_time=STEP)
+    assert math.isnan(still.overshoot_stepinfo)  # stepinfo has no share of a zero final value
 
 
 def test_undershoot_and_steady_state_error() -> None:

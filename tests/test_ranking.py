@@ -58,7 +58,8 @@ def test_controllers_that_fail_draws_rank_after_those_that_finish_all() -> None:
     assert [entry.controller for entry in ranked] == ["steady", "fast but fragile"]
     assert ranked[1].finished == 2 and ranked[1].runs == 3
     header, rows = ranking_table(ranked)
-    assert rows[1][header.index("draws finished")] == "2 of 3"
+    assert rows[1][header.index("draws finished")] == "2 of 3, 1 diverged"
+    assert ranked[1].others == (("diverged", 1),) and ranked[0].others == ()
 
 
 def test_a_table_without_velocity_rmse_is_rejected() -> None:

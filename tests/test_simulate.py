@@ -179,6 +179,8 @@ def test_nonlinear_comparisons_run_with_and_without_anti_windup(scenario: str) -
         assert np.isfinite(summary.velocity_rmse) and summary.velocity_rmse < 0.03
         assert np.isfinite(summary.step.time_constant)
         assert summary.energy.pump > summary.energy.piston_valve_loss > 0
+        assert abs(summary.energy.residual_share) < 5e-3  # the balance closes
+        assert summary.status == "ok"
 
 
 def test_scheduling_holds_the_whole_stroke_where_the_mid_stroke_design_does_not() -> None:
@@ -208,3 +210,44 @@ def test_scheduling_holds_the_whole_stroke_where_the_mid_stroke_design_does_not(
     assert mid_swing > 1.5 * gs_swing  # bar of p_p oscillation near the cap end
     assert by_name["lqg-i-gs"].summary.end_rmse < by_name["lqg-i"].summary.end_rmse
     assert by_name["lqi-gs"].summary.velocity_rmse < 0.01
+
+
+def _loaded(profile: tuple[float, ...], times: tuple[float, ...], duration: float) -> Scenario:
+    return dataclasses.replace(
+        preset("thesis-horizontal"), duration=duration, metrics_step=None, noise_level=0.0,
+        load=LoadProfile(times=times, forces=profile),
+    )  # fmt: skip
+
+
+def test_runs_say_when_their_start_cannot_be_held_or_their_pressures_leave_the_range() -> None:
+    controller = _controller("lqi", preset("thesis-horizontal"))
+    held = simulate(SYSTEM, controller, _loaded((100e3,), (0.0,), 1.0))
+    assert held.status == ("ok", "")
+    assert held.lowest_pressure > 0 and held.highest_pressure < SYSTEM.supply.supply_pressure
+    unreachable = simulate(SYSTEM, controller, _loaded((1e6,), (0.0,), 0.5))
+    status, why = unreachable.status
+    assert status == "unreachable" and "p_p would be 662.4 bar" in why
+    pushed = simulate(SYSTEM, controller, _loaded((100e3, 100e3, 500e3), (0.0, 0.2, 0.4), 1.5))
+    status, why = pushed.status
+    assert status == "overpressure" and "above the supply 210 bar by more than 10 %" in why
+    assert pushed.highest_pressure > 1.1 * SYSTEM.supply.supply_pressure
+
+
+def test_run_status_names_cavitation() -> None:
+    from smismo.simulate.setup import run_status
+
+    status, why = run_status(SYSTEM, "", False, -0.95e5, 50e5)
+    assert status == "cavitation" and "0.05 bar absolute" in why
+    assert run_status(SYSTEM, "", True, 0.0, 1e9)[0] == "diverged"
+
+
+def test_a_run_in_pieces_with_progress_is_the_same_run() -> None:
+    scenario = preset("thesis-horizontal")
+    controller = _controller("lqg-i", scenario, anti_windup=True)
+    whole = simulate(SYSTEM, controller, scenario)
+    seen: list[tuple[int, int]] = []
+    pieces = simulate(SYSTEM, controller, scenario, progress=lambda d, t: seen.append((d, t)))
+    np.testing.assert_array_equal(whole.state, pieces.state)
+    np.testing.assert_array_equal(whole.raw_command, pieces.raw_command)
+    np.testing.assert_array_equal(whole.estimate, pieces.estimate)
+    assert seen[0][0] == 1000 and seen[-1] == (scenario.samples, scenario.samples)

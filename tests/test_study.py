@@ -21,6 +21,7 @@ from smismo.study import engines
 from smismo.study.comparison import summarise
 from smismo.study.engines import run_study
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
+from smismo.study.store import DamagedRowsWarning
 from smismo.study.summary import load_table, summarise_table
 from smismo.study.uncertainty import (
     Distribution,
@@ -128,7 +129,8 @@ def test_resume_computes_only_what_is_missing(tmp_path: Path) -> None:
     (folder / "runs.csv").write_text(
         "\n".join(lines[:4]) + "\n" + lines[4][:17]
     )  # a torn last line
-    again = run_study(definition, folder, engine="serial", batch=2)
+    with pytest.warns(DamagedRowsWarning, match="1 damaged row dropped"):
+        again = run_study(definition, folder, engine="serial", batch=2)
     assert again.computed == 8 - 3
     assert (folder / "results.csv").read_bytes() == reference
     assert run_study(definition, folder, engine="serial").computed == 0

@@ -72,6 +72,10 @@ class StepMetrics:
         the band at the end of the window (tables show "not settled").
     time_constant : float
         From t_0 to y_n first reaching 1 - 1/e = 0.632 [s]; NaN if never.
+    overshoot_stepinfo, undershoot_stepinfo : float
+        Overshoot and undershoot [%] in the convention of MATLAB's ``stepinfo`` for
+        response data: measured from an initial value of 0 (not from the value before the
+        step) towards the last value of the window.
     """
 
     step_time: float
@@ -82,6 +86,8 @@ class StepMetrics:
     rise_time: float
     settling_time: float
     time_constant: float
+    overshoot_stepinfo: float = math.nan
+    undershoot_stepinfo: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         """The metrics by name."""
@@ -94,6 +100,8 @@ class StepMetrics:
             "rise_time": self.rise_time,
             "settling_time": self.settling_time,
             "time_constant": self.time_constant,
+            "overshoot_stepinfo": self.overshoot_stepinfo,
+            "undershoot_stepinfo": self.undershoot_stepinfo,
         }
 
 
@@ -151,6 +159,7 @@ def step_metrics(
         settling = float(window_t[outside[-1] + 1])
     rise_start = _first(normalised >= 0.1, window_t)
     rise_end = _first(normalised >= 0.9, window_t)
+    over_stepinfo, under_stepinfo = _stepinfo_excursions(y[start:end])
     return StepMetrics(
         step_time=float(t[start]),
         step_size=float(size),
@@ -160,6 +169,26 @@ def step_metrics(
         rise_time=rise_end - rise_start,
         settling_time=settling,
         time_constant=_first(normalised >= 1.0 - math.exp(-1.0), window_t),
+        overshoot_stepinfo=over_stepinfo,
+        undershoot_stepinfo=under_stepinfo,
+    )
+
+
+def _stepinfo_excursions(window: NDArray[np.float64]) -> tuple[float, float]:
+    """Over- and undershoot [%] as ``stepinfo(y, t)`` gives them for response data.
+
+    From its default initial value 0 to the final value, the window's last sample: the
+    excursion beyond the final value and the one below the initial value, each as a
+    share of ``|final - initial|``; NaN for a final value of 0 (within 1e-6 of the
+    window's largest magnitude).
+    """
+    final = float(window[-1])
+    if abs(final) <= 1e-6 * float(np.max(np.abs(window))):
+        return math.nan, math.nan  # a final value of 0 (to rounding): stepinfo has no share
+    normalised = window / final
+    return (
+        float(max(0.0, np.max(normalised) - 1.0) * 100.0),
+        float(max(0.0, -np.min(normalised)) * 100.0),
     )
 
 
@@ -197,7 +226,7 @@ def saturation_time(
 
 @dataclass(frozen=True, slots=True)
 class EnergyBalance:
-    """Where the hydraulic energy of a run went [J].
+    """Where the hydraulic energy of a run went [J] (:mod:`smismo.plant.power`).
 
     Attributes
     ----------
@@ -205,7 +234,7 @@ class EnergyBalance:
         ``int p_s max(Q_s, 0) dt``, Q_s the flow drawn from the supply line (into a
         piston valve opened to supply, or a rod valve opened to supply).
     tank_return : float
-        ``int p_t Q_t dt``, energy left in the flow returned to the tank line.
+        ``int p_t max(Q_t, 0) dt``, energy left in the flow returned to the tank line.
     piston_valve_loss, rod_valve_loss : float
         Throttling losses ``int |Q (p_upstream - p_downstream)| dt`` in each valve.
     mechanical_work : float
@@ -214,6 +243,15 @@ class EnergyBalance:
         ``int (B_v v + F_c sign(v)) v dt``.
     gravity_work : float
         ``int m g sin(inclination) v dt`` (potential energy gained).
+    supply_return, tank_supply : float
+        Energy pushed back into the supply line (a chamber above the supply pressure) and
+        drawn from the tank line (a chamber below the tank pressure).
+    piston_compression, rod_compression : float
+        ``int p (Q - A v) dt`` of each chamber: the work compressing its oil.
+    end_stop_work : float
+        ``int -F_stop v dt``, energy into the end stops.
+    kinetic_energy : float
+        ``m (v_end^2 - v_0^2) / 2``, the kinetic energy gained.
     """
 
     pump: float
@@ -223,23 +261,48 @@ class EnergyBalance:
     mechanical_work: float
     friction_loss: float
     gravity_work: float
+    supply_return: float
+    tank_supply: float
+    piston_compression: float
+    rod_compression: float
+    end_stop_work: float
+    kinetic_energy: float
 
     @property
     def efficiency(self) -> float:
         """Mechanical work and potential energy gained per pump energy [-]."""
         return (self.mechanical_work + self.gravity_work) / self.pump if self.pump > 0 else math.nan
 
+    @property
+    def compression(self) -> float:
+        """Work compressing the oil of both chambers [J]."""
+        return self.piston_compression + self.rod_compression
+
+    @property
+    def residual(self) -> float:
+        """What the balance leaves over [J]: the integration's error (module notes).
+
+        ``pump - supply_return - tank_return + tank_supply`` less the valve losses, the
+        compression, the work on load, friction, height and end stops and the kinetic
+        energy gained.
+        """
+        delivered = self.pump - self.supply_return - self.tank_return + self.tank_supply
+        spent = (
+            self.piston_valve_loss + self.rod_valve_loss + self.compression
+            + self.mechanical_work + self.friction_loss + self.gravity_work
+            + self.end_stop_work + self.kinetic_energy
+        )  # fmt: skip
+        return delivered - spent
+
+    @property
+    def residual_share(self) -> float:
+        """:attr:`residual` as a share of the pump energy [-] (NaN without pump energy)."""
+        return self.residual / self.pump if self.pump > 0 else math.nan
+
     def as_dict(self) -> dict[str, float]:
-        """The energies by name [J]."""
-        return {
-            "pump": self.pump,
-            "tank_return": self.tank_return,
-            "piston_valve_loss": self.piston_valve_loss,
-            "rod_valve_loss": self.rod_valve_loss,
-            "mechanical_work": self.mechanical_work,
-            "friction_loss": self.friction_loss,
-            "gravity_work": self.gravity_work,
-        }
+        """The energies by name [J], the residual and its share of the pump energy."""
+        values = {name: getattr(self, name) for name in (*POWER_FLOWS, "kinetic_energy")}
+        return {**values, "residual": self.residual, "residual_share": self.residual_share}
 
 
 @jit_entry
@@ -296,6 +359,8 @@ def energy_balance(
 ) -> EnergyBalance:
     """The energy picture of a run (see :class:`EnergyBalance`), integrated over ``time``."""
     t = np.asarray(time, dtype=float)
-    flows = power_flows(system, state, openings, external_force)
+    states = np.asarray(state, dtype=float)
+    flows = power_flows(system, states, openings, external_force)
     totals = {name: float(np.trapezoid(power, t)) for name, power in flows.items()}
-    return EnergyBalance(**totals)
+    kinetic = 0.5 * system.load.mass * (states[-1, 1] ** 2 - states[0, 1] ** 2) if t.size else 0.0
+    return EnergyBalance(**totals, kinetic_energy=float(kinetic))

@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,14 @@ from smismo.scenario import (
 from smismo.simulate import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
 
-__all__ = ["add_simulation_commands", "controller_name", "controller_names"]
+__all__ = ["RunStatusWarning", "add_simulation_commands", "controller_name", "controller_names"]
+
+
+class RunStatusWarning(UserWarning):
+    """A run did not end ``ok``.
+
+    It diverged, its start was unreachable, or its pressures left the plant's range.
+    """
 
 
 def add_simulation_commands(commands: Any) -> None:
@@ -175,6 +183,13 @@ def _run(
         )
     finally:
         progress.close()
+    for run in runs:
+        if run.summary.status != "ok":
+            warnings.warn(
+                f"{run.summary.label}: {run.summary.status}: {run.summary.status_reason}",
+                RunStatusWarning,
+                stacklevel=1,
+            )
     folder = prepare_folder(args.out) if args.out is not None else None
     mounted = plant.with_mounting(vertical=scenario.vertical)
     caption = (

@@ -1,4 +1,16 @@
-"""Instantaneous power flows of the plant: pump, tank return, throttling, load, friction."""
+"""Instantaneous power flows of the plant: where the pump's power goes, term by term.
+
+The flows close exactly at every instant:
+
+    pump - supply_return - tank_return + tank_supply
+        = piston_valve_loss + rod_valve_loss + piston_compression + rod_compression
+          + mechanical_work + friction_loss + gravity_work + end_stop_work + d(m v^2 / 2)/dt
+
+(each valve delivers to its chamber the power its source line gives less its throttling
+loss; each chamber turns it into compression of its oil and work on the piston; the piston
+into work on the load, friction, height, the end stops and kinetic energy). Integrated
+over a run's samples, what is left of this balance is the integration's error.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit
-from smismo.plant.components import friction_force, valve_flows
+from smismo.plant.components import end_stop_force, friction_force, valve_flows
 from smismo.plant.constants import PlantConstants
 
 __all__ = ["POWER_FLOWS", "power_flows", "power_flows_at"]
@@ -19,21 +31,35 @@ POWER_FLOWS = (
     "mechanical_work",
     "friction_loss",
     "gravity_work",
+    "supply_return",
+    "tank_supply",
+    "piston_compression",
+    "rod_compression",
+    "end_stop_work",
 )
 """Names of the power flows [W], in the order :func:`power_flows` returns them (and of the
 energies [J] integrated from them)."""
 
+Flows = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
+
 
 @jit
 def power_flows(
-    v: float, p_p: float, p_r: float, x_vp: float, x_vr: float, f_ext: float, c: PlantConstants
-) -> tuple[float, float, float, float, float, float, float]:
-    """Instantaneous power flows [W] at velocity ``v`` [m/s], pressures ``p_p, p_r`` [Pa].
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    x_vp: float,
+    x_vr: float,
+    f_ext: float,
+    c: PlantConstants,
+) -> Flows:
+    """Instantaneous power flows [W] of the plant (:data:`POWER_FLOWS`, module notes).
 
     Parameters
     ----------
-    v, p_p, p_r : float
-        Velocity [m/s] and chamber gauge pressures [Pa].
+    x_p, v, p_p, p_r : float
+        Position [m], velocity [m/s] and chamber gauge pressures [Pa].
     x_vp, x_vr : float
         Valve openings [-].
     f_ext : float
@@ -43,11 +69,12 @@ def power_flows(
     Returns
     -------
     tuple of float
-        ``(pump, tank_return, piston_valve_loss, rod_valve_loss, work_on_load,
-        friction_loss, gravity_work)``: the pump's ``p_s max(Q_s, 0)`` with Q_s the flow
-        drawn from the supply line, ``p_t max(Q_t, 0)`` into the tank line, the throttling
-        losses ``|Q dp|`` of each valve, ``F_ext v``, the friction's ``F v`` and
-        ``m g sin(inclination) v``.
+        The pump's ``p_s max(Q_s, 0)`` with Q_s the flow drawn from the supply line,
+        ``p_t max(Q_t, 0)`` into the tank line, the throttling losses ``|Q dp|`` of each
+        valve, ``F_ext v``, the friction's ``F v``, ``m g sin(inclination) v``; then what
+        flows back into the supply line ``p_s max(-Q_s, 0)`` and out of the tank line
+        ``p_t max(-Q_t, 0)``, the compression power ``p (Q - A v)`` of each chamber and
+        the power into the end stops ``-F_stop v``.
     """
     q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
     piston_from_supply = x_vp >= 0.0
@@ -64,12 +91,17 @@ def power_flows(
         f_ext * v,
         friction_force(v, c) * v,
         c.weight_force * v,
+        c.supply_pressure * max(-supply_flow, 0.0),
+        c.tank_pressure * max(-tank_flow, 0.0),
+        p_p * (q_p - c.piston_area * v),
+        p_r * (c.rod_area * v - q_r),
+        -end_stop_force(x_p, v, c) * v,
     )
 
 
 @jit
 def power_flows_at(
     state: NDArray[np.float64], x_vp: float, x_vr: float, f_ext: float, c: PlantConstants
-) -> tuple[float, float, float, float, float, float, float]:
+) -> Flows:
     """:func:`power_flows` [W] at a plant state vector ``state`` (SI units)."""
-    return power_flows(state[1], state[2], state[3], x_vp, x_vr, f_ext, c)
+    return power_flows(state[0], state[1], state[2], state[3], x_vp, x_vr, f_ext, c)

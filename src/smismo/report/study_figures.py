@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from smismo.report.output import new_figure
+from smismo.simulate.setup import COMPLETED
 from smismo.study.summary import SUMMARISED, StudyTable
 
 if TYPE_CHECKING:
@@ -16,21 +17,22 @@ __all__ = ["distribution_figure", "sensitivity_figure"]
 
 
 def distribution_figure(table: StudyTable) -> Figure:
-    """Box plots of each summarised metric per controller (runs with status ok)."""
+    """Box plots of each summarised metric per controller (the runs that ran to their end)."""
     figure, axes = new_figure(2, 3, width=12.0, height=7.0)
     controllers = table.controllers
     for axis, metric in zip(axes.ravel(), SUMMARISED, strict=True):
         data = []
         for controller in controllers:
-            chosen = (table.text["controller"] == controller) & (table.text["status"] == "ok")
+            mine = table.text["controller"] == controller
+            chosen = mine & np.isin(table.text["status"], COMPLETED)
             values = table.numbers[metric][chosen]
             data.append(values[np.isfinite(values)])
         axis.boxplot(data, tick_labels=controllers, showfliers=True)
         axis.set(title=metric.replace("_", " "), ylabel=f"{metric} [{table.unit(metric)}]")
         axis.grid(True, alpha=0.3)
+    unfinished = ~np.isin(table.text["status"], COMPLETED)
     counts = ", ".join(
-        f"{c}: {int(np.sum((table.text['controller'] == c) & (table.text['status'] != 'ok')))} "
-        "not ok"
+        f"{c}: {int(np.sum((table.text['controller'] == c) & unfinished))} not finished"
         for c in controllers
     )
     figure.suptitle(f"Distributions over {len(table.text['status'])} runs ({counts})")
@@ -48,7 +50,9 @@ def sensitivity_figure(table: StudyTable, metric: str = "velocity_rmse") -> Figu
             chosen = (table.text["varied"] == parameter) & (table.text["controller"] == controller)
             x = table.numbers[parameter][chosen]
             y = np.where(
-                table.text["status"][chosen] == "ok", table.numbers[metric][chosen], np.nan
+                np.isin(table.text["status"][chosen], COMPLETED),
+                table.numbers[metric][chosen],
+                np.nan,
             )
             order = np.argsort(x)
             axis.plot(x[order], y[order], "o-", ms=3, label=controller)

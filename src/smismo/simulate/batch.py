@@ -44,6 +44,7 @@ from smismo.simulate.setup import (
     RunStart,
     check_sample_time,
     run_start,
+    run_status,
     substep_bound,
 )
 
@@ -83,10 +84,10 @@ class BatchResult:
     scenario : Scenario
         The shared scenario.
     status : tuple of str
-        Per run: ``"ok"``, ``"diverged"`` (its state stopped being finite) or
-        ``"unreachable"`` (its set-up failed; :attr:`errors` says why; not simulated).
+        Per run, one of :data:`smismo.simulate.setup.STATUSES`: ``"unreachable"`` runs
+        (their set-up failed or their start cannot be held) are not simulated.
     errors : tuple of str
-        Per run: why its set-up failed, or ``""``.
+        Per run: why it is not ``ok``, or ``""``.
     sums : ndarray, shape (B, len(SUMS))
         The kernel's running sums (:data:`~smismo.simulate.batch_kernel.SUMS`); NaN for
         runs that were not simulated.
@@ -153,6 +154,7 @@ class PreparedBatch:
     status: tuple[str, ...]
     errors: tuple[str, ...]
     simulated: NDArray[np.int64]
+    systems: tuple[SystemParameters, ...]
     runs: BatchRuns
     step_limit: float
     max_substeps: int
@@ -167,6 +169,7 @@ class PreparedBatch:
             status=tuple("ok" for _ in chosen),
             errors=tuple("" for _ in chosen),
             simulated=np.arange(chosen.size, dtype=np.int64),
+            systems=tuple(self.systems[i] for i in chosen),
             runs=runs,
         )
 
@@ -190,15 +193,17 @@ class PreparedBatch:
         window = np.full((count, outputs.window.shape[1]), np.nan)
         sums[self.simulated] = outputs.sums
         window[self.simulated] = outputs.window
-        completed = sums[:, SUMS.index("completed")]
-        status = tuple(
-            "diverged" if kind == "ok" and completed[i] < self.scenario.samples else kind
-            for i, kind in enumerate(self.status)
-        )
+        status, errors = list(self.status), list(self.errors)
+        for row, i in enumerate(self.simulated):
+            total = outputs.sums[row]
+            status[i], errors[i] = run_status(
+                self.systems[row], "", total[SUMS.index("completed")] < self.scenario.samples,
+                total[SUMS.index("lowest_pressure")], total[SUMS.index("highest_pressure")],
+            )  # fmt: skip
         return BatchResult(
             scenario=self.scenario,
-            status=status,
-            errors=self.errors,
+            status=tuple(status),
+            errors=tuple(errors),
             sums=sums,
             window=window,
             window_samples=(start, end),
@@ -272,6 +277,10 @@ def prepare_batch(
             status.append("unreachable")
             errors.append(" ".join(str(error).split()))
             continue
+        if begin.unreachable:
+            status.append("unreachable")
+            errors.append(f"the scenario's start cannot be held ({begin.unreachable})")
+            continue
         slot = draws[len(simulated)]
         seed = seeds[i]
         run_scenario.noise(begin.noise_scale, seed=seed if isinstance(seed, int) else list(seed),
@@ -298,6 +307,7 @@ def prepare_batch(
         status=tuple(status),
         errors=tuple(errors),
         simulated=np.array(simulated, dtype=np.int64),
+        systems=tuple(begin.system for begin in starts),
         runs=runs,
         step_limit=float(step_limit),
         max_substeps=bound,

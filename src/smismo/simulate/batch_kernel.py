@@ -60,16 +60,25 @@ LANES = 32
 columns 258, 32 columns 244 ns per scenario and sample on one core)."""
 _SPOOL_COLUMN = PlantConstants._fields.index("spool_dynamics")
 """Column of the spool-dynamics flag in :func:`smismo.plant.constants_row`."""
+_MASS_COLUMN = PlantConstants._fields.index("mass")
+"""Column of the moved mass [kg]."""
 
 SUMS = (
     "squared_velocity_error",
     "squared_rod_pressure_error",
     "saturated_samples",
     *POWER_FLOWS,
+    "kinetic_energy",
+    "lowest_pressure",
+    "highest_pressure",
     "completed",
 )
-"""The running sums the batch kernel returns per scenario, in this order: the energies
-are the integrals of :data:`smismo.plant.POWER_FLOWS` [J]."""
+"""What the batch kernel returns per scenario, in this order: running sums, the energies
+integrated from :data:`smismo.plant.POWER_FLOWS` [J], the kinetic energy gained over the
+run [J], the lowest and highest chamber pressure [Pa], the samples completed."""
+_KINETIC = SUMS.index("kinetic_energy")
+_LOWEST = SUMS.index("lowest_pressure")
+_HIGHEST = SUMS.index("highest_pressure")
 _FLOWS = len(POWER_FLOWS)
 _FIRST_FLOW = SUMS.index(POWER_FLOWS[0])
 
@@ -307,8 +316,12 @@ def _run_group(
     )
     trial, beta, opening = np.empty((n, lanes)), np.empty((2, lanes)), np.empty((2, lanes))
     sums = np.zeros((len(SUMS) - 1, lanes))
+    for lane in range(lanes):
+        sums[_LOWEST, lane] = np.inf
+        sums[_HIGHEST, lane] = -np.inf
     previous = np.zeros((_FLOWS, lanes))
     alive = np.ones(lanes, np.bool_)
+    final_velocity = np.zeros(lanes)
     completed = np.full(lanes, samples, np.int64)
     for k in range(samples):
         running = False
@@ -336,6 +349,9 @@ def _run_group(
         controller_sample(
             law, controller.command_offset, command_limit, z, w, u, raw, z_next, lanes
         )
+        for lane in range(lanes):
+            if alive[lane]:
+                final_velocity[lane] = x[1, lane]
         if window_start <= k < window_end:
             for lane in range(lanes):
                 out.window[first + lane, k - window_start] = x[1, lane]
@@ -343,15 +359,21 @@ def _run_group(
             if alive[lane]:
                 sums[0, lane] += (x[1, lane] - references[k, 0]) ** 2
                 sums[1, lane] += (x[3, lane] - references[k, 1]) ** 2
+                low = min(x[2, lane], x[3, lane])
+                high = max(x[2, lane], x[3, lane])
+                sums[_LOWEST, lane] = min(sums[_LOWEST, lane], low)
+                sums[_HIGHEST, lane] = max(sums[_HIGHEST, lane], high)
                 if abs(raw[0, lane]) >= COMMAND_LIMIT or abs(raw[1, lane]) >= COMMAND_LIMIT:
                     sums[2, lane] += 1.0
         for lane in range(lanes):  # the openings of the single-run metrics (result.openings)
             c = constants_at(table, lane)
             if spool:
                 x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane])
-            else:
-                x_vp, x_vr = u[0, lane], u[1, lane]
-            flows = power_flows(x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane], c)
+            else:  # the commands as the valves take them (clipped, with limits off too)
+                x_vp, x_vr = clipped_openings(u[0, lane], u[1, lane])
+            flows = power_flows(
+                x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane], c
+            )
             for j in range(_FLOWS):
                 if alive[lane] and k > 0:
                     trapezoid = 0.5 * (previous[j, lane] + flows[j]) * sample_time
@@ -362,6 +384,11 @@ def _run_group(
             k1, k2, k3, k4, trial, beta, opening,
         )  # fmt: skip
     for lane in range(lanes):
+        if alive[lane]:  # the kinetic energy gained from the first sample to the last one
+            start = runs.initial_states[first + lane, 1]
+            sums[_KINETIC, lane] = (
+                0.5 * table[_MASS_COLUMN, lane] * (final_velocity[lane] ** 2 - start**2)
+            )
         for j in range(len(SUMS) - 1):
             out.sums[first + lane, j] = sums[j, lane]
         out.sums[first + lane, len(SUMS) - 1] = completed[lane]

@@ -68,6 +68,11 @@ class RunLog(NamedTuple):
         The controller state.
     inputs : ndarray, shape (N, 5)
         The controller input w.
+    end_state : ndarray, shape (n,)
+        The plant's state after the last sample (the linear model's: its deviation), from
+        which a run goes on (written when all samples completed).
+    end_controller : ndarray, shape (n_z,)
+        The controller's state after the last sample.
     """
 
     states: NDArray[np.float64]
@@ -75,6 +80,8 @@ class RunLog(NamedTuple):
     raw: NDArray[np.float64]
     controller: NDArray[np.float64]
     inputs: NDArray[np.float64]
+    end_state: NDArray[np.float64]
+    end_controller: NDArray[np.float64]
 
 
 @jit
@@ -256,5 +263,9 @@ def run_closed_loop(
         else:
             steps = substeps(local_rate(x, u, c), sample_time, step_limit, max_substeps)
             _rk4(x, u, forces[k], c, sample_time / steps, steps, k1, k2, k3, k4, trial)
+    for i in range(n):
+        log.end_state[i] = x[i]
+    for i in range(order):
+        log.end_controller[i] = z[i, 0]
     completed: int = references.shape[0]
     return completed

@@ -10,7 +10,9 @@ from numpy.typing import NDArray
 from smismo import plant
 from smismo.control.controller import label
 from smismo.params import SystemParameters
+from smismo.plant import VALVE_LIMIT
 from smismo.scenario import Scenario
+from smismo.simulate.setup import run_status
 
 __all__ = ["SIGNALS", "SimulationResult"]
 
@@ -77,6 +79,9 @@ class SimulationResult(plant.StateSignals):
     step_time : ndarray, shape (N,), or None
         Wall time of each controller step [s], where the controller ran step by step
         (predictive control); None for a realisation run by the compiled kernel.
+    unreachable : str
+        Why the scenario's start could not be held, so that the run started from the
+        controller's linearisation point instead; ``""`` if it was held.
     """
 
     system: SystemParameters
@@ -96,11 +101,32 @@ class SimulationResult(plant.StateSignals):
     estimate: NDArray[np.float64]
     completed: int
     step_time: NDArray[np.float64] | None = None
+    unreachable: str = ""
 
     @property
     def label(self) -> str:
         """The controller's name with ``+aw`` when anti-windup was on."""
         return label(self.controller, self.anti_windup)
+
+    @property
+    def lowest_pressure(self) -> float:
+        """The lowest chamber pressure of the run [Pa] (NaN if it ran no sample)."""
+        pressures = self.state[: self.completed, 2:4]
+        return float(pressures.min()) if pressures.size else float("nan")
+
+    @property
+    def highest_pressure(self) -> float:
+        """The highest chamber pressure of the run [Pa] (NaN if it ran no sample)."""
+        pressures = self.state[: self.completed, 2:4]
+        return float(pressures.max()) if pressures.size else float("nan")
+
+    @property
+    def status(self) -> tuple[str, str]:
+        """:func:`smismo.simulate.setup.run_status` of the run: its status and why."""
+        return run_status(
+            self.system, self.unreachable, self.diverged, self.lowest_pressure,
+            self.highest_pressure,
+        )  # fmt: skip
 
     @property
     def diverged(self) -> bool:
@@ -109,9 +135,15 @@ class SimulationResult(plant.StateSignals):
 
     @property
     def openings(self) -> NDArray[np.float64]:
-        """Effective valve openings [-], shape (N, 2): the commands, or the spool positions."""
+        """Effective valve openings [-], shape (N, 2): the commands, or the spool positions.
+
+        On the nonlinear plant as its valves take them, within their full opening (also
+        with the scenario's limits off); the linear model takes the commands as they are.
+        """
         if self.state.shape[1] > 4:
-            return np.clip(self.state[:, [4, 6]], -1.0, 1.0)
+            return np.clip(self.state[:, [4, 6]], -VALVE_LIMIT, VALVE_LIMIT)
+        if self.plant == "nonlinear":
+            return np.clip(self.command, -VALVE_LIMIT, VALVE_LIMIT)
         return self.command
 
     @property

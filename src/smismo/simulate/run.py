@@ -10,7 +10,8 @@ between samples: slow, and the trusted reference the kernel is tested against.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -29,7 +30,7 @@ from smismo.scenario import Scenario
 from smismo.simulate.kernel import MAX_ORDER, LinearPlant, RunLog, run_closed_loop
 from smismo.simulate.result import SimulationResult
 from smismo.simulate.setup import STEP_LIMIT, RunStart, run_start, substep_bound
-from smismo.simulate.stepwise import run_stepwise
+from smismo.simulate.stepwise import PROGRESS_PERIOD, run_stepwise
 from smismo.trim import OperatingPoint
 
 __all__ = ["PlantKind", "simulate", "simulate_reference"]
@@ -123,6 +124,7 @@ def simulate(
     plant: PlantKind = "nonlinear",
     seed: int | Sequence[int] | None = None,
     step_limit: float = STEP_LIMIT,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on the plant through ``scenario``.
 
@@ -147,6 +149,10 @@ def simulate(
         Largest ``|lambda| h`` of the nonlinear plant's Runge-Kutta steps: each sample is
         split into as many steps as the plant's local rate asks for (usually one at 1 kHz;
         more near the cap end or in an end stop).
+    progress : callable, optional
+        Called as ``progress(done, total)`` [samples] about every
+        :data:`~smismo.simulate.stepwise.PROGRESS_PERIOD` seconds; the run is then
+        computed in pieces, with the same result to the last bit.
 
     Returns
     -------
@@ -174,6 +180,8 @@ def simulate(
         raw=np.full((n_samples, 2), np.nan),
         controller=np.full((n_samples, controller.order), np.nan),
         inputs=np.full((n_samples, 5), np.nan),
+        end_state=np.full(width, np.nan),
+        end_controller=np.full(controller.order, np.nan),
     )
     max_substeps = substep_bound(begin.system, scenario.sample_time, step_limit)
     step_times = None
@@ -183,20 +191,59 @@ def simulate(
             controller.session(begin.limit), initial, begin.constants, plant == "linear",
             model, begin.controller_state, setup.references, setup.forces, setup.noise,
             scenario.sample_time, float(step_limit), max_substeps, log, step_times,
+            None if progress is None else lambda done: progress(done, n_samples),
         )  # fmt: skip
-    else:
-        assert isinstance(controller, Realisation)
-        if controller.order > MAX_ORDER:
-            raise ParameterError(
-                f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"
-            )
-        completed = run_closed_loop(
-            np.ascontiguousarray(initial, dtype=np.float64), begin.constants, plant == "linear",
-            _contiguous(model), controller.arrays(), np.ascontiguousarray(begin.controller_state),
-            begin.limit, setup.references, setup.forces, setup.noise, scenario.sample_time,
-            float(step_limit), max_substeps, log,
+        return _result(setup, controller, scenario, plant, log, completed, step_times)
+    assert isinstance(controller, Realisation)
+    if controller.order > MAX_ORDER:
+        raise ParameterError(
+            f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"
+        )
+    arrays, contiguous = controller.arrays(), _contiguous(model)
+    state = np.ascontiguousarray(initial, dtype=np.float64)
+    controller_state = np.ascontiguousarray(begin.controller_state)
+    completed = start = 0
+    for stop in _pieces(n_samples, progress):
+        done = run_closed_loop(
+            state, begin.constants, plant == "linear", contiguous, arrays, controller_state,
+            begin.limit, setup.references[start:stop], setup.forces[start:stop],
+            setup.noise[start:stop], scenario.sample_time, float(step_limit), max_substeps,
+            _piece(log, start, stop),
         )  # fmt: skip
+        completed = start + done
+        if done < stop - start:
+            break
+        state, controller_state = log.end_state.copy(), log.end_controller.copy()
+        start = stop
+        if progress is not None:
+            progress(completed, n_samples)
     return _result(setup, controller, scenario, plant, log, completed, step_times)
+
+
+def _piece(log: RunLog, start: int, stop: int) -> RunLog:
+    """The samples ``start`` to ``stop`` of ``log`` (views), with its end arrays."""
+    return RunLog(
+        log.states[start:stop], log.commands[start:stop], log.raw[start:stop],
+        log.controller[start:stop], log.inputs[start:stop], log.end_state, log.end_controller,
+    )  # fmt: skip
+
+
+def _pieces(total: int, progress: Callable[[int, int], None] | None) -> Iterator[int]:
+    """Where the pieces of a run end.
+
+    One piece without ``progress``; with it, pieces sized to last about
+    :data:`~smismo.simulate.stepwise.PROGRESS_PERIOD` each.
+    """
+    if progress is None:
+        yield total
+        return
+    stop, size = 0, 1000
+    while stop < total:
+        began = time.perf_counter()
+        stop = min(total, stop + size)
+        yield stop
+        elapsed = max(time.perf_counter() - began, 1e-6)
+        size = max(100, min(total, int(size * PROGRESS_PERIOD / elapsed)))
 
 
 def _result(
@@ -231,6 +278,7 @@ def _result(
         estimate=estimate,
         completed=int(completed),
         step_time=step_time,
+        unreachable=setup.begin.unreachable,
     )
 
 
@@ -257,6 +305,8 @@ def simulate_reference(
         raw=np.empty((n_samples, 2)),
         controller=np.empty((n_samples, controller.order)),
         inputs=np.empty((n_samples, 5)),
+        end_state=np.empty(begin.start.state().size),
+        end_controller=np.empty(controller.order),
     )
     x = begin.start.state()
     z = begin.controller_state.copy()

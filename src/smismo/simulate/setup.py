@@ -22,14 +22,20 @@ from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.params import SystemParameters
 from smismo.scenario import Scenario
 from smismo.trim import OperatingPoint, find_operating_point
+from smismo.units import BAR
 
 __all__ = [
+    "COMPLETED",
+    "PRESSURE_MARGIN",
+    "STATUSES",
     "STEP_LIMIT",
     "RunStart",
     "bumpless_state",
     "check_sample_time",
     "noise_scale",
+    "pressure_limits",
     "run_start",
+    "run_status",
     "start_state",
     "substep_bound",
     "valve_limit",
@@ -38,6 +44,19 @@ __all__ = [
 STEP_LIMIT = 1.0
 """Largest |lambda| h of a Runge-Kutta step: a margin of 2.8 to RK4's stability limit on
 the real axis, for dynamics that grow within a sample."""
+PRESSURE_MARGIN = 0.1
+"""How far above the supply pressure a chamber may go before a run is reported as over
+pressure, as a fraction of the supply pressure [-] (a relief valve's usual margin)."""
+STATUSES = ("ok", "diverged", "unreachable", "overpressure", "cavitation")
+"""What a run can be: finished within the plant's physical range; stopped because its
+state stopped being finite; started from the controller's linearisation point because the
+plant cannot hold the scenario's first reference and load; a chamber pressure above the
+supply (by more than :data:`PRESSURE_MARGIN`); a chamber below the cavitation pressure."""
+COMPLETED = ("ok", "overpressure", "cavitation")
+"""The statuses of runs that ran to their end: their metrics are those of the whole run
+(the model has no relief valve, and its bulk modulus collapses below the cavitation
+pressure, so a run outside the pressure range says what the plant would go through there,
+which a machine's relief and anti-cavitation valves would change)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +78,9 @@ class RunStart:
         linearisation point.
     limit : float
         The valve limit [-] (``inf`` without limits).
+    unreachable : str
+        Why the scenario's start could not be held (the run starts from the controller's
+        linearisation point instead), or ``""``.
     """
 
     system: SystemParameters
@@ -67,6 +89,7 @@ class RunStart:
     controller_state: NDArray[np.float64]
     noise_scale: NDArray[np.float64]
     limit: float
+    unreachable: str = ""
 
 
 def substep_bound(
@@ -109,7 +132,7 @@ def run_start(system: SystemParameters, controller: Controller, scenario: Scenar
     """
     check_sample_time(controller, scenario)
     mounted = system.with_mounting(vertical=scenario.vertical)
-    start = start_state(mounted, scenario, controller.design.model.operating_point)
+    start, unreachable = _start(mounted, scenario, controller.design.model.operating_point)
     return RunStart(
         system=mounted,
         constants=physics.plant_constants(mounted),
@@ -117,6 +140,7 @@ def run_start(system: SystemParameters, controller: Controller, scenario: Scenar
         controller_state=bumpless_state(controller, start),
         noise_scale=noise_scale(controller),
         limit=valve_limit(scenario),
+        unreachable=unreachable,
     )
 
 
@@ -128,21 +152,75 @@ def start_state(
     Where ``system`` cannot hold it, the run starts from ``fallback`` (the controller's
     linearisation point) at the scenario's start position instead.
     """
+    return _start(system, scenario, fallback)[0]
+
+
+def _start(
+    system: SystemParameters, scenario: Scenario, fallback: OperatingPoint
+) -> tuple[OperatingPoint, str]:
+    """:func:`start_state`, and why the scenario's own start is unreachable (or ``""``)."""
     velocity = float(scenario.velocity_reference_at(0.0))
     force = float(scenario.load.at(0.0))
     position = (
         system.cylinder.mid_stroke if scenario.start_position is None else scenario.start_position
     )
     try:
-        return find_operating_point(
+        found = find_operating_point(
             system,
             velocity=velocity,
             external_force=force,
             position=position,
             rod_pressure=float(scenario.rod_pressure_reference),
         )
-    except UnreachableOperatingPoint:
-        return dataclasses.replace(fallback, system=system, position=position)
+    except UnreachableOperatingPoint as error:
+        return dataclasses.replace(fallback, system=system, position=position), " ".join(
+            str(error).split()
+        )
+    return found, ""
+
+
+def pressure_limits(system: SystemParameters) -> tuple[float, float]:
+    """The chamber pressures [Pa, gauge] a run must stay within: cavitation and supply.
+
+    From the cavitation pressure (absolute; below it the oil's air comes out of solution
+    and the bulk modulus collapses) to the supply pressure plus :data:`PRESSURE_MARGIN`.
+    """
+    low = system.model.cavitation_pressure - system.fluid.atmospheric_pressure
+    return low, system.supply.supply_pressure * (1.0 + PRESSURE_MARGIN)
+
+
+def run_status(
+    system: SystemParameters, unreachable: str, diverged: bool, lowest: float, highest: float
+) -> tuple[str, str]:
+    """A run's status (:data:`STATUSES`) and, unless it is ``ok``, why, in one sentence.
+
+    Parameters
+    ----------
+    system : SystemParameters
+    unreachable : str
+        :attr:`RunStart.unreachable`.
+    diverged : bool
+        Whether the state stopped being finite.
+    lowest, highest : float
+        The lowest and highest chamber pressure of the run [Pa].
+    """
+    low, high = pressure_limits(system)
+    if diverged:
+        return "diverged", "the state stopped being finite"
+    if unreachable:
+        return "unreachable", f"the scenario's start cannot be held ({unreachable})"
+    if highest > high:
+        return "overpressure", (
+            f"a chamber reached {highest / BAR:.4g} bar, above the supply "
+            f"{system.supply.supply_pressure / BAR:g} bar by more than {100 * PRESSURE_MARGIN:g} %"
+        )
+    if lowest < low:
+        return "cavitation", (
+            f"a chamber fell to {(lowest + system.fluid.atmospheric_pressure) / BAR:.3g} bar "
+            f"absolute, below the cavitation pressure "
+            f"{system.model.cavitation_pressure / BAR:g} bar"
+        )
+    return "ok", ""
 
 
 def bumpless_state(controller: Controller, start: OperatingPoint) -> NDArray[np.float64]:

@@ -13,6 +13,8 @@ and records each controller step's wall time.
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,7 +23,10 @@ from smismo.control.mpc import PredictiveSession
 from smismo.plant import PlantConstants
 from smismo.simulate.kernel import LinearPlant, RunLog, plant_step
 
-__all__ = ["run_stepwise"]
+__all__ = ["PROGRESS_PERIOD", "run_stepwise"]
+
+PROGRESS_PERIOD = 0.25
+"""How often a long run reports its progress [s]."""
 
 
 def run_stepwise(
@@ -39,12 +44,16 @@ def run_stepwise(
     max_substeps: int,
     log: RunLog,
     step_times_out: NDArray[np.float64],
+    progress: Callable[[int], None] | None = None,
 ) -> int:
     """Run the closed loop sample by sample; see ``run_closed_loop`` for the arguments.
 
-    ``step_times_out`` (N,) receives each controller step's wall time [s]. Returns the
-    number of samples completed (fewer than N if the state stopped being finite).
+    ``step_times_out`` (N,) receives each controller step's wall time [s]; ``progress``,
+    if given, is called with the samples done every :data:`PROGRESS_PERIOD` seconds.
+    Returns the number of samples completed (fewer than N if the state stopped being
+    finite).
     """
+    shown = time.perf_counter()
     x = initial_state.copy()
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
@@ -76,4 +85,9 @@ def run_stepwise(
             )  # fmt: skip
         else:
             return k
+        if progress is not None and time.perf_counter() - shown > PROGRESS_PERIOD:
+            progress(k + 1)
+            shown = time.perf_counter()
+    log.end_state[:] = x
+    log.end_controller[:] = z
     return int(references.shape[0])

@@ -81,6 +81,14 @@ class RunSummary:
         [J].
     diverged : bool
         The run stopped because its state stopped being finite.
+    status : str
+        One of :data:`smismo.simulate.setup.STATUSES`.
+    status_reason : str
+        Why it is not ``ok`` (``""`` if it is).
+    lowest_pressure, highest_pressure : float
+        The run's lowest and highest chamber pressure [Pa].
+    plant : {"nonlinear", "linear"}
+        What it ran on.
     """
 
     controller: str
@@ -92,6 +100,11 @@ class RunSummary:
     saturation_time: float
     energy: EnergyBalance
     diverged: bool
+    status: str = "ok"
+    status_reason: str = ""
+    plant: str = "nonlinear"
+    lowest_pressure: float = math.nan
+    highest_pressure: float = math.nan
 
     @property
     def label(self) -> str:
@@ -108,7 +121,11 @@ class RunSummary:
             "end_rmse": self.end_rmse,
             "saturation_time": self.saturation_time,
             **{f"energy_{key}": value for key, value in self.energy.as_dict().items()},
+            "lowest_pressure": self.lowest_pressure,
+            "highest_pressure": self.highest_pressure,
             "diverged": self.diverged,
+            "status": self.status,
+            "status_reason": self.status_reason,
         }
 
 
@@ -132,7 +149,8 @@ def _near_the_ends(result: SimulationResult) -> np.ndarray:
 
 
 def summarise(result: SimulationResult) -> RunSummary:
-    """Step metrics, RMSE, saturation time and energy of a run."""
+    """Step metrics, RMSE, saturation time, energy and status of a run."""
+    status, reason = result.status
     step = result.scenario.measured_step
     finite = slice(0, result.completed)
     time = result.time[finite]
@@ -165,6 +183,11 @@ def summarise(result: SimulationResult) -> RunSummary:
         saturation_time=saturation_time(result.raw_command[finite], result.scenario.sample_time),
         energy=energy,
         diverged=result.diverged,
+        status=status,
+        status_reason=reason,
+        plant=result.plant,
+        lowest_pressure=result.lowest_pressure,
+        highest_pressure=result.highest_pressure,
     )
 
 
@@ -200,6 +223,17 @@ def build_controller(
     )
 
 
+def _within(
+    progress: Callable[[float, int, str], None], done: int, total: int, name: str, step: float
+) -> Callable[[int, int], None]:
+    """A run's own progress (samples done of all) as the comparison's."""
+
+    def report(samples: int, of: int) -> None:
+        progress(done + samples / of, total, f"{name}: {samples * step:.0f} of {of * step:.0f} s")
+
+    return report
+
+
 def compare_controllers(
     system: SystemParameters,
     condition: OperatingCondition,
@@ -210,7 +244,7 @@ def compare_controllers(
     domain: Domain = "discrete",
     anti_windup: Sequence[bool] = (False,),
     seed: int | None = None,
-    progress: Callable[[int, int, str], None] | None = None,
+    progress: Callable[[float, int, str], None] | None = None,
 ) -> list[ComparisonRun]:
     """Design each controller at the linearisation point and run it through ``scenario``.
 
@@ -231,7 +265,8 @@ def compare_controllers(
     seed : int, optional
         Noise seed (the scenario's by default); the same for every controller.
     progress : callable, optional
-        Called as ``progress(done, total, label)`` before each run.
+        Called as ``progress(done, total, label)`` before each run and, within a run,
+        with ``done`` the runs done and the share of this one.
 
     Returns
     -------
@@ -251,6 +286,9 @@ def compare_controllers(
         controller = build_controller(
             name, system, condition, scenario, domain=domain, anti_windup=aw
         )
-        result = simulate(system, controller, scenario, plant=plant, seed=seed)
+        within = None
+        if progress is not None:
+            within = _within(progress, done, len(plan), label(name, aw), scenario.sample_time)
+        result = simulate(system, controller, scenario, plant=plant, seed=seed, progress=within)
         runs.append(ComparisonRun(result=result, summary=summarise(result), controller=controller))
     return runs

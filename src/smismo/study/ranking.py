@@ -2,9 +2,10 @@
 
 Every controller of a Monte Carlo study runs every draw of the uncertain parameters with
 the same noise, so controllers are compared draw by draw (paired). The ranking puts the
-controllers that finished every draw first, then orders by the mean velocity RMSE; for
+controllers whose every draw ran to its end first (held its start and did not diverge:
+:data:`smismo.simulate.setup.COMPLETED`), then orders by the mean velocity RMSE; for
 each it gives the paired difference to the first-ranked with its 95 % confidence interval
-(Student's t over the draws both finished), which says whether two places in the ranking
+(Student's t over the draws both ran to the end), which says whether two places in the ranking
 are told apart by the draws at all.
 
 Examples
@@ -30,6 +31,7 @@ import numpy as np
 from scipy import stats
 
 from smismo.errors import ParameterError
+from smismo.simulate.setup import COMPLETED, STATUSES
 from smismo.study.summary import StudyTable
 from smismo.units import BAR, KILOJOULE
 
@@ -49,7 +51,10 @@ class Ranked:
         From 1.
     controller : str
     runs, finished : int
-        Draws run, and draws finished (status ``ok``).
+        Draws run, and draws that ran to their end (:data:`~smismo.simulate.setup.COMPLETED`).
+    others : tuple of (str, int)
+        Its draws' statuses other than ``ok`` and how many had each (those that occur): a
+        draw outside the pressure range is finished but counted here.
     velocity_rmse : float
         Mean over the finished draws [m/s].
     velocity_rmse_p95 : float
@@ -73,6 +78,7 @@ class Ranked:
     controller: str
     runs: int
     finished: int
+    others: tuple[tuple[str, int], ...]
     velocity_rmse: float
     velocity_rmse_p95: float
     rod_pressure_rmse: float
@@ -84,10 +90,16 @@ class Ranked:
 
 
 def _by_draw(table: StudyTable, controller: str, metric: str) -> dict[int, float]:
-    mine = (table.text["controller"] == controller) & (table.text["status"] == "ok")
+    mine = (table.text["controller"] == controller) & np.isin(table.text["status"], COMPLETED)
     draws = table.numbers["sample"][mine].astype(int)
     values = table.numbers[metric][mine]
     return {int(d): float(v) for d, v in zip(draws, values, strict=True) if math.isfinite(v)}
+
+
+def _others(table: StudyTable, controller: str) -> tuple[tuple[str, int], ...]:
+    status = table.text["status"][table.text["controller"] == controller]
+    counts = ((s, int(np.sum(status == s))) for s in STATUSES if s != "ok")
+    return tuple((s, n) for s, n in counts if n)
 
 
 def _mean(table: StudyTable, controller: str, metric: str) -> float:
@@ -134,6 +146,7 @@ def rank_controllers(table: StudyTable) -> list[Ranked]:
                 controller=controller,
                 runs=runs[controller],
                 finished=len(mine),
+                others=_others(table, controller),
                 velocity_rmse=float(values.mean()) if values.size else math.nan,
                 velocity_rmse_p95=float(np.percentile(values, 95)) if values.size else math.nan,
                 rod_pressure_rmse=_mean(table, controller, "rod_pressure_rmse"),
@@ -190,7 +203,8 @@ def ranking_table(ranked: list[Ranked]) -> tuple[list[str], list[list[str]]]:
             [
                 str(entry.rank),
                 entry.controller,
-                f"{entry.finished} of {entry.runs}",
+                f"{entry.finished} of {entry.runs}"
+                + "".join(f", {n} {status}" for status, n in entry.others),
                 f"{1e3 * entry.velocity_rmse:.2f}",
                 f"{1e3 * entry.velocity_rmse_p95:.2f}",
                 to_first,

@@ -30,12 +30,13 @@ from smismo.control import catalogue
 from smismo.control.controller import Controller
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError, SmismoError
-from smismo.metrics import StepMetrics, step_metrics
+from smismo.metrics import EnergyBalance, StepMetrics, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.plant import POWER_FLOWS
 from smismo.scenario import Scenario, dumps_scenario
 from smismo.simulate import simulate, simulate_batch
 from smismo.simulate.batch import BatchResult
+from smismo.simulate.setup import STATUSES
 from smismo.study.comparison import build_controller, summarise
 from smismo.study.uncertainty import (
     PARAMETERS,
@@ -46,6 +47,7 @@ from smismo.study.uncertainty import (
 )
 
 __all__ = [
+    "ENERGIES",
     "MAX_RUNS",
     "METRICS",
     "STATUSES",
@@ -58,9 +60,9 @@ __all__ = [
 Kind = Literal["montecarlo", "sensitivity"]
 MAX_RUNS = 10_000_000
 """The most runs a study may have."""
-STATUSES = ("ok", "diverged", "unreachable")
-"""What a run's row can say of it: finished, its state stopped being finite, or its
-plant cannot hold the scenario's start (not simulated)."""
+ENERGIES = (*POWER_FLOWS, "kinetic_energy", "residual")
+"""The energy columns (``energy_<name>`` [J]): the integrated power flows, the kinetic
+energy gained and what the balance leaves over (:class:`~smismo.metrics.EnergyBalance`)."""
 
 METRICS = (
     "velocity_rmse",
@@ -72,7 +74,9 @@ METRICS = (
     "overshoot",
     "undershoot",
     "steady_state_error",
-    *(f"energy_{name}" for name in POWER_FLOWS),
+    "lowest_pressure",
+    "highest_pressure",
+    *(f"energy_{name}" for name in ENERGIES),
 )
 """Metric columns of a study's table (SI units: m/s, Pa, s, %, J)."""
 METRIC_UNITS = {
@@ -85,7 +89,9 @@ METRIC_UNITS = {
     "overshoot": "%",
     "undershoot": "%",
     "steady_state_error": "%",
-    **{f"energy_{name}": "J" for name in POWER_FLOWS},
+    "lowest_pressure": "Pa",
+    "highest_pressure": "Pa",
+    **{f"energy_{name}": "J" for name in ENERGIES},
 }
 """Unit of each metric column."""
 
@@ -292,18 +298,27 @@ def _simulate_stepwise(
         result = simulate(system, controller, scenario, seed=spec.noise_seed)
     except SmismoError:
         return "unreachable", {}
-    if result.diverged:
-        return "diverged", {}
+    status, _ = result.status
+    if status in ("diverged", "unreachable"):
+        return status, {}
     summary = summarise(result)
     metrics = {
         "velocity_rmse": summary.velocity_rmse,
         "rod_pressure_rmse": summary.rod_pressure_rmse,
         "saturation_time": summary.saturation_time,
-        **{f"energy_{name}": getattr(summary.energy, name) for name in POWER_FLOWS},
+        "lowest_pressure": result.lowest_pressure,
+        "highest_pressure": result.highest_pressure,
+        **{f"energy_{name}": value for name, value in _energy_columns(summary.energy).items()},
     }
     if scenario.measured_step is not None:
         metrics.update(_step_columns(summary.step))
-    return "ok", metrics
+    return status, metrics
+
+
+def _energy_columns(energy: EnergyBalance) -> dict[str, float]:
+    """The energy columns of a run (:data:`ENERGIES`) [J]."""
+    values = energy.as_dict()
+    return {name: values[name] for name in ENERGIES}
 
 
 def _step_columns(step: StepMetrics) -> dict[str, float]:
@@ -355,14 +370,19 @@ def run_plants(
 
 def _batch_metrics(batch: BatchResult, i: int) -> dict[str, float]:
     """Run ``i``'s table columns from the batch (none unless it finished)."""
-    if batch.status[i] != "ok":
+    if batch.status[i] in ("diverged", "unreachable"):
         return {}
-    energies = batch.energies()
+    energy = EnergyBalance(
+        **{name: float(values[i]) for name, values in batch.energies().items()},
+        kinetic_energy=float(batch.total("kinetic_energy")[i]),
+    )
     metrics = {
         "velocity_rmse": float(batch.velocity_rmse[i]),
         "rod_pressure_rmse": float(batch.rod_pressure_rmse[i]),
         "saturation_time": float(batch.saturation_time[i]),
-        **{f"energy_{name}": float(energies[name][i]) for name in POWER_FLOWS},
+        "lowest_pressure": float(batch.total("lowest_pressure")[i]),
+        "highest_pressure": float(batch.total("highest_pressure")[i]),
+        **{f"energy_{name}": value for name, value in _energy_columns(energy).items()},
     }
     step = batch.scenario.measured_step
     if step is not None:

@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo.simulate.setup import COMPLETED, STATUSES
+
 __all__ = ["StudyTable", "load_table", "summarise_table"]
 
 SUMMARISED = (
@@ -74,15 +76,14 @@ def load_table(path: str | os.PathLike[str]) -> StudyTable:
 def summarise_table(table: StudyTable) -> tuple[list[str], list[list[str]]]:
     """Per controller: runs by status, then mean, standard deviation and 5/50/95 % points.
 
-    Statistics are over the runs with status ``ok``; diverged and unreachable runs are
-    counted, never dropped silently.
+    Statistics are over the runs that ran to their end
+    (:data:`smismo.simulate.setup.COMPLETED`: ``ok`` or outside the pressure range); every
+    status (:data:`smismo.simulate.setup.STATUSES`) is counted, none dropped silently.
     """
     header = [
         "controller",
         "runs",
-        "ok",
-        "diverged",
-        "unreachable",
+        *STATUSES,
         "metric",
         "mean",
         "std",
@@ -96,11 +97,11 @@ def summarise_table(table: StudyTable) -> tuple[list[str], list[list[str]]]:
         status = table.text["status"][mine]
         counts = [
             str(int(np.sum(mine))),
-            *(str(int(np.sum(status == s))) for s in ("ok", "diverged", "unreachable")),
+            *(str(int(np.sum(status == s))) for s in STATUSES),
         ]
-        ok = mine & (table.text["status"] == "ok")
+        ran = mine & np.isin(table.text["status"], COMPLETED)
         for metric in SUMMARISED:
-            values = table.numbers[metric][ok]
+            values = table.numbers[metric][ran]
             values = values[np.isfinite(values)]
             label = f"{metric} [{table.unit(metric)}]"
             if values.size:
