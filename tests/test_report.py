@@ -105,7 +105,13 @@ def test_comparison_table_puts_the_thesis_beside_runs_without_anti_windup(
     assert header == ["metric", "fsf-i", "fsf-i+aw", "lqg-i", "lqg-i+aw"]
     rmse = next(row for row in rows if row[0] == "RMSE v [m/s]")
     assert rmse[1].endswith(f"({thesis['fsf-i']['rmse']:g})") and "(" not in rmse[2]
-    assert rows[-1] == ["diverged", "no", "no", "no", "no"]
+    assert rows[-1] == ["status", "ok", "ok", "ok", "ok"]
+    under = next(row for row in rows if row[0] == "undershoot, stepinfo's convention [%]")
+    assert under[1].endswith(f"({thesis['fsf-i']['undershoot']:g})")  # beside its convention
+    own = next(row for row in rows if row[0] == "undershoot [%]")
+    assert "(" not in own[1]
+    residual = next(row for row in rows if row[0] == "balance residual [% of pump]")
+    assert all(abs(float(cell)) < 0.5 for cell in residual[1:])
     plain_header, plain = comparison_table([run.summary for run in nonlinear_runs])
     assert plain_header == header and all("(" not in cell for row in plain for cell in row[1:])
 
@@ -128,8 +134,9 @@ def test_nonlinear_text_follows_its_inputs(nonlinear_runs: list[ComparisonRun]) 
     assert "FSF-I feeds the measured p_p back" in text
     assert "LQG-I estimates p_p from v and p_r" in text
     assert "(LQI best horizontal) does not hold here" in text
-    undershoots = [row["undershoot"] for row in thesis.values()]
+    undershoots = [thesis[name]["undershoot"] for name in ("fsf-i", "lqg-i")]  # those run
     assert f"{min(undershoots):g}-{max(undershoots):g} %" in text
+    assert "closer to stepinfo's convention" in text
     other = nonlinear_text(nonlinear_runs, thesis, "lqg-i", "vertical", 150e5)
     assert "holds here" in other and "10.5 bar at the vertical operating pressure" in other
 

@@ -71,6 +71,21 @@ def test_tables_hold_finite_numbers(quick_report: Path) -> None:
                     assert math.isfinite(float(number))
 
 
+def test_every_nonlinear_energy_balance_closes(quick_report: Path) -> None:
+    """Pump energy against everything it went to: within 0.5 % on every nonlinear run."""
+    closed = 0
+    for table in (quick_report / "data").glob("*.csv"):
+        with table.open() as stream:
+            rows = {row[0]: row[1:] for row in csv.reader(stream) if row}
+        share = rows.get("balance residual [% of pump]")
+        if share is None:
+            continue
+        assert all(abs(float(cell)) < 0.5 for cell in share), table
+        assert all(math.isfinite(float(cell)) for cell in rows["balance residual [kJ]"])
+        closed += len(share)
+    assert closed >= 30  # horizontal, vertical, full stroke, the controllers beyond
+
+
 def test_mat_file_holds_the_series(quick_report: Path) -> None:
     content = loadmat(quick_report / "data" / "smismo_thesis.mat")
     series = content["series_horizontal_lqi"]

@@ -24,7 +24,9 @@ def add_reproduce_command(commands: Any) -> None:
     parser.add_argument("--config", metavar="FILE", help="your system (smismo config --write)")
     parser.add_argument("--out", metavar="DIR", default="report", help="report folder (report)")
     parser.add_argument(
-        "--quick", action="store_true", help="coarser sweeps and 10 s scenarios (a few seconds)"
+        "--quick",
+        action="store_true",
+        help="coarser sweeps, 10 s scenarios, 2 Monte Carlo draws (about 20 s once compiled)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(run=_reproduce)

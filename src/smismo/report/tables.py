@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -74,10 +75,31 @@ class Metric:
     pattern: str
 
 
+def _energy(name: str) -> Callable[[RunSummary], float]:
+    return lambda s: s.energy.as_dict()[name] / KILOJOULE
+
+
+def _balance(value: Callable[[RunSummary], float]) -> Callable[[RunSummary], float]:
+    """A row of the energy balance: not for the linear model, which conserves no energy."""
+    return lambda s: math.nan if s.plant == "linear" else value(s)
+
+
 COMPARISON_METRICS = (
     Metric("e_ss", "e_ss [%]", lambda s: s.step.steady_state_error, "{:.3g}"),
-    Metric("overshoot", "overshoot [%]", lambda s: s.step.overshoot, "{:.3g}"),
-    Metric("undershoot", "undershoot [%]", lambda s: s.step.undershoot, "{:.3g}"),
+    Metric("", "overshoot [%]", lambda s: s.step.overshoot, "{:.3g}"),
+    Metric("", "undershoot [%]", lambda s: s.step.undershoot, "{:.3g}"),
+    Metric(
+        "overshoot",
+        "overshoot, stepinfo's convention [%]",
+        lambda s: s.step.overshoot_stepinfo,
+        "{:.3g}",
+    ),
+    Metric(
+        "undershoot",
+        "undershoot, stepinfo's convention [%]",
+        lambda s: s.step.undershoot_stepinfo,
+        "{:.3g}",
+    ),
     Metric("t_s", "t_s (2 %) [s]", lambda s: s.step.settling_time, "{:.3g}"),
     Metric("t_r", "t_r (10-90 %) [s]", lambda s: s.step.rise_time, "{:.3g}"),
     Metric("tau", "tau (63 %) [s]", lambda s: s.step.time_constant, "{:.3g}"),
@@ -85,19 +107,40 @@ COMPARISON_METRICS = (
     Metric("", "RMSE p_r [bar]", lambda s: s.rod_pressure_rmse / BAR, "{:.3g}"),
     Metric("", "RMSE v, outer 10 % of stroke [m/s]", lambda s: s.end_rmse, "{:.4f}"),
     Metric("", "valve saturation [s]", lambda s: s.saturation_time, "{:.3g}"),
-    Metric("", "pump energy [kJ]", lambda s: s.energy.pump / KILOJOULE, "{:.4g}"),
+    Metric("", "lowest pressure [bar]", lambda s: s.lowest_pressure / BAR, "{:.4g}"),
+    Metric("", "highest pressure [bar]", lambda s: s.highest_pressure / BAR, "{:.4g}"),
+    Metric("", "pump energy [kJ]", _energy("pump"), "{:.4g}"),
+    Metric("", "piston valve loss [kJ]", _energy("piston_valve_loss"), "{:.4g}"),
+    Metric("", "rod valve loss [kJ]", _energy("rod_valve_loss"), "{:.4g}"),
+    Metric("", "tank return [kJ]", _energy("tank_return"), "{:.4g}"),
+    Metric("", "compression of the oil [kJ]", lambda s: s.energy.compression / KILOJOULE, "{:.4g}"),
+    Metric("", "work on load [kJ]", _energy("mechanical_work"), "{:.4g}"),
+    Metric("", "friction [kJ]", _energy("friction_loss"), "{:.4g}"),
+    Metric("", "height gained [kJ]", _energy("gravity_work"), "{:.4g}"),
+    Metric("", "kinetic energy gained [kJ]", _energy("kinetic_energy"), "{:.4g}"),
     Metric(
-        "", "piston valve loss [kJ]", lambda s: s.energy.piston_valve_loss / KILOJOULE, "{:.4g}"
+        "",
+        "supply return, tank supply, end stops [kJ]",
+        lambda s: (
+            (s.energy.supply_return - s.energy.tank_supply + s.energy.end_stop_work) / KILOJOULE
+        ),
+        "{:.3g}",
     ),
-    Metric("", "rod valve loss [kJ]", lambda s: s.energy.rod_valve_loss / KILOJOULE, "{:.4g}"),
-    Metric("", "work on load [kJ]", lambda s: s.energy.mechanical_work / KILOJOULE, "{:.4g}"),
+    Metric("", "balance residual [kJ]", _balance(_energy("residual")), "{:.3g}"),
+    Metric(
+        "",
+        "balance residual [% of pump]",
+        _balance(lambda s: 100.0 * s.energy.residual_share),
+        "{:.2g}",
+    ),
 )
-"""The comparison table's rows, the thesis' metrics first."""
+"""The comparison table's rows, the thesis' metrics first (the thesis' over- and
+undershoots beside stepinfo's convention, which they follow)."""
 
 
 def comparison_table(
     summaries: Sequence[RunSummary],
-    thesis: Mapping[str, Mapping[str, float]] | None = None,
+    thesis: Mapping[str, Mapping[str, float | str]] | None = None,
 ) -> tuple[list[str], list[list[str]]]:
     """The thesis' metrics (units in the names), one column per controller.
 
@@ -119,9 +162,10 @@ def comparison_table(
             for i, summary in enumerate(summaries, start=1):
                 printed = thesis.get(summary.controller, {}).get(metric.key) if metric.key else None
                 if printed is not None and not summary.anti_windup:
-                    row[i] = f"{row[i]} ({printed:g})"
+                    shown = printed if isinstance(printed, str) else f"{printed:g}"
+                    row[i] = f"{row[i]} ({shown})"
     body = [row for row, kept in zip(body, keep, strict=True) if kept]
-    body.append(["diverged", *("yes" if summary.diverged else "no" for summary in summaries)])
+    body.append(["status", *(summary.status for summary in summaries)])
     return header, body
 
 

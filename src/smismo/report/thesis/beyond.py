@@ -29,6 +29,7 @@ from smismo.report.tables import (
     step_time_table,
 )
 from smismo.report.thesis.introduction import shortened
+from smismo.simulate.setup import PRESSURE_MARGIN
 from smismo.study.comparison import END_FRACTION, ComparisonRun
 from smismo.study.ranking import CONFIDENCE, Ranked, rank_controllers, ranking_table
 from smismo.study.thesis import BASELINES, RANKING_SEED, ThesisStudy, comparison_runs
@@ -382,7 +383,10 @@ def _ranking(report: Report, study: ThesisStudy) -> None:
             + "; ".join(ranges)
             + "), the same draws and the same noise for each "
             "(paired), with anti-windup where it applies. The ranking puts controllers that "
-            "finished every draw first, then orders by the mean velocity RMSE; the paired "
+            "finished every draw (held its start, did not diverge) first, then orders by the "
+            "mean velocity RMSE, counting beside each the draws whose chamber pressures left "
+            f"the range from {study.system.model.cavitation_pressure / BAR:g} bar absolute "
+            f"to the supply pressure plus {100 * PRESSURE_MARGIN:g} %; the paired "
             f"difference to the first with its {100 * CONFIDENCE:g} % interval tells whether "
             "places are apart."
         )

@@ -49,7 +49,12 @@ def comparison(report: Report, study: ThesisStudy, name: str, number: int, title
         Table(
             name=f"comparison_{name}",
             caption=f"{scenario.name}: velocity step at {scenario.measured_step:g} s and the "
-            "whole run" + (" (thesis in brackets)" if study.is_thesis_system else ""),
+            "whole run"
+            + (
+                f" (thesis in brackets; {THESIS['controllers']['rmse_unit_note']})"
+                if study.is_thesis_system
+                else ""
+            ),
             header=tuple(header),
             rows=tuple(map(tuple, rows)),
         )
@@ -205,16 +210,52 @@ def nonlinear_text(
         if wound
         else ""
     )
-    undershoots = [row["undershoot"] for row in thesis.values() if "undershoot" in row]
-    overshoots = [row["overshoot"] for row in thesis.values() if "overshoot" in row]
     return (
         f"By the velocity RMSE, {_upper(best)} tracks best ({rmse[best]:.4f} m/s); the "
         f"thesis' conclusion ({_upper(expected)} best {mounting}) {verdict}. {reason}."
         + anti_windup
-        + " The step metrics differ from the thesis' in size: its undershoots of "
-        f"{min(undershoots):g}-{max(undershoots):g} % and overshoots of up to "
-        f"{max(overshoots):g} % measure excursions on a different step and load history "
-        "than smismo's written-down profiles, and its noise is defined only as a figure; "
-        f"smismo's noise has a standard deviation of {100 * noise:g} % of each signal's "
-        "value at the linearisation point."
+        + (_saturation_text(plain, scenario.duration) if mounting == "vertical" else "")
+        + " "
+        + _step_conventions(plain, thesis)
+        + " The thesis' noise is defined only as a figure; smismo's has a standard deviation "
+        f"of {100 * noise:g} % of each signal's value at the linearisation point."
+    )
+
+
+def _saturation_text(runs: Mapping[str, ComparisonRun], duration: float) -> str:
+    """The thesis' word on vertical saturation against the valves' time at their limits."""
+    saturated = {n: run.summary.saturation_time for n, run in runs.items()}
+    return (
+        f' The thesis finds, vertically, that "{THESIS["vertical_saturation"]}"; here the '
+        "valves are at their limits for "
+        + listed([f"{saturated[n]:.1f} s ({_upper(n)})" for n in saturated])
+        + f" of the {duration:g} s."
+    )
+
+
+def _step_conventions(runs: Mapping[str, ComparisonRun], thesis: Mapping[str, Any]) -> str:
+    """Which convention of over- and undershoot the thesis' values follow, from the runs."""
+    named = [n for n in runs if "undershoot" in thesis.get(n, {})]
+    if not named:
+        return ""
+    printed = [float(thesis[n]["undershoot"]) for n in named]
+    ours = [runs[n].summary.step.undershoot for n in named]
+    stepinfo = [runs[n].summary.step.undershoot_stepinfo for n in named]
+    size = abs(runs[named[0]].summary.step.step_size)
+    apart = float(np.mean(np.abs(np.array(ours) - printed)))
+    apart_stepinfo = float(np.mean(np.abs(np.array(stepinfo) - printed)))
+    closer = "stepinfo's" if apart_stepinfo < apart else "smismo's own"
+    overshoots = [float(thesis[n]["overshoot"]) for n in named]
+    return (
+        f"The thesis' undershoots of {min(printed):g}-{max(printed):g} % (overshoots up to "
+        f"{max(overshoots):g} %) are closer to {closer} convention: MATLAB's stepinfo for "
+        "response data measures them from an initial value of 0, not from the value "
+        "before the step, and in it smismo's runs undershoot by "
+        f"{min(stepinfo):.0f}-{max(stepinfo):.0f} % (mean gap to the thesis "
+        f"{apart_stepinfo:.0f} points); in smismo's convention, from the value before the "
+        f"step, they undershoot by {min(ours):.0f}-{max(ours):.0f} % (gap {apart:.0f} "
+        f"points), where the thesis' values would need {min(printed) / 100 * size:.2g}-"
+        f"{max(printed) / 100 * size:.2g} m/s in the wrong direction. Neither gives the "
+        "thesis' values number for number (it does not say over which window of the run "
+        "it applied stepinfo); both conventions are in the table."
     )
