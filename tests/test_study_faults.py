@@ -13,13 +13,16 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import Future
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import pytest
 
 from smismo.errors import ConfigError
 from smismo.scenario import preset, save_scenario
-from smismo.study.engines import run_study
+from smismo.study import engines
+from smismo.study.engines import StudyError, run_study
 from smismo.study.robustness import StudyDefinition
 from smismo.study.store import DamagedRowsWarning, ResultStore
 from smismo.study.uncertainty import default_uncertainty
@@ -103,6 +106,46 @@ def test_a_second_study_on_the_same_folder_is_refused(tmp_path: Path) -> None:
         assert not (folder / "results.csv").exists()
     run_study(_definition(), folder, engine="serial")  # the lock went with the first
     assert (folder / "results.csv").exists()
+
+
+class _LosingPool:
+    """Stands in for a process pool whose workers keep dying: in the first pool the first
+    batch finishes (in this process), every other batch in every pool is lost."""
+
+    pools = 0
+
+    def __init__(self, **_: object) -> None:
+        type(self).pools += 1
+        self.first = type(self).pools == 1
+
+    def __enter__(self) -> _LosingPool:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        return None
+
+    def submit(self, function: Callable[..., object], *arguments: object) -> Future[object]:
+        future: Future[object] = Future()
+        if self.first:
+            self.first = False
+            future.set_result(function(*arguments))
+        else:
+            future.set_exception(BrokenProcessPool("a worker died"))
+        return future
+
+
+def test_workers_lost_again_and_again_stop_the_study_resumable(
+    undisturbed: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(engines.concurrent.futures, "ProcessPoolExecutor", _LosingPool)
+    folder = tmp_path / "study"
+    with pytest.raises(StudyError, match=r"lost 4 times \(3 batches left\).*run the same"):
+        run_study(_definition(), folder, engine="local", workers=2, batch=2)
+    assert _LosingPool.pools == engines.MAX_LOSSES + 1
+    assert not (folder / "results.csv").exists()
+    monkeypatch.undo()
+    assert run_study(_definition(), folder, engine="serial").computed == 8 - 2
+    assert (folder / "results.csv").read_bytes() == (undisturbed / "results.csv").read_bytes()
 
 
 def _children(pid: int) -> list[int]:

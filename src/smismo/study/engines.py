@@ -19,6 +19,7 @@ import pickle
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -229,10 +230,14 @@ def _run_local(
     count: int,
     finished: Callable[[list[list[Any]]], None],
 ) -> None:
-    """The batches on worker processes; a pool that loses a worker is started again."""
+    """The batches on worker processes; a pool that loses a worker is started again.
+
+    Batches the lost pool finished are kept; the rest go to the new pool.
+    """
     context = multiprocessing.get_context("spawn")
     pending = dict(enumerate(batches))
     for _ in range(MAX_LOSSES + 1):
+        lost = False
         try:
             with concurrent.futures.ProcessPoolExecutor(
                 max_workers=count, mp_context=context, initializer=_watch_parent,
@@ -243,11 +248,15 @@ def _run_local(
                     for key, indices in pending.items()
                 }
                 for future in concurrent.futures.as_completed(futures):
+                    if isinstance(future.exception(), BrokenProcessPool):
+                        lost = True  # its worker died; the others' results are still here
+                        continue
                     finished(future.result())
                     del pending[futures[future]]
+        except BrokenProcessPool:
+            lost = True  # the pool broke while batches were being submitted
+        if not lost:
             return
-        except concurrent.futures.process.BrokenProcessPool:
-            continue  # a worker was lost: the pool is started again for what is left
     raise StudyError(
         f"worker processes were lost {MAX_LOSSES + 1} times ({len(pending)} batches left); "
         "the finished runs are kept: run the same command again to resume"
