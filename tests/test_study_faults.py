@@ -5,6 +5,7 @@ Where the study can complete, its ``results.csv`` is byte-identical to an undist
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import os
 import shutil
@@ -137,7 +138,7 @@ class _LosingPool:
 def test_workers_lost_again_and_again_stop_the_study_resumable(
     undisturbed: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(engines.concurrent.futures, "ProcessPoolExecutor", _LosingPool)
+    monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", _LosingPool)
     folder = tmp_path / "study"
     with pytest.raises(StudyError, match=r"lost 4 times \(3 batches left\).*run the same"):
         run_study(_definition(), folder, engine="local", workers=2, batch=2)
