@@ -13,7 +13,9 @@ from smismo.control.synthesis import Domain
 from smismo.params import ModelOptions, OperatingCondition, SystemParameters
 from smismo.scenario import LoadProfile, ReferenceSegment, Scenario, preset
 from smismo.simulate import simulate, simulate_reference
+from smismo.simulate.setup import run_start
 from smismo.study import compare_controllers, design_point
+from smismo.study.comparison import build_controller
 from smismo.thesis import THESIS
 
 SYSTEM = SystemParameters()
@@ -69,6 +71,24 @@ def test_bumpless_start_holds_the_operating_point() -> None:
             result = simulate(SYSTEM, controller, scenario, plant=plant)
             assert np.max(np.abs(result.velocity - 0.03)) < 1e-8, (name, plant)
             assert np.max(np.abs(result.rod_pressure - 20e5)) < 1e-2, (name, plant)
+
+
+@pytest.mark.parametrize("name", ["fsf-i", "lqi", "lqg-i", "hinf", "lqi-gs", "lqg-i-gs", "mpc-kf"])
+def test_a_start_away_from_the_linearisation_point_is_bumpless(name: str) -> None:
+    """A run starting at 60 kN, linearised at 100 kN: the state that holds the start
+    solves its equations (in every unit), and the noise-free run stays put."""
+    scenario = dataclasses.replace(
+        preset("thesis-horizontal"), duration=0.5, metrics_step=None, noise_level=0.0,
+        load=LoadProfile.constant(60e3),
+    )  # fmt: skip
+    controller = build_controller(name, SYSTEM, OperatingCondition(), scenario)
+    start = run_start(SYSTEM, controller, scenario).start
+    assert start.external_force != controller.design.model.operating_point.external_force
+    result = simulate(SYSTEM, controller, scenario)
+    np.testing.assert_allclose(result.command[0], start.command(), rtol=0, atol=1e-12)
+    # a fixed controller holds its start; a scheduled one drifts slowly as its matrices follow
+    # the moving piston (not a bump: the command starts where it should)
+    assert np.max(np.abs(result.velocity - start.velocity)) < 1e-4  # m/s
 
 
 @pytest.mark.parametrize(

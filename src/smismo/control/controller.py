@@ -197,6 +197,52 @@ class Controller(ABC):
         """The matrices ``(A, B, C, D, E)`` in use at piston position ``position`` [m]."""
         return self.a, self.b, self.c, self.d, self.e
 
+    def bumpless_state(
+        self,
+        measurement: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        command: NDArray[np.float64],
+        *,
+        position: float = 0.0,
+    ) -> NDArray[np.float64]:
+        """The controller state that holds ``command`` at a steady state (no initial jump).
+
+        At a steady state the state is a fixed point, ``z = A z + B w``, and the law
+        commands what holds it, ``C z + D w = u - u_0``, with ``w = [y - y_0; r - r_0]``.
+        The ``n_z + 2`` equations are solved in the least-squares sense with each column
+        scaled to unit norm first: the states mix units (m/s, Pa, m, Pa s), and unscaled,
+        the solver would drop directions whose singular values lie below its cut-off only
+        because of their units.
+
+        Parameters
+        ----------
+        measurement : ndarray, shape (3,)
+            ``[v, p_p, p_r]`` [m/s, Pa, Pa].
+        reference : ndarray, shape (2,)
+            ``[v_ref, p_r,ref]`` [m/s, Pa].
+        command : ndarray, shape (2,)
+            The valve openings to hold [-].
+        position : float
+            Piston position [m] (where a scheduled controller takes its matrices).
+
+        Returns
+        -------
+        ndarray, shape (n_z,)
+        """
+        order = self.order
+        if order == 0:
+            return np.zeros(0)
+        w = np.concatenate(
+            [measurement - self.measurement_offset, reference - self.reference_offset]
+        )
+        a, b, c, d, _ = self.at(position)
+        lhs = np.vstack([np.eye(order) - a, c])
+        rhs = np.concatenate([b @ w, command - self.command_offset - d @ w])
+        norms = np.linalg.norm(lhs, axis=0)
+        scale = np.where(norms > 0.0, norms, 1.0)
+        solution, *_ = np.linalg.lstsq(lhs / scale, rhs, rcond=None)
+        return np.asarray(solution / scale)
+
     def step(
         self,
         z: NDArray[np.float64],

@@ -224,20 +224,12 @@ def run_status(
 
 
 def bumpless_state(controller: Controller, start: OperatingPoint) -> NDArray[np.float64]:
-    """Controller state that holds ``start`` with no initial jump (least squares).
+    """Controller state that holds ``start`` with no initial jump.
 
-    At a steady state the controller state is a fixed point, ``z = A z + B w``, and it
-    commands the openings that hold it, ``C z + D w = u - u_0``.
+    :meth:`~smismo.control.controller.Controller.bumpless_state` at the start's
+    measurements, references ``[v, p_r]`` and command.
     """
-    order = controller.order
-    if order == 0:
-        return np.zeros(0)
     measured = np.array([start.velocity, start.piston_pressure, start.rod_pressure])
-    w = np.concatenate(
-        [measured - controller.measurement_offset, measured[[0, 2]] - controller.reference_offset]
+    return controller.bumpless_state(
+        measured, measured[[0, 2]], start.command(), position=start.position
     )
-    a, b, c, d, _ = controller.at(start.position)
-    lhs = np.vstack([np.eye(order) - a, c])
-    rhs = np.concatenate([b @ w, start.command() - controller.command_offset - d @ w])
-    solution, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
-    return np.asarray(solution)
