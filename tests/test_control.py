@@ -216,3 +216,23 @@ def test_margins_lqi_keeps_lq_guarantees_estimator_and_placement_lose_them(
     for margins in (lqi, lqg, fsf):
         assert math.isfinite(margins.output_peak)
         assert margins.gain_margin[0] < 1 < margins.gain_margin[1]
+
+
+def test_the_bumpless_start_meets_the_command_exactly_and_the_fixed_point_at_best() -> None:
+    from smismo.control.bumpless import hold_state
+
+    rng = np.random.default_rng(3)
+    units = np.array([1.0, 1e-6, 1e3, 1.0, 1e-4])  # states in m/s, Pa, m, ...: mixed sizes
+    states = rng.normal(size=(5, 5)) * units
+    constraints = rng.normal(size=(2, 5)) * units
+    exact = rng.normal(size=5) / units
+    z = hold_state(states, states @ exact, constraints, constraints @ exact)
+    np.testing.assert_allclose(z, exact, rtol=1e-9)  # consistent: the one solution
+    targets = rng.normal(size=5)  # inconsistent: 7 equations, 5 unknowns
+    z = hold_state(states, targets, constraints, constraints @ exact)
+    np.testing.assert_allclose(constraints @ z, constraints @ exact, rtol=1e-12)
+    residual = np.linalg.norm(states @ z - targets)
+    for _ in range(20):  # no other z meeting the commands fits the fixed point better
+        null = np.linalg.svd(constraints)[2][2:]
+        other = z + null.T @ rng.normal(size=3) * 1e-3
+        assert np.linalg.norm(states @ other - targets) >= residual * (1 - 1e-12)

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo.control.bumpless import hold_state, start_weights
 from smismo.plant import VALVE_LIMIT
 
 if TYPE_CHECKING:
@@ -197,6 +198,18 @@ class Controller(ABC):
         """The matrices ``(A, B, C, D, E)`` in use at piston position ``position`` [m]."""
         return self.a, self.b, self.c, self.d, self.e
 
+    def grid_laws(self) -> tuple[Matrices, ...]:
+        """The law's matrices ``(A, B, C, D, E)`` at each grid point (one when fixed)."""
+        return ((self.a, self.b, self.c, self.d, self.e),)
+
+    def start_weights(self) -> NDArray[np.float64]:
+        """Row weights of the fixed-point equations of the bumpless start, shape (n_z,).
+
+        :func:`smismo.control.bumpless.start_weights` over the grid (:meth:`grid_laws`).
+        """
+        order = self.order
+        return start_weights([(np.eye(order) - a, c) for a, _, c, _, _ in self.grid_laws()])
+
     def bumpless_state(
         self,
         measurement: NDArray[np.float64],
@@ -208,11 +221,9 @@ class Controller(ABC):
         """The controller state that holds ``command`` at a steady state (no initial jump).
 
         At a steady state the state is a fixed point, ``z = A z + B w``, and the law
-        commands what holds it, ``C z + D w = u - u_0``, with ``w = [y - y_0; r - r_0]``.
-        The ``n_z + 2`` equations are solved in the least-squares sense with each column
-        scaled to unit norm first: the states mix units (m/s, Pa, m, Pa s), and unscaled,
-        the solver would drop directions whose singular values lie below its cut-off only
-        because of their units.
+        commands what holds it, ``C z + D w = u - u_0``, with ``w = [y - y_0; r - r_0]``:
+        the command equations exactly, the fixed point in the least-squares sense
+        (:mod:`smismo.control.bumpless`).
 
         Parameters
         ----------
@@ -236,12 +247,13 @@ class Controller(ABC):
             [measurement - self.measurement_offset, reference - self.reference_offset]
         )
         a, b, c, d, _ = self.at(position)
-        lhs = np.vstack([np.eye(order) - a, c])
-        rhs = np.concatenate([b @ w, command - self.command_offset - d @ w])
-        norms = np.linalg.norm(lhs, axis=0)
-        scale = np.where(norms > 0.0, norms, 1.0)
-        solution, *_ = np.linalg.lstsq(lhs / scale, rhs, rcond=None)
-        return np.asarray(solution / scale)
+        weights = self.start_weights()
+        return hold_state(
+            weights[:, None] * (np.eye(order) - a),
+            weights * (b @ w),
+            c,
+            command - self.command_offset - d @ w,
+        )
 
     def step(
         self,

@@ -95,6 +95,12 @@ class Realisation(Controller):
             (1.0 - t) * m0 + t * m1 for m0, m1 in zip(_matrices(low), _matrices(high), strict=True)
         )
 
+    def grid_laws(self) -> tuple[Matrices, ...]:
+        """The matrices at each grid point (the law itself when fixed)."""
+        if not self.members:
+            return (_matrices(self),)
+        return tuple(_matrices(member) for member in self.members)
+
     def arrays(self) -> ControllerArrays:
         """The realisation as the compiled kernels take it (one grid point when fixed)."""
         if self.members:
