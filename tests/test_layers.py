@@ -20,6 +20,7 @@ LAYERS = (
     ("openloop", "trim"),
     ("linear",),
     ("analysis", "control"),
+    ("export",),
     ("scenario",),
     ("simulate",),
     ("metrics",),

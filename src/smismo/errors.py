@@ -13,6 +13,7 @@ __all__ = [
     "OutputError",
     "ParameterError",
     "SmismoError",
+    "ToolError",
     "UnitError",
     "UnreachableOperatingPoint",
 ]
@@ -36,6 +37,10 @@ class ConfigError(SmismoError, ValueError):
 
 class OutputError(SmismoError, OSError):
     """An output folder or file cannot be used."""
+
+
+class ToolError(SmismoError, RuntimeError):
+    """A program smismo needs (a C compiler) is missing or failed on generated input."""
 
 
 class UnreachableOperatingPoint(SmismoError, ValueError):  # noqa: N818 - names the condition, as in the thesis

@@ -20,7 +20,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo.control.controller import Controller
-from smismo.control.mpc import PredictiveController
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.linear import state_matrices
@@ -128,9 +127,9 @@ def simulate(
 ) -> SimulationResult:
     """Run ``controller`` on the plant through ``scenario``.
 
-    A :class:`~smismo.control.realisation.Realisation` runs in the compiled kernel, a
-    :class:`~smismo.control.mpc.PredictiveController` on the step-by-step path (the same
-    plant steps).
+    A :class:`~smismo.control.realisation.Realisation` runs in the compiled kernel; every
+    other kind (a :class:`~smismo.control.mpc.PredictiveController`, an exported
+    controller's C in the loop) on the step-by-step path (the same plant steps).
 
     Parameters
     ----------
@@ -185,7 +184,7 @@ def simulate(
     )
     max_substeps = substep_bound(begin.system, scenario.sample_time, step_limit)
     step_times = None
-    if isinstance(controller, PredictiveController):
+    if not isinstance(controller, Realisation):
         step_times = np.full(n_samples, np.nan)
         completed = run_stepwise(
             controller.session(begin.limit), initial, begin.constants, plant == "linear",
@@ -194,7 +193,6 @@ def simulate(
             None if progress is None else lambda done: progress(done, n_samples),
         )  # fmt: skip
         return _result(setup, controller, scenario, plant, log, completed, step_times)
-    assert isinstance(controller, Realisation)
     if controller.order > MAX_ORDER:
         raise ParameterError(
             f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"

@@ -1,13 +1,15 @@
 """The step-by-step closed loop, for controllers that are not a linear realisation.
 
 A predictive controller solves an optimisation problem at every sample, in Python (OSQP);
-this loop runs its session's closed-loop sample
+an exported controller runs its compiled C (:mod:`smismo.export.in_the_loop`). This loop
+runs the session's closed-loop sample
 (:meth:`~smismo.control.controller.ControllerSession.step`) once per sample and advances the
 plant with the compiled kernel's own :func:`~smismo.simulate.kernel.plant_step` (the same
 physics, the same Runge-Kutta steps) or the linear model's zero-order-hold transition. It
 takes the arguments of :func:`~smismo.simulate.kernel.run_closed_loop` with a session in
 place of the controller's arrays, fills the same :class:`~smismo.simulate.kernel.RunLog`,
-and records each controller step's wall time.
+and records each controller step's wall time (a predictive session's own measure of its
+solve, else the whole call).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo.control.mpc import PredictiveSession
+from smismo.control.controller import ControllerSession
 from smismo.plant import PlantConstants
 from smismo.simulate.kernel import LinearPlant, RunLog, plant_step
 
@@ -30,7 +32,7 @@ PROGRESS_PERIOD = 0.25
 
 
 def run_stepwise(
-    session: PredictiveSession,
+    session: ControllerSession,
     initial_state: NDArray[np.float64],
     c: PlantConstants,
     linear: bool,
@@ -54,6 +56,7 @@ def run_stepwise(
     finite).
     """
     shown = time.perf_counter()
+    own_times: list[float] | None = getattr(session, "step_times", None)
     x = initial_state.copy()
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
@@ -63,12 +66,14 @@ def run_stepwise(
         log.states[k] = x + (model.offset if linear else 0.0)
         measured = log.states[k, 1:4] + noise[k]
         log.controller[k] = z
-        count = len(session.step_times)
-        sample = session.step(z, measured, references[k])
+        began = time.perf_counter()
+        sample = session.step(z, measured, references[k], position=float(log.states[k, 0]))
+        step_times_out[k] = time.perf_counter() - began
+        if own_times is not None:
+            step_times_out[k] = own_times[-1]
         log.inputs[k], log.commands[k], log.raw[k], z = (
             sample.input, sample.command, sample.raw, sample.state,
         )  # fmt: skip
-        step_times_out[k] = session.step_times[count]
         if linear:
             deviation = np.array(
                 [

@@ -1,0 +1,194 @@
+"""The exported C: compiled by the system's compiler, run in the loop against the plant."""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smismo.control import PredictiveController, catalogue
+from smismo.errors import ParameterError, ToolError
+from smismo.export import describe
+from smismo.export.c_code import HEADER, SOURCE, generate_c, write_c
+from smismo.export.in_the_loop import CompiledController, compile_controller
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import preset
+from smismo.simulate import simulate
+from smismo.simulate.setup import run_start
+from smismo.study.comparison import build_controller, summarise
+
+SYSTEM = SystemParameters()
+EXPORTABLE = [name for name in catalogue.names() if not catalogue.entry(name).predictive]
+WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow", "-Wconversion")
+
+
+def _built(name: str, scenario: str = "thesis-horizontal", anti_windup: bool | None = None):  # type: ignore[no-untyped-def]
+    chosen = catalogue.entry(name).winds_up if anti_windup is None else anti_windup
+    return build_controller(
+        name, SYSTEM, OperatingCondition(), preset(scenario), anti_windup=chosen
+    )
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("name", ["fsf", "lqg-i", "hinf", "lqi-gs"])
+def test_the_c_compiles_without_a_warning_and_calls_no_library(
+    name: str, precision: str, tmp_path: Path
+) -> None:
+    write_c(generate_c(describe(_built(name)), precision), tmp_path)  # type: ignore[arg-type]
+    compiler = shutil.which("cc") or "gcc"
+    subprocess.run(
+        [compiler, *WARNINGS, "-O2", "-c", SOURCE, "-o", "controller.o"], cwd=tmp_path, check=True
+    )
+    # the source calls nothing (at -O2 the compiler may itself turn a zeroing loop into
+    # memset, which every C runtime, freestanding ones too, provides)
+    subprocess.run(
+        [compiler, "-std=c99", "-O0", "-c", SOURCE, "-o", "plain.o"], cwd=tmp_path, check=True
+    )
+    undefined = subprocess.run(
+        ["nm", "-u", "plain.o"], cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert [symbol for symbol in undefined if symbol != "U"] == []  # no libc, no libm
+    defined = subprocess.run(
+        ["nm", "-g", "--defined-only", "controller.o"],
+        cwd=tmp_path, capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    exported = sorted(line.split()[-1] for line in defined.splitlines())
+    assert exported == ["smismo_controller_init", "smismo_controller_step"]  # no global state
+    header = (tmp_path / HEADER).read_text()
+    assert "#define SMISMO_NY " + ("4" if catalogue.entry(name).scheduled else "3") in header
+
+
+CASES = [
+    *[
+        (name, scenario)
+        for name in EXPORTABLE
+        for scenario in ("thesis-horizontal", "thesis-vertical")
+    ],
+    ("lqi-gs", "full-stroke"),
+    ("lqg-i-gs", "full-stroke"),
+]
+
+
+@pytest.mark.parametrize(("name", "scenario"), CASES)
+def test_the_compiled_c_in_the_loop_is_the_simulator_s_controller(name: str, scenario: str) -> None:
+    """Every exportable controller, with anti-windup where it has some: the same run."""
+    controller = _built(name, scenario)
+    chosen = preset(scenario)
+    own = simulate(SYSTEM, controller, chosen)
+    compiled = compile_controller(controller)
+    assert isinstance(compiled, CompiledController) and compiled.label == controller.label
+    in_the_loop = simulate(SYSTEM, compiled, chosen)
+    assert np.max(np.abs(own.velocity - in_the_loop.velocity)) <= 1e-12  # m/s
+    assert np.max(np.abs(own.command - in_the_loop.command)) <= 1e-10
+    assert in_the_loop.completed == chosen.samples and in_the_loop.status[0] == "ok"
+
+
+def test_without_anti_windup_too() -> None:
+    controller = _built("lqi", anti_windup=False)
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=6.0, metrics_step=2.0)
+    own = simulate(SYSTEM, controller, scenario)
+    in_the_loop = simulate(SYSTEM, compile_controller(controller), scenario)
+    np.testing.assert_allclose(in_the_loop.velocity, own.velocity, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["fsf-i", "lqi", "lqg-i", "hinf", "lqg-i-gs"])
+def test_the_c_s_bumpless_start_is_the_simulator_s(name: str) -> None:
+    controller = _built(name, "thesis-horizontal")
+    scenario = preset("thesis-vertical")  # starts away from the linearisation point
+    compiled = compile_controller(controller)
+    ours = run_start(SYSTEM, controller, scenario).controller_state
+    theirs = run_start(SYSTEM, compiled, scenario).controller_state
+    np.testing.assert_allclose(theirs, ours, rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("name", ["lqi", "lqg-i", "lqi-gs"])
+def test_single_precision_changes_the_tracking_little(name: str) -> None:
+    controller = _built(name)
+    scenario = preset("thesis-horizontal")
+    double = summarise(simulate(SYSTEM, controller, scenario)).velocity_rmse
+    single = summarise(simulate(SYSTEM, compile_controller(controller, "single"), scenario))
+    assert single.velocity_rmse == pytest.approx(double, rel=1e-3)
+    assert single.status == "ok"
+
+
+def _instance(controller: CompiledController) -> tuple[ctypes.CDLL, type[ctypes.Structure]]:
+    from smismo.export.in_the_loop import _Instance
+
+    run = _Instance(controller)
+    return run.library, type(run.struct)
+
+
+def test_an_implausible_input_gives_the_safe_output_until_init() -> None:
+    compiled = compile_controller(_built("lqg-i"))
+    library, state_type = _instance(compiled)
+    real = ctypes.c_double
+    y0, r0, u0 = compiled.measurement_offset, compiled.reference_offset, compiled.command_offset
+    state = state_type()
+    y, r, u = (real * 3)(*y0), (real * 2)(*r0), (real * 2)(*u0)
+    library.smismo_controller_init(ctypes.byref(state), y, r, u)
+    out = (real * 2)()
+    library.smismo_controller_step(ctypes.byref(state), y, r, out)
+    assert state.fault == 0 and np.allclose(list(out), u0, atol=1e-12)
+    for bad in (float("nan"), float("inf"), 1e12):
+        y[1] = bad
+        library.smismo_controller_step(ctypes.byref(state), y, r, out)
+        assert state.fault == 1 and list(out) == [0.0, 0.0], bad
+        y[1] = y0[1]
+        library.smismo_controller_step(ctypes.byref(state), y, r, out)
+        assert state.fault == 1 and list(out) == [0.0, 0.0]  # latched
+        library.smismo_controller_init(ctypes.byref(state), y, r, u)
+        library.smismo_controller_step(ctypes.byref(state), y, r, out)
+        assert state.fault == 0 and np.allclose(list(out), u0, atol=1e-12)
+    r[0] = float("nan")
+    library.smismo_controller_init(ctypes.byref(state), y, r, u)
+    assert state.fault == 1
+
+
+def test_two_instances_do_not_interfere() -> None:
+    """No global state: two controllers stepped in turn are each the controller alone."""
+    compiled = compile_controller(_built("lqg-i-gs"))
+    rng = np.random.default_rng(1)
+    inputs = compiled.measurement_offset + rng.normal(size=(200, 3)) * [3e-3, 5e5, 2e5]
+    positions = rng.uniform(0.1, 1.7, size=200)
+    reference = compiled.reference_offset
+    alone = compiled.session()
+    z = compiled.initial_state()
+    expected = []
+    for y, x in zip(inputs, positions, strict=True):
+        sample = alone.step(z, y, reference, position=x)
+        z = sample.state
+        expected.append(sample.command)
+    first, second = compiled.session(), compiled.session()
+    z1 = z2 = compiled.initial_state()
+    for k, (y, x) in enumerate(zip(inputs, positions, strict=True)):
+        s1 = first.step(z1, y, reference, position=x)
+        s2 = second.step(z2, inputs[-1 - k], reference, position=positions[-1 - k])
+        z1, z2 = s1.state, s2.state
+        np.testing.assert_array_equal(s1.command, expected[k])
+
+
+def test_predictive_controllers_are_refused_with_the_reason() -> None:
+    controller = _built("mpc")
+    assert isinstance(controller, PredictiveController)
+    with pytest.raises(
+        ParameterError, match=r"solves a quadratic programme .* export its unconstrained law"
+    ):
+        describe(controller)
+
+
+def test_no_compiler_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PATH", "/nonexistent")
+    monkeypatch.delenv("CC", raising=False)
+    from smismo.export import in_the_loop
+
+    monkeypatch.setattr(in_the_loop, "_LIBRARIES", {})
+    with pytest.raises(ToolError, match="no C compiler found"):
+        compile_controller(_built("fsf-i"), "single")
+    monkeypatch.setenv("CC", "no-such-cc")
+    with pytest.raises(ToolError, match="CC='no-such-cc' was not found"):
+        compile_controller(_built("fsf-i"), "single")
