@@ -1,0 +1,232 @@
+"""The exported Structured Text: parsed by blark, executed, and matched with the C."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import lark
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+import st_machine
+from smismo.control import catalogue
+from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSession, Sample
+from smismo.control.realisation import Realisation
+from smismo.export import ControllerDescription, describe
+from smismo.export.in_the_loop import CompiledController, _Instance, compile_controller
+from smismo.export.structured_text import FILE, generate_structured_text, write_structured_text
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import preset
+from smismo.simulate import simulate
+from smismo.study.comparison import build_controller
+
+SYSTEM = SystemParameters()
+TESTED = ["lqi", "lqg-i", "lqi-gs", "lqg-i-gs"]  # integral, observer, both scheduled
+OUTPUTS = ("x_vp", "x_vr", "x_vp_raw", "x_vr_raw")
+
+
+@pytest.fixture(scope="module")
+def grammar() -> lark.Lark:
+    return st_machine.parser()
+
+
+@cache
+def _controller(name: str, scenario: str = "thesis-horizontal") -> Realisation:
+    controller = build_controller(
+        name, SYSTEM, OperatingCondition(), preset(scenario),
+        anti_windup=catalogue.entry(name).winds_up,
+    )  # fmt: skip
+    assert isinstance(controller, Realisation)
+    return controller
+
+
+_BLOCKS: dict[str, Any] = {}
+
+
+def _block(description: ControllerDescription, grammar: lark.Lark) -> Any:
+    text = generate_structured_text(description)
+    if text not in _BLOCKS:
+        _BLOCKS[text] = st_machine.parse_function_block(text, grammar)
+    return _BLOCKS[text]
+
+
+def _inputs(description: ControllerDescription, y: Any, r: Any, **more: Any) -> dict[str, Any]:
+    names = [signal.name for signal in description.inputs]
+    return {**dict(zip(names, [float(value) for value in (*y, *r)], strict=True)), **more}
+
+
+def test_blark_s_own_grammar_reads_the_block_as_ours_does(grammar: lark.Lark) -> None:
+    """The faster grammar is blark's without one alternative: same block, same machine."""
+    description = describe(_controller("fsf"))
+    text = generate_structured_text(description)
+    ours = st_machine.Machine(st_machine.parse_function_block(text, grammar))
+    theirs = st_machine.Machine(st_machine.parse_function_block(text))  # blark, unmodified
+    assert ours.source == theirs.source
+    assert ours.memory == theirs.memory
+    assert ours.name == theirs.name == "SmismoController"
+
+
+def test_the_block_is_plain_iec_with_the_interface_of_the_c(grammar: lark.Lark) -> None:
+    description = describe(_controller("lqi-gs"))
+    machine = st_machine.Machine(_block(description, grammar))
+    kinds = {name: (v.section, v.kind) for name, v in machine.variables.items()}
+    for signal in description.inputs:
+        assert kinds[signal.name] == ("input", "LREAL")
+    assert kinds["init"] == ("input", "BOOL")
+    assert kinds["hold_x_vp"] == kinds["hold_x_vr"] == ("input", "LREAL")
+    for name in OUTPUTS:
+        assert kinds[name] == ("output", "LREAL")
+    assert kinds["fault"] == ("output", "BOOL")
+    constants = [v for v in machine.variables.values() if v.section == "constant"]
+    assert all(v.kind == "LREAL" for v in constants) and any(v.shape for v in constants)
+
+
+def _random_inputs(
+    controller: Realisation, generator: np.random.Generator, count: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Plausible measurements around the operating point, and references, per sample."""
+    y = controller.measurement_offset + generator.normal(size=(count, 3)) * [0.05, 20e5, 10e5]
+    position = generator.uniform(0.0, SYSTEM.cylinder.stroke, size=(count, 1))
+    r = controller.reference_offset + generator.normal(size=(count, 2)) * [0.05, 5e5]
+    return np.hstack([y, position]), r
+
+
+def _close(ours: float, theirs: float) -> bool:
+    return abs(ours - theirs) <= 1e-12 * max(1.0, abs(ours))
+
+
+@pytest.mark.parametrize("name", TESTED)
+def test_the_parsed_statements_compute_the_c_s_numbers(name: str, grammar: lark.Lark) -> None:
+    """1 000 random samples after a bumpless start: commands, raw commands, state, fault."""
+    controller = _controller(name)
+    description = describe(controller)
+    machine = st_machine.Machine(_block(description, grammar))
+    compiled = compile_controller(description)
+    c = _Instance(compiled)
+    generator = np.random.default_rng(61131)
+    y, r = _random_inputs(controller, generator, 1001)
+    ny = len(description.measurements)
+    hold = generator.uniform(-0.8, 0.8, size=2)
+    c.init(y[0, :3], r[0], hold, float(y[0, 3]))
+    out = machine(**_inputs(description, y[0, :ny], r[0], init=True,
+                            hold_x_vp=float(hold[0]), hold_x_vr=float(hold[1])))  # fmt: skip
+    assert out["x_vp"] == hold[0] and out["x_vr"] == hold[1] and not out["fault"]
+    assert all(_close(a, b) for a, b in zip(machine.memory["z"], c.state(), strict=False))
+    state = c.state()
+    for k in range(1, y.shape[0]):
+        command, raw = c.step(state, y[k, :3], r[k], float(y[k, 3]))
+        state = c.state()
+        out = machine(**_inputs(description, y[k, :ny], r[k], init=False))
+        assert out["fault"] is False and c.fault is False
+        for ours, theirs in zip([out[name] for name in OUTPUTS], [*command, *raw], strict=True):
+            assert _close(ours, theirs), (k, ours, theirs)
+        assert all(_close(a, b) for a, b in zip(machine.memory["z"], state, strict=False))
+
+
+def test_an_implausible_input_gives_the_safe_output_until_init(grammar: lark.Lark) -> None:
+    controller = _controller("lqi")
+    description = describe(controller)
+    machine = st_machine.Machine(_block(description, grammar))
+    y, r = controller.measurement_offset, controller.reference_offset
+    start = _inputs(description, y, r, init=True, hold_x_vp=0.3, hold_x_vr=0.5)
+    assert machine(**start)["fault"] is False
+    for bad in (float("nan"), float("inf"), 5e7):  # a pressure of 500 bar is out of range
+        assert machine(**start)["fault"] is False
+        out = machine(**_inputs(description, [y[0], bad, y[2]], r, init=False))
+        assert out["fault"] is True and (out["x_vp"], out["x_vr"]) == description.safe_command
+        out = machine(**_inputs(description, y, r, init=False))  # latched
+        assert out["fault"] is True and (out["x_vp"], out["x_vr"]) == description.safe_command
+
+
+# -- the block in the loop ---------------------------------------------------------------
+
+
+class _STSession(ControllerSession):
+    """Each sample one call of the function block, its state handed in as the C's is."""
+
+    def __init__(self, controller: _STController, limit: float) -> None:
+        super().__init__(controller, limit)
+        self.machine = controller.machine()
+        self.description = controller.description
+
+    def command(self, z: Any, w: Any, c: Any, d: Any) -> tuple[Any, Any]:  # pragma: no cover
+        raise AssertionError("the block computes its own command")
+
+    def step(
+        self,
+        z: NDArray[np.float64],
+        measurement: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        *,
+        position: float = 0.0,
+    ) -> Sample:
+        y = [*measurement, position][: len(self.description.measurements)]
+        self.machine.memory["z"][: len(z)] = [float(value) for value in z]
+        out = self.machine(**_inputs(self.description, y, reference, init=False))
+        law = self.description.controller
+        w = np.concatenate([measurement - law.measurement_offset, reference - law.reference_offset])
+        state = np.array(self.machine.memory["z"][: len(z)])
+        command = np.array([out["x_vp"], out["x_vr"]])
+        return Sample(command, np.array([out["x_vp_raw"], out["x_vr_raw"]]), state, w)
+
+
+@dataclass(frozen=True, slots=True)
+class _STController(Controller):
+    """The parsed block as a controller of the simulator."""
+
+    description: Any = None
+    block: Any = None
+
+    def machine(self) -> st_machine.Machine:
+        return st_machine.Machine(self.block)
+
+    def at(self, position: float) -> Any:
+        return self.description.controller.at(position)
+
+    def session(self, limit: float = COMMAND_LIMIT) -> ControllerSession:
+        assert limit == COMMAND_LIMIT
+        return _STSession(self, limit)
+
+    def bumpless_state(
+        self, measurement: Any, reference: Any, command: Any, *, position: float = 0.0
+    ) -> NDArray[np.float64]:
+        machine = self.machine()
+        y = [*measurement, position][: len(self.description.measurements)]
+        hold = {"hold_x_vp": float(command[0]), "hold_x_vr": float(command[1])}
+        machine(**_inputs(self.description, y, reference, init=True, **hold))
+        return np.array(machine.memory["z"][: self.order])
+
+
+@pytest.mark.parametrize(
+    ("name", "scenario"), [("lqg-i", "thesis-vertical"), ("lqi-gs", "full-stroke")]
+)
+def test_the_block_in_the_loop_runs_the_c_s_trajectory(
+    name: str, scenario: str, grammar: lark.Lark
+) -> None:
+    """A whole scenario with the parsed block as the controller, against the C."""
+    controller = _controller(name, scenario)
+    description = describe(controller)
+    fields = {f.name: getattr(controller, f.name) for f in dataclasses.fields(Controller)}
+    block = _STController(**fields, description=description, block=_block(description, grammar))
+    compiled = compile_controller(description)
+    assert isinstance(compiled, CompiledController)
+    chosen = preset(scenario)
+    theirs = simulate(SYSTEM, compiled, chosen)
+    ours = simulate(SYSTEM, block, chosen)
+    assert ours.completed == theirs.completed == chosen.samples
+    assert np.max(np.abs(ours.velocity - theirs.velocity)) <= 1e-12  # m/s
+    assert np.max(np.abs(ours.command - theirs.command)) <= 1e-12
+
+
+def test_the_file_is_written_whole(tmp_path: Path) -> None:
+    description = describe(_controller("lqi"))
+    text = generate_structured_text(description)
+    path = write_structured_text(text, tmp_path)
+    assert path == tmp_path / FILE
+    assert path.read_text() == text
+    assert [p.name for p in tmp_path.iterdir()] == [FILE]
