@@ -1,0 +1,217 @@
+"""The exported FMU: validated and run by FMPy, one doStep per sample, against the plant."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import zipfile
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from smismo.control import catalogue
+from smismo.control.realisation import Realisation
+from smismo.errors import ToolError
+from smismo.export import describe
+from smismo.export.fmu import WRAPPER, build_fmu, write_fmu
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import Scenario, preset
+from smismo.simulate import simulate
+from smismo.simulate.kernel import plant_step
+from smismo.simulate.setup import STEP_LIMIT, run_start, substep_bound
+from smismo.study.comparison import build_controller
+
+SYSTEM = SystemParameters()
+WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow", "-Wconversion")
+
+
+@cache
+def _controller(name: str, scenario: str = "thesis-horizontal") -> Realisation:
+    controller = build_controller(
+        name, SYSTEM, OperatingCondition(), preset(scenario),
+        anti_windup=catalogue.entry(name).winds_up,
+    )  # fmt: skip
+    assert isinstance(controller, Realisation)
+    return controller
+
+
+@pytest.fixture(scope="module")
+def fmus() -> dict[tuple[str, str], Path]:
+    """FMUs written by :func:`write_fmu`, by controller and scenario, made on first use."""
+    return {}
+
+
+def _fmu(fmus: dict[tuple[str, str], Path], name: str, scenario: str, folder: Path) -> Path:
+    if (name, scenario) not in fmus:
+        path = folder / f"{name}-{scenario}.fmu"
+        write_fmu(describe(_controller(name, scenario)), path)
+        fmus[name, scenario] = path
+    return fmus[name, scenario]
+
+
+class _Slave:
+    """One FMU instance through FMPy, addressed by variable name."""
+
+    def __init__(self, path: Path, instance: str = "controller") -> None:
+        self.description = read_model_description(str(path))
+        self.folder = extract(str(path))
+        self.reference = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.slave = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=self.folder,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=instance,
+        )
+        self.slave.instantiate()
+        self.slave.setupExperiment(startTime=0.0)
+        self.inputs = [v.name for v in self.description.modelVariables if v.causality == "input"]
+
+    def set(self, **values: float) -> None:
+        self.slave.setReal([self.reference[n] for n in values], list(values.values()))
+
+    def get(self, *names: str) -> list[float]:
+        return list(self.slave.getReal([self.reference[n] for n in names]))
+
+    def fault(self) -> bool:
+        return bool(self.slave.getBoolean([self.reference["fault"]])[0])
+
+    def initialise(self, inputs: list[float], hold: list[float]) -> None:
+        self.set(**dict(zip(self.inputs, inputs, strict=True)))
+        self.set(hold_x_vp=hold[0], hold_x_vr=hold[1])
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+
+    def close(self) -> None:
+        self.slave.terminate()
+        self.slave.freeInstance()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+@pytest.mark.parametrize(("name", "scenario"), [("lqi", "thesis-horizontal"),
+                                                ("lqi-gs", "full-stroke")])  # fmt: skip
+def test_fmpy_finds_no_problem_and_the_binary_is_warning_free(
+    name: str, scenario: str, fmus: dict[tuple[str, str], Path], tmp_path: Path
+) -> None:
+    path = _fmu(fmus, name, scenario, tmp_path)
+    assert validate_fmu(str(path)) == []
+    description = read_model_description(str(path))
+    assert description.fmiVersion == "2.0" and description.coSimulation is not None
+    assert description.defaultExperiment.stepSize == repr(_controller(name, scenario).sample_time)
+    units = {v.name: v.unit for v in description.modelVariables}
+    assert units["v"] == units["v_ref"] == "m/s" and units["p_r"] == "Pa"
+    assert units["x_vp"] == "1" and ("x_p" in units) == catalogue.entry(name).scheduled
+    with zipfile.ZipFile(path) as archive:
+        archive.extractall(tmp_path / "unzipped")
+    sources = tmp_path / "unzipped" / "sources"
+    compiler = shutil.which("cc") or "gcc"
+    for unit in (WRAPPER, "smismo_controller.c"):
+        subprocess.run([compiler, *WARNINGS, "-c", unit, "-o", unit + ".o"], cwd=sources,
+                       check=True)  # fmt: skip
+
+
+def _run_through_fmpy(path: Path, name: str, scenario: Scenario, preset_name: str) -> np.ndarray:
+    """The scenario's closed loop: the FMU stepped by FMPy, the plant by smismo's kernel."""
+    controller = _controller(name, preset_name)
+    begin = run_start(SYSTEM, controller, scenario)
+    references, forces = scenario.references(), scenario.forces()
+    noise = scenario.noise(begin.noise_scale, scenario.seed)
+    t = scenario.sample_time
+    substeps = substep_bound(begin.system, t, STEP_LIMIT)
+    x = begin.start.state().copy()
+    scratch = [np.empty_like(x) for _ in range(5)]
+    scheduled = catalogue.entry(name).scheduled
+    slave = _Slave(path)
+    start = begin.start
+    first = [start.velocity, start.piston_pressure, start.rod_pressure]
+    slave.initialise(
+        [*first, *([start.position] if scheduled else []), first[0], first[2]],
+        list(start.command()),
+    )
+    assert slave.get("x_vp", "x_vr") == list(start.command())
+    velocity = np.full(scenario.samples, np.nan)
+    for k in range(scenario.samples):
+        velocity[k] = x[1]
+        measured = x[1:4] + noise[k]
+        slave.set(**dict(zip(slave.inputs, [*measured, *([x[0]] if scheduled else []),
+                                            *references[k]], strict=True)))  # fmt: skip
+        slave.slave.doStep(currentCommunicationPoint=k * t, communicationStepSize=t)
+        command = np.array(slave.get("x_vp", "x_vr"))
+        plant_step(x, command, float(forces[k]), begin.constants, t, STEP_LIMIT, substeps,
+                   *scratch)  # fmt: skip
+    assert not slave.fault()
+    slave.close()
+    return velocity
+
+
+@pytest.mark.parametrize(
+    ("name", "scenario"),
+    [("lqg-i", "thesis-horizontal"), ("lqi", "thesis-vertical"), ("lqi-gs", "full-stroke")],
+)
+def test_the_fmu_stepped_by_fmpy_runs_the_simulator_s_trajectory(
+    name: str, scenario: str, fmus: dict[tuple[str, str], Path], tmp_path: Path
+) -> None:
+    path = _fmu(fmus, name, scenario, tmp_path)
+    chosen = preset(scenario)
+    own = simulate(SYSTEM, _controller(name, scenario), chosen)
+    assert own.completed == chosen.samples
+    velocity = _run_through_fmpy(path, name, chosen, scenario)
+    assert np.max(np.abs(velocity - own.velocity)) <= 1e-12  # m/s
+
+
+def test_the_fmu_refuses_another_step_size_and_reports_a_fault(
+    fmus: dict[tuple[str, str], Path], tmp_path: Path
+) -> None:
+    path = _fmu(fmus, "lqi", "thesis-horizontal", tmp_path)
+    controller = _controller("lqi")
+    slave = _Slave(path)
+    at_rest = [*controller.measurement_offset, *controller.reference_offset]
+    slave.initialise(at_rest, [0.3, 0.5])
+    with pytest.raises(FMICallException):
+        slave.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.002)
+    slave.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    assert not slave.fault()
+    slave.set(p_p=float("nan"))
+    slave.slave.doStep(currentCommunicationPoint=0.001, communicationStepSize=0.001)
+    assert slave.fault() and slave.get("x_vp", "x_vr") == [0.0, 0.0]
+    slave.set(p_p=float(controller.measurement_offset[1]))
+    slave.slave.doStep(currentCommunicationPoint=0.002, communicationStepSize=0.001)
+    assert slave.fault() and slave.get("x_vp", "x_vr") == [0.0, 0.0]  # latched
+    slave.close()
+
+
+def test_two_instances_are_independent(fmus: dict[tuple[str, str], Path], tmp_path: Path) -> None:
+    path = _fmu(fmus, "lqi", "thesis-horizontal", tmp_path)
+    controller = _controller("lqi")
+    at_rest = [*controller.measurement_offset, *controller.reference_offset]
+    one, two = _Slave(path, "one"), _Slave(path, "two")
+    one.initialise(at_rest, [0.3, 0.5])
+    two.initialise(at_rest, [0.3, 0.5])
+    one.set(p_p=float("nan"))
+    for k in range(3):
+        one.slave.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+        two.slave.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+    assert one.fault() and not two.fault()
+    assert two.get("x_vp", "x_vr") != [0.0, 0.0]
+    one.close()
+    two.close()
+
+
+def test_the_fmu_is_the_same_bytes_every_time() -> None:
+    description = describe(_controller("lqi"))
+    assert build_fmu(description) == build_fmu(description)
+
+
+def test_no_compiler_is_a_clear_error_and_writes_nothing(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    target = tmp_path / "controller.fmu"
+    with pytest.raises(ToolError, match="C compiler"):
+        write_fmu(describe(_controller("lqi")), target)
+    assert list(tmp_path.iterdir()) == []
