@@ -8,14 +8,21 @@ files the case put there.
 
 from __future__ import annotations
 
+import copy
 import itertools
+import json
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from smismo.cli import main
+from smismo.control import build
+from smismo.export import describe
+from smismo.params import OperatingCondition, SystemParameters
 
 BINARY = bytes(range(256)) * 4
 """A file that is no text at all."""
@@ -30,6 +37,7 @@ class Case:
     argv: tuple[str, ...]
     files: dict[str, bytes | None] = field(default_factory=dict)
     message: str = ""
+    environment: dict[str, str] = field(default_factory=dict)
 
     def __str__(self) -> str:
         return self.name
@@ -336,7 +344,113 @@ def _output_cases() -> Iterator[Case]:
         yield Case(f"write-no-parent-{command[0]}", (*command, "no/such/file.toml"))
 
 
+def _description() -> dict[str, Any]:
+    controller = build("lqi", SystemParameters(), OperatingCondition())
+    return describe(controller).document()
+
+
+def _broken_descriptions() -> Iterator[tuple[str, bytes]]:
+    """Controller files that are not one: keys missing, shapes wrong, NaN, not JSON."""
+    good = _description()
+    for key in ("format", "version", "sample_time", "offsets", "law", "plausible_range"):
+        document = copy.deepcopy(good)
+        del document[key]
+        yield f"without-{key}", json.dumps(document).encode()
+    for key in ("a", "b", "c", "d", "e"):
+        document = copy.deepcopy(good)
+        document["law"][key] = [row[:-1] for row in document["law"][key]] or [[1.0]]
+        yield f"short-{key}", json.dumps(document).encode()
+    edits: dict[str, tuple[tuple[str, ...], Any]] = {
+        "nan-in-c": (("law", "c"), [[math.nan, 0.0], [0.0, 0.0]]),
+        "text-in-d": (("law", "d"), "gains"),
+        "null-offsets": (("offsets", "command"), None),
+        "long-command-offset": (("offsets", "command"), [0.1, 0.2, 0.3]),
+        "other-format": (("format",), "simulink"),
+        "newer-version": (("version",), 99),
+        "negative-sample-time": (("sample_time",), -0.001),
+        "inverted-range": (("plausible_range", "v"), [1.0, -1.0]),
+    }
+    for name, (path, value) in edits.items():
+        document = copy.deepcopy(good)
+        *parents, last = path
+        target = document
+        for parent in parents:
+            target = target[parent]
+        target[last] = value
+        yield name, json.dumps(document).replace("NaN", "NaN").encode()
+    yield "not-json", b"{format: smismo-controller"
+    yield "a-list", b"[1, 2, 3]"
+    yield "empty", b""
+    yield "binary", BINARY
+
+
+def _export_cases() -> Iterator[Case]:
+    export = ("export", "--controller", "lqi", "--out", "out")
+    yield Case("export-unknown-controller", ("export", "--controller", "pid", "--out", "out"),
+               message="unknown controller")  # fmt: skip
+    for name in ("mpc", "mpc-kf"):
+        yield Case(f"export-{name}", ("export", "--controller", name, "--out", "out"),
+                   message="cannot be exported")  # fmt: skip
+    yield Case("export-no-out", ("export", "--controller", "lqi"))
+    yield Case("export-format", (*export, "--format", "simulink"))
+    yield Case("export-precision", (*export, "--precision", "half"))
+    yield Case("export-single-st", (*export, "--format", "st", "--precision", "single"))
+    for value in ("0", "-1ms", "2s", "nan", "fast"):
+        yield Case(f"export-sample-time={value}", (*export, "--sample-time", value))
+    yield Case("export-tracking-time=0", (*export, "--tracking-time", "0"))
+    yield Case("export-anti-windup-fsf", ("export", "--controller", "fsf", "--anti-windup",
+                                          "--out", "out"), message="no integrator")  # fmt: skip
+    for name in ("", "f", "no/such/dir", "f/out"):
+        files: dict[str, bytes | None] = {"f": b"x"} if name.startswith("f") else {}
+        yield Case(f"export-out={name!r}", ("export", "--controller", "lqi", "--out", name), files)
+    for compiler in ("no-such-compiler", "false"):
+        yield Case(f"export-fmu-CC={compiler}", (*export, "--format", "fmu"),
+                   message="C compiler", environment={"CC": compiler})  # fmt: skip
+    yield Case("export-fmu-no-compiler", (*export, "--format", "fmu"), message="no C compiler",
+               environment={"CC": "", "PATH": "/nonexistent"})  # fmt: skip
+    commands = (
+        ("simulate", "--duration", "1", "--controller-file"),
+        ("compare", "--duration", "1", "--controller-file"),
+        ("study", "montecarlo", "--samples", "1", "--out", "out", "--controller-file"),
+    )
+    broken = list(_broken_descriptions())
+    for index, (name, content) in enumerate(broken):
+        command = commands[index % len(commands)]
+        yield Case(f"controller-file-{name}-{command[0]}", (*command, "x/controller.json"),
+                   {"x": None, "x/controller.json": content}, "controller.json")  # fmt: skip
+    good = json.dumps(_description()).encode()
+    for command in commands:
+        yield Case(f"controller-file-missing-{command[0]}", (*command, "none.json"))
+        yield Case(f"controller-file-empty-folder-{command[0]}", (*command, "x"), {"x": None})
+        yield Case(f"controller-file-txt-{command[0]}", (*command, "x.txt"), {"x.txt": good})
+        yield Case(f"controller-file-c-alone-{command[0]}", (*command, "x/smismo_controller.c"),
+                   {"x": None, "x/smismo_controller.c": b"int x;"}, "controller.json")  # fmt: skip
+        yield Case(
+            f"controller-file-c-no-header-{command[0]}",
+            (*command, "x/smismo_controller.c"),
+            {"x": None, "x/smismo_controller.c": b"int x;", "x/controller.json": good},
+            "smismo_controller.h",
+        )
+    yield Case(
+        "controller-file-and-controller",
+        ("simulate", "--controller", "lqi", "--controller-file", "x.json"),
+        {"x.json": good},
+    )
+    yield Case(
+        "controller-file-anti-windup",
+        ("simulate", "--controller-file", "x.json", "--anti-windup", "on"),
+        {"x.json": good},
+        "designed at export",
+    )
+    yield Case(
+        "controller-file-vertical-sample-time",
+        ("simulate", "--controller-file", "x.json", "--scenario", "s.toml"),
+        {"x.json": good, "s.toml": b'name = "slow"\nsample_time = 0.002\n'},
+    )
+
+
 CASES = [
+    *_export_cases(),
     *_operating_point_cases(),
     *_flag_cases(),
     *_size_cases(),
@@ -369,6 +483,8 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.chdir(tmp_path)
+    for key, value in case.environment.items():
+        monkeypatch.setenv(key, value)
     for name, content in case.files.items():
         if content is None:
             (tmp_path / name).mkdir()

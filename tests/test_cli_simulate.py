@@ -135,7 +135,7 @@ def test_scenario_file_round_trip(capsys: pytest.CaptureFixture[str], tmp_path: 
     [
         (["simulate", "--controller", "pid"], "unknown controller 'pid': allowed fsf,"),
         (["compare", "--controllers", " , "], "no controller given"),
-        (["simulate"], "required: --controller"),
+        (["simulate"], "one of the arguments --controller --controller-file is required"),
         (["simulate", "--controller", "lqr", "--anti-windup", "on"], "no integrator"),
         (["simulate", "--controller", "lqi", "--seed", "-1"], "--seed -1"),
         (

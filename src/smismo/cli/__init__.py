@@ -20,6 +20,7 @@ from typing import TextIO
 from smismo import __version__
 from smismo.cli._parser import Parser, show_or_write
 from smismo.cli.analyse import add_analyse_command
+from smismo.cli.export import add_export_command
 from smismo.cli.format import format_linear_model, format_operating_point
 from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
 from smismo.cli.reproduce import add_reproduce_command
@@ -145,6 +146,7 @@ def _parser() -> Parser:
     add_simulation_commands(commands)
     add_reproduce_command(commands)
     add_study_command(commands)
+    add_export_command(commands)
     return parser
 
 

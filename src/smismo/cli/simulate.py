@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,8 @@ from smismo.cli.progress import Progress
 from smismo.control import catalogue
 from smismo.control.controller import label
 from smismo.errors import ParameterError
+from smismo.export.c_code import SOURCE
+from smismo.export.files import DESCRIPTION, ControllerSource, read_controller_file
 from smismo.report import save_figure, write_csv
 from smismo.report.describe import describe_condition
 from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
@@ -33,7 +36,13 @@ from smismo.scenario import (
 from smismo.simulate import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
 
-__all__ = ["RunStatusWarning", "add_simulation_commands", "controller_name", "controller_names"]
+__all__ = [
+    "RunStatusWarning",
+    "add_simulation_commands",
+    "controller_files",
+    "controller_name",
+    "controller_names",
+]
 
 
 class RunStatusWarning(UserWarning):
@@ -47,12 +56,18 @@ def add_simulation_commands(commands: Any) -> None:
     """Register ``simulate``, ``compare`` and ``scenario``."""
     everything = ", ".join(catalogue.names())
     single = commands.add_parser("simulate", help="run one controller through a scenario")
-    single.add_argument(
+    which = single.add_mutually_exclusive_group(required=True)
+    which.add_argument(
         "--controller",
-        required=True,
         type=controller_name,
         metavar="NAME",
         help=f"the controller: one of {everything}",
+    )
+    which.add_argument(
+        "--controller-file",
+        metavar="FILE",
+        help=f"an exported controller: {DESCRIPTION} (or its folder), or {SOURCE} to run the "
+        "compiled C in the loop",
     )
     _common(single)
     single.set_defaults(run=_simulate)
@@ -60,9 +75,16 @@ def add_simulation_commands(commands: Any) -> None:
     several = commands.add_parser("compare", help="compare controllers on a scenario")
     several.add_argument(
         "--controllers",
-        default=",".join(catalogue.names(thesis=True)),
         metavar="LIST",
-        help=f"comma separated of {everything}, or all (default the thesis' five)",
+        help=f"comma separated of {everything}, or all (default the thesis' five, or none "
+        "when --controller-file is given)",
+    )
+    several.add_argument(
+        "--controller-file",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help=f"an exported controller ({DESCRIPTION} or {SOURCE}) to compare too; repeatable",
     )
     _common(several)
     several.set_defaults(run=_compare)
@@ -161,13 +183,25 @@ def controller_names(text: str, flag: str = "--controllers") -> list[str]:
         raise CommandLineError(f"{flag}: {error}") from None
 
 
+def controller_files(paths: list[str]) -> list[ControllerSource]:
+    """The controller files named on the command line, read (their labels distinct)."""
+    sources = [read_controller_file(path) for path in paths]
+    labels = [source.label for source in sources]
+    for repeated in {name for name in labels if labels.count(name) > 1}:
+        raise CommandLineError(
+            f"--controller-file: two files are both {repeated}: give each export its own folder"
+        )
+    return sources
+
+
 def _run(
-    args: argparse.Namespace, names: list[str]
+    args: argparse.Namespace, names: list[str], files: Sequence[str] = ()
 ) -> tuple[list[ComparisonRun], Path | None, str]:
     if args.out is not None:
         check_folder(args.out)  # a bad --out before any computing
     plant, chosen = condition(args)
     scenario = _chosen_scenario(args)
+    built = [source.build() for source in controller_files(list(files))]
     progress = Progress(quiet=args.quiet)
     try:
         runs = compare_controllers(
@@ -180,6 +214,7 @@ def _run(
             anti_windup=_anti_windup(args.anti_windup),
             seed=args.seed,
             progress=progress,
+            built=built,
         )
     finally:
         progress.close()
@@ -245,12 +280,20 @@ def _finite(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    if args.anti_windup != "off" and not catalogue.entry(args.controller).winds_up:
+    if args.controller_file is not None:
+        if args.anti_windup != "off" or args.domain != "discrete":
+            raise CommandLineError(
+                "--controller-file: the file's controller was designed at export; "
+                "--anti-windup and --domain apply to built-in controllers"
+            )
+        runs, folder, caption = _run(args, [], [args.controller_file])
+    elif args.anti_windup != "off" and not catalogue.entry(args.controller).winds_up:
         raise CommandLineError(
             f"{args.controller} has no integrator: --anti-windup applies to "
             f"{', '.join(catalogue.names(winds_up=True))}"
         )
-    runs, folder, caption = _run(args, [args.controller])
+    else:
+        runs, folder, caption = _run(args, [args.controller])
     if folder is not None:
         for run in runs:
             stem = _stem(run)
@@ -265,7 +308,11 @@ def _stem(run: ComparisonRun) -> str:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    runs, folder, caption = _run(args, controller_names(args.controllers))
+    if args.controllers is None:
+        names = [] if args.controller_file else list(catalogue.names(thesis=True))
+    else:
+        names = controller_names(args.controllers)
+    runs, folder, caption = _run(args, names, args.controller_file)
     if folder is not None:
         results = [run.result for run in runs]
         for name, draw in COMPARISON_FIGURES.items():

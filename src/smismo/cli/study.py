@@ -14,7 +14,7 @@ from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
-from smismo.cli.simulate import controller_names
+from smismo.cli.simulate import controller_files, controller_names
 from smismo.config import read_toml
 from smismo.control import catalogue
 from smismo.errors import ConfigError
@@ -46,8 +46,14 @@ def add_study_command(commands: Any) -> None:
     ):
         sub = kinds.add_parser(kind, help=summary, description=summary)
         sub.add_argument(
-            "--controllers", default="lqi,lqg-i", metavar="LIST",
-            help=f"comma separated, of {','.join(catalogue.names())}, or all (default lqi,lqg-i)",
+            "--controllers", metavar="LIST",
+            help=f"comma separated, of {','.join(catalogue.names())}, or all (default lqi,lqg-i, "
+            "or none when --controller-file is given)",
+        )  # fmt: skip
+        sub.add_argument(
+            "--controller-file", action="append", default=[], metavar="FILE",
+            help="an exported controller (controller.json or smismo_controller.c) to study "
+            "too, as it is; repeatable",
         )  # fmt: skip
         sub.add_argument(
             "--samples", type=int, default=100 if kind == "montecarlo" else 5, metavar="N",
@@ -122,9 +128,15 @@ def _run(args: argparse.Namespace) -> int:
     )
     if args.tracking_time is not None:
         scenario = dataclasses.replace(scenario, tracking_time=args.tracking_time)
+    files = controller_files(args.controller_file)
+    if args.controllers is None:
+        names = [] if files else ["lqi", "lqg-i"]
+    else:
+        names = controller_names(args.controllers)
     definition = StudyDefinition(
         kind=args.kind,
-        controllers=tuple(controller_names(args.controllers)),
+        controllers=(*names, *(source.label for source in files)),
+        files=tuple(files),
         samples=args.samples,
         seed=args.seed,
         uncertainty=_load_uncertainty(args.uncertainty),

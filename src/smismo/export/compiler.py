@@ -86,7 +86,8 @@ def compile_library(
             raise ToolError(f"the C compiler {compiler[0]} could not run: {error}") from None
         if done.returncode != 0:
             first = " ".join(done.stderr.strip().splitlines()[:3])
-            raise ToolError(f"the C compiler {compiler[0]} failed: {first}")
+            said = first or f"it exited with status {done.returncode} and said nothing"
+            raise ToolError(f"the C compiler {compiler[0]} failed: {said}")
         staged = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         shutil.copyfile(build / "library.so", staged)
         os.replace(staged, target)

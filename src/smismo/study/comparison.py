@@ -245,6 +245,7 @@ def compare_controllers(
     anti_windup: Sequence[bool] = (False,),
     seed: int | None = None,
     progress: Callable[[float, int, str], None] | None = None,
+    built: Sequence[Controller] = (),
 ) -> list[ComparisonRun]:
     """Design each controller at the linearisation point and run it through ``scenario``.
 
@@ -267,28 +268,37 @@ def compare_controllers(
     progress : callable, optional
         Called as ``progress(done, total, label)`` before each run and, within a run,
         with ``done`` the runs done and the share of this one.
+    built : sequence of Controller
+        Controllers to run as they are (read from files, say) after the named ones.
 
     Returns
     -------
     list of ComparisonRun
     """
-    if not controllers:
+    if not controllers and not built:
         raise ParameterError("no controllers to compare")
-    plan = []
+    plan: list[tuple[str, bool] | Controller] = []
     for name in controllers:
         winds_up = catalogue.entry(name).winds_up
         for aw in [aw for aw in dict.fromkeys(anti_windup) if winds_up or not aw] or [False]:
             plan.append((name, aw))
+    plan += built
     runs = []
-    for done, (name, aw) in enumerate(plan):
+    for done, planned in enumerate(plan):
+        if isinstance(planned, Controller):
+            controller, title = planned, planned.label
+        else:
+            name, aw = planned
+            title = label(name, aw)
         if progress is not None:
-            progress(done, len(plan), label(name, aw))
-        controller = build_controller(
-            name, system, condition, scenario, domain=domain, anti_windup=aw
-        )
+            progress(done, len(plan), title)
+        if not isinstance(planned, Controller):
+            controller = build_controller(
+                name, system, condition, scenario, domain=domain, anti_windup=aw
+            )
         within = None
         if progress is not None:
-            within = _within(progress, done, len(plan), label(name, aw), scenario.sample_time)
+            within = _within(progress, done, len(plan), title, scenario.sample_time)
         result = simulate(system, controller, scenario, plant=plant, seed=seed, progress=within)
         runs.append(ComparisonRun(result=result, summary=summarise(result), controller=controller))
     return runs

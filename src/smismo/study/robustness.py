@@ -30,6 +30,7 @@ from smismo.control import catalogue
 from smismo.control.controller import Controller
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError, SmismoError
+from smismo.export.files import ControllerSource
 from smismo.metrics import EnergyBalance, StepMetrics, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.plant import POWER_FLOWS
@@ -141,6 +142,9 @@ class StudyDefinition:
     condition : OperatingCondition
         The linearisation point.
     anti_windup : bool
+    files : tuple of ControllerSource
+        Exported controllers, studied as they are; each named in ``controllers`` by its
+        label (``file:<name>``), its text part of the definition.
     """
 
     kind: Kind
@@ -152,14 +156,19 @@ class StudyDefinition:
     system: SystemParameters = field(default_factory=SystemParameters)
     condition: OperatingCondition = field(default_factory=OperatingCondition)
     anti_windup: bool = False
+    files: tuple[ControllerSource, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in ("montecarlo", "sensitivity"):
             raise ParameterError(f"study kind {self.kind!r}: allowed montecarlo, sensitivity")
         if not self.controllers:
             raise ParameterError("no controllers to study")
+        labels = [source.label for source in self.files]
+        if len(set(labels)) != len(labels):
+            raise ParameterError(f"controller files share a label: {', '.join(labels)}")
         for name in self.controllers:
-            catalogue.entry(name)  # raises for a name the catalogue does not have
+            if name not in labels:
+                catalogue.entry(name)  # raises for a name the catalogue does not have
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
             raise ParameterError(
                 f"samples N = {self.samples!r} is out of range: allowed [1, inf) integers"
@@ -222,6 +231,7 @@ class StudyDefinition:
             "configuration": dumps_config(
                 Configuration(system=self.system, operating_point=self.condition)
             ),
+            **({"controller_files": [f.document() for f in self.files]} if self.files else {}),
         }
 
     def fingerprint(self) -> str:
@@ -237,7 +247,13 @@ class StudyDefinition:
 
 @lru_cache(maxsize=64)
 def _controller(definition: StudyDefinition, name: str) -> Controller:
-    """The controller ``name`` designed at the nominal linearisation point (once per process)."""
+    """The controller ``name`` designed at the nominal linearisation point (once per process).
+
+    A controller file's label gives the file's controller.
+    """
+    for source in definition.files:
+        if source.label == name:
+            return source.build()
     return build_controller(
         name,
         definition.system,
@@ -263,9 +279,10 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
     """Simulate the runs ``indices`` and return their table rows.
 
     Linear controllers run in the batch kernel (:func:`smismo.simulate.simulate_batch`),
-    predictive ones step by step. Rows follow :meth:`StudyDefinition.columns`; the status
-    is ``ok``, ``diverged`` (the state stopped being finite; its metrics are NaN) or
-    ``unreachable`` (the run's plant cannot hold the scenario's starting point).
+    the others (predictive, compiled C) step by step. Rows follow
+    :meth:`StudyDefinition.columns`; the status is ``ok``, ``diverged`` (the state stopped
+    being finite; its metrics are NaN) or ``unreachable`` (the run's plant cannot hold the
+    scenario's starting point).
     """
     specs = [definition.run(int(i)) for i in indices]
     names = definition.uncertainty.names
@@ -288,7 +305,7 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
 def _simulate_stepwise(
     definition: StudyDefinition, controller: Controller, spec: RunSpec
 ) -> tuple[str, dict[str, float]]:
-    """One run of a predictive controller on the step-by-step path: status and metrics.
+    """One run of a controller that is not a realisation, step by step: status and metrics.
 
     The same plant, start and noise as the batch kernel's runs (``simulate`` builds them
     from the run's system and scenario and its noise seed).
