@@ -74,7 +74,23 @@ def ensure_browser() -> None:
         print("chromium could not be installed; the browser test will skip")
 
 
+def ensure_compiler() -> None:
+    """A C compiler for the tests of the exported C and FMU, from the system packages.
+
+    Without one those tests fail: the export's in-the-loop check needs a compiler.
+    """
+    if os.environ.get("CC") or any(shutil.which(name) for name in ("cc", "gcc", "clang")):
+        return
+    if shutil.which("apt-get") is None or os.geteuid() != 0:
+        print("no C compiler (cc, gcc, clang) and none can be installed here")
+        return
+    install = ("install", "-y", "-q", "gcc", "libc6-dev")
+    if not (_apt(*install) or (_apt("update", "-q") and _apt(*install))):
+        print("gcc could not be installed; the tests of the exported C will fail")
+
+
 def test(extra: list[str]) -> None:
+    ensure_compiler()
     ensure_browser()
     checked = ["src", "tests", "benchmarks", "examples", "tools", "dev.py"]
     _run([str(BIN / "ruff"), "check", *checked])

@@ -40,22 +40,30 @@ for command in sys.argv[1:]:
 """Runs a group of README commands in order, in one process (they build on each other)."""
 
 
-_COST = {"study": 10.0, "compare": 6.0, "analyse": 2.0, "simulate": 1.0}
+_COST = {"study": 10.0, "compare": 6.0, "analyse": 2.0, "simulate": 1.0, "export": 1.0}
 """Rough seconds a command takes, by its subcommand (others: a fraction of a second)."""
 
 
 def _units(commands: list[str]) -> list[list[str]]:
-    """Commands in runs that must keep their order: one that writes a file with the next
-    that reads it; every other command alone."""
+    """Commands in runs that must keep their order: one that writes a file with those after
+    it that read it; every other command alone."""
     units: list[list[str]] = []
     for command in commands:
-        if units and "--write" in units[-1][-1].split():
-            written = units[-1][-1].split()[units[-1][-1].split().index("--write") + 1]
-            if written in command.split():
-                units[-1].append(command)
-                continue
+        written = [w for w in map(_written, units[-1] if units else []) if w is not None]
+        if any(word.startswith(w) for w in written for word in command.split()):
+            units[-1].append(command)
+            continue
         units.append([command])
     return units
+
+
+def _written(command: str) -> str | None:
+    """What a command writes for the next to read: ``--write FILE``, or an export's folder."""
+    words = command.split()
+    for flag in ("--write", *(["--out"] if words[1] == "export" else [])):
+        if flag in words:
+            return words[words.index(flag) + 1]
+    return None
 
 
 def _cost(unit: list[str]) -> float:
