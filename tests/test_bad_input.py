@@ -22,6 +22,7 @@ import pytest
 from smismo.cli import main
 from smismo.control import build
 from smismo.export import describe
+from smismo.export.c_code import generate_c
 from smismo.params import OperatingCondition, SystemParameters
 
 BINARY = bytes(range(256)) * 4
@@ -377,7 +378,7 @@ def _broken_descriptions() -> Iterator[tuple[str, bytes]]:
         for parent in parents:
             target = target[parent]
         target[last] = value
-        yield name, json.dumps(document).replace("NaN", "NaN").encode()
+        yield name, json.dumps(document).encode()  # json writes math.nan as NaN
     yield "not-json", b"{format: smismo-controller"
     yield "a-list", b"[1, 2, 3]"
     yield "empty", b""
@@ -431,6 +432,25 @@ def _export_cases() -> Iterator[Case]:
             {"x": None, "x/smismo_controller.c": b"int x;", "x/controller.json": good},
             "smismo_controller.h",
         )
+    other = generate_c(describe(build("lqg-i-gs", SystemParameters(), OperatingCondition())))
+    own = generate_c(describe(build("lqi", SystemParameters(), OperatingCondition())))
+    pairs = {
+        "c-of-another-controller": (other.header, other.source, "was not exported with"),
+        "c-header-edited": (own.header.replace("SMISMO_NZ 2", "SMISMO_NZ 5"), own.source,
+                            "SMISMO_NZ is 5"),
+    }  # fmt: skip
+    for name, (header, source, message) in pairs.items():
+        yield Case(
+            f"controller-file-{name}", ("simulate", "--controller-file", "x/smismo_controller.c"),
+            {"x": None, "x/controller.json": describe(
+                build("lqi", SystemParameters(), OperatingCondition())).dumps().encode(),
+             "x/smismo_controller.h": header.encode(), "x/smismo_controller.c": source.encode()},
+            message,
+        )  # fmt: skip
+    yield Case(
+        "export-a-target-is-a-folder", (*export, "--format", "c"),
+        {"out": None, "out/smismo_controller.h": None}, "smismo_controller.h",
+    )  # fmt: skip
     yield Case(
         "controller-file-and-controller",
         ("simulate", "--controller", "lqi", "--controller-file", "x.json"),

@@ -116,12 +116,17 @@ def test_a_study_runs_a_file_as_the_built_in_and_knows_when_it_changed(
     ):
         assert described[column] == built[column]
         assert float(compiled[column]) == pytest.approx(float(built[column]), rel=1e-9)
+    alone = ["study", "montecarlo", "--samples", "2", "--quiet", "--controller-file",
+             str(exported), "--out", str(tmp_path / "alone")]  # fmt: skip
+    assert main(alone) == 0
     document = json.loads((exported / "controller.json").read_text())
     document["law"]["d"][0][0] *= 1.01
     (exported / "controller.json").write_text(json.dumps(document))
     capsys.readouterr()
-    assert main([*study, "--out", str(tmp_path / "study")]) == 2  # not the same study
+    assert main(alone) == 2  # the file changed: not the same study
     assert "different study" in capsys.readouterr().err
+    assert main([*study, "--out", str(tmp_path / "again")]) == 2  # the C is of the old one
+    assert "was not exported with the controller.json beside it" in capsys.readouterr().err
 
 
 def test_the_label_of_a_file_is_its_folder_or_its_stem(tmp_path: Path) -> None:

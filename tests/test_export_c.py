@@ -15,7 +15,7 @@ from smismo.control import PredictiveController, catalogue
 from smismo.errors import ParameterError, ToolError
 from smismo.export import describe
 from smismo.export.c_code import HEADER, SOURCE, generate_c, write_c
-from smismo.export.in_the_loop import CompiledController, compile_controller
+from smismo.export.in_the_loop import CompiledController, SafeOutputWarning, compile_controller
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulate import simulate
@@ -149,27 +149,94 @@ def test_an_implausible_input_gives_the_safe_output_until_init() -> None:
     assert state.fault == 1
 
 
+@pytest.mark.parametrize("hold", [1.5, -1.0000001, float("inf"), float("nan"), 1e308])
+def test_a_command_to_hold_outside_the_valve_range_is_a_fault(hold: float) -> None:
+    compiled = compile_controller(_built("lqi"))
+    library, state_type = _instance(compiled)
+    real = ctypes.c_double
+    state = state_type()
+    y, r = (real * 3)(*compiled.measurement_offset), (real * 2)(*compiled.reference_offset)
+    out = (real * 2)()
+    library.smismo_controller_init(ctypes.byref(state), y, r, (real * 2)(hold, 0.5))
+    assert state.fault == 1
+    library.smismo_controller_step(ctypes.byref(state), y, r, out)
+    assert list(out) == [0.0, 0.0]
+    library.smismo_controller_init(ctypes.byref(state), y, r, (real * 2)(1.0, -1.0))
+    assert state.fault == 0  # the limits themselves can be held
+
+
+def test_an_overflowed_state_gives_the_safe_output() -> None:
+    compiled = compile_controller(_built("lqi"))
+    library, state_type = _instance(compiled)
+    real = ctypes.c_double
+    state = state_type()
+    y, r = (real * 3)(*compiled.measurement_offset), (real * 2)(*compiled.reference_offset)
+    out = (real * 2)()
+    library.smismo_controller_init(ctypes.byref(state), y, r, (real * 2)(0.3, 0.5))
+    state.z[0] = 1e308  # C z overflows to inf, and inf - inf is no number
+    state.z[1] = -1e308
+    library.smismo_controller_step(ctypes.byref(state), y, r, out)
+    assert state.fault == 1 and list(out) == [0.0, 0.0]
+
+
+def test_in_the_loop_a_refused_start_is_an_error_and_a_fault_a_warning() -> None:
+    compiled = compile_controller(_built("lqi"))
+    with pytest.raises(ParameterError, match="refuses this start"):
+        compiled.bumpless_state(
+            compiled.measurement_offset, compiled.reference_offset, np.array([2.0, 0.0])
+        )
+    session = compiled.session()
+    z = compiled.bumpless_state(
+        compiled.measurement_offset, compiled.reference_offset, compiled.command_offset
+    )
+    broken = compiled.measurement_offset * [1.0, 1.0, 500.0]  # p_r = 1000 bar: implausible
+    session.step(z, compiled.measurement_offset, compiled.reference_offset)
+    with pytest.warns(SafeOutputWarning, match="safe output at sample 1"):
+        sample = session.step(z, broken, compiled.reference_offset)
+    assert list(sample.command) == [0.0, 0.0]
+
+
 def test_two_instances_do_not_interfere() -> None:
-    """No global state: two controllers stepped in turn are each the controller alone."""
+    """No global state: two structs stepped in turn are each the controller alone."""
     compiled = compile_controller(_built("lqg-i-gs"))
+    library, state_type = _instance(compiled)
+    real = ctypes.c_double
     rng = np.random.default_rng(1)
     inputs = compiled.measurement_offset + rng.normal(size=(200, 3)) * [3e-3, 5e5, 2e5]
     positions = rng.uniform(0.1, 1.7, size=200)
-    reference = compiled.reference_offset
-    alone = compiled.session()
-    z = compiled.initial_state()
-    expected = []
-    for y, x in zip(inputs, positions, strict=True):
-        sample = alone.step(z, y, reference, position=x)
-        z = sample.state
-        expected.append(sample.command)
-    first, second = compiled.session(), compiled.session()
-    z1 = z2 = compiled.initial_state()
-    for k, (y, x) in enumerate(zip(inputs, positions, strict=True)):
-        s1 = first.step(z1, y, reference, position=x)
-        s2 = second.step(z2, inputs[-1 - k], reference, position=positions[-1 - k])
-        z1, z2 = s1.state, s2.state
-        np.testing.assert_array_equal(s1.command, expected[k])
+    r = (real * 2)(*compiled.reference_offset)
+    start = (real * 4)(*compiled.measurement_offset, 0.9)
+    hold = (real * 2)(*compiled.command_offset)
+
+    def run(states: list[ctypes.Structure], order: list[int]) -> list[list[float]]:
+        for state in states:
+            library.smismo_controller_init(ctypes.byref(state), start, r, hold)
+        out, commands = (real * 2)(), []
+        for k in range(len(inputs)):
+            for which in order:
+                index = k if which == 0 else len(inputs) - 1 - k
+                y = (real * 4)(*inputs[index], positions[index])
+                library.smismo_controller_step(ctypes.byref(states[which]), y, r, out)
+                if which == 0:
+                    commands.append(list(out))
+        return commands
+
+    alone = run([state_type()], [0])
+    assert run([state_type(), state_type()], [0, 1]) == alone
+    assert run([state_type(), state_type()], [1, 0]) == alone
+
+
+def test_the_object_code_has_no_data_and_no_bss(tmp_path: Path) -> None:
+    """State lives only in the caller's struct: no writable file-scope memory at all."""
+    write_c(generate_c(describe(_built("lqg-i-gs"))), tmp_path)
+    compiler = shutil.which("cc") or "gcc"
+    subprocess.run([compiler, "-std=c99", "-O2", "-c", SOURCE, "-o", "c.o"], cwd=tmp_path,
+                   check=True)  # fmt: skip
+    sizes = subprocess.run(
+        ["size", "c.o"], cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    text, data, bss = (int(value) for value in sizes[1].split()[:3])
+    assert text > 0 and data == 0 and bss == 0
 
 
 def test_predictive_controllers_are_refused_with_the_reason() -> None:

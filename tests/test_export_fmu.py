@@ -185,6 +185,42 @@ def test_the_fmu_refuses_another_step_size_and_reports_a_fault(
     slave.close()
 
 
+def test_the_fmu_keeps_to_the_fmi_call_sequence(
+    fmus: dict[tuple[str, str], Path], tmp_path: Path
+) -> None:
+    path = _fmu(fmus, "lqi", "thesis-horizontal", tmp_path)
+    controller = _controller("lqi")
+    at_rest = [*controller.measurement_offset, *controller.reference_offset]
+    slave = _Slave(path)
+    slave.set(**dict(zip(slave.inputs, at_rest, strict=True)), hold_x_vp=0.3, hold_x_vr=0.5)
+    slave.slave.enterInitializationMode()
+    assert slave.get("x_vp", "x_vr") == [0.3, 0.5]  # the initial unknowns, in the mode
+    slave.set(hold_x_vp=2.0)  # outside the valves' range: the start is refused
+    assert slave.get("x_vp", "x_vr") == [0.0, 0.0] and slave.fault()
+    slave.set(hold_x_vp=0.3)
+    slave.slave.exitInitializationMode()
+    assert slave.get("x_vp", "x_vr") == [0.3, 0.5] and not slave.fault()
+    with pytest.raises(FMICallException):  # a fixed parameter, after initialisation
+        slave.set(hold_x_vp=0.4)
+    with pytest.raises(FMICallException):  # not where the last step ended
+        slave.slave.doStep(currentCommunicationPoint=0.5, communicationStepSize=0.001)
+    first = []
+    for k in range(5):
+        slave.slave.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+        first.append(slave.get("x_vp", "x_vr"))
+    slave.slave.reset()
+    slave.slave.setupExperiment(startTime=0.0)
+    slave.initialise(at_rest, [0.3, 0.5])
+    for k in range(5):
+        slave.slave.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+        assert slave.get("x_vp", "x_vr") == first[k]  # a reset instance is a new one
+    slave.slave.terminate()
+    with pytest.raises(FMICallException):
+        slave.set(v=0.0)
+    slave.slave.freeInstance()
+    shutil.rmtree(slave.folder, ignore_errors=True)
+
+
 def test_two_instances_are_independent(fmus: dict[tuple[str, str], Path], tmp_path: Path) -> None:
     path = _fmu(fmus, "lqi", "thesis-horizontal", tmp_path)
     controller = _controller("lqi")

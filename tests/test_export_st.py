@@ -141,6 +141,27 @@ def test_an_implausible_input_gives_the_safe_output_until_init(grammar: lark.Lar
         assert out["fault"] is True and (out["x_vp"], out["x_vr"]) == description.safe_command
         out = machine(**_inputs(description, y, r, init=False))  # latched
         assert out["fault"] is True and (out["x_vp"], out["x_vr"]) == description.safe_command
+    refused = [
+        _inputs(description, [y[0], float("nan"), y[2]], r, init=True, hold_x_vp=0.3,
+                hold_x_vr=0.5),
+        _inputs(description, y, r, init=True, hold_x_vp=1.5, hold_x_vr=0.5),
+        _inputs(description, y, r, init=True, hold_x_vp=float("inf"), hold_x_vr=0.5),
+    ]  # fmt: skip
+    for start in refused:  # a start refused gives the safe output at once
+        out = machine(**start)
+        assert out["fault"] is True and (out["x_vp"], out["x_vr"]) == description.safe_command
+        assert (out["x_vp_raw"], out["x_vr_raw"]) == description.safe_command
+
+
+def test_an_overflowed_state_gives_the_safe_output(grammar: lark.Lark) -> None:
+    controller = _controller("lqi")
+    description = describe(controller)
+    machine = st_machine.Machine(_block(description, grammar))
+    y, r = controller.measurement_offset, controller.reference_offset
+    machine(**_inputs(description, y, r, init=True, hold_x_vp=0.3, hold_x_vr=0.5))
+    machine.memory["z"][:] = [1e308, -1e308]
+    out = machine(**_inputs(description, y, r, init=False))
+    assert out["fault"] is True and (out["x_vp"], out["x_vr"]) == description.safe_command
 
 
 # -- the block in the loop ---------------------------------------------------------------

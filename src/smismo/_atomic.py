@@ -22,6 +22,7 @@ __all__ = [
     "check_folder",
     "prepare_folder",
     "write_bytes_atomic",
+    "write_files_atomic",
     "write_text_atomic",
 ]
 
@@ -78,6 +79,39 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
             raise OutputError(f"cannot write {target}: {error.strerror}") from None
         raise
     return target
+
+
+def write_files_atomic(folder: str | os.PathLike[str], files: dict[str, bytes]) -> list[Path]:
+    """Write several files into ``folder``: all of them staged first, then each renamed.
+
+    Every target is checked and every content written to a temporary file before the
+    first rename, so that a file that cannot be written leaves all the others as they were.
+    """
+    base = Path(folder)
+    targets = [base / name for name in files]
+    for target in targets:
+        if target.is_dir():
+            raise OutputError(f"cannot write {target}: it is a folder, not a file")
+    staged: list[tuple[str, Path]] = []
+    try:
+        for target, data in zip(targets, files.values(), strict=True):
+            handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=base)
+            staged.append((temporary, target))
+            os.chmod(temporary, 0o666 & ~_UMASK)
+            with os.fdopen(handle, "wb") as stream:
+                stream.write(data)
+                stream.flush()
+                os.fsync(stream.fileno())
+        for temporary, target in staged:
+            os.replace(temporary, target)
+    except BaseException as error:
+        for temporary, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(temporary)
+        if isinstance(error, OSError) and not isinstance(error, OutputError):
+            raise OutputError(f"cannot write into {base}: {error.strerror}") from None
+        raise
+    return targets
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:

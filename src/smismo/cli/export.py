@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from smismo._atomic import check_folder, prepare_folder, write_bytes_atomic
+from smismo._atomic import check_folder, prepare_folder, write_files_atomic
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.simulate import controller_name
@@ -23,8 +23,8 @@ from smismo.export.structured_text import FILE, generate_structured_text
 __all__ = ["FORMATS", "add_export_command"]
 
 FORMATS = ("json", "c", "st", "fmu")
-MAX_SAMPLE_TIME = 1.0
-"""The longest sample time an export accepts [s]."""
+MIN_SAMPLE_TIME, MAX_SAMPLE_TIME = 1e-6, 1.0
+"""The sample times an export accepts [s] (within what a description may hold)."""
 
 
 def add_export_command(commands: Any) -> None:
@@ -71,10 +71,10 @@ def add_export_command(commands: Any) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     check_folder(args.out)  # a bad --out before any computing
-    if not (0.0 < args.sample_time <= MAX_SAMPLE_TIME and math.isfinite(args.sample_time)):
+    if not MIN_SAMPLE_TIME <= args.sample_time <= MAX_SAMPLE_TIME:
         raise CommandLineError(
-            f"--sample-time {args.sample_time:g} s is out of range: allowed (0, "
-            f"{MAX_SAMPLE_TIME:g}] s"
+            f"--sample-time {args.sample_time:g} s is out of range: allowed "
+            f"[{MIN_SAMPLE_TIME:g}, {MAX_SAMPLE_TIME:g}] s"
         )
     if not (args.tracking_time > 0.0 and math.isfinite(args.tracking_time)):
         raise CommandLineError(
@@ -105,9 +105,8 @@ def _export(args: argparse.Namespace) -> int:
         files[FILE] = generate_structured_text(description).encode()
     elif args.format == "fmu":
         files[model_identifier(description) + ".fmu"] = build_fmu(description, args.precision)
-    folder = prepare_folder(args.out)  # everything is computed: now write, each atomically
-    for name, data in files.items():
-        write_bytes_atomic(folder / name, data)
+    folder = prepare_folder(args.out)  # everything is computed: now write, all or none
+    write_files_atomic(folder, files)
     written = ", ".join(str(Path(args.out) / name) for name in files)
     print(f"{controller.label} ({args.format}): wrote {written}")
     return 0

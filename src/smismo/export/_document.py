@@ -62,9 +62,18 @@ def _no_constant(name: str) -> Any:
 def parse_json(text: str, source: str) -> Any:
     """Parse JSON text; ``source`` names it in the error (a :class:`ConfigError`)."""
     try:
-        return json.loads(text, parse_constant=_no_constant)
+        return json.loads(text, parse_constant=_no_constant, object_pairs_hook=_unique)
     except ValueError as error:
         raise ConfigError(f"{source}: not valid JSON ({error})") from None
+
+
+def _unique(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """An object whose keys are distinct (JSON allows a repeated key; a reader should not)."""
+    keys = [key for key, _ in pairs]
+    for key in keys:
+        if keys.count(key) > 1:
+            raise ValueError(f"the key {key!r} appears twice in one object")
+    return dict(pairs)
 
 
 class Reader:

@@ -21,6 +21,7 @@ comparing false) and, to compute the simulator's numbers to the last bit, with
 
 from __future__ import annotations
 
+import hashlib
 import os
 import textwrap
 from collections.abc import Iterable
@@ -34,7 +35,7 @@ from smismo.errors import ParameterError
 from smismo.export.description import ControllerDescription
 from smismo.export.provenance import design_lines, interface_lines
 
-__all__ = ["HEADER", "SOURCE", "CCode", "Precision", "generate_c", "write_c"]
+__all__ = ["HEADER", "SOURCE", "CCode", "Precision", "description_digest", "generate_c", "write_c"]
 
 Precision = Literal["double", "single"]
 HEADER = "smismo_controller.h"
@@ -68,6 +69,11 @@ def generate_c(description: ControllerDescription, precision: Precision = "doubl
         )
     real = "double" if precision == "double" else "float"
     return CCode(_header(description, real, precision), _source(description, real, precision))
+
+
+def description_digest(description: ControllerDescription) -> str:
+    """SHA-256 (hex) of the description's JSON text, as ``controller.json`` holds it."""
+    return hashlib.sha256(description.dumps().encode("utf-8")).hexdigest()
 
 
 def write_c(code: CCode, folder: str | os.PathLike[str]) -> list[Path]:
@@ -150,6 +156,8 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
 #define SMISMO_NU 2 /* valve commands x_vp, x_vr [-], clipped to [-1, 1] */
 #define SMISMO_NZ {order} /* controller states */
 #define SMISMO_SAMPLE_TIME {literal(description.controller.sample_time, "double")} /* [s] */
+/* SHA-256 of the controller.json this code was generated from */
+#define SMISMO_DESCRIPTION_SHA256 "{description_digest(description)}"
 
 /* One controller: its state, the last commands before clipping and the fault flag. */
 typedef struct smismo_controller {{
@@ -348,8 +356,9 @@ void smismo_controller_init(smismo_controller *c, const {real} y[SMISMO_NY],
     c->u_raw[0] = u[0];
     c->u_raw[1] = u[1];
     for (k = 0; k < NZ; ++k) c->z[k] = {zero};
-    if (!plausible(y, r) || !(u[0] == u[0] && u[1] == u[1])) {{
-        c->fault = 1;
+    if (!plausible(y, r) || !(u[0] >= -LIMIT && u[0] <= LIMIT)
+        || !(u[1] >= -LIMIT && u[1] <= LIMIT)) {{
+        c->fault = 1; /* an implausible input, or a command outside the valves' range */
         return;
     }}
     if (SMISMO_NZ == 0) return;
@@ -480,6 +489,10 @@ void smismo_controller_step(smismo_controller *c, const {real} y[SMISMO_NY],
         for (i = 0; i < NW; ++i) c->u_raw[j] += now->d[j][i] * w[i];
         u[j] = c->u_raw[j] < -LIMIT ? -LIMIT : c->u_raw[j];
         u[j] = u[j] > LIMIT ? LIMIT : u[j];
+    }}
+    if (!(c->u_raw[0] - c->u_raw[0] == {zero} && c->u_raw[1] - c->u_raw[1] == {zero})) {{
+        hold_safe(c, u); /* the state overflowed: a command that is no number */
+        return;
     }}
     for (i = 0; i < SMISMO_NZ; ++i) {{
         next[i] = {zero};

@@ -11,6 +11,7 @@ import hashlib
 import os
 import shlex
 import shutil
+import stat
 import subprocess
 import tempfile
 from collections.abc import Mapping, Sequence
@@ -106,6 +107,12 @@ def cached_library(sources: Mapping[str, str]) -> Path:
     key.update(" ".join((*find_compiler(), *FLAGS)).encode())
     cache = Path(tempfile.gettempdir()) / f"smismo-compiled-{os.getuid()}"
     cache.mkdir(mode=0o700, exist_ok=True)
+    status = cache.lstat()
+    if not stat.S_ISDIR(status.st_mode) or status.st_uid != os.getuid() or status.st_mode & 0o077:
+        raise ToolError(
+            f"the folder of compiled controllers {cache} is not this user's private folder "
+            "(a library loaded from it would run as this user): remove it"
+        )
     library = cache / f"{key.hexdigest()[:32]}.so"
     if not library.exists():
         compile_library(sources, library)

@@ -337,7 +337,8 @@ def loads_description(text: str, *, source: str = "<string>") -> ControllerDescr
     top = Reader(parse_json(text, source), source)
     if top.data.get("format") != FORMAT:
         raise top.error(f'not a smismo controller description (no "format": "{FORMAT}")')
-    if top.raw("version") != VERSION:
+    found = top.raw("version")
+    if type(found) is not int or found != VERSION:
         raise top.error(f"description version {top.raw('version')!r}: this smismo reads {VERSION}")
     name = top.text("name")
     sample_time = top.number("sample_time", low=1e-9, high=10.0)

@@ -17,6 +17,7 @@ fingerprint changes when a file does.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 from dataclasses import dataclass, replace
@@ -27,7 +28,7 @@ from smismo.config import read_text
 from smismo.control.controller import Controller
 from smismo.errors import ConfigError
 from smismo.export.c_code import HEADER, SOURCE, CCode, Precision
-from smismo.export.description import loads_description
+from smismo.export.description import ControllerDescription, loads_description
 from smismo.export.in_the_loop import compile_controller
 
 __all__ = ["DESCRIPTION", "ControllerSource", "load_controller_file", "read_controller_file"]
@@ -76,6 +77,7 @@ class ControllerSource:
         read = loads_description(self.description, source=self.path or self.label)
         if self.kind == "description":
             return replace(read.controller, name=self.label)
+        _check_header(self.header, read, self.description, self.path)
         named = replace(read, controller=replace(read.controller, name=self.label))
         return compile_controller(
             named, _precision(self.header, self.path), CCode(self.header, self.source)
@@ -90,6 +92,35 @@ class ControllerSource:
             "header": self.header,
             "source": self.source,
         }
+
+
+def _define(header: str, name: str, path: str) -> str:
+    found = re.search(rf"^#define {name} (\S+)", header, flags=re.MULTILINE)
+    if found is None:
+        raise ConfigError(f"{path}: its {HEADER} does not define {name}")
+    return found.group(1)
+
+
+def _check_header(header: str, description: ControllerDescription, text: str, path: str) -> None:
+    """Refuse a C whose header was generated from another description.
+
+    The C is run on the description's interface (its number of inputs and states): a
+    header of another controller would make the C read and write beyond its arrays.
+    """
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    if _define(header, "SMISMO_DESCRIPTION_SHA256", path).strip('"') != digest:
+        raise ConfigError(
+            f"{path} was not exported with the {DESCRIPTION} beside it (its header names "
+            "another description): export both again, into one folder"
+        )
+    ny, nz = len(description.measurements), description.controller.order
+    for name, expected in (("SMISMO_NY", ny), ("SMISMO_NZ", nz)):
+        value = _define(header, name, path)
+        if value != str(expected):
+            raise ConfigError(
+                f"{path}: {name} is {value} but its {DESCRIPTION} has {expected}: the C and "
+                "the description are of different controllers"
+            )
 
 
 def _precision(header: str, path: str) -> Precision:

@@ -23,6 +23,7 @@ True
 from __future__ import annotations
 
 import ctypes
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, final
 
@@ -42,7 +43,7 @@ from smismo.export.c_code import HEADER, SOURCE, CCode, Precision, generate_c
 from smismo.export.compiler import cached_library
 from smismo.export.description import ControllerDescription, describe
 
-__all__ = ["CompiledController", "compile_controller"]
+__all__ = ["CompiledController", "SafeOutputWarning", "compile_controller"]
 
 _LIBRARIES: dict[tuple[str, str], ctypes.CDLL] = {}
 """Loaded libraries of this process, by their code."""
@@ -107,10 +108,27 @@ class CompiledController(Controller):
         *,
         position: float = 0.0,
     ) -> NDArray[np.float64]:
-        """The state the C's ``smismo_controller_init`` computes to hold ``command``."""
+        """The state the C's ``smismo_controller_init`` computes to hold ``command``.
+
+        Raises
+        ------
+        ParameterError
+            If the C refuses the start (its fault flag): an input outside its plausible
+            range, a command outside [-1, 1], or a start no controller state holds.
+        """
         run = _Instance(self)
         run.init(measurement, reference, command, position)
+        if run.fault:
+            raise ParameterError(
+                f"the exported {self.name} refuses this start (its safe output): an input "
+                "outside its plausible range, a command outside [-1, 1], or a start no "
+                "controller state holds"
+            )
         return run.state()
+
+
+class SafeOutputWarning(RuntimeWarning):
+    """The compiled C of a run went to its safe output (its fault latched)."""
 
 
 def compile_controller(
@@ -236,6 +254,7 @@ class _CompiledSession(ControllerSession):
         super().__init__(controller, limit)
         self.instance = _Instance(controller)
         self.faults = 0
+        self.samples = 0
 
     def command(
         self,
@@ -259,7 +278,17 @@ class _CompiledSession(ControllerSession):
         """One sample computed by the C (the state is handed in and read back)."""
         controller = self.controller
         command, raw = self.instance.step(z, measurement, reference, position)
-        self.faults += int(self.instance.fault)
+        if self.instance.fault:
+            if not self.faults:
+                warnings.warn(
+                    f"{controller.label}: the exported C went to its safe output at sample "
+                    f"{self.samples} (an input outside its plausible range, or an overflowed "
+                    "state) and holds it to the end of the run",
+                    SafeOutputWarning,
+                    stacklevel=2,
+                )
+            self.faults += 1
+        self.samples += 1
         w = np.concatenate(
             [measurement - controller.measurement_offset, reference - controller.reference_offset]
         )

@@ -68,7 +68,9 @@ def interface_lines(description: ControllerDescription) -> list[str]:
         "Safe output: if an input is not a finite number or lies outside its plausible range "
         f"({range_text(description)}), the controller commands x_vp = {safe[0]:g}, "
         f"x_vr = {safe[1]:g} (both valves closed: the cylinder is locked) and sets its fault "
-        "flag; the fault holds until the controller is initialised again.",
+        "flag; the fault holds until the controller is initialised again. So do a command "
+        "to hold at the initialisation outside [-1, 1], a start no controller state holds, "
+        "and a command that is no number (an overflowed state).",
     ]
     return lines
 

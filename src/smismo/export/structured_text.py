@@ -91,9 +91,12 @@ def generate_structured_text(description: ControllerDescription) -> str:
             *design_lines(description),
             "",
             "Call once per sample, every "
-            f"{1e3 * controller.sample_time:g} ms; with init TRUE (the first call) it computes "
+            f"{1e3 * controller.sample_time:g} ms. With init TRUE (the first call) it computes "
             "the bumpless start, the controller state that holds hold_x_vp, hold_x_vr at the "
-            "steady state of its inputs, and outputs that command.",
+            "steady state of its inputs, and outputs that command, without a sample; from the "
+            "next call on, with init FALSE, each call is one sample (as the C's "
+            "smismo_controller_init at one sample and smismo_controller_step from the next). "
+            "A command to hold outside [-1, 1] is a fault, as an implausible input is.",
             "",
             *interface_lines(description),
         ]
@@ -258,18 +261,24 @@ def _body(
         (* The bumpless start (smismo.control.bumpless): C z = u - u_0 - D w exactly, the
          * fixed point W (I - A) z = W B w in the least-squares sense, by direct
          * elimination and modified Gram-Schmidt without normalisation. *)
+        FOR k := 0 TO {top} DO
+            z[k] := 0.0;
+        END_FOR;
+        IF NOT plausible OR NOT (hold_x_vp >= -LIMIT AND hold_x_vp <= LIMIT
+                AND hold_x_vr >= -LIMIT AND hold_x_vr <= LIMIT) THEN
+            (* an implausible input, or a command outside the valves' range *)
+            fault := TRUE;
+            x_vp := SAFE[0];
+            x_vr := SAFE[1];
+            x_vp_raw := SAFE[0];
+            x_vr_raw := SAFE[1];
+            RETURN;
+        END_IF;
         fault := FALSE;
         x_vp_raw := hold_x_vp;
         x_vr_raw := hold_x_vr;
         x_vp := hold_x_vp;
         x_vr := hold_x_vr;
-        FOR k := 0 TO {top} DO
-            z[k] := 0.0;
-        END_FOR;
-        IF NOT plausible OR NOT (hold_x_vp = hold_x_vp AND hold_x_vr = hold_x_vr) THEN
-            fault := TRUE;
-            RETURN;
-        END_IF;
         IF {order} = 0 THEN
             RETURN;
         END_IF;
@@ -341,6 +350,10 @@ def _body(
         END_FOR;
         IF NOT (best > 0.0) THEN
             fault := TRUE;
+            x_vp := SAFE[0];
+            x_vr := SAFE[1];
+            x_vp_raw := SAFE[0];
+            x_vr_raw := SAFE[1];
             RETURN;
         END_IF;
         other := 1 - i1;
@@ -365,6 +378,10 @@ def _body(
         END_FOR;
         IF NOT (best > 0.0) THEN
             fault := TRUE;
+            x_vp := SAFE[0];
+            x_vr := SAFE[1];
+            x_vp_raw := SAFE[0];
+            x_vr_raw := SAFE[1];
             RETURN;
         END_IF;
         nf := 0;
@@ -431,6 +448,10 @@ def _body(
                 z[k] := 0.0;
             END_FOR;
             fault := TRUE;
+            x_vp := SAFE[0];
+            x_vr := SAFE[1];
+            x_vp_raw := SAFE[0];
+            x_vr_raw := SAFE[1];
             RETURN;
         END_IF;
         FOR k := nf - 1 TO 0 BY -1 DO
@@ -481,6 +502,15 @@ def _body(
             u[j] := LIMIT;
         END_IF;
     END_FOR;
+    IF NOT (raw[0] - raw[0] = 0.0 AND raw[1] - raw[1] = 0.0) THEN
+        (* the state overflowed: a command that is no number *)
+        fault := TRUE;
+        x_vp := SAFE[0];
+        x_vr := SAFE[1];
+        x_vp_raw := SAFE[0];
+        x_vr_raw := SAFE[1];
+        RETURN;
+    END_IF;
     FOR i := 0 TO {last} DO
         next_z[i] := 0.0;
         FOR p := 0 TO {last} DO
