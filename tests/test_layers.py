@@ -25,6 +25,7 @@ LAYERS = (
     ("simulate",),
     ("metrics",),
     ("study",),
+    ("identify",),
     ("report",),
     ("cli", "__main__", "__init__"),
 )
