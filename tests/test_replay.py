@@ -38,7 +38,8 @@ def _record(system: SystemParameters, time: np.ndarray, commands: np.ndarray,
 
 def _commands(time: np.ndarray, seed: int) -> np.ndarray:
     levels = np.random.default_rng(seed).uniform(0.2, 0.6, size=(16, 2))
-    return levels[np.minimum((time // 0.25).astype(int), 15)]
+    chosen: np.ndarray = levels[np.minimum((time // 0.25).astype(int), 15)]
+    return chosen
 
 
 @pytest.mark.parametrize("spools", [False, True])
