@@ -145,13 +145,25 @@ class Replay:
         self.time = np.ascontiguousarray(record.time, dtype=float)
         self.largest_step = float(np.max(np.diff(record.time)))
 
+    def starts(self, system: SystemParameters) -> NDArray[np.float64]:
+        """The measured start state of each piece (:func:`start_states`), shape (S, n)."""
+        return start_states(self.record, self.pieces, system)
+
     def run(self, system: SystemParameters, step_limit: float = STEP_LIMIT) -> NDArray[np.float64]:
         """The plant's state at every sample, shape (N, n); NaN where a piece diverged."""
+        return self.run_from(system, self.starts(system), step_limit)
+
+    def run_from(
+        self,
+        system: SystemParameters,
+        starts: NDArray[np.float64],
+        step_limit: float = STEP_LIMIT,
+    ) -> NDArray[np.float64]:
+        """:meth:`run` with the pieces starting from ``starts``, shape (S, n)."""
         out = np.full((self.record.samples, state_size(system)), np.nan)
-        starts = start_states(self.record, self.pieces, system)
         _replay(
-            starts, self.first, self.last, self.time, self.commands, self.forces,
-            plant_constants(system), float(step_limit),
+            np.ascontiguousarray(starts, dtype=float), self.first, self.last, self.time,
+            self.commands, self.forces, plant_constants(system), float(step_limit),
             substep_bound(system, self.largest_step, step_limit), out,
         )  # fmt: skip
         return out
