@@ -469,7 +469,57 @@ def _export_cases() -> Iterator[Case]:
     )
 
 
+def _record_csv(rows: int = 50, moving: bool = True, header: str = "") -> bytes:
+    """A small record in SI: the piston moving 10 mm (or not at all)."""
+    names = header or "time,x_vp,x_vr,x_p,p_p,p_r"
+    lines = [names]
+    for k in range(rows):
+        position = 0.9 + (0.01 * k / rows if moving else 0.0)
+        lines.append(f"{k * 1e-3!r},0.3,0.3,{position!r},7.7e6,2e6")
+    return ("\n".join(lines) + "\n").encode()
+
+
+def _identify_cases() -> Iterator[Case]:
+    run = ("identify", "--data", "r.csv", "--out", "out", "--quiet")
+    good = _record_csv()
+    bodies = {
+        "missing-commands": good.replace(b"time,x_vp,x_vr,", b"time,").replace(b",0.3,0.3,", b","),
+        "unknown-column": good.replace(b"p_r\n", b"p_r,temperature\n").replace(
+            b"2e6\n", b"2e6,40\n"),
+        "time-backwards": good.replace(b"\n0.003,", b"\n0.001,", 1),
+        "no-motion": _record_csv(moving=False),
+        "unit-not-one": good.replace(b"p_p,", b"p_p [psi],", 1),
+        "nan-row": good.replace(b",7.7e6,", b",nan,", 1),
+        "empty": b"",
+        "binary": BINARY,
+    }  # fmt: skip
+    messages = {"missing-commands": "missing columns x_vp, x_vr", "no-motion": "does not move",
+                "unit-not-one": "'psi' is not a unit", "time-backwards": "does not increase",
+                "unknown-column": "unknown column 'temperature'"}  # fmt: skip
+    for name, body in bodies.items():
+        yield Case(f"identify-{name}", run, {"r.csv": body}, messages.get(name, "r.csv"))
+    yield Case("identify-missing-file", run, {}, "r.csv")
+    yield Case("identify-bad-key", (*run, "--fit", "load.viscosity"), {"r.csv": good},
+               "not a numeric parameter")  # fmt: skip
+    yield Case("identify-key-twice", (*run, "--fit", "load.mass,load.mass"), {"r.csv": good},
+               "named twice")  # fmt: skip
+    yield Case("identify-segment-zero", (*run, "--segment", "0"), {"r.csv": good}, "--segment")
+    yield Case("identify-bad-validation", (*run, "--validate", "v.csv"),
+               {"r.csv": good, "v.csv": b"time,x_vp\n0,0\n"}, "v.csv")  # fmt: skip
+    yield Case("identify-mat-not-mat", ("identify", "--data", "r.mat", "--out", "out"),
+               {"r.mat": b"not a mat file"}, "not a MATLAB")  # fmt: skip
+    yield Case("identify-no-out", ("identify", "--data", "r.csv"), {"r.csv": good})
+    experiment = ("experiment", "--duration", "5", "--out")
+    yield Case("experiment-not-csv", (*experiment, "exp.txt"), {}, "CSV")
+    yield Case("experiment-no-folder", (*experiment, "no/exp.csv"))
+    yield Case("experiment-too-short", ("experiment", "--duration", "0.5", "--out", "e.csv"),
+               message="out of range")  # fmt: skip
+    yield Case("experiment-step-zero", (*experiment, "e.csv", "--step", "0"), {}, "--step")
+    yield Case("experiment-negative-seed", (*experiment, "e.csv", "--seed", "-1"), {}, "--seed")
+
+
 CASES = [
+    *_identify_cases(),
     *_export_cases(),
     *_operating_point_cases(),
     *_flag_cases(),

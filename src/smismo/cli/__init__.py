@@ -22,6 +22,7 @@ from smismo.cli._parser import Parser, show_or_write
 from smismo.cli.analyse import add_analyse_command
 from smismo.cli.export import add_export_command
 from smismo.cli.format import format_linear_model, format_operating_point
+from smismo.cli.identify import add_identify_command
 from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
 from smismo.cli.reproduce import add_reproduce_command
 from smismo.cli.simulate import add_simulation_commands
@@ -147,6 +148,7 @@ def _parser() -> Parser:
     add_reproduce_command(commands)
     add_study_command(commands)
     add_export_command(commands)
+    add_identify_command(commands)
     return parser
 
 

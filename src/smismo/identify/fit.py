@@ -214,14 +214,15 @@ def fit_record(
     measured = record.measured()
     used = [i for i in range(4) if np.isfinite(measured[:, i]).all()]
     pieces, p = prepared.pieces, len(parameters)
-    state_scale = np.array([1e-3, 1e-3, 1e5, 1e5])[used]  # mm, mm/s, bar
+    state_scale = np.array([1e-3, 1e-3, 1e5, 1e5])  # each start state in mm, mm/s, bar
     base_starts = prepared.starts(system)
+    unknowns = p + 4 * len(pieces)
     counter = [0]
 
     def simulate(theta: NDArray[np.float64]) -> NDArray[np.float64]:
         values = theta[:p] * np.array([item.scale for item in parameters])
         starts = base_starts.copy()
-        starts[:, used] += theta[p:].reshape(len(pieces), len(used)) * state_scale
+        starts[:, :4] += theta[p:].reshape(len(pieces), 4) * state_scale
         counter[0] += 1
         return prepared.run_from(with_values(system, parameters, values), starts)[:, used]
 
@@ -234,18 +235,16 @@ def fit_record(
 
     sparsity = _sparsity(record.samples, pieces, p, len(used))
     low, high = _bounds(parameters)
-    start = np.concatenate(
-        [[item.initial / item.scale for item in parameters], np.zeros(len(pieces) * len(used))]
-    )
-    lower = np.concatenate([low, np.full(len(pieces) * len(used), -np.inf)])
-    upper = np.concatenate([high, np.full(len(pieces) * len(used), np.inf)])
-    spread = np.array([max(float(np.std(measured[:, i])), float(s)) for i, s in
-                       zip(used, state_scale, strict=True)])  # fmt: skip
+    start = np.concatenate([[item.initial / item.scale for item in parameters],
+                            np.zeros(unknowns - p)])  # fmt: skip
+    lower = np.concatenate([low, np.full(unknowns - p, -np.inf)])
+    upper = np.concatenate([high, np.full(unknowns - p, np.inf)])
+    spread = np.array([max(float(np.std(measured[:, i])), float(state_scale[i])) for i in used])
     first = least_squares(residuals, start, bounds=(lower, upper), jac_sparsity=sparsity,
                           x_scale="jac", args=(spread,), method="trf")  # fmt: skip
     error = simulate(first.x) - measured[:, used]
     noise = _rms(error)
-    weights = np.maximum(noise, 1e-9 * state_scale)
+    weights = np.maximum(noise, 1e-9 * state_scale[used])
     second = least_squares(residuals, first.x, bounds=(lower, upper), jac_sparsity=sparsity,
                            x_scale="jac", args=(weights,), method="trf")  # fmt: skip
     values, std, correlation = _uncertainty(second, parameters)
@@ -275,12 +274,12 @@ def _rms(error: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _sparsity(samples: int, pieces: Sequence[slice], p: int, signals: int) -> lil_matrix:
     """Which residuals each unknown moves: the parameters all, a start state its segment."""
-    pattern = lil_matrix((samples * signals, p + len(pieces) * signals), dtype=np.int8)
+    pattern = lil_matrix((samples * signals, p + 4 * len(pieces)), dtype=np.int8)
     pattern[:, :p] = 1
     for s, piece in enumerate(pieces):
         rows = np.arange(piece.start * signals, piece.stop * signals)
-        for j in range(signals):
-            pattern[rows, p + s * signals + j] = 1
+        for j in range(4):
+            pattern[rows, p + 4 * s + j] = 1
     return pattern
 
 
