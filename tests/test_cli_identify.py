@@ -11,7 +11,7 @@ from scipy.io import savemat
 
 from smismo.cli import main
 from smismo.config import load_config
-from smismo.identify import Record
+from smismo.identify import Record, read_record
 from smismo.identify.experiment import design_experiment
 from smismo.identify.fit import DEFAULT_KEYS, with_values
 from test_fit import PARAMETERS, SYSTEM, TRUTH, _record
@@ -117,7 +117,9 @@ def test_the_fitted_configuration_serves_every_command(
 def test_an_experiment_keeps_to_the_stroke_and_the_pressures(tmp_path: Path) -> None:
     out = tmp_path / "exp.csv"
     assert main(["experiment", "--duration", "12", "--load", "50kN", "--seed", "3",
-                 "--out", str(out)]) == 0  # fmt: skip
+                 "--out", str(out), "--record", str(tmp_path / "record.csv")]) == 0  # fmt: skip
+    dry_run = read_record(tmp_path / "record.csv")  # the predicted response, as a record
+    assert dry_run.samples == 12_000 and dry_run.velocity is not None
     table = np.genfromtxt(out, delimiter=",", names=True)
     assert table.dtype.names == ("time_s", "x_vp_", "x_vr_", "F_ext_N")
     assert table.size == 12_000 and np.all(np.abs(table["x_vp_"]) <= 1.0)

@@ -40,7 +40,10 @@ for command in sys.argv[1:]:
 """Runs a group of README commands in order, in one process (they build on each other)."""
 
 
-_COST = {"study": 10.0, "compare": 6.0, "analyse": 2.0, "simulate": 1.0, "export": 1.0}
+_COST = {
+    "study": 10.0, "compare": 6.0, "analyse": 2.0, "simulate": 1.0, "export": 1.0,
+    "identify": 8.0, "experiment": 2.0,
+}  # fmt: skip
 """Rough seconds a command takes, by its subcommand (others: a fraction of a second)."""
 
 
@@ -49,7 +52,7 @@ def _units(commands: list[str]) -> list[list[str]]:
     it that read it; every other command alone."""
     units: list[list[str]] = []
     for command in commands:
-        written = [w for w in map(_written, units[-1] if units else []) if w is not None]
+        written = [w for earlier in (units[-1] if units else []) for w in _written(earlier)]
         if any(word.startswith(w) for w in written for word in command.split()):
             units[-1].append(command)
             continue
@@ -57,13 +60,15 @@ def _units(commands: list[str]) -> list[list[str]]:
     return units
 
 
-def _written(command: str) -> str | None:
-    """What a command writes for the next to read: ``--write FILE``, or an export's folder."""
+_WRITES = {"export": ("--out",), "experiment": ("--out", "--record"), "identify": ("--out",)}
+"""Besides ``--write``, the flags that name what a command writes for later ones."""
+
+
+def _written(command: str) -> list[str]:
+    """What a command writes for the next to read: ``--write FILE``, an export's folder..."""
     words = command.split()
-    for flag in ("--write", *(["--out"] if words[1] == "export" else [])):
-        if flag in words:
-            return words[words.index(flag) + 1]
-    return None
+    flags = ("--write", *_WRITES.get(words[1], ()))
+    return [words[words.index(flag) + 1] for flag in flags if flag in words]
 
 
 def _cost(unit: list[str]) -> float:

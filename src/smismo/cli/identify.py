@@ -50,6 +50,11 @@ def add_identify_command(commands: Any) -> None:
     experiment.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the levels")
     experiment.add_argument("--out", required=True, metavar="FILE",
                             help="the commands (CSV); a preview beside it")  # fmt: skip
+    experiment.add_argument(
+        "--record", metavar="FILE",
+        help="also write the predicted response as a record (CSV, sensor noise x_p 20 um, "
+        "v 0.5 mm/s, p 0.3 bar): a dry run of smismo identify",
+    )  # fmt: skip
     experiment.set_defaults(run=_experiment)
 
     parser = commands.add_parser(
@@ -82,6 +87,8 @@ def add_identify_command(commands: Any) -> None:
     parser.set_defaults(run=_identify)
 
 
+SENSOR_NOISE = np.array([20e-6, 0.5e-3, 0.3e5, 0.3e5])
+"""Standard deviations of the noise of ``experiment --record``: x_p, v, p_p, p_r (SI)."""
 MIN_TRAVEL = 1e-3
 """The least piston travel a record must show [m]."""
 
@@ -179,11 +186,22 @@ def _experiment(args: argparse.Namespace) -> int:
     header = ["time [s]", "x_vp [-]", "x_vr [-]", "F_ext [N]"]
     columns = [designed.time, designed.commands[:, 0], designed.commands[:, 1],
                np.full(designed.time.size, designed.force)]  # fmt: skip
+    record = None
+    if args.record is not None:
+        record = Path(args.record)
+        if record.suffix.lower() != ".csv" or record.is_dir() or not record.parent.is_dir():
+            raise CommandLineError(f"--record {args.record}: not a .csv file in an existing folder")
     write_csv(target, header, columns)
+    if record is not None:
+        noise = np.random.default_rng([args.seed, 1]).normal(size=designed.predicted.shape)
+        measured = designed.predicted + noise * SENSOR_NOISE
+        names = ["x_p [m]", "v [m/s]", "p_p [Pa]", "p_r [Pa]"]
+        write_csv(record, [*header, *names], [*columns, *measured.T])
     save_figure(figure, target.parent, target.stem, "the commands and the response the "
                 "configured system predicts")  # fmt: skip
     x, p = designed.predicted[:, 0], designed.predicted[:, 2:4]
     print(f"{designed.time.size} samples over {designed.time[-1]:g} s: x_p from "
           f"{1e3 * x.min():.0f} to {1e3 * x.max():.0f} mm, pressures {p.min() / 1e5:.0f} to "
-          f"{p.max() / 1e5:.0f} bar (predicted); wrote {target} and {target.stem}.png")  # fmt: skip
+          f"{p.max() / 1e5:.0f} bar (predicted); wrote {target} and {target.with_suffix('.png')}"
+          + (f" and {record}" if record is not None else ""))  # fmt: skip
     return 0
