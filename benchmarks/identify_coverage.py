@@ -9,7 +9,7 @@ the rest state the design starts at; sensor noise is added (x_p 20 um, v 0.5 mm/
 p_r 0.3 bar). The fit starts from the thesis values. Reported per parameter: the share of
 seeds whose estimate lies within 2 standard errors of the truth (about 95 % expected if
 the errors are right), and per seed the fit of a separate validation record (another
-experiment) predicted by the fitted model.
+experiment) predicted by the fitted model (run free from the record's first state).
 
 Then the speed: one fit of a 60 s, 1 kHz record with the default keys, the wall time and
 the share of it spent replaying the record through the plant (the kernel's calls timed
@@ -19,6 +19,7 @@ around themselves).
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import numpy as np
@@ -72,7 +73,7 @@ def coverage(seeds: int, duration: float) -> None:
         within += (np.abs(z) <= 2.0) & known
         determined += known
         validation = _played(truth, 10.0, 500 + seed)
-        predicted = Replay(validation).run(result.system)
+        predicted = Replay(validation, math.inf).run(result.system)  # a free run
         measured = validation.measured()
         scores = [fit_percent(measured[:, i], predicted[:, i]) for i in (1, 2, 3)]
         print(f"{seed:>4}  " + "  ".join(f"{v:>+14.2f}" for v in z)

@@ -136,11 +136,13 @@ def _identify(args: argparse.Namespace) -> int:
             f"({result.determined[0]}, ...): record an excitation that moves the piston "
             "both ways at several speeds (smismo experiment)"
         )
-    model = Replay(record, args.segment, args.load).run(result.system)[:, :4]
+    model = result.model
     identified = Identified(base=base, result=result, record=record, model=model,
                             data=str(args.data), seconds=seconds)  # fmt: skip
     if validation is not None:
-        predicted = Replay(validation, args.segment, args.load).run(result.system)[:, :4]
+        # a prediction: the fitted model run free from the record's first measured state
+        # (and from the first state after each gap), as it would run in a simulation
+        predicted = Replay(validation, math.inf, args.load).run(result.system)[:, :4]
         measured = validation.measured()
         scores = {
             name: fit_percent(measured[:, i], predicted[:, i])

@@ -152,6 +152,9 @@ class FitResult:
         ``100 (1 - ||y - y_model|| / ||y - mean(y)||)`` per signal.
     evaluations : int
         Replays of the record the solver made.
+    model : ndarray, shape (N, 4)
+        ``[x_p, v, p_p, p_r]`` of the fitted model's replay of the record, each segment
+        from its estimated start (SI units).
     """
 
     parameters: list[FitParameter]
@@ -163,6 +166,7 @@ class FitResult:
     noise: dict[str, float]
     fit_percent: dict[str, float]
     evaluations: int
+    model: NDArray[np.float64]
 
 
 def _bounds(parameters: Sequence[FitParameter]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -219,12 +223,15 @@ def fit_record(
     unknowns = p + 4 * len(pieces)
     counter = [0]
 
-    def simulate(theta: NDArray[np.float64]) -> NDArray[np.float64]:
+    def states(theta: NDArray[np.float64]) -> NDArray[np.float64]:
         values = theta[:p] * np.array([item.scale for item in parameters])
         starts = base_starts.copy()
         starts[:, :4] += theta[p:].reshape(len(pieces), 4) * state_scale
         counter[0] += 1
-        return prepared.run_from(with_values(system, parameters, values), starts)[:, used]
+        return prepared.run_from(with_values(system, parameters, values), starts)[:, :4]
+
+    def simulate(theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        return states(theta)[:, used]
 
     def residuals(theta: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray[np.float64]:
         error = (simulate(theta) - measured[:, used]) / weights
@@ -248,7 +255,8 @@ def fit_record(
     second = least_squares(residuals, first.x, bounds=(lower, upper), jac_sparsity=sparsity,
                            x_scale="jac", args=(weights,), method="trf")  # fmt: skip
     values, std, correlation = _uncertainty(second, parameters)
-    final = simulate(second.x)
+    replayed = states(second.x)
+    final = replayed[:, used]
     names = [SIGNALS[i] for i in used]
     return FitResult(
         parameters=parameters,
@@ -263,6 +271,7 @@ def fit_record(
             for k, (name, i) in enumerate(zip(names, used, strict=True))
         },
         evaluations=counter[0],
+        model=replayed,
     )
 
 
