@@ -103,6 +103,9 @@ def test_the_fitted_configuration_serves_every_command(
     assert isinstance(parameters, dict)
     assert fitted.system.load.viscous_friction == parameters["load.viscous_friction"]["value"]
     assert fitted.system.fluid.bulk_modulus == parameters["fluid.bulk_modulus"]["value"]
+    assert fitted.identified is not None  # the report of reproduce --config names them
+    assert [p.key for p in fitted.identified.parameters] == list(DEFAULT_KEYS)
+    assert fitted.identified.parameters[0].std == parameters["load.viscous_friction"]["std"]
     assert main(["trim", "--config", str(out / "fitted.toml")]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
         "data", "figures", "fit.json", "fitted.toml", "summary.html", "summary.md",

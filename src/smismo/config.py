@@ -32,6 +32,8 @@ from smismo.units import BAR, LITRE_PER_MINUTE
 
 __all__ = [
     "Configuration",
+    "Identification",
+    "IdentifiedParameter",
     "dumps_config",
     "field_lines",
     "load_config",
@@ -52,6 +54,39 @@ _SYSTEM_SECTIONS = tuple(item.name for item in dataclasses.fields(SystemParamete
 _OPERATING_SECTION = "operating_point"
 
 
+_IDENTIFIED_SECTION = "identified"
+
+
+@dataclass(frozen=True, slots=True)
+class IdentifiedParameter:
+    """A parameter fitted to a record (``smismo identify``): its estimate and uncertainty.
+
+    Attributes
+    ----------
+    key : str
+        The configuration key (``load.viscous_friction``).
+    value, std : float
+        The estimate and its standard error, in ``unit``.
+    unit : str
+    determined : bool
+        Whether the data determined it (else its value is where the fit left it).
+    """
+
+    key: str
+    value: float
+    std: float
+    unit: str
+    determined: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Identification:
+    """Where a configuration's fitted values come from: the record and the estimates."""
+
+    data: str
+    parameters: tuple[IdentifiedParameter, ...]
+
+
 @dataclass(frozen=True, kw_only=True, slots=True)
 class Configuration:
     """What a configuration file holds.
@@ -62,10 +97,15 @@ class Configuration:
         The machine: cylinder, valves, fluid, supply, load and mounting, model options.
     operating_point : OperatingCondition
         The default linearisation point.
+    identified : Identification, optional
+        The parameters fitted to a record, when the file is ``smismo identify``'s
+        (section ``[identified]``: ``data``, and per key ``{value, std, unit,
+        determined}``).
     """
 
     system: SystemParameters = field(default_factory=SystemParameters)
     operating_point: OperatingCondition = field(default_factory=OperatingCondition)
+    identified: Identification | None = None
 
 
 def load_config(path: str | os.PathLike[str]) -> Configuration:
@@ -133,7 +173,7 @@ def loads_config(text: str, *, source: str = "<string>") -> Configuration:
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{source}: not valid TOML ({error})") from None
-    allowed = (*_SYSTEM_SECTIONS, _OPERATING_SECTION)
+    allowed = (*_SYSTEM_SECTIONS, _OPERATING_SECTION, _IDENTIFIED_SECTION)
     for key, value in document.items():
         if key not in allowed:
             raise ConfigError(f"{source}: unknown section [{key}] (allowed: {', '.join(allowed)})")
@@ -149,7 +189,14 @@ def loads_config(text: str, *, source: str = "<string>") -> Configuration:
         if "piston_pressure" in operating and "rod_pressure" not in operating:
             operating["rod_pressure"] = None
         condition = _updated(OperatingCondition(), _OPERATING_SECTION, operating, source)
-        return Configuration(system=SystemParameters(**parts), operating_point=condition)
+        identified = (
+            _identification(document[_IDENTIFIED_SECTION], source)
+            if _IDENTIFIED_SECTION in document
+            else None
+        )
+        return Configuration(
+            system=SystemParameters(**parts), operating_point=condition, identified=identified
+        )
     except ParameterError as error:
         raise ParameterError(f"{source}: {error}") from None
 
@@ -164,12 +211,61 @@ def _updated(default: Any, section: str, values: dict[str, Any], source: str) ->
     return dataclasses.replace(default, **values)
 
 
+def _identification(section: dict[str, Any], source: str) -> Identification:
+    """The ``[identified]`` section, checked."""
+    where = f"{source}: [{_IDENTIFIED_SECTION}]"
+    unknown = sorted(set(section) - {"data", "parameters"})
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r} (allowed: data, parameters)")
+    data, parameters = section.get("data"), section.get("parameters")
+    if not isinstance(data, str) or not isinstance(parameters, dict) or not parameters:
+        raise ConfigError(f'{where}: needs data = "record" and a table of parameters')
+    found = []
+    for key, entry in parameters.items():
+        fields = {"value": float, "std": float, "unit": str, "determined": bool}
+        if not isinstance(entry, dict) or set(entry) != set(fields):
+            raise ConfigError(f"{where}: {key} needs exactly {', '.join(fields)}")
+        for name, kind in fields.items():
+            value = entry[name]
+            if kind is float and (isinstance(value, bool) or not isinstance(value, int | float)):
+                raise ConfigError(f"{where}: {key}.{name} = {value!r} is not a number")
+            if kind is not float and not isinstance(value, kind):
+                raise ConfigError(f"{where}: {key}.{name} = {value!r} is not a {kind.__name__}")
+        found.append(IdentifiedParameter(key, float(entry["value"]), float(entry["std"]),
+                                         entry["unit"], entry["determined"]))  # fmt: skip
+    return Identification(data=data, parameters=tuple(found))
+
+
+def _identified_lines(identified: Identification) -> list[str]:
+    lines = [
+        "# The parameters fitted to a record by smismo identify: estimate, standard error,",
+        "# unit, and whether the data determined it (else its value is where the fit left it).",
+        f"[{_IDENTIFIED_SECTION}]",
+        f"data = {_toml_string(identified.data)}",
+        "",
+        f"[{_IDENTIFIED_SECTION}.parameters]",
+    ]
+    for item in identified.parameters:
+        std = repr(item.std) if math.isfinite(item.std) else "inf"
+        lines.append(
+            f"{_toml_string(item.key)} = {{value = {item.value!r}, std = {std}, "
+            f"unit = {_toml_string(item.unit)}, determined = {str(item.determined).lower()}}}"
+        )
+    return [*lines, ""]
+
+
+def _toml_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
 def dumps_config(config: Configuration) -> str:
     """Render a configuration as commented TOML (every value with its unit)."""
     lines = [_HEADER]
     for name in _SYSTEM_SECTIONS:
         lines += _section(name, getattr(config.system, name))
     lines += _section(_OPERATING_SECTION, config.operating_point)
+    if config.identified is not None:
+        lines += _identified_lines(config.identified)
     return "\n".join(lines)
 
 

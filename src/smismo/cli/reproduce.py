@@ -46,6 +46,7 @@ def _reproduce(args: argparse.Namespace) -> int:
                 config.operating_point,
                 quick=args.quick,
                 progress=lambda done, total, label: progress(done, total + 1, label),
+                identified=config.identified,
             )
             write_report(
                 study,

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._atomic import write_bytes_atomic, write_text_atomic
-from smismo.config import Configuration, dumps_config
+from smismo.config import Configuration, Identification, IdentifiedParameter, dumps_config
 from smismo.identify.fit import SIGNALS, FitResult
 from smismo.identify.records import Record
 from smismo.report.document import Block, Figure, Heading, Paragraph, Table, to_html, to_markdown
@@ -95,8 +95,17 @@ def _fitted_toml(identified: Identified) -> str:
     ):
         status = f"NOT DETERMINED: {reason}" if reason else "determined"
         lines.append(f"#   {item.key} = {value:.6g} +- {std:.3g} {item.unit} ({status})")
+    found = Identification(
+        data=identified.data,
+        parameters=tuple(
+            IdentifiedParameter(item.key, float(value), float(std), item.unit, not reason)
+            for item, value, std, reason in zip(
+                result.parameters, result.values, result.std, result.determined, strict=True
+            )
+        ),
+    )
     configuration = Configuration(
-        system=result.system, operating_point=identified.base.operating_point
+        system=result.system, operating_point=identified.base.operating_point, identified=found
     )
     return "\n".join(lines) + "\n" + dumps_config(configuration)
 

@@ -42,6 +42,7 @@ from smismo.analysis import (
 from smismo.analysis.coupling import default_frequencies
 from smismo.analysis.stroke import DEFAULT_POSITION_COUNT, chosen_positions
 from smismo.analysis.structure import characteristic_scale
+from smismo.config import Identification
 from smismo.control import catalogue
 from smismo.errors import SmismoError
 from smismo.linear import linearise, modes
@@ -123,6 +124,8 @@ class ThesisStudy:
         The linearisation point.
     is_thesis_system : bool
         Whether ``system`` is the thesis preset (then the thesis' numbers apply).
+    identified : Identification or None
+        The parameters of ``system`` fitted to a record, if it was identified.
     quick : bool
     operating_points : list of (dict, Outcome)
         Each case of the thesis' tables (its printed row) and the point found here.
@@ -165,6 +168,7 @@ class ThesisStudy:
     system: SystemParameters
     condition: OperatingCondition
     is_thesis_system: bool
+    identified: Identification | None
     quick: bool
     operating_points: list[tuple[dict[str, Any], Outcome]]
     table_4_1: Outcome
@@ -226,6 +230,7 @@ def run_thesis_study(
     *,
     quick: bool = False,
     progress: Callable[[int, int, str], None] | None = None,
+    identified: Identification | None = None,
 ) -> ThesisStudy:
     """Run the thesis' study on ``system`` linearised at ``condition``.
 
@@ -238,6 +243,8 @@ def run_thesis_study(
         Coarser sweeps (fewer positions and frequencies) and 10 s scenarios.
     progress : callable, optional
         Called as ``progress(done, total, label)`` before each section.
+    identified : Identification, optional
+        Where ``system``'s fitted values come from (the report names them).
 
     Returns
     -------
@@ -398,6 +405,7 @@ def run_thesis_study(
         system=system,
         condition=condition,
         is_thesis_system=system == SystemParameters() and condition == OperatingCondition(),
+        identified=identified,
         quick=quick,
         operating_points=cases,
         table_4_1=table_4_1,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from importlib.metadata import version
 
+from smismo.config import Identification, IdentifiedParameter
 from smismo.report.describe import describe_condition
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.study.thesis import THESIS_CONTROLLERS, ThesisStudy
@@ -95,6 +96,39 @@ def introduction(report: Report, study: ThesisStudy, command: str) -> None:
                 ),
                 ("linearisation point", describe_condition(s, study.condition)),
             ),
+        )
+    )
+    if study.identified is not None:
+        identified(report, study.identified)
+
+
+def _identified_row(item: IdentifiedParameter) -> tuple[str, ...]:
+    verdict = "yes" if item.determined else "no"
+    return (item.key, f"{item.value:.6g}", f"{item.std:.3g}", item.unit, verdict)
+
+
+def identified(report: Report, found: Identification) -> None:
+    """The parameters fitted to a record, with their uncertainty."""
+    unknown = [item.key for item in found.parameters if not item.determined]
+    report.add(
+        Paragraph(
+            f"The system was identified from the record `{found.data}` (`smismo identify`): "
+            f"{len(found.parameters)} parameters fitted to it, with their standard errors "
+            "below. "
+            + (
+                f"**The record did not determine {listed(unknown)}**: "
+                "their values are where the fit left them, not known values."
+                if unknown
+                else "The record determined every one of them."
+            )
+        )
+    )
+    report.add(
+        Table(
+            name="identified",
+            caption="The fitted parameters (smismo identify)",
+            header=("parameter", "estimate", "standard error", "unit", "determined"),
+            rows=tuple(_identified_row(item) for item in found.parameters),
         )
     )
 

@@ -178,7 +178,11 @@ def write_report_files(
         progress(total - 1, total, "report")
     write_text_atomic(
         folder / "config.toml",
-        dumps_config(Configuration(system=study.system, operating_point=study.condition)),
+        dumps_config(
+            Configuration(
+                system=study.system, operating_point=study.condition, identified=study.identified
+            )
+        ),
     )
     for name, scenario in study.scenarios.items():
         write_text_atomic(folder / f"scenario_{name}.toml", dumps_scenario(scenario))
