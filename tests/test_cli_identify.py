@@ -82,13 +82,14 @@ def test_every_form_of_a_record_gives_the_same_estimates(
         other, _ = _estimates(_identify(records, name, tmp_path / name))
         # the same data in other units: the same estimates, to the solver's tolerance
         assert np.all(np.abs(other - values) < 0.05 * std), (other - values) / std
-    without, without_std = _estimates(_identify(records, "no-v", tmp_path / "no-v"))
+    no_velocity = _identify(records, "no-v", tmp_path / "no-v")
+    without, without_std = _estimates(no_velocity)
     combined = np.sqrt(std**2 + without_std**2)
     assert np.all(np.abs(without - values) < 3.0 * combined)  # less data, the same answer
     fit_percent, validation = si["fit_percent"], si["validation_fit_percent"]
     assert isinstance(fit_percent, dict) and isinstance(validation, dict)
     assert min(validation[k] for k in ("v", "p_p", "p_r")) > 95.0, validation
-    assert "v" not in _identify(records, "no-v", tmp_path / "again")["fit_percent"]  # type: ignore[operator]
+    assert "v" not in no_velocity["fit_percent"]  # type: ignore[operator]
     printed = capsys.readouterr().out
     assert "load.viscous_friction" in printed and "validation:" in printed
 
