@@ -108,6 +108,8 @@ def test_the_fitted_configuration_serves_every_command(
     assert [p.key for p in fitted.identified.parameters] == list(DEFAULT_KEYS)
     assert fitted.identified.parameters[0].std == parameters["load.viscous_friction"]["std"]
     assert main(["trim", "--config", str(out / "fitted.toml")]) == 0
+    assert main(["simulate", "--controller", "lqi", "--config", str(out / "fitted.toml"),
+                 "--duration", "1", "--quiet"]) == 0  # fmt: skip
     assert sorted(p.name for p in out.iterdir()) == [
         "data", "figures", "fit.json", "fitted.toml", "summary.html", "summary.md",
     ]  # fmt: skip

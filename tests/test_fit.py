@@ -68,9 +68,13 @@ def test_the_parameters_of_a_perturbed_system_are_recovered_within_their_errors(
 
 def test_a_record_without_motion_determines_nothing_it_is_not_shown() -> None:
     truth = with_values(SYSTEM, PARAMETERS, TRUTH)
-    result = fit_record(SYSTEM, _record(truth, seed=3, duration=4.0, moving=False),
-                        keys=("load.viscous_friction", "load.coulomb_friction"))  # fmt: skip
+    keys = ("load.viscous_friction", "load.coulomb_friction", "piston_valve.nominal_flow")
+    result = fit_record(SYSTEM, _record(truth, seed=3, duration=4.0, moving=False), keys=keys)
     assert all(result.determined), result.determined  # reported, not returned as known
+    assert "flat direction" in result.determined[2]  # closed valves: their flow has no effect
+    assert not np.isfinite(result.std[2])
+    finite = result.correlation[np.isfinite(result.correlation)]
+    assert np.all(np.abs(finite) <= 1.0)
 
 
 @pytest.mark.parametrize(

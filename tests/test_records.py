@@ -149,3 +149,20 @@ def test_files_that_are_no_record(tmp_path: Path) -> None:
     savemat(tmp_path / "text.mat", {**BASE, "x_p": "far"})
     with pytest.raises(RecordError, match="not a numeric vector"):
         read_record(tmp_path / "text.mat")
+
+
+def test_a_matlab_v73_file_and_an_excel_csv(tmp_path: Path) -> None:
+    header = b"MATLAB 7.3 MAT-file, Platform: GLNXA64, HDF5 schema 1.00 .".ljust(116)
+    (tmp_path / "h5.mat").write_bytes(header + b"\x00" * 8 + b"\x00\x02IM" + b"\x00" * 384)
+    with pytest.raises(RecordError, match=r"v7\.3"):
+        read_record(tmp_path / "h5.mat")
+    bom = "\ufeff" + "\n".join(_lines(BASE)) + "\n"  # Excel writes a byte-order mark
+    (tmp_path / "excel.csv").write_text(bom, encoding="utf-8")
+    assert read_record(tmp_path / "excel.csv").samples == 20
+
+
+def test_errors_name_the_file_line(tmp_path: Path) -> None:
+    rows = _lines(BASE)
+    path = _write(tmp_path, "\n".join([rows[0], "", *_cell(rows, 3, 4, "nan")[1:]]) + "\n")
+    with pytest.raises(RecordError, match="line 5: p_p is nan, not a finite number"):
+        read_record(path)  # the header, a blank line, then the third sample

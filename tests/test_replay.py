@@ -38,6 +38,7 @@ def _record(system: SystemParameters, time: np.ndarray, commands: np.ndarray,
 
 def _commands(time: np.ndarray, seed: int) -> np.ndarray:
     levels = np.random.default_rng(seed).uniform(0.2, 0.6, size=(16, 2))
+    levels[0] = [0.5, 0.25]  # the start's openings: spools at rest at the first command
     chosen: np.ndarray = levels[np.minimum((time // 0.25).astype(int), 15)]
     return chosen
 
@@ -48,8 +49,9 @@ def test_the_replay_is_the_reference_solver_s_run(spools: bool) -> None:
         SYSTEM, model=dataclasses.replace(SYSTEM.model, spool_dynamics=spools)
     )
     time = np.arange(0.0, 2.0 + 5e-4, 1e-3)
-    record = _record(SYSTEM, time, _commands(time, 1))
-    replayed = replay(system if not spools else SYSTEM, record, segment=10.0)
+    record = _record(system, time, _commands(time, 1))  # the reference with the same model
+    replayed = replay(system, record, segment=10.0)
+    assert replayed.shape == (time.size, 8 if spools else 4)
     scale = np.array([1e-3, 1e-3, 1e5, 1e5])  # mm, mm/s, bar
     error = np.abs(replayed[:, :4] - record.measured()) / scale
     assert np.nanmax(error) < 0.05, np.nanmax(error, axis=0)  # within 0.05 mm, mm/s, bar

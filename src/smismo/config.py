@@ -18,6 +18,7 @@ smismo.errors.ParameterError: <string>: cylinder.rod_diameter = 0.2 m: must be s
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import tomllib
@@ -231,6 +232,8 @@ def _identification(section: dict[str, Any], source: str) -> Identification:
                 raise ConfigError(f"{where}: {key}.{name} = {value!r} is not a number")
             if kind is not float and not isinstance(value, kind):
                 raise ConfigError(f"{where}: {key}.{name} = {value!r} is not a {kind.__name__}")
+        if entry["std"] < 0:
+            raise ConfigError(f"{where}: {key}.std = {entry['std']!r} is negative")
         found.append(IdentifiedParameter(key, float(entry["value"]), float(entry["std"]),
                                          entry["unit"], entry["determined"]))  # fmt: skip
     return Identification(data=data, parameters=tuple(found))
@@ -255,7 +258,8 @@ def _identified_lines(identified: Identification) -> list[str]:
 
 
 def _toml_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """A TOML basic string (JSON's escapes are TOML's: quotes, backslashes, controls)."""
+    return json.dumps(text, ensure_ascii=False)
 
 
 def dumps_config(config: Configuration) -> str:

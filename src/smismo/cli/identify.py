@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -118,6 +119,8 @@ def _identify(args: argparse.Namespace) -> int:
     record = read_record(args.data)
     _check_motion(record)
     validation = read_record(args.validate) if args.validate is not None else None
+    if validation is not None:
+        _check_motion(validation)
     progress = Progress(quiet=args.quiet)
     start = time.perf_counter()
     try:
@@ -143,6 +146,13 @@ def _identify(args: argparse.Namespace) -> int:
         # a prediction: the fitted model run free from the record's first measured state
         # (and from the first state after each gap), as it would run in a simulation
         predicted = Replay(validation, math.inf, args.load).run(result.system)[:, :4]
+        diverged = np.flatnonzero(~np.isfinite(predicted).all(axis=1))
+        if diverged.size:
+            warnings.warn(
+                f"{args.validate}: the fitted model's run diverged at t = "
+                f"{validation.time[diverged[0]]:g} s; its validation fit is not defined",
+                stacklevel=1,
+            )
         measured = validation.measured()
         scores = {
             name: fit_percent(measured[:, i], predicted[:, i])

@@ -101,7 +101,6 @@ def design_experiment(
     if not 0.0 < low < high <= 1.0:
         raise ParameterError(f"openings [{low:g}, {high:g}]: need 0 < low < high <= 1")
     rng = np.random.default_rng(seed)
-    stroke = system.cylinder.stroke
     middle = system.cylinder.mid_stroke
     start = find_operating_point(
         system, velocity=0.0, external_force=force, position=middle, rod_pressure=20e5
@@ -110,25 +109,30 @@ def design_experiment(
     steps = int(np.ceil(duration / step))
     state = start.state()
     time_step = np.arange(per_step + 1, dtype=np.float64) * sample_time
-    commands, predicted = [], []
+    commands: list[NDArray[np.float64]] = []
+    predicted: list[NDArray[np.float64]] = []
     sign = 1.0
-    tank, supply = system.supply.tank_pressure, system.supply.supply_pressure
     for _ in range(steps):
         chosen = None
         for attempt in range(TRIES):
             magnitude = rng.uniform(low, high) * (0.5 ** (attempt // 4))
             level = np.array([sign, sign]) * magnitude * rng.uniform(0.8, 1.0, size=2)
             trial = _try(system, state, level, time_step, force)
-            position, pressures = trial[:, 0], trial[:, 2:4]
-            inside = margin * stroke <= position.min() <= position.max() <= (1 - margin) * stroke
-            bounded = tank <= pressures.min() <= pressures.max() <= supply
-            if inside and bounded and np.isfinite(trial).all():
+            if _allowed(trial, system, margin):
                 chosen = (level, trial)
                 break
             sign = -sign
-        if chosen is None:
+        if chosen is None:  # valves closed for this step, if that keeps to the limits
             level = np.zeros(2)
-            chosen = (level, _try(system, state, level, time_step, force))
+            trial = _try(system, state, level, time_step, force)
+            if not _allowed(trial, system, margin):
+                raise ParameterError(
+                    f"no valve level keeps the piston {100 * margin:g} % off the stroke's "
+                    f"ends and the pressures within [tank, supply] at t = "
+                    f"{len(commands) * per_step * sample_time:g} s: try a smaller load or "
+                    "shorter steps"
+                )
+            chosen = (level, trial)
         level, trial = chosen
         commands.append(np.tile(level, (per_step, 1)))
         predicted.append(trial[:-1, :4])
@@ -136,6 +140,18 @@ def design_experiment(
         sign = -sign
     time = np.arange(steps * per_step, dtype=np.float64) * sample_time
     return Experiment(time, np.vstack(commands), np.vstack(predicted), float(force))
+
+
+def _allowed(trial: NDArray[np.float64], system: SystemParameters, margin: float) -> bool:
+    """Whether a step keeps off the stroke's ends and within [tank, supply]."""
+    if not np.isfinite(trial).all():
+        return False
+    stroke = system.cylinder.stroke
+    position, pressures = trial[:, 0], trial[:, 2:4]
+    inside = margin * stroke <= position.min() <= position.max() <= (1 - margin) * stroke
+    supply = system.supply
+    return bool(inside and supply.tank_pressure <= pressures.min() <= pressures.max()
+                <= supply.supply_pressure)  # fmt: skip
 
 
 def _try(system: SystemParameters, state: NDArray[np.float64], level: NDArray[np.float64],

@@ -57,6 +57,10 @@ DEFAULT_KEYS = (
     "rod_valve.nominal_flow",
 )
 """What is fitted unless told otherwise."""
+FLAT = 1e-12
+"""An eigenvalue of the scaled information below this share of the largest is flat."""
+SHARE = 1e-6
+"""A parameter with more than this share of its direction in a flat one is not known."""
 CORRELATION_LIMIT = 0.98
 """A parameter correlated beyond this with another is not determined by the data."""
 SIGNALS = ("x_p", "v", "p_p", "p_r")
@@ -180,10 +184,13 @@ def _bounds(parameters: Sequence[FitParameter]) -> tuple[NDArray[np.float64], ND
 
 
 def fit_percent(measured: NDArray[np.float64], model: NDArray[np.float64]) -> float:
-    """``100 (1 - ||y - y_model|| / ||y - mean(y)||)`` over the finite samples [%]."""
-    keep = np.isfinite(measured) & np.isfinite(model)
-    if not keep.any():
-        return math.nan
+    """``100 (1 - ||y - y_model|| / ||y - mean(y)||)`` over the measured samples [%].
+
+    NaN if the model is not finite on a measured sample (it diverged there).
+    """
+    keep = np.isfinite(measured)
+    if not keep.any() or not np.isfinite(model[keep]).all():
+        return math.nan  # a model that diverged on a measured sample has no fit
     y, m = measured[keep], model[keep]
     spread = float(np.linalg.norm(y - y.mean()))
     return math.nan if spread == 0.0 else 100.0 * (1.0 - float(np.linalg.norm(y - m)) / spread)
@@ -228,14 +235,21 @@ def fit_record(
         starts = base_starts.copy()
         starts[:, :4] += theta[p:].reshape(len(pieces), 4) * state_scale
         counter[0] += 1
-        return prepared.run_from(with_values(system, parameters, values), starts)[:, :4]
+        try:
+            trial = with_values(system, parameters, values)
+        except ParameterError:  # a trial breaks a rule between fields: no such system
+            return np.full((record.samples, 4), np.nan)
+        return prepared.run_from(trial, starts)[:, :4]
 
     def simulate(theta: NDArray[np.float64]) -> NDArray[np.float64]:
         return states(theta)[:, used]
 
     def residuals(theta: NDArray[np.float64], weights: NDArray[np.float64]) -> NDArray[np.float64]:
         error = (simulate(theta) - measured[:, used]) / weights
-        error[~np.isfinite(error)] = _DIVERGED
+        diverged = ~np.isfinite(error)
+        if diverged.any():  # worse than any finite residual: diverging never pays
+            finite = np.abs(error[~diverged])
+            error[diverged] = _DIVERGED * max(1.0, float(finite.max()) if finite.size else 1.0)
         if progress is not None:
             progress(counter[0], float(np.sum(error**2)))
         return error.ravel()
@@ -295,22 +309,39 @@ def _sparsity(samples: int, pieces: Sequence[slice], p: int, signals: int) -> li
 def _uncertainty(
     solution: object, parameters: Sequence[FitParameter]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Estimates, standard errors and correlation of the parameters from the Jacobian."""
+    """Estimates, standard errors and correlation of the parameters from the Jacobian.
+
+    The covariance is ``(J^T J)^-1`` of the weighted residuals, computed on the Jacobian
+    with its columns scaled to unit norm: a direction whose eigenvalue lies below
+    :data:`FLAT` of the largest is one the data do not determine, and every parameter
+    with a share in it gets an infinite variance (not the zero a pseudo-inverse gives).
+    """
     p = len(parameters)
     scale = np.array([item.scale for item in parameters])
     theta = np.asarray(solution.x)  # type: ignore[attr-defined]
     jacobian = solution.jac  # type: ignore[attr-defined]
     information = np.asarray((jacobian.T @ jacobian).todense() if hasattr(jacobian, "todense")
-                             else jacobian.T @ jacobian)  # fmt: skip
-    try:
-        covariance = np.linalg.pinv(information, rcond=1e-12)[:p, :p]
-    except np.linalg.LinAlgError:  # pragma: no cover - pinv converges on a symmetric matrix
-        covariance = np.full((p, p), np.nan)
-    std = np.sqrt(np.clip(np.diag(covariance), 0.0, None)) * scale
+                             else jacobian.T @ jacobian, dtype=float)  # fmt: skip
+    norms = np.sqrt(np.clip(np.diag(information), 0.0, None))
+    moved = norms > 0.0
+    unit = np.where(moved, norms, 1.0)
+    scaled = information / np.outer(unit, unit)
+    eigenvalues, vectors = np.linalg.eigh(scaled)
+    flat = eigenvalues <= FLAT * max(float(eigenvalues.max()), 0.0)
+    kept = ~flat
+    covariance = (vectors[:, kept] / eigenvalues[kept]) @ vectors[:, kept].T
+    covariance /= np.outer(unit, unit)
+    variance = np.diag(covariance).copy()
+    in_flat = (vectors[:, flat] ** 2).sum(axis=1) > SHARE
+    variance[in_flat | ~moved] = np.inf
+    variance = variance[:p]
+    std = np.sqrt(np.clip(variance, 0.0, None)) * scale
     with np.errstate(invalid="ignore", divide="ignore"):
-        deviation = np.sqrt(np.diag(covariance))
-        correlation = covariance / np.outer(deviation, deviation)
-    return theta[:p] * scale, std, correlation
+        deviation = np.sqrt(variance)
+        correlation = covariance[:p, :p] / np.outer(deviation, deviation)
+    correlation[~np.isfinite(correlation)] = np.nan
+    np.fill_diagonal(correlation, np.where(np.isfinite(variance), 1.0, np.nan))
+    return theta[:p] * scale, std, np.clip(correlation, -1.0, 1.0)
 
 
 def _determined(
@@ -327,7 +358,7 @@ def _determined(
             if j != i and np.isfinite(correlation[i, j])
         ]
         worst = max(others, default=(0.0, ""))
-        if not np.isfinite(std[i]) or (std[i] == 0.0 and values[i] == item.initial):
+        if not np.isfinite(std[i]):
             reasons.append("the data do not move it (a flat direction)")
         elif std[i] >= abs(values[i]):
             reasons.append(f"its standard error {std[i]:.3g} {item.unit} exceeds its value")

@@ -33,6 +33,7 @@ import io
 import itertools
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -169,7 +170,9 @@ class Record:
 
 
 def record_from_columns(
-    columns: dict[str, NDArray[np.float64]], source: str = "<record>"
+    columns: dict[str, NDArray[np.float64]],
+    source: str = "<record>",
+    lines: Sequence[int] | None = None,
 ) -> Record:
     """A record from SI columns by name (see the module notes), checked.
 
@@ -196,20 +199,24 @@ def record_from_columns(
     count = lengths.pop()
     if count < MIN_SAMPLES:
         raise RecordError(f"{source}: {count} samples: a record needs at least {MIN_SAMPLES}")
+
+    def where(k: int) -> str:
+        return f"line {lines[k]}" if lines is not None else f"sample {k + 1}"
+
     for name, values in arrays.items():
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise RecordError(
-                f"{source}: row {bad[0] + 1}: {name} is {values[bad[0]]!r}, not a finite "
-                f"number ({bad.size} such row{'s' if bad.size > 1 else ''})"
+                f"{source}: {where(int(bad[0]))}: {name} is {float(values[bad[0]]):g}, not a "
+                f"finite number ({bad.size} such sample{'s' if bad.size > 1 else ''})"
             )
     steps = np.diff(arrays["time"])
     backwards = np.flatnonzero(steps <= 0.0)
     if backwards.size:
-        row = int(backwards[0]) + 2
+        k = int(backwards[0]) + 1
         raise RecordError(
-            f"{source}: row {row}: time {arrays['time'][row - 1]:g} s does not increase "
-            f"(the row before is at {arrays['time'][row - 2]:g} s)"
+            f"{source}: {where(k)}: time {arrays['time'][k]:g} s does not increase (the "
+            f"sample before is at {arrays['time'][k - 1]:g} s)"
         )
     return Record(
         time=arrays["time"],
@@ -241,33 +248,39 @@ def read_record(path: str | os.PathLike[str]) -> Record:
         raise
     except ConfigError as error:
         raise RecordError(str(error)) from None
-    return record_from_columns(_csv_columns(text, source), source)
+    columns, lines = _csv_columns(text.removeprefix("\ufeff"), source)  # Excel's BOM
+    return record_from_columns(columns, source, lines)
 
 
-def _csv_columns(text: str, source: str) -> dict[str, NDArray[np.float64]]:
-    rows = [row for row in csv.reader(io.StringIO(text)) if any(cell.strip() for cell in row)]
+def _csv_columns(text: str, source: str) -> tuple[dict[str, NDArray[np.float64]], list[int]]:
+    """The columns of a CSV record in SI, and the file line of each sample."""
+    reader = csv.reader(io.StringIO(text))
+    rows: list[tuple[int, list[str]]] = []
+    for row in reader:
+        if any(cell.strip() for cell in row):
+            rows.append((reader.line_num, row))
     if not rows:
         raise RecordError(f"{source}: empty (a record has a header row, then one row per sample)")
-    header, body = rows[0], rows[1:]
+    header, body = rows[0][1], rows[1:]
     parsed = [column_unit(name, source) for name in header]
     names = [name for name, _ in parsed]
     for name in names:
         if names.count(name) > 1:
             raise RecordError(f"{source}: column {name!r} appears twice")
     values = np.empty((len(body), len(header)))
-    for index, row in enumerate(body, start=2):
+    for index, (line, row) in enumerate(body):
         if len(row) != len(header):
-            raise RecordError(
-                f"{source}: row {index} has {len(row)} cells, the header {len(header)}"
-            )
+            count = len(header)
+            raise RecordError(f"{source}: line {line} has {len(row)} cells, the header {count}")
         for k, cell in enumerate(row):
             try:
-                values[index - 2, k] = float(cell)
+                values[index, k] = float(cell)
             except ValueError:
                 raise RecordError(
-                    f"{source}: row {index}: {names[k]} is {cell.strip()!r}, not a number"
+                    f"{source}: line {line}: {names[k]} is {cell.strip()!r}, not a number"
                 ) from None
-    return {name: values[:, k] * factor for k, (name, factor) in enumerate(parsed)}
+    columns = {name: values[:, k] * factor for k, (name, factor) in enumerate(parsed)}
+    return columns, [line for line, _ in body]
 
 
 def _mat_columns(path: Path) -> dict[str, NDArray[np.float64]]:
@@ -279,6 +292,11 @@ def _mat_columns(path: Path) -> dict[str, NDArray[np.float64]]:
         raise RecordError(f"{source}: no such record")
     try:
         content = loadmat(str(path), squeeze_me=True)
+    except NotImplementedError:
+        raise RecordError(
+            f"{source}: a MATLAB v7.3 (HDF5) file, which smismo does not read: save it with "
+            "save(..., '-v7')"
+        ) from None
     except (MatReadError, ValueError, OSError, TypeError) as error:
         raise RecordError(f"{source}: not a MATLAB .mat file ({error})") from None
     columns: dict[str, NDArray[np.float64]] = {}
@@ -287,7 +305,7 @@ def _mat_columns(path: Path) -> dict[str, NDArray[np.float64]]:
             continue
         column, factor = column_unit(name, source)
         array = np.asarray(value)
-        if not np.issubdtype(array.dtype, np.number) or array.ndim > 1:
+        if array.dtype.kind not in "fiu" or array.ndim > 1:  # no text, bool or complex
             raise RecordError(f"{source}: variable {name!r} is not a numeric vector")
         columns[column] = array.astype(float) * factor
     return columns
