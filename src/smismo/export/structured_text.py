@@ -267,12 +267,7 @@ def _body(
         IF NOT plausible OR NOT (hold_x_vp >= -LIMIT AND hold_x_vp <= LIMIT
                 AND hold_x_vr >= -LIMIT AND hold_x_vr <= LIMIT) THEN
             (* an implausible input, or a command outside the valves' range *)
-            fault := TRUE;
-            x_vp := SAFE[0];
-            x_vr := SAFE[1];
-            x_vp_raw := SAFE[0];
-            x_vr_raw := SAFE[1];
-            RETURN;
+{_safe_output(12)}
         END_IF;
         fault := FALSE;
         x_vp_raw := hold_x_vp;
@@ -349,12 +344,7 @@ def _body(
             END_FOR;
         END_FOR;
         IF NOT (best > 0.0) THEN
-            fault := TRUE;
-            x_vp := SAFE[0];
-            x_vr := SAFE[1];
-            x_vp_raw := SAFE[0];
-            x_vr_raw := SAFE[1];
-            RETURN;
+{_safe_output(12)}
         END_IF;
         other := 1 - i1;
         factor := now_c[other, j1] / now_c[i1, j1];
@@ -377,12 +367,7 @@ def _body(
             END_IF;
         END_FOR;
         IF NOT (best > 0.0) THEN
-            fault := TRUE;
-            x_vp := SAFE[0];
-            x_vr := SAFE[1];
-            x_vp_raw := SAFE[0];
-            x_vr_raw := SAFE[1];
-            RETURN;
+{_safe_output(12)}
         END_IF;
         nf := 0;
         FOR k := 0 TO {last} DO
@@ -447,12 +432,7 @@ def _body(
             FOR k := 0 TO {top} DO
                 z[k] := 0.0;
             END_FOR;
-            fault := TRUE;
-            x_vp := SAFE[0];
-            x_vr := SAFE[1];
-            x_vp_raw := SAFE[0];
-            x_vr_raw := SAFE[1];
-            RETURN;
+{_safe_output(12)}
         END_IF;
         FOR k := nf - 1 TO 0 BY -1 DO
             s := coefficient[k];
@@ -478,12 +458,7 @@ def _body(
     END_IF;
     (* One sample: u_raw = u_0 + C z + D w, u = clip(u_raw), z <- A z + B w + E (u - u_raw). *)
     IF fault OR NOT plausible THEN
-        fault := TRUE;
-        x_vp := SAFE[0];
-        x_vr := SAFE[1];
-        x_vp_raw := SAFE[0];
-        x_vr_raw := SAFE[1];
-        RETURN;
+{_safe_output(8)}
     END_IF;
     FOR j := 0 TO 1 DO
         raw[j] := U0[j];
@@ -504,12 +479,7 @@ def _body(
     END_FOR;
     IF NOT (raw[0] - raw[0] = 0.0 AND raw[1] - raw[1] = 0.0) THEN
         (* the state overflowed: a command that is no number *)
-        fault := TRUE;
-        x_vp := SAFE[0];
-        x_vr := SAFE[1];
-        x_vp_raw := SAFE[0];
-        x_vr_raw := SAFE[1];
-        RETURN;
+{_safe_output(8)}
     END_IF;
     FOR i := 0 TO {last} DO
         next_z[i] := 0.0;
@@ -530,6 +500,14 @@ def _body(
     x_vr := u[1];
     x_vp_raw := raw[0];
     x_vr_raw := raw[1];"""
+
+
+def _safe_output(indent: int) -> str:
+    """The statements that latch the fault and command the safe output, then return."""
+    pad = " " * indent
+    lines = ["fault := TRUE;", "x_vp := SAFE[0];", "x_vr := SAFE[1];", "x_vp_raw := SAFE[0];",
+             "x_vr_raw := SAFE[1];", "RETURN;"]  # fmt: skip
+    return "\n".join(pad + line for line in lines)
 
 
 def write_structured_text(text: str, folder: str | os.PathLike[str]) -> Path:
