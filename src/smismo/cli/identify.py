@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 import warnings
@@ -17,7 +18,7 @@ from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
 from smismo.errors import SmismoError
 from smismo.identify.experiment import design_experiment
-from smismo.identify.fit import DEFAULT_KEYS, fit_parameters, fit_percent, fit_record
+from smismo.identify.fit import DEFAULT_KEYS, SIGNALS, fit_parameters, fit_percent, fit_record
 from smismo.identify.records import Record, read_record
 from smismo.identify.replay import DEFAULT_SEGMENT, Replay
 from smismo.report.identification import Identified, write_identification
@@ -139,9 +140,8 @@ def _identify(args: argparse.Namespace) -> int:
             f"({result.determined[0]}, ...): record an excitation that moves the piston "
             "both ways at several speeds (smismo experiment)"
         )
-    model = result.model
-    identified = Identified(base=base, result=result, record=record, model=model,
-                            data=str(args.data), seconds=seconds)  # fmt: skip
+    identified = Identified(base=base, result=result, record=record, data=str(args.data),
+                            seconds=seconds)  # fmt: skip
     if validation is not None:
         # a prediction: the fitted model run free from the record's first measured state
         # (and from the first state after each gap), as it would run in a simulation
@@ -156,12 +156,11 @@ def _identify(args: argparse.Namespace) -> int:
         measured = validation.measured()
         scores = {
             name: fit_percent(measured[:, i], predicted[:, i])
-            for i, name in enumerate(("x_p", "v", "p_p", "p_r"))
+            for i, name in enumerate(SIGNALS)
             if name in result.fit_percent
         }
-        identified = Identified(
-            base=base, result=result, record=record, model=model, data=str(args.data),
-            seconds=seconds, validation=validation, validation_model=predicted,
+        identified = dataclasses.replace(
+            identified, validation=validation, validation_model=predicted,
             validation_fit_percent=scores,
         )  # fmt: skip
     with atomic_folder(args.out) as folder:

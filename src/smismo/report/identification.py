@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from dataclasses import dataclass
@@ -22,13 +21,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._atomic import write_bytes_atomic, write_text_atomic
+from smismo._atomic import write_text_atomic
 from smismo.config import Configuration, Identification, IdentifiedParameter, dumps_config
 from smismo.identify.fit import SIGNALS, FitResult
 from smismo.identify.records import Record
 from smismo.report.document import Block, Figure, Heading, Paragraph, Table, to_html, to_markdown
 from smismo.report.identify_figures import correlation_figure, fit_figure, residual_figure
-from smismo.report.output import FIGURE_FORMATS, write_csv
+from smismo.report.output import save_figure, write_csv
 
 __all__ = ["Identified", "fit_document", "write_identification"]
 
@@ -42,7 +41,6 @@ class Identified:
     base: Configuration
     result: FitResult
     record: Record
-    model: NDArray[np.float64]
     data: str
     seconds: float
     validation: Record | None = None
@@ -160,12 +158,12 @@ def write_identification(folder: Path, identified: Identified) -> None:
     measured = identified.record.measured()
     for index, name in enumerate(SIGNALS):
         series_header += [f"{name} measured [{_SI[name]}]", f"{name} model [{_SI[name]}]"]
-        series += [measured[:, index], identified.model[:, index]]
+        series += [measured[:, index], identified.result.model[:, index]]
     write_csv(folder / "data" / "timeseries.csv", series_header, series)
     figures = {
-        "fit": (fit_figure(identified.record, identified.model, "measured and fitted model"),
+        "fit": (fit_figure(identified.record, identified.result.model, "measured and fitted model"),
                 "each measured signal and the fitted model replayed from the same commands"),
-        "residuals": (residual_figure(identified.record, identified.model),
+        "residuals": (residual_figure(identified.record, identified.result.model),
                       "measured minus model"),
         "correlation": (correlation_figure(result), "correlation of the estimates"),
     }  # fmt: skip
@@ -175,14 +173,9 @@ def write_identification(folder: Path, identified: Identified) -> None:
                        "validation record and the fitted model's prediction"),
             "a record the fit did not see, predicted by the fitted model",
         )  # fmt: skip
-    images: dict[str, bytes] = {}
     for stem, (figure, _) in figures.items():
-        for extension in FIGURE_FORMATS:
-            buffer = io.BytesIO()
-            figure.savefig(buffer, format=extension, dpi=110)
-            write_bytes_atomic(folder / "figures" / f"{stem}.{extension}", buffer.getvalue())
-            if extension == "png":
-                images[stem] = buffer.getvalue()
+        save_figure(figure, folder / "figures", stem)
+    images = {stem: (folder / "figures" / f"{stem}.png").read_bytes() for stem in figures}
     blocks = _summary(identified, tables, {stem: caption for stem, (_, caption) in figures.items()})
     title = f"Identification of {Path(identified.data).name}"
     write_text_atomic(folder / "summary.md", to_markdown(title, blocks))
