@@ -66,7 +66,8 @@ CORRELATION_LIMIT = 0.98
 SIGNALS = ("x_p", "v", "p_p", "p_r")
 """The measured signals the residuals compare, in the state's order."""
 _DIVERGED = 10.0
-"""The residual [noise levels] of a sample whose segment diverged."""
+"""A sample whose segment diverged costs this many times the largest finite residual (at
+least this many noise levels), so that diverging never lowers the cost."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -66,11 +66,12 @@ def run_stepwise(
         log.states[k] = x + (model.offset if linear else 0.0)
         measured = log.states[k, 1:4] + noise[k]
         log.controller[k] = z
+        count = 0 if own_times is None else len(own_times)
         began = time.perf_counter()
         sample = session.step(z, measured, references[k], position=float(log.states[k, 0]))
         step_times_out[k] = time.perf_counter() - began
-        if own_times is not None:
-            step_times_out[k] = own_times[-1]
+        if own_times is not None:  # the session's own measure of this step (it appends one)
+            step_times_out[k] = own_times[count]
         log.inputs[k], log.commands[k], log.raw[k], z = (
             sample.input, sample.command, sample.raw, sample.state,
         )  # fmt: skip
