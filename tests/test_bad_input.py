@@ -147,6 +147,28 @@ def _flag_cases() -> Iterator[Case]:
         ("study", "sensitivity", "--out", "out", "--samples", "0"),
         ("study", "everything", "--out", "out"),
         ("study", "montecarlo"),
+        ("simulate", "--controller", "lqi", "--dead-band", "60%"),
+        ("simulate", "--controller", "lqi", "--flow-asymmetry", "-0.7"),
+        ("simulate", "--controller", "lqi", "--sensor-delay", "2s"),
+        ("simulate", "--controller", "lqi", "--sensor-lag", "-1ms"),
+        ("simulate", "--controller", "lqi", "--sensor", "p_x.delay=1e-3"),
+        ("simulate", "--controller", "lqi", "--sensor", "p_p.speed=1"),
+        ("simulate", "--controller", "lqi", "--sensor", "p_p.delay"),
+        ("simulate", "--controller", "lqi", "--sensor", "p_p.delay=soon"),
+        ("simulate", "--controller", "lqi", "--sensor", "p_p.bits=12"),
+        ("simulate", "--controller", "lqi", "--sensor", "v.bits=8.5"),
+        ("compare", "--controllers", "lqi", "--jitter", "1ms"),
+        (
+            "compare",
+            "--controllers",
+            "lqi",
+            "--command-delay",
+            "0.8s",
+            "--computation-delay",
+            "0.5s",
+        ),
+        ("simulate", "--controller", "lqi", "--plant", "linear", "--sensor-delay", "1ms"),
+        ("study", "montecarlo", "--out", "out", "--dead-band", "0.5"),
     ):
         yield Case("-".join(argv)[:60], argv)
 
@@ -231,6 +253,13 @@ def _config_cases() -> Iterator[Case]:
 
 
 SCENARIO_DOCUMENTS = {
+    "axis-not-a-table": b"axis = 3\n",
+    "axis-unknown-part": b"[axis.pumps]\nspeed = 1.0\n",
+    "axis-unknown-signal": b"[axis.sensors.force]\ndelay = 0.001\n",
+    "axis-unknown-key": b"[axis.valves]\ndeadband = 0.03\n",
+    "axis-dead-band-text": b'[axis.valves]\ndead_band = "some"\n',
+    "axis-sensor-range-reversed": b"[axis.sensors.p_r]\nlow = 1e7\nhigh = 0.0\n",
+    "axis-jitter-too-large": b"[axis.timing]\njitter = 0.001\n",
     "duration-huge": b"duration = 1e9\n",
     "duration-text": b'duration = "long"\n',
     "duration-negative": b"duration = -1.0\n",
@@ -300,6 +329,8 @@ UNCERTAINTY_DOCUMENTS = {
     "air-content-one": b"[uncertainty]\nair_content = {uniform = [0.5, 1.0]}\n",
     "infinite": b"[uncertainty]\nmass = {uniform = [1.0, inf]}\n",
     "noise-negative": b"[uncertainty]\nnoise_level = {normal = [0.0, 0.1]}\n",
+    "delay-too-long": b"[uncertainty]\nsensor_delay = {uniform = [0.0, 2.0]}\n",
+    "dead-band-half": b"[uncertainty]\ndead_band = {uniform = [0.0, 0.5]}\n",
     "not-toml": NOT_TOML,
     "binary": BINARY,
     "empty": b"",

@@ -322,7 +322,11 @@ def _power_samples(
 
 
 def power_flows(
-    system: SystemParameters, state: ArrayLike, openings: ArrayLike, external_force: ArrayLike
+    system: SystemParameters,
+    state: ArrayLike,
+    openings: ArrayLike,
+    external_force: ArrayLike,
+    constants: plant.PlantConstants | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """Instantaneous power flows [W] at each sample (:func:`smismo.plant.power_flows_at`).
 
@@ -335,6 +339,9 @@ def power_flows(
         Effective valve openings [-].
     external_force : array_like, shape (N,)
         [N].
+    constants : PlantConstants, optional
+        The simulated plant's constants where they are not the system's (a scenario's
+        valve effects: :meth:`SimulationResult.plant_constants`).
 
     Returns
     -------
@@ -345,7 +352,7 @@ def power_flows(
         np.ascontiguousarray(state, dtype=np.float64),
         np.ascontiguousarray(openings, dtype=np.float64),
         np.ascontiguousarray(external_force, dtype=np.float64),
-        plant.plant_constants(system),
+        plant.plant_constants(system) if constants is None else constants,
     )
     return {name: samples[:, i] for i, name in enumerate(POWER_FLOWS)}
 
@@ -356,11 +363,15 @@ def energy_balance(
     state: ArrayLike,
     openings: ArrayLike,
     external_force: ArrayLike,
+    constants: plant.PlantConstants | None = None,
 ) -> EnergyBalance:
-    """The energy picture of a run (see :class:`EnergyBalance`), integrated over ``time``."""
+    """The energy picture of a run (see :class:`EnergyBalance`), integrated over ``time``.
+
+    ``constants``: as for :func:`power_flows`.
+    """
     t = np.asarray(time, dtype=float)
     states = np.asarray(state, dtype=float)
-    flows = power_flows(system, states, openings, external_force)
+    flows = power_flows(system, states, openings, external_force, constants)
     totals = {name: float(np.trapezoid(power, t)) for name, power in flows.items()}
     kinetic = 0.5 * system.load.mass * (states[-1, 1] ** 2 - states[0, 1] ** 2) if t.size else 0.0
     return EnergyBalance(**totals, kinetic_energy=float(kinetic))

@@ -13,6 +13,7 @@ from typing import Any
 
 from smismo._atomic import check_folder, prepare_folder
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
+from smismo.cli.axis import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.progress import Progress
@@ -133,6 +134,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
     group.add_argument("--json", action="store_true", help="print the metrics as JSON")
     group.add_argument("--quiet", action="store_true", help="no progress display")
+    add_axis_arguments(parser)
 
 
 def _chosen_scenario(args: argparse.Namespace) -> Scenario:
@@ -153,7 +155,7 @@ def _chosen_scenario(args: argparse.Namespace) -> Scenario:
         scenario = dataclasses.replace(scenario, tracking_time=args.tracking_time)
     if args.seed is not None and args.seed < 0:
         raise CommandLineError(f"--seed {args.seed}: allowed [0, inf) integers")
-    return scenario
+    return with_axis_arguments(scenario, args)
 
 
 def _with_duration(scenario: Scenario, duration: float) -> Scenario:

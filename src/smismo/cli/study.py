@@ -11,6 +11,7 @@ from typing import Any
 
 from smismo._atomic import write_text_atomic
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
+from smismo.cli.axis import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
@@ -76,6 +77,7 @@ def add_study_command(commands: Any) -> None:
         sub.add_argument("--workers", type=int, metavar="N", help="worker processes (all cores)")
         sub.add_argument("--out", metavar="DIR", required=True, help="study folder (resumable)")
         sub.add_argument("--quiet", action="store_true", help="no progress display")
+        add_axis_arguments(sub)
         sub.set_defaults(run=_run, kind=kind)
     defaults = kinds.add_parser(
         "uncertainty", help="write or show the default uncertain parameters"
@@ -89,7 +91,9 @@ def dumps_uncertainty(space: UncertainParameters) -> str:
     """TOML of uncertain parameters: ``[uncertainty]`` with one distribution per line."""
     lines = [
         "# Uncertain parameters of a smismo robustness study, SI units (load_level,",
-        "# valve_flow_gain: factors; noise_level: fraction of the operating values).",
+        "# valve_flow_gain: factors; noise_level: fraction of the operating values; the axis",
+        "# effects sensor_delay, sensor_lag, jitter, command_delay, computation_delay [s],",
+        "# pressure_step, pressure_offset [Pa], dead_band, flow_asymmetry [-]).",
         "# Each: {uniform = [low, high]} or {normal = [mean, standard deviation]}.",
         "[uncertainty]",
     ]
@@ -128,6 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     )
     if args.tracking_time is not None:
         scenario = dataclasses.replace(scenario, tracking_time=args.tracking_time)
+    scenario = with_axis_arguments(scenario, args)
     files = controller_files(args.controller_file)
     if args.controllers is None:
         names = [] if files else ["lqi", "lqg-i"]

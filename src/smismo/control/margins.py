@@ -8,6 +8,11 @@ measurements to the commands. The peak of the input sensitivity
 simultaneous gain change in ``[1 / (1 + 1 / M_s), 1 / (1 - 1 / M_s)]`` and every phase
 change up to ``2 arcsin(1 / (2 M_s))`` (the disk margin of ``M_s``).
 
+What a real axis adds is checked on the sampled closed loop itself (its eigenvalues): the
+largest delay of every measurement (:func:`delay_margin`), the factor on the valves'
+gain at which it goes unstable (:func:`gain_limit`) and the dead band that factor allows
+(:func:`dead_band_margin`).
+
 Examples
 --------
 >>> from smismo.control import design, design_model, realise
@@ -30,7 +35,14 @@ from numpy.typing import NDArray
 
 from smismo.control.controller import Controller
 
-__all__ = ["LoopMargins", "guaranteed_margins", "loop_margins"]
+__all__ = [
+    "LoopMargins",
+    "dead_band_margin",
+    "delay_margin",
+    "gain_limit",
+    "guaranteed_margins",
+    "loop_margins",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,6 +62,15 @@ class LoopMargins:
         Guaranteed simultaneous phase change [deg].
     peak_frequency : float
         Where the input sensitivity peaks [rad/s].
+    delay_margin : float
+        The largest delay of every measurement the sampled loop tolerates [s]
+        (:func:`delay_margin`).
+    gain_limit : float
+        The factor on both valves' commands at which the sampled loop goes unstable [-]
+        (:func:`gain_limit`).
+    dead_band_margin : float
+        The largest valve dead band the loop tolerates at the operating point [-]
+        (:func:`dead_band_margin`).
     """
 
     input_peak: float
@@ -57,6 +78,9 @@ class LoopMargins:
     gain_margin: tuple[float, float]
     phase_margin: float
     peak_frequency: float
+    delay_margin: float = math.nan
+    gain_limit: float = math.nan
+    dead_band_margin: float = math.nan
 
 
 def loop_margins(
@@ -91,7 +115,11 @@ def loop_margins(
             input_peak, peak_at = float(s_i), float(w)
         output_peak = max(output_peak, float(s_o))
     guaranteed, phase = guaranteed_margins(input_peak)
-    return LoopMargins(input_peak, output_peak, guaranteed, phase, peak_at)
+    limit = gain_limit(controller)
+    return LoopMargins(
+        input_peak, output_peak, guaranteed, phase, peak_at, delay_margin(controller), limit,
+        _tolerated_dead_band(limit),
+    )  # fmt: skip
 
 
 def guaranteed_margins(peak: float) -> tuple[tuple[float, float], float]:
@@ -107,3 +135,127 @@ def guaranteed_margins(peak: float) -> tuple[tuple[float, float], float]:
     low = 1.0 / (1.0 + inverse)
     high = 1.0 / (1.0 - inverse) if inverse < 1.0 else math.inf
     return (low, high), math.degrees(2.0 * math.asin(min(1.0, 0.5 * inverse)))
+
+
+def _sampled_loop(controller: Controller, delay: float, gain: float = 1.0) -> NDArray[np.float64]:
+    """The sampled closed loop's transition with every measurement ``delay`` samples late.
+
+    State ``[x_k, y_(k-1), ..., y_(k-d-1), z_k]`` of the design model ``x`` (``y = x``),
+    the delay line and the controller. A delay ``d + f`` reads
+    ``(1 - f) y_(k-d) + f y_(k-d-1)``: the linear interpolation between instants of
+    :func:`smismo.simulate.axis.sense`. ``gain`` multiplies both valves' commands.
+    """
+    model = controller.design.model
+    a_d, b_d = model.discrete(controller.sample_time)
+    a_c, b_c, c_c, d_c, _ = controller.at(model.operating_point.position)
+    b_y, d_y = b_c[:, :3], d_c[:, :3]
+    whole = math.floor(delay)
+    fraction = delay - whole
+    taps = whole + 1
+    n_z = a_c.shape[0]
+    size = 3 + 3 * taps + n_z
+    read = np.zeros((3, size))  # y_read = read @ state
+    newer = slice(0, 3) if whole == 0 else slice(3 * whole, 3 * whole + 3)
+    read[:, newer] += (1.0 - fraction) * np.eye(3)
+    read[:, 3 * taps : 3 * taps + 3] += fraction * np.eye(3)
+    command = gain * (d_y @ read)
+    command[:, 3 + 3 * taps :] += gain * c_c
+    loop = np.zeros((size, size))
+    loop[:3, :3] = a_d
+    loop[:3] += b_d @ command
+    loop[3:6, :3] = np.eye(3)
+    for tap in range(1, taps):
+        loop[3 + 3 * tap : 6 + 3 * tap, 3 * tap : 3 * tap + 3] = np.eye(3)
+    loop[3 + 3 * taps :] += b_y @ read
+    loop[3 + 3 * taps :, 3 + 3 * taps :] += a_c
+    return loop
+
+
+def _stable(loop: NDArray[np.float64]) -> bool:
+    return bool(np.max(np.abs(np.linalg.eigvals(loop))) < 1.0)
+
+
+def delay_margin(controller: Controller, longest: float = 0.2) -> float:
+    """The largest measurement delay [s] before the sampled closed loop goes unstable.
+
+    The same delay on every measurement (``[v, p_p, p_r]``), on the design model at its
+    operating point (at mid-stroke for a scheduled controller): the first delay at which
+    the loop of :func:`_sampled_loop` has an eigenvalue on or outside the unit circle,
+    found on whole samples, then quarter samples, then by bisection to 1e-4 samples.
+    ``0`` if the loop is unstable without delay; ``inf`` if it stays stable up to
+    ``longest`` [s].
+
+    Examples
+    --------
+    >>> from smismo.control import build
+    >>> from smismo.params import OperatingCondition, SystemParameters
+    >>> margin = delay_margin(build("lqi", SystemParameters(), OperatingCondition()))
+    >>> 0.001 < margin < 0.1
+    True
+    """
+    t = controller.sample_time
+    if not _stable(_sampled_loop(controller, 0.0)):
+        return 0.0
+    stable = 0.0
+    for whole in range(1, math.ceil(longest / t) + 1):
+        if not _stable(_sampled_loop(controller, float(whole))):
+            unstable = float(whole)
+            break
+        stable = float(whole)
+    else:
+        return math.inf
+    low = stable
+    for quarter in (0.25, 0.5, 0.75):
+        if not _stable(_sampled_loop(controller, stable + quarter)):
+            unstable = stable + quarter
+            break
+        low = stable + quarter
+    high = unstable
+    while high - low > 1e-4:
+        middle = 0.5 * (low + high)
+        if _stable(_sampled_loop(controller, middle)):
+            low = middle
+        else:
+            high = middle
+    return low * t
+
+
+def gain_limit(controller: Controller, highest: float = 100.0) -> float:
+    """The smallest factor > 1 on both valves' commands at which the sampled loop goes unstable.
+
+    On the design model at its operating point, without delay; ``inf`` if it stays
+    stable up to ``highest`` [-]. Found on a geometric grid, then by bisection to 1e-4.
+    """
+    if not _stable(_sampled_loop(controller, 0.0)):
+        return 1.0
+    low = 1.0
+    for high in np.geomspace(1.01, highest, 120):
+        if not _stable(_sampled_loop(controller, 0.0, float(high))):
+            break
+        low = float(high)
+    else:
+        return math.inf
+    high = float(high)
+    while high / low - 1.0 > 1e-4:
+        middle = math.sqrt(low * high)
+        if _stable(_sampled_loop(controller, 0.0, middle)):
+            low = middle
+        else:
+            high = middle
+    return low
+
+
+def dead_band_margin(controller: Controller) -> float:
+    """The largest valve dead band [-] the loop tolerates at its operating point.
+
+    An overlapped spool's characteristic (:func:`smismo.plant.laws.overlap`) raises the
+    valves' incremental gain beyond the band by ``1 / (1 - d)``: the loop stays stable
+    while that stays below :func:`gain_limit` ``g``, so up to ``d = 1 - 1 / g`` (``1``:
+    any). Within the band the valve passes no flow and the loop is open; this margin is
+    that of an operating point whose openings lie beyond the band.
+    """
+    return _tolerated_dead_band(gain_limit(controller))
+
+
+def _tolerated_dead_band(limit: float) -> float:
+    return 1.0 if math.isinf(limit) else 1.0 - 1.0 / limit

@@ -33,6 +33,10 @@ What the thesis leaves out, and how it is modelled here (widths in
   the stroke, so they never fall below the dead volumes.
 - **Valve spools.** Optionally the second-order spool model of SPEC 1.1; the spool position
   is clipped to [-1, 1] where it sets the flow. Commands are always clipped to [-1, 1].
+- **Valve effects.** Both valves' spool overlap (dead band) and flow gain asymmetry
+  between the two directions (:func:`~smismo.plant.laws.overlap`,
+  :func:`valve_flows`): none for a system's own valves; a scenario's axis effects set
+  them (:func:`with_valve_effects`).
 """
 
 from __future__ import annotations
@@ -40,9 +44,11 @@ from __future__ import annotations
 from smismo.plant.components import (
     chamber_volumes,
     clipped_openings,
+    command_for_opening,
     end_stop_force,
     end_stop_slopes,
     friction_force,
+    openings_of,
     piston_force,
     piston_pressure_for_flow,
     rod_pressure_for_flow,
@@ -55,6 +61,7 @@ from smismo.plant.constants import (
     constants_at,
     constants_row,
     plant_constants,
+    with_valve_effects,
 )
 from smismo.plant.equations import (
     derivatives,
@@ -122,6 +129,7 @@ __all__ = [
     "clip_unit",
     "clip_unit_slope",
     "clipped_openings",
+    "command_for_opening",
     "constants_at",
     "constants_row",
     "derivatives",
@@ -131,6 +139,7 @@ __all__ = [
     "friction_force",
     "jacobian",
     "local_rate",
+    "openings_of",
     "piston_force",
     "piston_pressure_for_flow",
     "plant_constants",
@@ -151,4 +160,5 @@ __all__ = [
     "valve_flow_slopes",
     "valve_flows",
     "valve_openings",
+    "with_valve_effects",
 ]

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import jit
+from smismo._jit import jit, jit_entry
 from smismo.plant.constants import PlantConstants
 from smismo.plant.laws import (
     clip_unit,
+    overlap,
+    overlap_inverse,
     signed_sqrt,
     signed_sqrt_inverse,
     signed_sqrt_slope,
@@ -18,9 +20,11 @@ from smismo.plant.laws import (
 __all__ = [
     "chamber_volumes",
     "clipped_openings",
+    "command_for_opening",
     "end_stop_force",
     "end_stop_slopes",
     "friction_force",
+    "openings_of",
     "piston_force",
     "piston_pressure_for_flow",
     "rod_pressure_for_flow",
@@ -46,21 +50,54 @@ def valve_openings(
 ) -> tuple[float, float]:
     """Effective valve openings (x_vp, x_vr) [-] in [-1, 1].
 
-    The clipped command, or with spool dynamics the clipped spool positions.
+    The clipped command, or with spool dynamics the clipped spool positions, through the
+    spools' overlap (:func:`smismo.plant.laws.overlap`; none by default).
     """
     if c.spool_dynamics:
-        return clipped_openings(state[4], state[6])
-    return clipped_openings(command[0], command[1])
+        return clipped_openings(state[4], state[6], c)
+    return clipped_openings(command[0], command[1], c)
 
 
 @jit
-def clipped_openings(piston: float, rod: float) -> tuple[float, float]:
+def clipped_openings(piston: float, rod: float, c: PlantConstants) -> tuple[float, float]:
     """Valve openings (x_vp, x_vr) [-]: commands or spool positions clipped to [-1, 1].
 
     The scalar form of :func:`valve_openings`: the arguments are the commands, or with
-    spool dynamics the spool positions.
+    spool dynamics the spool positions; the spools' dead band then applies.
     """
-    return clip_unit(piston), clip_unit(rod)
+    return overlap(clip_unit(piston), c.dead_band), overlap(clip_unit(rod), c.dead_band)
+
+
+@jit_entry
+def openings_of(values: NDArray[np.float64], c: PlantConstants, out: NDArray[np.float64]) -> None:
+    """:func:`clipped_openings` of each row of ``values`` (N, 2) into ``out`` (N, 2) [-]."""
+    for k in range(values.shape[0]):
+        out[k, 0], out[k, 1] = clipped_openings(values[k, 0], values[k, 1], c)
+
+
+@jit
+def command_for_opening(opening: float, towards_supply: bool, c: PlantConstants) -> float:
+    """The command [-] that passes a nominal valve's flow at ``opening`` [-].
+
+    The inverse of the valve effects (:attr:`PlantConstants.dead_band`, ``flow_asymmetry``)
+    for a valve whose opening ``opening`` leads towards supply or towards tank: the same
+    opening of an ideal valve, without effects.
+    """
+    factor = 1.0 + c.flow_asymmetry if towards_supply else 1.0 - c.flow_asymmetry
+    return overlap_inverse(opening / factor, c.dead_band)
+
+
+@jit
+def _gains(x_vp: float, x_vr: float, c: PlantConstants) -> tuple[float, float]:
+    """Flow gains of the two valves in their current directions [m^3/s/Pa^0.5].
+
+    Towards supply ``1 + a``, towards tank ``1 - a`` times nominal: the piston valve
+    opens to supply at positive openings, the rod valve at negative ones.
+    """
+    a = c.flow_asymmetry
+    piston = c.piston_flow_gain * (1.0 + a if x_vp >= 0.0 else 1.0 - a)
+    rod = c.rod_flow_gain * (1.0 - a if x_vr >= 0.0 else 1.0 + a)
+    return piston, rod
 
 
 @jit
@@ -78,14 +115,15 @@ def valve_flows(
     c : PlantConstants
     """
     width = c.laminar_pressure
+    k_p, k_r = _gains(x_vp, x_vr, c)
     if x_vp >= 0.0:
-        q_p = c.piston_flow_gain * x_vp * signed_sqrt(c.supply_pressure - p_p, width)
+        q_p = k_p * x_vp * signed_sqrt(c.supply_pressure - p_p, width)
     else:
-        q_p = c.piston_flow_gain * x_vp * signed_sqrt(p_p - c.tank_pressure, width)
+        q_p = k_p * x_vp * signed_sqrt(p_p - c.tank_pressure, width)
     if x_vr >= 0.0:
-        q_r = c.rod_flow_gain * x_vr * signed_sqrt(p_r - c.tank_pressure, width)
+        q_r = k_r * x_vr * signed_sqrt(p_r - c.tank_pressure, width)
     else:
-        q_r = c.rod_flow_gain * x_vr * signed_sqrt(c.supply_pressure - p_r, width)
+        q_r = k_r * x_vr * signed_sqrt(c.supply_pressure - p_r, width)
     return q_p, q_r
 
 
@@ -95,7 +133,7 @@ def piston_pressure_for_flow(x_vp: float, q_p: float, c: PlantConstants) -> floa
 
     The inverse of :func:`valve_flows` in the pressure; ``x_vp`` must not be zero.
     """
-    root = q_p / (c.piston_flow_gain * x_vp)
+    root = q_p / (_gains(x_vp, 0.0, c)[0] * x_vp)
     if x_vp >= 0.0:
         return c.supply_pressure - signed_sqrt_inverse(root, c.laminar_pressure)
     return c.tank_pressure + signed_sqrt_inverse(root, c.laminar_pressure)
@@ -107,7 +145,7 @@ def rod_pressure_for_flow(x_vr: float, q_r: float, c: PlantConstants) -> float:
 
     The inverse of :func:`valve_flows` in the pressure; ``x_vr`` must not be zero.
     """
-    root = q_r / (c.rod_flow_gain * x_vr)
+    root = q_r / (_gains(0.0, x_vr, c)[1] * x_vr)
     if x_vr >= 0.0:
         return c.tank_pressure + signed_sqrt_inverse(root, c.laminar_pressure)
     return c.supply_pressure - signed_sqrt_inverse(root, c.laminar_pressure)
@@ -119,22 +157,23 @@ def valve_flow_slopes(
 ) -> tuple[float, float, float, float]:
     """Partial derivatives (dQ_p/dx_vp, dQ_p/dp_p, dQ_r/dx_vr, dQ_r/dp_r) of the flows."""
     width = c.laminar_pressure
+    k_p, k_r = _gains(x_vp, x_vr, c)
     if x_vp >= 0.0:
         dp = c.supply_pressure - p_p
-        dq_p_dx = c.piston_flow_gain * signed_sqrt(dp, width)
-        dq_p_dp = -c.piston_flow_gain * x_vp * signed_sqrt_slope(dp, width)
+        dq_p_dx = k_p * signed_sqrt(dp, width)
+        dq_p_dp = -k_p * x_vp * signed_sqrt_slope(dp, width)
     else:
         dp = p_p - c.tank_pressure
-        dq_p_dx = c.piston_flow_gain * signed_sqrt(dp, width)
-        dq_p_dp = c.piston_flow_gain * x_vp * signed_sqrt_slope(dp, width)
+        dq_p_dx = k_p * signed_sqrt(dp, width)
+        dq_p_dp = k_p * x_vp * signed_sqrt_slope(dp, width)
     if x_vr >= 0.0:
         dp = p_r - c.tank_pressure
-        dq_r_dx = c.rod_flow_gain * signed_sqrt(dp, width)
-        dq_r_dp = c.rod_flow_gain * x_vr * signed_sqrt_slope(dp, width)
+        dq_r_dx = k_r * signed_sqrt(dp, width)
+        dq_r_dp = k_r * x_vr * signed_sqrt_slope(dp, width)
     else:
         dp = c.supply_pressure - p_r
-        dq_r_dx = c.rod_flow_gain * signed_sqrt(dp, width)
-        dq_r_dp = -c.rod_flow_gain * x_vr * signed_sqrt_slope(dp, width)
+        dq_r_dx = k_r * signed_sqrt(dp, width)
+        dq_r_dp = -k_r * x_vr * signed_sqrt_slope(dp, width)
     return dq_p_dx, dq_p_dp, dq_r_dx, dq_r_dp
 
 

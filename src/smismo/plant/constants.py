@@ -10,7 +10,13 @@ from numpy.typing import NDArray
 from smismo._jit import jit
 from smismo.params import SystemParameters
 
-__all__ = ["PlantConstants", "constants_at", "constants_row", "plant_constants"]
+__all__ = [
+    "PlantConstants",
+    "constants_at",
+    "constants_row",
+    "plant_constants",
+    "with_valve_effects",
+]
 
 
 class PlantConstants(NamedTuple):
@@ -74,6 +80,12 @@ class PlantConstants(NamedTuple):
     """[rad/s]."""
     rod_spool_damping: float
     """[-]."""
+    dead_band: float = 0.0
+    """Spool overlap of both valves as a fraction of the full opening [-]
+    (:func:`smismo.plant.laws.overlap`)."""
+    flow_asymmetry: float = 0.0
+    """Both valves' flow gain is ``1 + a`` times nominal towards supply, ``1 - a`` towards
+    tank [-]."""
 
 
 def plant_constants(system: SystemParameters) -> PlantConstants:
@@ -123,7 +135,7 @@ def plant_constants(system: SystemParameters) -> PlantConstants:
 
 @jit
 def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
-    """Rebuild :class:`PlantConstants` from column ``lane`` of a (27, L) table in compiled code.
+    """Rebuild :class:`PlantConstants` from column ``lane`` of a (29, L) table in compiled code.
 
     The table holds one plant per column (:func:`constants_row` as columns), the layout
     of the batch kernel, whose loops run over the columns.
@@ -133,10 +145,20 @@ def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
         t[0, j], t[1, j], t[2, j], t[3, j], t[4, j], t[5, j], t[6, j], t[7, j], t[8, j],
         t[9, j], t[10, j], t[11, j], t[12, j], t[13, j], t[14, j], t[15, j], t[16, j],
         t[17, j], t[18, j], t[19, j], t[20, j], t[21, j], t[22, j] != 0.0, t[23, j],
-        t[24, j], t[25, j], t[26, j],
+        t[24, j], t[25, j], t[26, j], t[27, j], t[28, j],
     )  # fmt: skip
 
 
 def constants_row(c: PlantConstants) -> NDArray[np.float64]:
     """The constants as one float array (the spool flag as 0 or 1), for batches of plants."""
     return np.array([float(value) for value in c])
+
+
+def with_valve_effects(
+    c: PlantConstants, dead_band: float, flow_asymmetry: float
+) -> PlantConstants:
+    """The constants with both valves' dead band and flow asymmetry [-] set.
+
+    (:class:`smismo.scenario.ValveEffects`; a system's own valves have neither.)
+    """
+    return c._replace(dead_band=float(dead_band), flow_asymmetry=float(flow_asymmetry))

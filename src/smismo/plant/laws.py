@@ -13,6 +13,9 @@ from smismo.plant.layout import VALVE_LIMIT
 __all__ = [
     "clip_unit",
     "clip_unit_slope",
+    "overlap",
+    "overlap_inverse",
+    "overlap_slope",
     "signed_sqrt",
     "signed_sqrt_inverse",
     "signed_sqrt_slope",
@@ -101,3 +104,32 @@ def clip_unit(value: float) -> float:
 def clip_unit_slope(value: float) -> float:
     """Derivative of :func:`clip_unit` [-]: 1 inside [-1, 1], 0 outside."""
     return 1.0 if abs(value) <= VALVE_LIMIT else 0.0
+
+
+@jit
+def overlap(opening: float, dead_band: float) -> float:
+    """The flow opening [-] of an overlapped spool at ``opening`` [-] in [-1, 1].
+
+    No flow within ``dead_band`` [-] of centre, then a straight line to full flow at
+    full opening (a data sheet's flow characteristic of an overlapped spool):
+    ``sign(x) max(|x| - d, 0) / (1 - d)``. Without a dead band, the opening itself.
+    """
+    if dead_band == 0.0:
+        return opening
+    return math.copysign(max(abs(opening) - dead_band, 0.0) / (1.0 - dead_band), opening)
+
+
+@jit
+def overlap_slope(opening: float, dead_band: float) -> float:
+    """Derivative of :func:`overlap` [-]: 0 within the dead band, ``1 / (1 - d)`` beyond."""
+    if dead_band == 0.0:
+        return 1.0
+    return 0.0 if abs(opening) <= dead_band else 1.0 / (1.0 - dead_band)
+
+
+@jit
+def overlap_inverse(flow_opening: float, dead_band: float) -> float:
+    """The spool opening [-] whose :func:`overlap` is ``flow_opening`` (outside the band)."""
+    if dead_band == 0.0 or flow_opening == 0.0:
+        return flow_opening
+    return math.copysign(dead_band + (1.0 - dead_band) * abs(flow_opening), flow_opening)

@@ -204,8 +204,15 @@ def margins_table(
             *(f"{m.gain_margin[0]:.2f}-{m.gain_margin[1]:.3g}" for m in margins),
         ],
         ["guaranteed phase margin [deg]", *(f"{m.phase_margin:.3g}" for m in margins)],
+        ["delay margin, every sensor [ms]", *(_milliseconds(m.delay_margin) for m in margins)],
+        ["unstable at valve gain factor [-]", *(f"{m.gain_limit:.3g}" for m in margins)],
+        ["valve dead band tolerated [%]", *(f"{100 * m.dead_band_margin:.3g}" for m in margins)],
     ]
     return ["margin", *names], rows
+
+
+def _milliseconds(value: float) -> str:
+    return "> 200" if math.isinf(value) else f"{1e3 * value:.3g}"
 
 
 def step_time_table(results: Sequence[SimulationResult]) -> tuple[list[str], list[list[str]]]:

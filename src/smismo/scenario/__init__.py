@@ -3,7 +3,8 @@
 A :class:`Scenario` says what the closed loop is asked to do: the velocity reference (holds
 and sines), the rod-pressure reference, the external force over time, the mounting, the
 sensor noise and its seed, the duration, the controller's sample time and the tracking
-time of its anti-windup. :mod:`~smismo.scenario.model` holds the model,
+time of its anti-windup, and what a real axis adds (:mod:`~smismo.scenario.axis`).
+:mod:`~smismo.scenario.model` holds the model,
 :mod:`~smismo.scenario.presets` the thesis' scenarios by name and
 :mod:`~smismo.scenario.files` the TOML files.
 
@@ -16,6 +17,15 @@ Examples
 
 from __future__ import annotations
 
+from smismo.scenario.axis import (
+    AxisEffects,
+    PositionSensor,
+    PressureSensor,
+    Sensors,
+    Timing,
+    ValveEffects,
+    VelocitySensor,
+)
 from smismo.scenario.files import dumps_scenario, load_scenario, save_scenario
 from smismo.scenario.model import LoadProfile, ReferenceSegment, Scenario
 from smismo.scenario.presets import (
@@ -31,9 +41,16 @@ __all__ = [
     "THESIS_LOAD",
     "THESIS_NOISE_LEVEL",
     "THESIS_VELOCITY_REFERENCE",
+    "AxisEffects",
     "LoadProfile",
+    "PositionSensor",
+    "PressureSensor",
     "ReferenceSegment",
     "Scenario",
+    "Sensors",
+    "Timing",
+    "ValveEffects",
+    "VelocitySensor",
     "dumps_scenario",
     "load_scenario",
     "preset",

@@ -11,9 +11,10 @@ from typing import Any
 from smismo._atomic import write_text_atomic
 from smismo.config import field_lines, read_toml
 from smismo.errors import ConfigError, ParameterError
+from smismo.scenario.axis import SIGNALS, AxisEffects, Sensors, Timing, ValveEffects
 from smismo.scenario.model import LoadProfile, ReferenceSegment, Scenario
 
-__all__ = ["dumps_scenario", "load_scenario", "save_scenario"]
+__all__ = ["axis_lines", "dumps_scenario", "load_scenario", "save_scenario"]
 
 _TOP_KEYS = {item.name for item in dataclasses.fields(Scenario)}
 _SEGMENT_KEYS = {item.name for item in dataclasses.fields(ReferenceSegment)}
@@ -60,11 +61,47 @@ def _from_document(document: dict[str, Any], source: str) -> Scenario:
                 if not isinstance(load[key], list):
                     raise ConfigError(f"{source}: load.{key} must be a list of numbers [{unit}]")
             values["load"] = LoadProfile(times=tuple(load["times"]), forces=tuple(load["forces"]))
+        if "axis" in values:
+            values["axis"] = _axis(values["axis"], source)
         return Scenario(**values)
     except ParameterError as error:
         raise ParameterError(f"{source}: {error}") from None
     except TypeError as error:
         raise ConfigError(f"{source}: {error}") from None
+
+
+def _table(source: str, value: object, where: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{source}: {where} must be a table")
+    return value
+
+
+def _axis(value: object, source: str) -> AxisEffects:
+    """``[axis.sensors.<signal>]``, ``[axis.valves]`` and ``[axis.timing]`` (SI units)."""
+    document = _table(source, value, "[axis]")
+    _reject_unknown(source, document, {"sensors", "valves", "timing"}, "[axis]")
+    sensors = _table(source, document.get("sensors", {}), "[axis.sensors]")
+    _reject_unknown(source, sensors, set(SIGNALS), "[axis.sensors]")
+    tables = {
+        name: _table(source, entry, f"[axis.sensors.{name}]") for name, entry in sensors.items()
+    }
+    valves = _table(source, document.get("valves", {}), "[axis.valves]")
+    timing = _table(source, document.get("timing", {}), "[axis.timing]")
+    return AxisEffects(
+        sensors=Sensors.of(**tables), valves=ValveEffects(**valves), timing=Timing(**timing)
+    )
+
+
+def axis_lines(effects: AxisEffects) -> list[str]:
+    """The TOML tables of the effects that are on (none for an ideal axis)."""
+    lines: list[str] = []
+    for name, sensor in effects.sensors.items():
+        if sensor.active:
+            lines += ["", f"[axis.sensors.{name}]", *field_lines(sensor)]
+    for key, part in (("valves", effects.valves), ("timing", effects.timing)):
+        if part.active:
+            lines += ["", f"[axis.{key}]", *field_lines(part)]
+    return lines
 
 
 _SCALARS = (
@@ -115,8 +152,11 @@ def dumps_scenario(scenario: Scenario) -> str:
         "[load]",
         f"times = {_list(scenario.load.times)}  # [s]",
         f"forces = {_list(scenario.load.forces)}  # [N]",
-        "",
     ]
+    if scenario.axis.active:
+        lines += ["", "# what a real axis adds to the loop (smismo.scenario.axis)"]
+        lines += axis_lines(scenario.axis)[1:]
+    lines.append("")
     return "\n".join(lines)
 
 

@@ -21,9 +21,12 @@ from smismo.control.synthesis import DEFAULT_SAMPLE_TIME
 from smismo.errors import ParameterError
 from smismo.openloop import check_samples
 from smismo.params import ANY, NON_NEGATIVE, POSITIVE, OperatingCondition, Validated, quantity
+from smismo.scenario.axis import AxisEffects
 
 __all__ = ["LoadProfile", "ReferenceSegment", "Scenario"]
 
+_JITTER_STREAM = 0x6A17
+"""Appended to a seed's entropy for the timing jitter's draws (apart from the noise's)."""
 _LINEARISATION = OperatingCondition()
 """The thesis' linearisation point: the default reference and load."""
 
@@ -135,6 +138,10 @@ class Scenario(Validated):
         linear-model comparison (its Table 7.4) is reproduced without the limits.
     tracking_time : float
         Time constant of the controllers' anti-windup T_t [s], where it is on.
+    axis : AxisEffects
+        What a real axis adds: sensor delay, lag, quantisation and offset, valve dead
+        band, flow asymmetry and command delay, sampling jitter and computation delay
+        (:mod:`smismo.scenario.axis`); none by default.
     """
 
     section: ClassVar[str] = "scenario"
@@ -169,6 +176,7 @@ class Scenario(Validated):
     tracking_time: float = quantity(
         DEFAULT_TRACKING_TIME, "s", POSITIVE, doc="anti-windup time constant of the controllers"
     )
+    axis: AxisEffects = field(default_factory=AxisEffects)
 
     def _check_relations(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -189,6 +197,9 @@ class Scenario(Validated):
         if any(b.start <= a.start for a, b in itertools.pairwise(segments)):
             raise ParameterError("velocity_reference: segment starts must increase")
         object.__setattr__(self, "velocity_reference", segments)
+        if not isinstance(self.axis, AxisEffects):
+            raise ParameterError(f"scenario.axis = {self.axis!r} is not a set of axis effects")
+        self.axis.check(self.sample_time)
         if not isinstance(self.load, LoadProfile):
             raise ParameterError(f"scenario.load = {self.load!r} is not a load profile")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -273,6 +284,22 @@ class Scenario(Validated):
         generator.standard_normal(out=out)
         out *= factor
         return out
+
+    def sample_offsets(self, seed: int | Sequence[int] | None = None) -> NDArray[np.float64]:
+        """Each sample instant's offset from its grid point, in samples, shape (N + 1,).
+
+        Normal draws of the timing jitter (truncated at 3 standard deviations) from their
+        own stream of ``seed`` (the scenario's by default), apart from the noise's; zeros
+        without jitter. The last entry is the instant that ends the run.
+        """
+        jitter = self.axis.timing.jitter / self.sample_time
+        if jitter == 0.0:
+            return np.zeros(self.samples + 1)
+        chosen = self.seed if seed is None else seed
+        entropy = [chosen] if isinstance(chosen, int) else list(chosen)
+        generator = np.random.default_rng([*entropy, _JITTER_STREAM])
+        draws = generator.standard_normal(self.samples + 1)
+        return np.asarray(np.clip(draws, -3.0, 3.0) * jitter)
 
     def step_times(self) -> NDArray[np.float64]:
         """Times [s] within the run at which the velocity reference jumps (between holds)."""

@@ -37,7 +37,8 @@ from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError, SmismoError
 from smismo.params import SystemParameters
 from smismo.plant import POWER_FLOWS
-from smismo.scenario import Scenario
+from smismo.scenario import AxisEffects, Scenario
+from smismo.simulate import axis as real_axis
 from smismo.simulate.batch_kernel import SUMS, BatchOutputs, BatchRuns, BatchShared, run_batch
 from smismo.simulate.setup import (
     STEP_LIMIT,
@@ -159,6 +160,8 @@ class PreparedBatch:
     step_limit: float
     max_substeps: int
     limit: float
+    axis: bool = False
+    ring: int = 1
 
     def select(self, rows: slice | Sequence[int]) -> PreparedBatch:
         """The batch of the simulated runs ``rows`` alone (positions among them)."""
@@ -185,7 +188,7 @@ class PreparedBatch:
             references=self.scenario.references(), base_forces=self.scenario.forces(),
             command_limit=self.limit, sample_time=self.scenario.sample_time,
             step_limit=self.step_limit, max_substeps=self.max_substeps, window_start=start,
-            window_end=end,
+            window_end=end, axis=self.axis, ring=self.ring,
         )  # fmt: skip
         if self.simulated.size:
             run_batch(self.runs, self.controller.arrays(), shared, outputs)
@@ -244,6 +247,7 @@ def prepare_batch(
     noise_levels: Sequence[float] | None = None,
     step_limit: float = STEP_LIMIT,
     noise: NDArray[np.float64] | None = None,
+    axes: Sequence[AxisEffects] | None = None,
 ) -> PreparedBatch:
     """Set up a batch of runs for the kernel (see :func:`simulate_batch`).
 
@@ -257,12 +261,17 @@ def prepare_batch(
     check_sample_time(controller, scenario)
     loads = _levels(load_levels, count, "load_levels")
     noises = _levels(noise_levels, count, "noise_levels")
+    if axes is not None and len(axes) != count:
+        raise ParameterError(f"axes: {len(axes)} sets of axis effects for {count} runs")
+    effects = [scenario.axis] * count if axes is None else list(axes)
     draws = np.empty((count, scenario.samples, 3)) if noise is None else noise
     status: list[str] = []
     errors: list[str] = []
     simulated: list[int] = []
     starts: list[RunStart] = []
     levels: list[float] = []
+    scenarios: list[Scenario] = []
+    seeds_used: list[Seed] = []
     for i, system in enumerate(systems):
         load, noise_level = loads[i], noises[i]
         changes: dict[str, object] = {}
@@ -270,8 +279,10 @@ def prepare_batch(
             changes["load"] = scenario.load.scaled(load)
         if noise_level is not None:
             changes["noise_level"] = noise_level
-        run_scenario = dataclasses.replace(scenario, **changes) if changes else scenario  # type: ignore[arg-type]
+        if effects[i] is not scenario.axis:
+            changes["axis"] = effects[i]
         try:
+            run_scenario = dataclasses.replace(scenario, **changes) if changes else scenario  # type: ignore[arg-type]
             begin = run_start(system, controller, run_scenario)
         except SmismoError as error:
             status.append("unreachable")
@@ -290,7 +301,27 @@ def prepare_batch(
         simulated.append(i)
         starts.append(begin)
         levels.append(1.0 if load is None else load)
+        scenarios.append(run_scenario)
+        seeds_used.append(seed)
     chosen = len(simulated)
+    on = any(s.axis.active for s in scenarios)
+    t = scenario.sample_time
+    sensors = np.zeros((chosen, 4, 6))
+    delays = np.zeros(chosen)
+    jitter = any(s.axis.timing.jitter for s in scenarios)
+    offsets = np.zeros((chosen, scenario.samples + 1 if jitter else 1))
+    for row, run_scenario in enumerate(scenarios):
+        if run_scenario.axis.active:
+            sensors[row] = real_axis.sensor_table(run_scenario.axis, t)
+            delays[row] = real_axis.command_delay(run_scenario.axis, t)
+        else:
+            sensors[row, :, real_axis.LOW], sensors[row, :, real_axis.HIGH] = -np.inf, np.inf
+        if jitter:
+            seed = seeds_used[row]
+            offsets[row] = run_scenario.sample_offsets(
+                seed if isinstance(seed, int) else list(seed)
+            )
+    ring = real_axis.ring_size(np.append(sensors[:, :, real_axis.DELAY].ravel(), delays))
     runs = BatchRuns(
         initial_states=_rows([begin.start.state() for begin in starts], chosen),
         constants=_rows([plant.constants_row(begin.constants) for begin in starts], chosen),
@@ -299,6 +330,10 @@ def prepare_batch(
         ).reshape(chosen, controller.order) if chosen else np.zeros((0, controller.order)),
         load_levels=np.array(levels),
         noise=draws[:chosen],
+        initial_commands=np.array([begin.start.command() for begin in starts]).reshape(chosen, 2),
+        sensors=sensors,
+        command_delays=delays,
+        offsets=offsets,
     )  # fmt: skip
     bound = max((substep_bound(b.system, scenario.sample_time) for b in starts), default=1)
     return PreparedBatch(
@@ -312,6 +347,8 @@ def prepare_batch(
         step_limit=float(step_limit),
         max_substeps=bound,
         limit=starts[0].limit if starts else 1.0,
+        axis=on,
+        ring=ring if on else 1,
     )
 
 
@@ -328,6 +365,7 @@ def simulate_batch(
     load_levels: Sequence[float] | None = None,
     noise_levels: Sequence[float] | None = None,
     step_limit: float = STEP_LIMIT,
+    axes: Sequence[AxisEffects] | None = None,
 ) -> BatchResult:
     """Run ``controller`` through ``scenario`` on each of ``systems`` in the batch kernel.
 
@@ -347,6 +385,8 @@ def simulate_batch(
         Each run's noise level [-] (the scenario's by default).
     step_limit : float
         As for :func:`smismo.simulate.simulate`.
+    axes : sequence of AxisEffects, optional
+        Each run's axis effects (the scenario's by default).
 
     Returns
     -------
@@ -355,5 +395,5 @@ def simulate_batch(
     noise = _noise_buffer(len(systems), scenario.samples)
     return prepare_batch(
         systems, controller, scenario, seeds, load_levels=load_levels,
-        noise_levels=noise_levels, step_limit=step_limit, noise=noise,
+        noise_levels=noise_levels, step_limit=step_limit, noise=noise, axes=axes,
     ).run()  # fmt: skip

@@ -45,6 +45,7 @@ from smismo.plant import (
     spool_rates,
     state_rates,
 )
+from smismo.simulate.axis import axis_state_lanes, segment_end, send, sense
 from smismo.simulate.loop import (
     controller_input,
     controller_sample,
@@ -85,19 +86,25 @@ _FIRST_FLOW = SUMS.index(POWER_FLOWS[0])
 
 @jit_entry
 def _openings(
-    x: NDArray[np.float64], u: NDArray[np.float64], spool: bool, out: NDArray[np.float64]
+    x: NDArray[np.float64],
+    u: NDArray[np.float64],
+    table: NDArray[np.float64],
+    spool: bool,
+    out: NDArray[np.float64],
 ) -> None:
     """Valve openings [-] of every column into ``out``, shape (2, L).
 
-    The clipped commands, or with spool dynamics the clipped spool positions
-    (:func:`smismo.plant.valve_openings`).
+    The clipped commands, or with spool dynamics the clipped spool positions, through
+    the column's valve overlap (:func:`smismo.plant.valve_openings`).
     """
     if spool:
         for lane in range(x.shape[1]):
-            out[0, lane], out[1, lane] = clipped_openings(x[4, lane], x[6, lane])
+            c = constants_at(table, lane)
+            out[0, lane], out[1, lane] = clipped_openings(x[4, lane], x[6, lane], c)
     else:
         for lane in range(x.shape[1]):
-            out[0, lane], out[1, lane] = clipped_openings(u[0, lane], u[1, lane])
+            c = constants_at(table, lane)
+            out[0, lane], out[1, lane] = clipped_openings(u[0, lane], u[1, lane], c)
 
 
 @jit_entry
@@ -127,7 +134,7 @@ def _rates(
         c = constants_at(table, lane)
         beta[0, lane] = bulk_modulus_with(x[2, lane], beta[0, lane], c)
         beta[1, lane] = bulk_modulus_with(x[3, lane], beta[1, lane], c)
-    _openings(x, u, spool, opening)
+    _openings(x, u, table, spool, opening)
     for lane in range(lanes):
         c = constants_at(table, lane)
         out[0, lane], out[1, lane], out[2, lane], out[3, lane] = state_rates(
@@ -153,7 +160,7 @@ def _plant_step(
     force: NDArray[np.float64],
     table: NDArray[np.float64],
     spool: bool,
-    sample_time: float,
+    durations: NDArray[np.float64],
     step_limit: float,
     max_substeps: int,
     steps: NDArray[np.int64],
@@ -166,19 +173,21 @@ def _plant_step(
     beta: NDArray[np.float64],
     opening: NDArray[np.float64],
 ) -> None:
-    """Advance every column over one sample: classical RK4, steps sized per column.
+    """Advance every column over its duration [s]: classical RK4, steps sized per column.
 
-    Column ``l`` takes :func:`~smismo.simulate.loop.substeps` steps, from its local rate.
+    Column ``l`` takes :func:`~smismo.simulate.loop.substeps` steps over
+    ``durations[l]``, from its local rate (none where the duration is zero).
     """
     n, lanes = x.shape
     most = 1
-    _openings(x, u, spool, opening)
+    _openings(x, u, table, spool, opening)
     for lane in range(lanes):
         c = constants_at(table, lane)
         x_vp, x_vr = opening[0, lane], opening[1, lane]
         rate = rate_bound(x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, c)
-        steps[lane] = substeps(rate, sample_time, step_limit, max_substeps)
-        h[lane] = sample_time / steps[lane]
+        duration = durations[lane]
+        steps[lane] = substeps(rate, duration, step_limit, max_substeps) if duration > 0.0 else 0
+        h[lane] = duration / steps[lane] if duration > 0.0 else 0.0
         most = max(most, steps[lane])
     for step in range(most):
         _rates(x, u, force, table, spool, beta, opening, k1)
@@ -209,7 +218,7 @@ class BatchRuns(NamedTuple):
     ----------
     initial_states : ndarray, shape (B, n)
         Plant states at t = 0.
-    constants : ndarray, shape (B, 27)
+    constants : ndarray, shape (B, 29)
         Plant constants (:func:`smismo.plant.constants_row`).
     initial_controllers : ndarray, shape (B, n_z)
         Controller states at t = 0 (bumpless).
@@ -217,6 +226,15 @@ class BatchRuns(NamedTuple):
         Factors on the shared load profile [-].
     noise : ndarray, shape (B, N, 3)
         Measurement noise on ``[v, p_p, p_r]``.
+    initial_commands : ndarray, shape (B, 2)
+        The commands the valves hold at the start [-].
+    sensors : ndarray, shape (B, 4, 6)
+        Each scenario's :func:`smismo.simulate.axis.sensor_table` (axis effects).
+    command_delays : ndarray, shape (B,)
+        Each scenario's command delay [samples] (axis effects).
+    offsets : ndarray, shape (B, N + 1) or (B, 1)
+        Each scenario's sample instants off their grid points [samples] (axis effects;
+        one zero column without jitter in the batch).
     """
 
     initial_states: NDArray[np.float64]
@@ -224,6 +242,10 @@ class BatchRuns(NamedTuple):
     initial_controllers: NDArray[np.float64]
     load_levels: NDArray[np.float64]
     noise: NDArray[np.float64]
+    initial_commands: NDArray[np.float64]
+    sensors: NDArray[np.float64]
+    command_delays: NDArray[np.float64]
+    offsets: NDArray[np.float64]
 
 
 class BatchShared(NamedTuple):
@@ -241,6 +263,12 @@ class BatchShared(NamedTuple):
         As in :func:`smismo.simulate.kernel.run_closed_loop`.
     window_start, window_end : int
         Samples whose velocity is kept (the measured step).
+    axis : bool
+        Whether any scenario has axis effects (:mod:`smismo.simulate.axis`): then every
+        scenario reads its sensors and runs its command path (an ideal one exactly as
+        without).
+    ring : int
+        Ring length of the axis histories (:func:`smismo.simulate.axis.ring_size`).
     """
 
     references: NDArray[np.float64]
@@ -251,6 +279,8 @@ class BatchShared(NamedTuple):
     max_substeps: int
     window_start: int
     window_end: int
+    axis: bool = False
+    ring: int = 1
 
 
 class BatchOutputs(NamedTuple):
@@ -301,6 +331,18 @@ def _run_group(
             z[i, lane] = runs.initial_controllers[b, i]
         level[lane] = runs.load_levels[b]
     spool = table[_SPOOL_COLUMN, 0] != 0.0
+    on = shared.axis
+    signals = np.empty((4, lanes))
+    held = np.empty((2, lanes))
+    for lane in range(lanes):
+        for i in range(4):
+            signals[i, lane] = x[i, lane]
+        for j in range(2):
+            held[j, lane] = runs.initial_commands[first + lane, j] if on else 0.0
+    state = axis_state_lanes(shared.ring if on else 1, lanes, signals, held)
+    reading = np.empty((4, lanes))
+    now, end, durations = np.empty(lanes), np.empty(lanes), np.full(lanes, sample_time)
+    jitter = runs.offsets.shape[1] > 1
     law = lane_law(order, lanes)
     schedule_law(controller, np.zeros(lanes), law)
     w = np.empty((5, lanes))
@@ -338,17 +380,42 @@ def _run_group(
             break
         for lane in range(lanes):
             force[lane] = base_forces[k] * level[lane]
-        for lane in range(lanes):
-            b = first + lane
-            controller_input(
-                controller, x[1, lane] + noise[b, k, 0], x[2, lane] + noise[b, k, 1],
-                x[3, lane] + noise[b, k, 2], references[k, 0], references[k, 1], w, lane,
-            )  # fmt: skip
-        if scheduled:
-            schedule_law(controller, x[0], law)
+        if on:
+            for lane in range(lanes):
+                b = first + lane
+                now[lane] = k + (runs.offsets[b, k] if jitter else 0.0)
+                end[lane] = k + 1 + (runs.offsets[b, k + 1] if jitter else 0.0)
+                sense(
+                    runs.sensors[b], state, lane, now[lane], x[0, lane], x[1, lane],
+                    x[2, lane], x[3, lane], noise[b, k, 0], noise[b, k, 1], noise[b, k, 2],
+                    reading,
+                )  # fmt: skip
+                controller_input(
+                    controller, reading[1, lane], reading[2, lane], reading[3, lane],
+                    references[k, 0], references[k, 1], w, lane,
+                )  # fmt: skip
+            if scheduled:
+                schedule_law(controller, reading[0], law)
+        else:
+            for lane in range(lanes):
+                b = first + lane
+                controller_input(
+                    controller, x[1, lane] + noise[b, k, 0], x[2, lane] + noise[b, k, 1],
+                    x[3, lane] + noise[b, k, 2], references[k, 0], references[k, 1], w, lane,
+                )  # fmt: skip
+            if scheduled:
+                schedule_law(controller, x[0], law)
         controller_sample(
             law, controller.command_offset, command_limit, z, w, u, raw, z_next, lanes
         )
+        if on:  # queue the commands; the valves hold those due now
+            for lane in range(lanes):
+                b = first + lane
+                send(state, lane, now[lane] + runs.command_delays[b], u[0, lane], u[1, lane])
+                stop = segment_end(state, lane, now[lane], end[lane])
+                held[0, lane], held[1, lane] = state.command[0, lane], state.command[1, lane]
+                durations[lane] = (stop - now[lane]) * sample_time
+                now[lane] = stop
         for lane in range(lanes):
             if alive[lane]:
                 final_velocity[lane] = x[1, lane]
@@ -368,9 +435,11 @@ def _run_group(
         for lane in range(lanes):  # the openings of the single-run metrics (result.openings)
             c = constants_at(table, lane)
             if spool:
-                x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane])
+                x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane], c)
+            elif on:  # the commands the valves hold
+                x_vp, x_vr = clipped_openings(held[0, lane], held[1, lane], c)
             else:  # the commands as the valves take them (clipped, with limits off too)
-                x_vp, x_vr = clipped_openings(u[0, lane], u[1, lane])
+                x_vp, x_vr = clipped_openings(u[0, lane], u[1, lane], c)
             flows = power_flows(
                 x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane], c
             )
@@ -379,10 +448,30 @@ def _run_group(
                     trapezoid = 0.5 * (previous[j, lane] + flows[j]) * sample_time
                     sums[_FIRST_FLOW + j, lane] += trapezoid
                 previous[j, lane] = flows[j]
-        _plant_step(
-            x, u, force, table, spool, sample_time, step_limit, max_substeps, steps, h,
-            k1, k2, k3, k4, trial, beta, opening,
-        )  # fmt: skip
+        if not on:
+            _plant_step(
+                x, u, force, table, spool, durations, step_limit, max_substeps, steps, h,
+                k1, k2, k3, k4, trial, beta, opening,
+            )  # fmt: skip
+            continue
+        while True:  # the segments between the commands' due times, in every lane at once
+            _plant_step(
+                x, held, force, table, spool, durations, step_limit, max_substeps, steps, h,
+                k1, k2, k3, k4, trial, beta, opening,
+            )  # fmt: skip
+            going = False
+            for lane in range(lanes):
+                if now[lane] < end[lane]:
+                    stop = segment_end(state, lane, now[lane], end[lane])
+                    held[0, lane] = state.command[0, lane]
+                    held[1, lane] = state.command[1, lane]
+                    durations[lane] = (stop - now[lane]) * sample_time
+                    now[lane] = stop
+                    going = True
+                else:
+                    durations[lane] = 0.0
+            if not going:
+                break
     for lane in range(lanes):
         if alive[lane]:  # the kinetic energy gained from the first sample to the last one
             start = runs.initial_states[first + lane, 1]

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from smismo._jit import carray, jit, jit_entry, stack_buffer
 from smismo.control.controller import ControllerArrays
 from smismo.plant import PlantConstants, derivatives, local_rate
+from smismo.simulate.axis import AxisState, segment_end, send, sense
 from smismo.simulate.loop import (
     controller_input,
     controller_sample,
@@ -28,7 +29,15 @@ from smismo.simulate.loop import (
     substeps,
 )
 
-__all__ = ["MAX_ORDER", "LinearPlant", "RunLog", "plant_step", "run_closed_loop"]
+__all__ = [
+    "MAX_ORDER",
+    "AxisRun",
+    "LinearPlant",
+    "RunLog",
+    "axis_step",
+    "plant_step",
+    "run_closed_loop",
+]
 
 MAX_ORDER = 64
 """Largest controller order n_z the single-run kernel runs (its scratch space is on the
@@ -82,6 +91,40 @@ class RunLog(NamedTuple):
     inputs: NDArray[np.float64]
     end_state: NDArray[np.float64]
     end_controller: NDArray[np.float64]
+
+
+class AxisRun(NamedTuple):
+    """A run's axis effects (:mod:`smismo.simulate.axis`), in one lane.
+
+    Attributes
+    ----------
+    on : bool
+        Whether the run has any; without, the kernel reads the plant state plus noise and
+        holds each command over its sample (the other fields are then unused).
+    sensors : ndarray, shape (4, 6)
+        :func:`smismo.simulate.axis.sensor_table`.
+    command_delay : float
+        [samples].
+    offsets : ndarray, shape (N + 1,)
+        Each sample instant's offset from its grid point [samples].
+    first : int
+        The global index of the piece's first sample (a run computed in pieces).
+    state : AxisState
+        One lane's history, carried from piece to piece.
+    measured : ndarray, shape (N, 4)
+        Receives the readings ``[x_p, v, p_p, p_r]``.
+    held : ndarray, shape (N, 2)
+        Receives the commands the valves hold at each sample instant.
+    """
+
+    on: bool
+    sensors: NDArray[np.float64]
+    command_delay: float
+    offsets: NDArray[np.float64]
+    first: int
+    state: AxisState
+    measured: NDArray[np.float64]
+    held: NDArray[np.float64]
 
 
 @jit
@@ -147,6 +190,49 @@ def plant_step(
 
 
 @jit_entry
+def axis_step(
+    x: NDArray[np.float64],
+    u: NDArray[np.float64],
+    force: float,
+    c: PlantConstants,
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    axis: AxisRun,
+    time: float,
+    end: float,
+    k: int,
+    k1: NDArray[np.float64],
+    k2: NDArray[np.float64],
+    k3: NDArray[np.float64],
+    k4: NDArray[np.float64],
+    trial: NDArray[np.float64],
+) -> None:
+    """Queue the sample's commands ``u``, then advance the plant from ``time`` to ``end``.
+
+    Over each segment between the queued commands' due times (:func:`segment_end`) the
+    plant takes RK4 steps sized by the segment's length; ``axis.held[k]`` receives the
+    command the valves hold at ``time`` [samples]. The step-by-step path calls it too.
+    """
+    state = axis.state
+    send(state, 0, time + axis.command_delay, u[0], u[1])
+    held = np.empty(2)
+    now = time
+    first = True
+    while now < end:
+        stop = segment_end(state, 0, now, end)
+        held[0], held[1] = state.command[0, 0], state.command[1, 0]
+        if first:
+            axis.held[k, 0], axis.held[k, 1] = held[0], held[1]
+            first = False
+        if stop > now:
+            duration = (stop - now) * sample_time
+            steps = substeps(local_rate(x, held, c), duration, step_limit, max_substeps)
+            _rk4(x, held, force, c, duration / steps, steps, k1, k2, k3, k4, trial)
+        now = stop
+
+
+@jit_entry
 def run_closed_loop(
     initial_state: NDArray[np.float64],
     c: PlantConstants,
@@ -162,6 +248,7 @@ def run_closed_loop(
     step_limit: float,
     max_substeps: int,
     log: RunLog,
+    axis: AxisRun,
 ) -> int:
     """Run the closed loop for ``references.shape[0]`` samples.
 
@@ -193,6 +280,10 @@ def run_closed_loop(
         Upper bound of the steps per sample.
     log : RunLog
         Receives the run, sample by sample.
+    axis : AxisRun
+        The axis effects: with them on, the controller reads :func:`~smismo.simulate.axis.sense`
+        (and is scheduled on the read position), and the plant is advanced over the
+        segments of each sample the queued commands fall due in.
 
     Returns
     -------
@@ -224,6 +315,7 @@ def run_closed_loop(
     lane_u = carray(stack_buffer(2), (2, 1))
     lane_raw = carray(stack_buffer(2), (2, 1))
     u = np.empty(2)
+    reading = np.empty((4, 1))
     k1, k2, k3, k4, trial = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     x_next = np.empty(n)
     states = log.states
@@ -232,12 +324,26 @@ def run_closed_loop(
             return k
         for i in range(n):
             states[k, i] = x[i] + (model.offset[i] if linear else 0.0)
-        controller_input(
-            controller, states[k, 1] + noise[k, 0], states[k, 2] + noise[k, 1],
-            states[k, 3] + noise[k, 2], references[k, 0], references[k, 1], w, 0,
-        )  # fmt: skip
-        if scheduled:
+        if axis.on:
+            time = axis.first + k + axis.offsets[k]
+            sense(
+                axis.sensors, axis.state, 0, time, states[k, 0], states[k, 1], states[k, 2],
+                states[k, 3], noise[k, 0], noise[k, 1], noise[k, 2], reading,
+            )  # fmt: skip
+            for i in range(4):
+                axis.measured[k, i] = reading[i, 0]
+            controller_input(
+                controller, reading[1, 0], reading[2, 0], reading[3, 0], references[k, 0],
+                references[k, 1], w, 0,
+            )  # fmt: skip
+            position[0] = reading[0, 0]
+        else:
+            controller_input(
+                controller, states[k, 1] + noise[k, 0], states[k, 2] + noise[k, 1],
+                states[k, 3] + noise[k, 2], references[k, 0], references[k, 1], w, 0,
+            )  # fmt: skip
             position[0] = states[k, 0]
+        if scheduled:
             schedule_law(controller, position, law)
         for i in range(order):
             log.controller[k, i] = z[i, 0]
@@ -260,6 +366,12 @@ def run_closed_loop(
                 x_next[i] = value
             for i in range(n):
                 x[i] = x_next[i]
+        elif axis.on:
+            time = axis.first + k + axis.offsets[k]
+            axis_step(
+                x, u, forces[k], c, sample_time, step_limit, max_substeps, axis, time,
+                axis.first + k + 1 + axis.offsets[k + 1], k, k1, k2, k3, k4, trial,
+            )  # fmt: skip
         else:
             steps = substeps(local_rate(x, u, c), sample_time, step_limit, max_substeps)
             _rk4(x, u, forces[k], c, sample_time / steps, steps, k1, k2, k3, k4, trial)

@@ -10,9 +10,9 @@ from numpy.typing import NDArray
 from smismo import plant
 from smismo.control.controller import label
 from smismo.params import SystemParameters
-from smismo.plant import VALVE_LIMIT
+from smismo.plant import VALVE_LIMIT, PlantConstants, openings_of
 from smismo.scenario import Scenario
-from smismo.simulate.setup import run_status
+from smismo.simulate.setup import run_constants, run_status
 
 __all__ = ["SIGNALS", "SimulationResult"]
 
@@ -82,6 +82,9 @@ class SimulationResult(plant.StateSignals):
     unreachable : str
         Why the scenario's start could not be held, so that the run started from the
         controller's linearisation point instead; ``""`` if it was held.
+    valve_command : ndarray, shape (N, 2), or None
+        With axis effects (:attr:`Scenario.axis`), the commands the valves hold at each
+        sample (the delayed ones); None without them (the applied commands).
     """
 
     system: SystemParameters
@@ -102,6 +105,11 @@ class SimulationResult(plant.StateSignals):
     completed: int
     step_time: NDArray[np.float64] | None = None
     unreachable: str = ""
+    valve_command: NDArray[np.float64] | None = None
+
+    def plant_constants(self) -> PlantConstants:
+        """The constants of the simulated plant (the scenario's valve effects set)."""
+        return run_constants(self.system, self.scenario)
 
     @property
     def label(self) -> str:
@@ -138,13 +146,21 @@ class SimulationResult(plant.StateSignals):
         """Effective valve openings [-], shape (N, 2): the commands, or the spool positions.
 
         On the nonlinear plant as its valves take them, within their full opening (also
-        with the scenario's limits off); the linear model takes the commands as they are.
+        with the scenario's limits off), through the spools' dead band where the scenario
+        has one; the linear model takes the commands as they are.
         """
         if self.state.shape[1] > 4:
-            return np.clip(self.state[:, [4, 6]], -VALVE_LIMIT, VALVE_LIMIT)
-        if self.plant == "nonlinear":
-            return np.clip(self.command, -VALVE_LIMIT, VALVE_LIMIT)
-        return self.command
+            openings = np.clip(self.state[:, [4, 6]], -VALVE_LIMIT, VALVE_LIMIT)
+        elif self.plant == "nonlinear":
+            held = self.command if self.valve_command is None else self.valve_command
+            openings = np.clip(held, -VALVE_LIMIT, VALVE_LIMIT)
+        else:
+            return self.command
+        if self.scenario.axis.valves.dead_band:
+            through = np.empty_like(openings)
+            openings_of(np.ascontiguousarray(openings), self.plant_constants(), through)
+            return through
+        return openings
 
     @property
     def velocity_reference(self) -> NDArray[np.float64]:

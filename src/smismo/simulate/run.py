@@ -26,13 +26,14 @@ from smismo.linear import state_matrices
 from smismo.openloop import integrate_interval
 from smismo.params import SystemParameters
 from smismo.scenario import Scenario
-from smismo.simulate.kernel import MAX_ORDER, LinearPlant, RunLog, run_closed_loop
+from smismo.simulate import axis as real_axis
+from smismo.simulate.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, run_closed_loop
 from smismo.simulate.result import SimulationResult
 from smismo.simulate.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.simulate.stepwise import PROGRESS_PERIOD, run_stepwise
 from smismo.trim import OperatingPoint
 
-__all__ = ["PlantKind", "simulate", "simulate_reference"]
+__all__ = ["PlantKind", "axis_run", "simulate", "simulate_reference"]
 
 PlantKind = Literal["nonlinear", "linear"]
 
@@ -46,6 +47,31 @@ class _Setup:
     forces: NDArray[np.float64]
     noise: NDArray[np.float64]
     seed: int | tuple[int, ...]
+    axis: AxisRun
+
+
+def axis_run(scenario: Scenario, begin: RunStart, seed: int | Sequence[int]) -> AxisRun:
+    """The axis effects of a run as the kernels take them (one lane), at rest at the start.
+
+    Without effects a placeholder the kernels do not read (``on`` false).
+    """
+    samples = scenario.samples
+    if not scenario.axis.active:
+        state = real_axis.axis_state(1, 1, np.zeros((4, 1)), np.zeros((2, 1)))
+        return AxisRun(False, np.zeros((4, 6)), 0.0, np.zeros(1), 0, state, np.zeros((0, 4)),
+                       np.zeros((0, 2)))  # fmt: skip
+    t = scenario.sample_time
+    sensors = real_axis.sensor_table(scenario.axis, t)
+    delay = real_axis.command_delay(scenario.axis, t)
+    ring = real_axis.ring_size(np.append(sensors[:, real_axis.DELAY], delay))
+    start = begin.start
+    signals = np.array([[start.position], [start.velocity], [start.piston_pressure],
+                        [start.rod_pressure]])  # fmt: skip
+    state = real_axis.axis_state(ring, 1, signals, start.command().reshape(2, 1))
+    return AxisRun(
+        True, sensors, delay, scenario.sample_offsets(seed), 0, state,
+        np.full((samples, 4), np.nan), np.full((samples, 2), np.nan),
+    )  # fmt: skip
 
 
 def _setup(
@@ -64,6 +90,7 @@ def _setup(
         forces=scenario.forces(),
         noise=scenario.noise(begin.noise_scale, chosen_seed),
         seed=chosen_seed,
+        axis=axis_run(scenario, begin, chosen_seed),
     )
 
 
@@ -161,6 +188,11 @@ def simulate(
     if plant not in ("nonlinear", "linear"):
         raise ParameterError(f"plant {plant!r}: allowed nonlinear, linear")
     setup = _setup(system, controller, scenario, seed)
+    if plant == "linear" and scenario.axis.active:
+        raise ParameterError(
+            "the scenario's axis effects need the nonlinear plant (the linear model is the "
+            "ideal axis): plant = linear is allowed only without them"
+        )
     if not 0.0 < step_limit <= 2.5:
         raise ParameterError(f"step_limit = {step_limit:g} is out of range: allowed (0, 2.5]")
     begin = setup.begin
@@ -190,7 +222,7 @@ def simulate(
             controller.session(begin.limit), initial, begin.constants, plant == "linear",
             model, begin.controller_state, setup.references, setup.forces, setup.noise,
             scenario.sample_time, float(step_limit), max_substeps, log, step_times,
-            None if progress is None else lambda done: progress(done, n_samples),
+            None if progress is None else lambda done: progress(done, n_samples), setup.axis,
         )  # fmt: skip
         return _result(setup, controller, scenario, plant, log, completed, step_times)
     if controller.order > MAX_ORDER:
@@ -206,7 +238,7 @@ def simulate(
             state, begin.constants, plant == "linear", contiguous, arrays, controller_state,
             begin.limit, setup.references[start:stop], setup.forces[start:stop],
             setup.noise[start:stop], scenario.sample_time, float(step_limit), max_substeps,
-            _piece(log, start, stop),
+            _piece(log, start, stop), _axis_piece(setup.axis, start, stop),
         )  # fmt: skip
         completed = start + done
         if done < stop - start:
@@ -223,6 +255,16 @@ def _piece(log: RunLog, start: int, stop: int) -> RunLog:
     return RunLog(
         log.states[start:stop], log.commands[start:stop], log.raw[start:stop],
         log.controller[start:stop], log.inputs[start:stop], log.end_state, log.end_controller,
+    )  # fmt: skip
+
+
+def _axis_piece(axis: AxisRun, start: int, stop: int) -> AxisRun:
+    """The samples ``start`` to ``stop`` of a run's axis effects (views; the state shared)."""
+    if not axis.on:
+        return axis
+    return axis._replace(
+        offsets=axis.offsets[start : stop + 1], first=start,
+        measured=axis.measured[start:stop], held=axis.held[start:stop],
     )  # fmt: skip
 
 
@@ -253,7 +295,7 @@ def _result(
     completed: int,
     step_time: NDArray[np.float64] | None = None,
 ) -> SimulationResult:
-    measurement = log.states[:, 1:4] + setup.noise
+    measurement = setup.axis.measured[:, 1:4] if setup.axis.on else log.states[:, 1:4] + setup.noise
     estimate = (
         controller.measurement_offset
         + np.hstack([log.controller, log.inputs]) @ controller.estimate.T
@@ -277,6 +319,7 @@ def _result(
         completed=int(completed),
         step_time=step_time,
         unreachable=setup.begin.unreachable,
+        valve_command=setup.axis.held if setup.axis.on else None,
     )
 
 
@@ -294,6 +337,11 @@ def simulate_reference(
     against. The controller runs its numpy sample
     (:meth:`~smismo.control.controller.ControllerSession.step`).
     """
+    if scenario.axis.active:
+        raise ParameterError(
+            "the reference solver runs the ideal axis: simulate_reference is allowed only "
+            "for a scenario without axis effects"
+        )
     setup = _setup(system, controller, scenario, seed)
     begin = setup.begin
     n_samples = scenario.samples

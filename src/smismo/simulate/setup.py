@@ -34,6 +34,7 @@ __all__ = [
     "check_sample_time",
     "noise_scale",
     "pressure_limits",
+    "run_constants",
     "run_start",
     "run_status",
     "start_state",
@@ -122,6 +123,41 @@ def check_sample_time(controller: Controller, scenario: Scenario) -> None:
         )
 
 
+def run_constants(system: SystemParameters, scenario: Scenario) -> physics.PlantConstants:
+    """The plant constants a run of ``scenario`` on ``system`` simulates.
+
+    The system's, with the scenario's valve dead band and flow asymmetry
+    (:class:`~smismo.scenario.ValveEffects`) where it has them.
+    """
+    constants = physics.plant_constants(system)
+    valves = scenario.axis.valves
+    if valves.dead_band or valves.flow_asymmetry:
+        constants = physics.with_valve_effects(constants, valves.dead_band, valves.flow_asymmetry)
+    return constants
+
+
+def _with_valve_commands(
+    start: OperatingPoint, constants: physics.PlantConstants
+) -> tuple[OperatingPoint, str]:
+    """The start with the commands that hold it through the valves' effects.
+
+    The valves' effects are static maps from the command to the flow: the plant's steady
+    state is the ideal valves' one, at other commands (the openings of the returned
+    point are those commands).
+    """
+    if not (constants.dead_band or constants.flow_asymmetry):
+        return start, ""
+    piston = physics.command_for_opening(
+        start.piston_opening, start.piston_opening >= 0.0, constants
+    )
+    rod = physics.command_for_opening(start.rod_opening, start.rod_opening < 0.0, constants)
+    if max(abs(piston), abs(rod)) > COMMAND_LIMIT:
+        return start, (
+            f"the valve effects need commands ({piston:.3g}, {rod:.3g}) beyond +-1 to hold it"
+        )
+    return dataclasses.replace(start, piston_opening=piston, rod_opening=rod), ""
+
+
 def run_start(system: SystemParameters, controller: Controller, scenario: Scenario) -> RunStart:
     """The start of a run of ``controller`` on ``system`` through ``scenario``.
 
@@ -133,9 +169,12 @@ def run_start(system: SystemParameters, controller: Controller, scenario: Scenar
     check_sample_time(controller, scenario)
     mounted = system.with_mounting(vertical=scenario.vertical)
     start, unreachable = _start(mounted, scenario, controller.design.model.operating_point)
+    constants = run_constants(mounted, scenario)
+    start, beyond = _with_valve_commands(start, constants)
+    unreachable = unreachable or beyond
     return RunStart(
         system=mounted,
-        constants=physics.plant_constants(mounted),
+        constants=constants,
         start=start,
         controller_state=bumpless_state(controller, start),
         noise_scale=noise_scale(controller),

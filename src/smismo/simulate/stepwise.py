@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 
 from smismo.control.controller import ControllerSession
 from smismo.plant import PlantConstants
-from smismo.simulate.kernel import LinearPlant, RunLog, plant_step
+from smismo.simulate.axis import sense
+from smismo.simulate.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
 
 __all__ = ["PROGRESS_PERIOD", "run_stepwise"]
 
@@ -47,9 +48,12 @@ def run_stepwise(
     log: RunLog,
     step_times_out: NDArray[np.float64],
     progress: Callable[[int], None] | None = None,
+    axis: AxisRun | None = None,
 ) -> int:
     """Run the closed loop sample by sample; see ``run_closed_loop`` for the arguments.
 
+    With ``axis`` on, the session reads the axis' sensors and the plant is advanced over
+    the segments the delayed commands fall due in, as in the compiled kernel.
     ``step_times_out`` (N,) receives each controller step's wall time [s]; ``progress``,
     if given, is called with the samples done every :data:`PROGRESS_PERIOD` seconds.
     Returns the number of samples completed (fewer than N if the state stopped being
@@ -60,15 +64,25 @@ def run_stepwise(
     x = initial_state.copy()
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
+    on = axis is not None and axis.on
+    reading = np.empty((4, 1))
     for k in range(references.shape[0]):
         if not np.all(np.isfinite(x)):
             return k
         log.states[k] = x + (model.offset if linear else 0.0)
-        measured = log.states[k, 1:4] + noise[k]
+        if axis is not None and on:
+            now = axis.first + k + float(axis.offsets[k])
+            s, e = log.states[k], noise[k]
+            sense(axis.sensors, axis.state, 0, now, s[0], s[1], s[2], s[3], e[0], e[1], e[2],
+                  reading)  # fmt: skip
+            axis.measured[k] = reading[:, 0]
+            measured, position = reading[1:, 0].copy(), float(reading[0, 0])
+        else:
+            measured, position = log.states[k, 1:4] + noise[k], float(log.states[k, 0])
         log.controller[k] = z
         count = 0 if own_times is None else len(own_times)
         began = time.perf_counter()
-        sample = session.step(z, measured, references[k], position=float(log.states[k, 0]))
+        sample = session.step(z, measured, references[k], position=position)
         step_times_out[k] = time.perf_counter() - began
         if own_times is not None:  # the session's own measure of this step (it appends one)
             step_times_out[k] = own_times[count]
@@ -84,13 +98,20 @@ def run_stepwise(
                 ]
             )
             x = model.transition @ x + model.inputs @ deviation
-        elif math.isfinite(float(log.commands[k].sum())):
+        elif not math.isfinite(float(log.commands[k].sum())):
+            return k
+        elif axis is not None and on:
+            now = axis.first + k + float(axis.offsets[k])
+            axis_step(
+                x, log.commands[k].copy(), float(forces[k]), c, sample_time, step_limit,
+                max_substeps, axis, now, axis.first + k + 1 + float(axis.offsets[k + 1]), k,
+                *scratch,
+            )  # fmt: skip
+        else:
             plant_step(
                 x, log.commands[k].copy(), float(forces[k]), c, sample_time, step_limit,
                 max_substeps, *scratch,
             )  # fmt: skip
-        else:
-            return k
         if progress is not None and time.perf_counter() - shown > PROGRESS_PERIOD:
             progress(k + 1)
             shown = time.perf_counter()

@@ -166,6 +166,7 @@ def summarise(result: SimulationResult) -> RunSummary:
         result.state[finite],
         result.openings[finite],
         result.external_force[finite],
+        result.plant_constants() if result.scenario.axis.valves.active else None,
     )
     return RunSummary(
         controller=result.controller,

@@ -40,9 +40,11 @@ from smismo.simulate.batch import BatchResult
 from smismo.simulate.setup import STATUSES
 from smismo.study.comparison import build_controller, summarise
 from smismo.study.uncertainty import (
+    AXIS_PARAMETERS,
     PARAMETERS,
     UncertainParameters,
     apply,
+    apply_to_axis,
     apply_to_system,
     uncertainty_to_document,
 )
@@ -378,6 +380,9 @@ def run_plants(
         load_levels=[s.values["load_level"] for s in chosen] if "load_level" in uncertain else None,
         noise_levels=[s.values["noise_level"] for s in chosen]
         if "noise_level" in uncertain
+        else None,
+        axes=[apply_to_axis(s.values, definition.scenario.axis) for s in chosen]
+        if any(name in uncertain for name in AXIS_PARAMETERS)
         else None,
     )
     for i, spec in enumerate(chosen):

@@ -50,6 +50,7 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
 from smismo.study.engines import run_study
+from smismo.study.real_axis import axis_ranking_definition, on_a_real_axis
 from smismo.study.robustness import StudyDefinition
 from smismo.study.summary import StudyTable, load_table
 from smismo.study.uncertainty import default_uncertainty
@@ -93,6 +94,9 @@ BEYOND_CONTROLLERS = catalogue.names(thesis=False, scheduled=False)
 applies) and on the valve-capacity scenario: H-infinity and the predictive ones."""
 CAPACITY_COMPARISON = (*BASELINES, *BEYOND_CONTROLLERS)
 """The controllers on the valve-capacity scenario."""
+AXIS_CONTROLLERS = (*NONLINEAR_CONTROLLERS, *BEYOND_CONTROLLERS)
+"""The controllers run on a real axis: the thesis' ones with integral action and those
+beyond it, with anti-windup where it applies."""
 RANKING_SAMPLES = 16
 """Monte Carlo draws per mounting of the ranking."""
 QUICK_RANKING_SAMPLES = 2
@@ -158,7 +162,11 @@ class ThesisStudy:
         ``"valve-capacity"``: lists of :class:`~smismo.study.ComparisonRun`.
     rankings : dict of str to Outcome
         ``"horizontal"``, ``"vertical"``: the Monte Carlo
-        :class:`~smismo.study.summary.StudyTable` of every controller.
+        :class:`~smismo.study.summary.StudyTable` of every controller; ``"axis-horizontal"``
+        and ``"axis-vertical"``: the same over a delay of every measurement and a valve
+        dead band (:func:`smismo.study.real_axis.axis_uncertainty`). The comparisons
+        ``"axis-horizontal"`` and ``"axis-vertical"`` run every controller on the thesis'
+        scenarios on a real axis (:data:`smismo.study.real_axis.REALISTIC`).
     scenarios : dict of str to Scenario
         The scenarios of the comparisons.
     timings : dict of str to float
@@ -261,6 +269,7 @@ def run_thesis_study(
         "gain scheduling",
         "H-infinity and MPC",
         "controller ranking (Monte Carlo)",
+        "a real axis",
     ]
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -400,6 +409,21 @@ def run_thesis_study(
         )
         for name in ("horizontal", "vertical")
     }
+    section(10)
+    for name in ("horizontal", "vertical"):
+        scenarios[f"axis-{name}"] = on_a_real_axis(scenarios[name])
+        comparisons[f"axis-{name}"] = _attempt(
+            functools.partial(
+                compare_controllers, system, condition, AXIS_CONTROLLERS,
+                scenarios[f"axis-{name}"], anti_windup=(True,),
+            )
+        )  # fmt: skip
+        rankings[f"axis-{name}"] = _attempt(
+            functools.partial(
+                _run_ranking, axis_ranking_definition(system, condition, scenarios[name], samples),
+                quick,
+            )
+        )  # fmt: skip
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -454,7 +478,11 @@ def _ranking(
 
     A quick run's few runs take less time than starting the worker processes.
     """
-    definition = ranking_definition(system, condition, scenario, samples)
+    return _run_ranking(ranking_definition(system, condition, scenario, samples), quick)
+
+
+def _run_ranking(definition: StudyDefinition, quick: bool) -> StudyTable:
+    """A ranking study's table, on all cores (serially for a quick run)."""
     with tempfile.TemporaryDirectory(prefix="smismo-ranking-") as folder:
         run = run_study(
             definition,

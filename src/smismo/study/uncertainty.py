@@ -27,13 +27,16 @@ import numpy as np
 
 from smismo.errors import ConfigError, ParameterError
 from smismo.params import ANY, NON_NEGATIVE, POSITIVE, Bound, SystemParameters
-from smismo.scenario import Scenario
+from smismo.scenario import AxisEffects, Scenario, Sensors, Timing, ValveEffects
+from smismo.scenario.axis import MAX_DELAY
 
 __all__ = [
+    "AXIS_PARAMETERS",
     "PARAMETERS",
     "Distribution",
     "UncertainParameters",
     "apply",
+    "apply_to_axis",
     "apply_to_scenario",
     "apply_to_system",
     "default_uncertainty",
@@ -51,8 +54,32 @@ PARAMETERS: dict[str, tuple[str, Bound]] = {
     "supply_pressure": ("Pa", POSITIVE),
     "valve_flow_gain": ("-", POSITIVE),
     "noise_level": ("-", NON_NEGATIVE),
+    "sensor_delay": ("s", Bound(0.0, MAX_DELAY, low_closed=True, high_closed=True)),
+    "sensor_lag": ("s", NON_NEGATIVE),
+    "pressure_step": ("Pa", NON_NEGATIVE),
+    "pressure_offset": ("Pa", ANY),
+    "dead_band": ("-", Bound(0.0, 0.5, low_closed=True)),
+    "flow_asymmetry": ("-", Bound(-0.5, 0.5, low_closed=True, high_closed=True)),
+    "command_delay": ("s", Bound(0.0, MAX_DELAY, low_closed=True, high_closed=True)),
+    "jitter": ("s", NON_NEGATIVE),
+    "computation_delay": ("s", Bound(0.0, MAX_DELAY, low_closed=True, high_closed=True)),
 }
 """Each uncertain parameter: its unit and the range its values must lie in."""
+AXIS_PARAMETERS = (
+    "sensor_delay",
+    "sensor_lag",
+    "pressure_step",
+    "pressure_offset",
+    "dead_band",
+    "flow_asymmetry",
+    "command_delay",
+    "jitter",
+    "computation_delay",
+)
+"""The uncertain parameters that are axis effects (:class:`smismo.scenario.AxisEffects`):
+the delay and lag of every sensor, the quantisation step and the zero offset of both
+pressure sensors, the valves' dead band, flow asymmetry and command delay, the sampling
+jitter and the computation delay."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,6 +161,9 @@ class UncertainParameters:
         Factor on both valves' nominal flow [-].
     noise_level : Distribution or None
         Sensor noise standard deviation as a fraction of the operating values [-].
+    sensor_delay, sensor_lag, pressure_step, pressure_offset, dead_band, flow_asymmetry, \
+command_delay, jitter, computation_delay : Distribution or None
+        The axis effects of :data:`AXIS_PARAMETERS` (s, s, Pa, Pa, -, -, s, s, s).
     """
 
     mass: Distribution | None = None
@@ -145,6 +175,15 @@ class UncertainParameters:
     supply_pressure: Distribution | None = None
     valve_flow_gain: Distribution | None = None
     noise_level: Distribution | None = None
+    sensor_delay: Distribution | None = None
+    sensor_lag: Distribution | None = None
+    pressure_step: Distribution | None = None
+    pressure_offset: Distribution | None = None
+    dead_band: Distribution | None = None
+    flow_asymmetry: Distribution | None = None
+    command_delay: Distribution | None = None
+    jitter: Distribution | None = None
+    computation_delay: Distribution | None = None
 
     def __post_init__(self) -> None:
         for name, distribution in self.items():
@@ -217,12 +256,43 @@ def apply_to_system(values: Mapping[str, float], system: SystemParameters) -> Sy
 
 
 def apply_to_scenario(values: Mapping[str, float], scenario: Scenario) -> Scenario:
-    """The scenario with the drawn load level and noise level of ``values`` put in."""
+    """The scenario with the drawn load level, noise level and axis effects put in."""
     if "load_level" in values:
         scenario = scenario.with_load_level(values["load_level"])
     if "noise_level" in values:
         scenario = dataclasses.replace(scenario, noise_level=values["noise_level"])
+    if any(name in values for name in AXIS_PARAMETERS):
+        scenario = dataclasses.replace(scenario, axis=apply_to_axis(values, scenario.axis))
     return scenario
+
+
+def apply_to_axis(values: Mapping[str, float], effects: AxisEffects) -> AxisEffects:
+    """The axis effects with the drawn ones of ``values`` (:data:`AXIS_PARAMETERS`) put in."""
+    sensors = {}
+    for name, sensor in effects.sensors.items():
+        changes: dict[str, float] = {}
+        if "sensor_delay" in values:
+            changes["delay"] = values["sensor_delay"]
+        if "sensor_lag" in values:
+            changes["lag"] = values["sensor_lag"]
+        if name in ("p_p", "p_r") and "pressure_step" in values:
+            changes["step"] = values["pressure_step"]
+        if name in ("p_p", "p_r") and "pressure_offset" in values:
+            changes["offset"] = values["pressure_offset"]
+        sensors[name] = dataclasses.replace(sensor, **changes) if changes else sensor
+    valves: ValveEffects = dataclasses.replace(
+        effects.valves,
+        **{
+            key: values[key]
+            for key in ("dead_band", "flow_asymmetry", "command_delay")
+            if key in values
+        },
+    )
+    timing: Timing = dataclasses.replace(
+        effects.timing,
+        **{key: values[key] for key in ("jitter", "computation_delay") if key in values},
+    )
+    return AxisEffects(sensors=Sensors(**sensors), valves=valves, timing=timing)
 
 
 def default_uncertainty() -> UncertainParameters:

@@ -19,6 +19,7 @@ from smismo.report.thesis.coupling import coupling
 from smismo.report.thesis.introduction import introduction, rerunning
 from smismo.report.thesis.modes import modes
 from smismo.report.thesis.operating_points import operating_points
+from smismo.report.thesis.real_axis import on_a_real_axis
 from smismo.report.thesis.validation import validation
 from smismo.report.thesis.writer import write_report_files
 from smismo.study.thesis import ThesisStudy
@@ -40,7 +41,8 @@ def build_report(study: ThesisStudy, command: str = "smismo reproduce") -> Repor
     comparison(report, study, "horizontal", 6, "Nonlinear plant, horizontal (thesis Table 7.6)")
     comparison(report, study, "vertical", 7, "Nonlinear plant, vertical (thesis Table 7.8)")
     beyond_the_thesis(report, study)
-    rerunning(report, 9)
+    on_a_real_axis(report, study, 9)
+    rerunning(report, 10)
     return report
 
 
