@@ -180,14 +180,17 @@ def test_a_reading_saturates_at_the_sensor_range() -> None:
 def test_a_transducer_lag_attenuates_a_sine_as_a_first_order_system(frequency: float) -> None:
     sample_time, lag = 1e-3, 0.02  # s
     effects = AxisEffects(sensors=Sensors.of(v={"lag": lag}))
-    table = real_axis.sensor_table(effects, sample_time)
+    table = real_axis.sensor_table(effects, sample_time)[np.newaxis]
     state = real_axis.axis_state(4, 1, np.zeros((4, 1)), np.zeros((2, 1)))
     samples = int(20 * 2 * math.pi / frequency / sample_time) + 5000
     time = np.arange(samples) * sample_time
     signal = np.sin(frequency * time)
     out, read = np.empty((4, 1)), np.empty(samples)
     for k in range(samples):
-        real_axis.sense(table, state, 0, float(k), 0.0, signal[k], 0.0, 0.0, 0.0, 0.0, 0.0, out)
+        real_axis.sense(
+            table, 0, state.lagged, state.previous, state.times, state.history,
+            state.recorded, 0, float(k), 0.0, signal[k], 0.0, 0.0, 0.0, 0.0, 0.0, out,
+        )  # fmt: skip
         read[k] = out[1, 0]
     settled = slice(samples // 2, samples)
     fitted = np.linalg.lstsq(

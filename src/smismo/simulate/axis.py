@@ -174,31 +174,43 @@ def axis_state_lanes(
 
 
 @jit
-def _delayed(state: AxisState, lane: int, signal: int, time: float) -> float:
+def _delayed(
+    times: NDArray[np.float64],
+    history: NDArray[np.float64],
+    recorded: NDArray[np.int64],
+    lane: int,
+    signal: int,
+    time: float,
+) -> float:
     """The transducer output of ``signal`` at ``time`` [samples], between recorded instants."""
-    ring = state.times.shape[0]
-    count = state.recorded[lane]
+    ring = times.shape[0]
+    count = recorded[lane]
     oldest = max(count - ring, 0)
     newer = count - 1
     while newer > oldest:
         older = newer - 1
-        t_older = state.times[older % ring, lane]
+        t_older = times[older % ring, lane]
         if t_older <= time:
-            t_newer = state.times[newer % ring, lane]
-            y_older = state.history[older % ring, signal, lane]
-            y_newer = state.history[newer % ring, signal, lane]
+            t_newer = times[newer % ring, lane]
+            y_older = history[older % ring, signal, lane]
+            y_newer = history[newer % ring, signal, lane]
             if time >= t_newer:
                 return float(y_newer)
             weight = (time - t_older) / (t_newer - t_older)
             return float(y_older + weight * (y_newer - y_older))
         newer = older
-    return float(state.history[oldest % ring, signal, lane])
+    return float(history[oldest % ring, signal, lane])
 
 
 @jit
 def sense(
-    table: NDArray[np.float64],
-    state: AxisState,
+    tables: NDArray[np.float64],
+    row: int,
+    lagged: NDArray[np.float64],
+    previous: NDArray[np.float64],
+    times: NDArray[np.float64],
+    history: NDArray[np.float64],
+    recorded: NDArray[np.int64],
     lane: int,
     time: float,
     x_p: float,
@@ -212,69 +224,94 @@ def sense(
 ) -> None:
     """The readings ``out[:, lane]`` of ``[x_p, v, p_p, p_r]`` at ``time`` [samples].
 
-    ``table`` is the lane's (4, 6) :func:`sensor_table`; the noise is the scenario's white
-    noise of this sample (none on the position).
+    ``tables[row]`` is the lane's (4, 6) :func:`sensor_table` (``tables`` holds a batch's,
+    one per scenario); ``lagged`` to ``recorded`` are the arrays of the lanes'
+    :class:`AxisState` (passed one by one: taking arrays out of a tuple in the loop costs
+    reference counting, ten times the work of the function); the noise is the scenario's
+    white noise of this sample (none on the position).
     """
-    ring = state.times.shape[0]
-    count = state.recorded[lane]
+    ring = times.shape[0]
+    count = recorded[lane]
+    span = time - times[(count - 1) % ring, lane] if count else 0.0
+    slot = count % ring
+    times[slot, lane] = time
+    recorded[lane] = count + 1
     signals = (x_p, v, p_p, p_r)
-    last = state.times[(count - 1) % ring, lane] if count else time
-    span = time - last
+    noises = (0.0, noise_v, noise_p_p, noise_p_r)
     for i in range(4):
         physical = signals[i]
-        lag = table[i, LAG]
+        lag = tables[row, i, LAG]
         if lag == 0.0 or count == 0:
-            state.lagged[i, lane] = physical
+            output = physical
         elif span > 0.0:  # exact for a signal linear in time between the two instants
             decay = math.exp(-span / lag)
-            before = state.previous[i, lane]
-            state.lagged[i, lane] = (
-                decay * state.lagged[i, lane]
+            before = previous[i, lane]
+            output = (
+                decay * lagged[i, lane]
                 + (1.0 - decay) * before
                 + (physical - before) * (1.0 - lag / span * (1.0 - decay))
             )
-        state.previous[i, lane] = physical
-    slot = count % ring
-    state.times[slot, lane] = time
-    for i in range(4):
-        state.history[slot, i, lane] = state.lagged[i, lane]
-    state.recorded[lane] = count + 1
-    noises = (0.0, noise_v, noise_p_p, noise_p_r)
-    for i in range(4):
-        delay = table[i, DELAY]
-        value = state.lagged[i, lane] if delay == 0.0 else _delayed(state, lane, i, time - delay)
-        value = value + table[i, OFFSET] + noises[i]
-        step = table[i, STEP]
+        else:
+            output = lagged[i, lane]
+        lagged[i, lane] = output
+        previous[i, lane] = physical
+        history[slot, i, lane] = output
+        delay = tables[row, i, DELAY]
+        value = (
+            output if delay == 0.0 else _delayed(times, history, recorded, lane, i, time - delay)
+        )
+        value = value + tables[row, i, OFFSET] + noises[i]
+        step = tables[row, i, STEP]
         if step > 0.0:
             value = step * math.floor(value / step + 0.5)
-        out[i, lane] = min(max(value, table[i, LOW]), table[i, HIGH])
+        out[i, lane] = min(max(value, tables[row, i, LOW]), tables[row, i, HIGH])
 
 
 @jit
-def send(state: AxisState, lane: int, due: float, piston: float, rod: float) -> None:
-    """Queue the commands ``piston, rod`` [-] to fall due at ``due`` [samples]."""
-    ring = state.due.shape[0]
-    slot = state.sent[lane] % ring
-    state.due[slot, lane] = due
-    state.queued[slot, 0, lane] = piston
-    state.queued[slot, 1, lane] = rod
-    state.sent[lane] += 1
+def send(
+    due: NDArray[np.float64],
+    queued: NDArray[np.float64],
+    sent: NDArray[np.int64],
+    lane: int,
+    time: float,
+    piston: float,
+    rod: float,
+) -> None:
+    """Queue the commands ``piston, rod`` [-] to fall due at ``time`` [samples].
+
+    ``due``, ``queued`` and ``sent`` are the lanes' :class:`AxisState` arrays.
+    """
+    ring = due.shape[0]
+    slot = sent[lane] % ring
+    due[slot, lane] = time
+    queued[slot, 0, lane] = piston
+    queued[slot, 1, lane] = rod
+    sent[lane] += 1
 
 
 @jit
-def segment_end(state: AxisState, lane: int, time: float, end: float) -> float:
+def segment_end(
+    due: NDArray[np.float64],
+    queued: NDArray[np.float64],
+    sent: NDArray[np.int64],
+    applied: NDArray[np.int64],
+    command: NDArray[np.float64],
+    lane: int,
+    time: float,
+    end: float,
+) -> float:
     """Apply the commands due by ``time`` [samples]; the end of the segment from ``time``.
 
-    ``state.command[:, lane]`` is then the command held until the returned time: the
-    next command's due time, or ``end`` (the sample interval's end) if none falls due
-    before it.
+    ``command[:, lane]`` is then the command held until the returned time: the next
+    command's due time, or ``end`` (the sample interval's end) if none falls due before it.
+    The arrays are the lanes' :class:`AxisState` ones.
     """
-    ring = state.due.shape[0]
-    while state.applied[lane] < state.sent[lane]:
-        slot = state.applied[lane] % ring
-        if state.due[slot, lane] > time:
-            return float(min(state.due[slot, lane], end))
-        state.command[0, lane] = state.queued[slot, 0, lane]
-        state.command[1, lane] = state.queued[slot, 1, lane]
-        state.applied[lane] += 1
+    ring = due.shape[0]
+    while applied[lane] < sent[lane]:
+        slot = applied[lane] % ring
+        if due[slot, lane] > time:
+            return float(min(due[slot, lane], end))
+        command[0, lane] = queued[slot, 0, lane]
+        command[1, lane] = queued[slot, 1, lane]
+        applied[lane] += 1
     return end

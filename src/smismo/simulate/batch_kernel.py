@@ -340,9 +340,16 @@ def _run_group(
         for j in range(2):
             held[j, lane] = runs.initial_commands[first + lane, j] if on else 0.0
     state = axis_state_lanes(shared.ring if on else 1, lanes, signals, held)
+    lagged, before, times, history, recorded = (  # not "previous": the flows' below
+        state.lagged, state.previous, state.times, state.history, state.recorded,
+    )  # fmt: skip
+    due, queued, sent, applied, command = (
+        state.due, state.queued, state.sent, state.applied, state.command,
+    )  # fmt: skip
+    sensors, delays, offsets = runs.sensors, runs.command_delays, runs.offsets
     reading = np.empty((4, lanes))
     now, end, durations = np.empty(lanes), np.empty(lanes), np.full(lanes, sample_time)
-    jitter = runs.offsets.shape[1] > 1
+    jitter = offsets.shape[1] > 1
     law = lane_law(order, lanes)
     schedule_law(controller, np.zeros(lanes), law)
     w = np.empty((5, lanes))
@@ -383,12 +390,12 @@ def _run_group(
         if on:
             for lane in range(lanes):
                 b = first + lane
-                now[lane] = k + (runs.offsets[b, k] if jitter else 0.0)
-                end[lane] = k + 1 + (runs.offsets[b, k + 1] if jitter else 0.0)
+                now[lane] = k + (offsets[b, k] if jitter else 0.0)
+                end[lane] = k + 1 + (offsets[b, k + 1] if jitter else 0.0)
                 sense(
-                    runs.sensors[b], state, lane, now[lane], x[0, lane], x[1, lane],
-                    x[2, lane], x[3, lane], noise[b, k, 0], noise[b, k, 1], noise[b, k, 2],
-                    reading,
+                    sensors, b, lagged, before, times, history, recorded, lane, now[lane],
+                    x[0, lane], x[1, lane], x[2, lane], x[3, lane], noise[b, k, 0],
+                    noise[b, k, 1], noise[b, k, 2], reading,
                 )  # fmt: skip
                 controller_input(
                     controller, reading[1, lane], reading[2, lane], reading[3, lane],
@@ -411,9 +418,9 @@ def _run_group(
         if on:  # queue the commands; the valves hold those due now
             for lane in range(lanes):
                 b = first + lane
-                send(state, lane, now[lane] + runs.command_delays[b], u[0, lane], u[1, lane])
-                stop = segment_end(state, lane, now[lane], end[lane])
-                held[0, lane], held[1, lane] = state.command[0, lane], state.command[1, lane]
+                send(due, queued, sent, lane, now[lane] + delays[b], u[0, lane], u[1, lane])
+                stop = segment_end(due, queued, sent, applied, command, lane, now[lane], end[lane])
+                held[0, lane], held[1, lane] = command[0, lane], command[1, lane]
                 durations[lane] = (stop - now[lane]) * sample_time
                 now[lane] = stop
         for lane in range(lanes):
@@ -462,9 +469,11 @@ def _run_group(
             going = False
             for lane in range(lanes):
                 if now[lane] < end[lane]:
-                    stop = segment_end(state, lane, now[lane], end[lane])
-                    held[0, lane] = state.command[0, lane]
-                    held[1, lane] = state.command[1, lane]
+                    stop = segment_end(
+                        due, queued, sent, applied, command, lane, now[lane], end[lane]
+                    )
+                    held[0, lane] = command[0, lane]
+                    held[1, lane] = command[1, lane]
                     durations[lane] = (stop - now[lane]) * sample_time
                     now[lane] = stop
                     going = True

@@ -101,7 +101,7 @@ class AxisRun(NamedTuple):
     on : bool
         Whether the run has any; without, the kernel reads the plant state plus noise and
         holds each command over its sample (the other fields are then unused).
-    sensors : ndarray, shape (4, 6)
+    sensors : ndarray, shape (1, 4, 6)
         :func:`smismo.simulate.axis.sensor_table`.
     command_delay : float
         [samples].
@@ -198,10 +198,12 @@ def axis_step(
     sample_time: float,
     step_limit: float,
     max_substeps: int,
-    axis: AxisRun,
+    state: AxisState,
+    delay: float,
+    held: NDArray[np.float64],
+    k: int,
     time: float,
     end: float,
-    k: int,
     k1: NDArray[np.float64],
     k2: NDArray[np.float64],
     k3: NDArray[np.float64],
@@ -211,24 +213,27 @@ def axis_step(
     """Queue the sample's commands ``u``, then advance the plant from ``time`` to ``end``.
 
     Over each segment between the queued commands' due times (:func:`segment_end`) the
-    plant takes RK4 steps sized by the segment's length; ``axis.held[k]`` receives the
-    command the valves hold at ``time`` [samples]. The step-by-step path calls it too.
+    plant takes RK4 steps sized by the segment's length; ``held[k]`` receives the
+    command the valves hold at ``time`` [samples] (``delay`` after a sample its command
+    falls due [samples]). The step-by-step path calls it too.
     """
-    state = axis.state
-    send(state, 0, time + axis.command_delay, u[0], u[1])
-    held = np.empty(2)
+    due, queued, sent, applied, command = (
+        state.due, state.queued, state.sent, state.applied, state.command,
+    )  # fmt: skip
+    send(due, queued, sent, 0, time + delay, u[0], u[1])
+    valve = np.empty(2)
     now = time
     first = True
     while now < end:
-        stop = segment_end(state, 0, now, end)
-        held[0], held[1] = state.command[0, 0], state.command[1, 0]
+        stop = segment_end(due, queued, sent, applied, command, 0, now, end)
+        valve[0], valve[1] = command[0, 0], command[1, 0]
         if first:
-            axis.held[k, 0], axis.held[k, 1] = held[0], held[1]
+            held[k, 0], held[k, 1] = valve[0], valve[1]
             first = False
         if stop > now:
             duration = (stop - now) * sample_time
-            steps = substeps(local_rate(x, held, c), duration, step_limit, max_substeps)
-            _rk4(x, held, force, c, duration / steps, steps, k1, k2, k3, k4, trial)
+            steps = substeps(local_rate(x, valve, c), duration, step_limit, max_substeps)
+            _rk4(x, valve, force, c, duration / steps, steps, k1, k2, k3, k4, trial)
         now = stop
 
 
@@ -316,6 +321,14 @@ def run_closed_loop(
     lane_raw = carray(stack_buffer(2), (2, 1))
     u = np.empty(2)
     reading = np.empty((4, 1))
+    on, sensors, delay, offsets, first = (
+        axis.on, axis.sensors, axis.command_delay, axis.offsets, axis.first,
+    )  # fmt: skip
+    measured, held = axis.measured, axis.held
+    lagged, previous, times, history, recorded = (
+        axis.state.lagged, axis.state.previous, axis.state.times, axis.state.history,
+        axis.state.recorded,
+    )  # fmt: skip
     k1, k2, k3, k4, trial = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     x_next = np.empty(n)
     states = log.states
@@ -324,14 +337,15 @@ def run_closed_loop(
             return k
         for i in range(n):
             states[k, i] = x[i] + (model.offset[i] if linear else 0.0)
-        if axis.on:
-            time = axis.first + k + axis.offsets[k]
+        if on:
+            time = first + k + offsets[k]
             sense(
-                axis.sensors, axis.state, 0, time, states[k, 0], states[k, 1], states[k, 2],
-                states[k, 3], noise[k, 0], noise[k, 1], noise[k, 2], reading,
+                sensors, 0, lagged, previous, times, history, recorded, 0, time, states[k, 0],
+                states[k, 1], states[k, 2], states[k, 3], noise[k, 0], noise[k, 1],
+                noise[k, 2], reading,
             )  # fmt: skip
             for i in range(4):
-                axis.measured[k, i] = reading[i, 0]
+                measured[k, i] = reading[i, 0]
             controller_input(
                 controller, reading[1, 0], reading[2, 0], reading[3, 0], references[k, 0],
                 references[k, 1], w, 0,
@@ -366,11 +380,11 @@ def run_closed_loop(
                 x_next[i] = value
             for i in range(n):
                 x[i] = x_next[i]
-        elif axis.on:
-            time = axis.first + k + axis.offsets[k]
+        elif on:
             axis_step(
-                x, u, forces[k], c, sample_time, step_limit, max_substeps, axis, time,
-                axis.first + k + 1 + axis.offsets[k + 1], k, k1, k2, k3, k4, trial,
+                x, u, forces[k], c, sample_time, step_limit, max_substeps, axis.state, delay,
+                held, k, first + k + offsets[k], first + k + 1 + offsets[k + 1], k1, k2, k3,
+                k4, trial,
             )  # fmt: skip
         else:
             steps = substeps(local_rate(x, u, c), sample_time, step_limit, max_substeps)

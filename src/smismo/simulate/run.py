@@ -58,12 +58,12 @@ def axis_run(scenario: Scenario, begin: RunStart, seed: int | Sequence[int]) -> 
     samples = scenario.samples
     if not scenario.axis.active:
         state = real_axis.axis_state(1, 1, np.zeros((4, 1)), np.zeros((2, 1)))
-        return AxisRun(False, np.zeros((4, 6)), 0.0, np.zeros(1), 0, state, np.zeros((0, 4)),
+        return AxisRun(False, np.zeros((1, 4, 6)), 0.0, np.zeros(1), 0, state, np.zeros((0, 4)),
                        np.zeros((0, 2)))  # fmt: skip
     t = scenario.sample_time
-    sensors = real_axis.sensor_table(scenario.axis, t)
+    sensors = real_axis.sensor_table(scenario.axis, t)[np.newaxis]
     delay = real_axis.command_delay(scenario.axis, t)
-    ring = real_axis.ring_size(np.append(sensors[:, real_axis.DELAY], delay))
+    ring = real_axis.ring_size(np.append(sensors[0, :, real_axis.DELAY], delay))
     start = begin.start
     signals = np.array([[start.position], [start.velocity], [start.piston_pressure],
                         [start.rod_pressure]])  # fmt: skip

@@ -73,8 +73,11 @@ def run_stepwise(
         if axis is not None and on:
             now = axis.first + k + float(axis.offsets[k])
             s, e = log.states[k], noise[k]
-            sense(axis.sensors, axis.state, 0, now, s[0], s[1], s[2], s[3], e[0], e[1], e[2],
-                  reading)  # fmt: skip
+            state = axis.state
+            sense(
+                axis.sensors, 0, state.lagged, state.previous, state.times, state.history,
+                state.recorded, 0, now, s[0], s[1], s[2], s[3], e[0], e[1], e[2], reading,
+            )  # fmt: skip
             axis.measured[k] = reading[:, 0]
             measured, position = reading[1:, 0].copy(), float(reading[0, 0])
         else:
@@ -104,8 +107,8 @@ def run_stepwise(
             now = axis.first + k + float(axis.offsets[k])
             axis_step(
                 x, log.commands[k].copy(), float(forces[k]), c, sample_time, step_limit,
-                max_substeps, axis, now, axis.first + k + 1 + float(axis.offsets[k + 1]), k,
-                *scratch,
+                max_substeps, axis.state, axis.command_delay, axis.held, k, now,
+                axis.first + k + 1 + float(axis.offsets[k + 1]), *scratch,
             )  # fmt: skip
         else:
             plant_step(
