@@ -407,3 +407,32 @@ def test_each_controller_is_stable_within_its_delay_margin_and_unstable_beyond(n
     assert 5e-4 < margin < 0.05
     assert _oscillation(controller, 0.8 * margin) < 1e-4  # settled, or all but
     assert _oscillation(controller, 1.2 * margin) > 1e-2  # oscillating
+
+
+def test_a_study_draws_axis_effects_and_runs_them_in_both_engines() -> None:
+    """The batch kernel (lqi) and the step-by-step loop (mpc) run each draw's effects."""
+    from smismo.study.robustness import StudyDefinition, evaluate_runs
+    from smismo.study.uncertainty import Distribution, UncertainParameters
+
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=2.0, metrics_step=None)
+    definition = StudyDefinition(
+        kind="montecarlo", controllers=("lqi", "mpc"), samples=2, seed=5, scenario=scenario,
+        uncertainty=UncertainParameters(
+            sensor_delay=Distribution.uniform(0.0, 0.005),
+            dead_band=Distribution.uniform(0.0, 0.05),
+        ),
+    )  # fmt: skip
+    columns = definition.columns()
+    rows = evaluate_runs(definition, range(definition.size))
+    for row in rows:
+        record = dict(zip(columns, row, strict=True))
+        spec = definition.run(int(record["run"]))
+        effects = AxisEffects(
+            sensors=_every_sensor(delay=spec.values["sensor_delay"]),
+            valves=ValveEffects(dead_band=spec.values["dead_band"]),
+        )
+        controller = build_controller(spec.controller, SYSTEM, CONDITION, scenario)
+        single = simulate(SYSTEM, controller, dataclasses.replace(scenario, axis=effects),
+                          seed=list(spec.noise_seed))  # fmt: skip
+        rmse = math.sqrt(np.mean((single.velocity - single.velocity_reference) ** 2))
+        assert float(record["velocity_rmse [m/s]"]) == pytest.approx(rmse, rel=1e-12)

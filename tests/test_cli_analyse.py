@@ -183,3 +183,28 @@ def test_bad_input_writes_nothing(capsys: pytest.CaptureFixture[str], tmp_path: 
     )
     assert status == 2
     assert not (tmp_path / "out").exists()
+
+
+def test_margins_gives_every_controller_s_delay_and_dead_band_margin(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    out = tmp_path / "margins"
+    status, printed, _ = _run(
+        capsys, "analyse", "margins", "--controllers", "lqr,lqi", "--out", str(out), "--json"
+    )
+    assert status == 0
+    numbers = json.loads(printed)
+    by_name = {entry["controller"]: entry for entry in numbers["controllers"]}
+    assert set(by_name) == {"lqr", "lqi"}
+    assert 0.5e-3 < by_name["lqr"]["delay_margin_s"] < by_name["lqi"]["delay_margin_s"] < 0.05
+    assert 0.0 < by_name["lqr"]["dead_band_margin"] < 1.0
+    rows = list(csv.DictReader((out / "margins.csv").open()))
+    assert [row["controller"] for row in rows] == ["lqr", "lqi"]
+    assert math.isclose(float(rows[1]["delay_margin [s]"]), by_name["lqi"]["delay_margin_s"])
+    status, printed, _ = _run(capsys, "analyse", "margins", "--out", str(out) + "2")
+    assert status == 0 and "delay margin, every sensor [ms]" in printed
+    assert (
+        _run(capsys, "analyse", "margins", "--controllers", "pid", "--out", str(tmp_path / "x"))[0]
+        == 2
+    )
+    assert not (tmp_path / "x").exists()

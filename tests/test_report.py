@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import multiprocessing
 import os
@@ -212,3 +213,15 @@ def test_figure_processes_stop_when_their_report_is_killed(tmp_path: Path) -> No
     time.sleep(1.5)
     assert sorted(tmp_path.glob("*.png")) == written  # nobody is drawing any more
     assert 0 < len(written) < 40
+
+
+def test_the_real_axis_section_states_its_own_runs(quick_report: Path) -> None:
+    """Section 9: the realistic axis' table, and the verdict names its best run."""
+    text = (quick_report / "report.md").read_text()
+    section = text.split("## 9 On a real axis")[1].split("## 10")[0]
+    rows = list(csv.DictReader((quick_report / "data" / "real_axis_horizontal.csv").open()))
+    column = "RMSE v, real axis [mm/s]"
+    best = min(rows, key=lambda row: float(row[column]))["controller"]
+    assert f"on the real axis {best}" in section
+    assert (quick_report / "data" / "real_axis.csv").exists()
+    assert "Ranking over delay and dead band, vertical mounting" in section

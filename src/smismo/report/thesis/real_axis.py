@@ -13,12 +13,13 @@ import functools
 import math
 from collections.abc import Sequence
 
+from smismo.control import catalogue
 from smismo.control.margins import delay_margin
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.simulation_figures import COMPARISON_FIGURES
 from smismo.study.comparison import ComparisonRun
 from smismo.study.ranking import Ranked, rank_controllers, ranking_table
-from smismo.study.real_axis import AXIS_DEAD_BAND, AXIS_DELAY, AXIS_SEED, SOURCES
+from smismo.study.real_axis import AXIS_DEAD_BAND, AXIS_DELAY, AXIS_SEED, REALISTIC, SOURCES
 from smismo.study.thesis import ThesisStudy, comparison_runs
 from smismo.thesis import THESIS
 from smismo.units import BAR
@@ -31,9 +32,10 @@ def on_a_real_axis(report: Report, study: ThesisStudy, number: int) -> None:
     report.add(Heading(f"{number} On a real axis"))
     report.add(
         Paragraph(
-            "The thesis' controllers read perfect sensors one sample old and drive valves that "
-            "answer any command. A machine measures through transducers and a field bus, "
-            "converts with a finite resolution, and meters through overlapped spools. The "
+            "The thesis' controllers read perfect sensors at each sample instant and drive "
+            "valves that answer any command at once. A machine measures through transducers "
+            "and a field bus, converts with a finite resolution, and meters through "
+            "overlapped spools. The "
             "thesis' scenarios were run again with every controller (anti-windup where it "
             "applies) on the axis of the next table; the values are typical of the data "
             "sheets of their classes of device, not those of one product."
@@ -72,8 +74,8 @@ def on_a_real_axis(report: Report, study: ThesisStudy, number: int) -> None:
         )
     if real["horizontal"]:
         report.add(Paragraph(_margins_text(real["horizontal"])))
-    winners = _monte_carlo(report, study)
-    report.add(Paragraph(_verdict(ideal, real, winners)))
+    ranked = _monte_carlo(report, study)
+    report.add(Paragraph(_verdict(study, ideal, real, ranked)))
 
 
 def _ideal_runs(study: ThesisStudy, name: str, labels: Sequence[str]) -> list[ComparisonRun]:
@@ -138,6 +140,7 @@ def _side_by_side(
 
 
 def _margins_text(runs: Sequence[ComparisonRun]) -> str:
+    sensors = REALISTIC.sensors
     margins = sorted(
         ((run.summary.label, delay_margin(run.controller)) for run in runs),
         key=lambda item: item[1],
@@ -149,12 +152,13 @@ def _margins_text(runs: Sequence[ComparisonRun]) -> str:
     return (
         "How much delay each loop takes before it goes unstable (every measurement delayed "
         f"alike, on the sampled linear loop at the linearisation point; section 8.3): {listed}. "
-        "The real axis above delays the measurements by 1 ms, the commands by 1 ms more and "
-        "lags the transducers by 1 ms."
+        f"The real axis above delays the measurements by {1e3 * sensors.v.delay:g} ms, the "
+        f"commands by {1e3 * REALISTIC.command_delay:g} ms more and lags the transducers by "
+        f"{1e3 * sensors.p_p.lag:g} ms."
     )
 
 
-def _monte_carlo(report: Report, study: ThesisStudy) -> dict[str, Ranked]:
+def _monte_carlo(report: Report, study: ThesisStudy) -> dict[str, list[Ranked]]:
     report.add(
         Paragraph(
             f"A Monte Carlo ranking over what a real axis adds most: {study.ranking_samples} "
@@ -165,14 +169,14 @@ def _monte_carlo(report: Report, study: ThesisStudy) -> dict[str, Ranked]:
             f"(seed {AXIS_SEED}), ranked as in section 8.4."
         )
     )
-    winners: dict[str, Ranked] = {}
+    rankings: dict[str, list[Ranked]] = {}
     for name in ("horizontal", "vertical"):
         outcome = study.rankings.get(f"axis-{name}")
         if outcome is None or not outcome.ok:
             report.add(Paragraph(f"{name}: not run ({outcome.error if outcome else 'missing'})"))
             continue
         ranked = rank_controllers(outcome.value)
-        winners[name] = ranked[0]
+        rankings[name] = ranked
         header, rows = ranking_table(ranked)
         report.add(
             Table(
@@ -183,18 +187,24 @@ def _monte_carlo(report: Report, study: ThesisStudy) -> dict[str, Ranked]:
                 rows=tuple(map(tuple, rows)),
             )
         )
-    return winners
+    return rankings
 
 
-def _first(runs: Sequence[ComparisonRun]) -> str:
-    places = _places(runs)
+def _first(runs: Sequence[ComparisonRun], thesis_only: bool = False) -> str:
+    chosen = [r for r in runs if catalogue.entry(r.summary.controller).thesis or not thesis_only]
+    places = _places(chosen)
     return min(places, key=places.__getitem__) if places else "-"
 
 
+def _order(ranked: Sequence[Ranked]) -> list[str]:
+    return [entry.controller for entry in ranked]
+
+
 def _verdict(
+    study: ThesisStudy,
     ideal: dict[str, list[ComparisonRun]],
     real: dict[str, list[ComparisonRun]],
-    winners: dict[str, Ranked],
+    rankings: dict[str, list[Ranked]],
 ) -> str:
     thesis = THESIS["conclusion"]
     parts = []
@@ -202,17 +212,32 @@ def _verdict(
         if not real[name]:
             continue
         unfinished = [r.summary.label for r in real[name] if r.summary.status != "ok"]
-        parts.append(
+        text = (
             f"{name}: the thesis found {thesis[name].upper()} best; on the ideal axis here "
-            f"{_first(ideal[name])} comes first, on the real axis {_first(real[name])}"
-            + (f" ({', '.join(unfinished)} not within the plant's range)" if unfinished else "")
-            + (
-                f", and over delay and dead band {winners[name].controller} "
-                f"({1e3 * winners[name].velocity_rmse:.2f} mm/s mean)"
-                if name in winners
-                else ""
-            )
+            f"{_first(ideal[name])} comes first ({_first(ideal[name], True)} of the thesis' "
+            f"own), on the real axis {_first(real[name])} ({_first(real[name], True)})"
+            + (f", {', '.join(unfinished)} not within the plant's range" if unfinished else "")
         )
+        ranked = rankings.get(name)
+        if ranked:
+            best_own = next(e for e in ranked if catalogue.entry(e.controller).thesis)
+            text += (
+                f"; over delay and dead band {ranked[0].controller} "
+                f"({1e3 * ranked[0].velocity_rmse:.2f} mm/s mean; {best_own.controller} of "
+                f"the thesis' own, {1e3 * best_own.velocity_rmse:.2f} mm/s), the worst "
+                f"{ranked[-1].controller} ({1e3 * ranked[-1].velocity_rmse:.1f} mm/s)"
+            )
+            over_plant = study.rankings.get(name)
+            if over_plant is not None and over_plant.ok:
+                before = _order(rank_controllers(over_plant.value))
+                after = _order(ranked)
+                text += (
+                    ", in the same order as over the plant's uncertain parameters (8.4)"
+                    if before == after
+                    else f", in the order {', '.join(after)} (over the plant's uncertain "
+                    f"parameters, 8.4: {', '.join(before)})"
+                )
+        parts.append(text)
     if not parts:
         return "How the thesis' conclusion changes: not run."
     return "How the thesis' conclusion changes. " + "; ".join(parts) + "."
