@@ -93,7 +93,7 @@ def test_a_scenario_file_keeps_its_axis_effects(tmp_path: object) -> None:
     [
         (lambda: Sensors.of(p_p={"bits": 12}), "needs the range"),
         (lambda: Sensors.of(p_p={"bits": 12.5, "low": 0.0, "high": 1.0}), "not an integer"),
-        (lambda: Sensors.of(v={"step": 1e-3, "bits": 8, "low": -1.0, "high": 1.0}), "give one"),
+        (lambda: Sensors.of(v={"step": 1e-3, "bits": 8, "low": -1.0, "high": 1.0}), "or the bits"),
         (lambda: Sensors.of(p_r={"low": 1.0}), "both low and high"),
         (lambda: Sensors.of(p_r={"low": 1.0, "high": 0.5}), "must exceed low"),
         (lambda: Sensors.of(p_q={"delay": 1e-3}), "no such signal"),
@@ -167,6 +167,24 @@ def test_a_quantised_reading_is_within_half_a_step_of_the_signal() -> None:
     assert np.max(np.abs(error)) <= 0.5 * step * (1 + 1e-12)
     assert np.max(np.abs(error)) > 0.4 * step  # it does quantise
     assert np.allclose(np.round(result.measurement[:, 1:] / step), result.measurement[:, 1:] / step)
+
+
+def test_a_converter_of_bits_has_its_codes_from_the_range_s_low_end() -> None:
+    """3 bits over 0.3-8.3 bar: the 8 codes 0.3 + k bar, k = 0 ... 7, and nothing beyond."""
+    bar = 1e5
+    effects = AxisEffects(sensors=Sensors.of(p_p={"bits": 3, "low": 0.3 * bar, "high": 8.3 * bar}))
+    table = real_axis.sensor_table(effects, 1e-3)[np.newaxis]
+    state = real_axis.axis_state(4, 1, np.zeros((4, 1)), np.zeros((2, 1)))
+    out, readings = np.empty((4, 1)), set()
+    for k, pressure in enumerate(np.linspace(-2 * bar, 12 * bar, 1401)):
+        real_axis.sense(
+            table, 0, state.lagged, state.previous, state.times, state.history,
+            state.recorded, 0, float(k), 0.0, 0.0, pressure, 0.0, 0.0, 0.0, 0.0, out,
+        )  # fmt: skip
+        readings.add(round(out[2, 0] / bar, 9))
+        if 0.3 * bar <= pressure <= 7.3 * bar:
+            assert abs(out[2, 0] - pressure) <= 0.5 * bar * (1 + 1e-12)
+    assert sorted(readings) == [round(0.3 + k, 9) for k in range(8)]
 
 
 def test_a_reading_saturates_at_the_sensor_range() -> None:
@@ -436,3 +454,17 @@ def test_a_study_draws_axis_effects_and_runs_them_in_both_engines() -> None:
                           seed=list(spec.noise_seed))  # fmt: skip
         rmse = math.sqrt(np.mean((single.velocity - single.velocity_reference) ** 2))
         assert float(record["velocity_rmse [m/s]"]) == pytest.approx(rmse, rel=1e-12)
+
+
+def test_a_study_whose_axis_draws_do_not_fit_its_scenario_is_refused() -> None:
+    from smismo.study.robustness import StudyDefinition
+    from smismo.study.uncertainty import Distribution, UncertainParameters
+
+    realistic = dataclasses.replace(preset("thesis-horizontal"), axis=REALISTIC)
+    for space, message in (
+        (UncertainParameters(jitter=Distribution.uniform(0.0, 1e-3)), "jitter = 0.001"),
+        (UncertainParameters(pressure_step=Distribution.uniform(0.0, 1e3)), "or the bits"),
+    ):
+        with pytest.raises(ParameterError, match=message):
+            StudyDefinition(kind="montecarlo", controllers=("lqi",), samples=2, seed=1,
+                            uncertainty=space, scenario=realistic)  # fmt: skip

@@ -331,6 +331,9 @@ UNCERTAINTY_DOCUMENTS = {
     "noise-negative": b"[uncertainty]\nnoise_level = {normal = [0.0, 0.1]}\n",
     "delay-too-long": b"[uncertainty]\nsensor_delay = {uniform = [0.0, 2.0]}\n",
     "dead-band-half": b"[uncertainty]\ndead_band = {uniform = [0.0, 0.5]}\n",
+    "jitter-beyond-the-sample": b"[uncertainty]\njitter = {uniform = [0.0, 0.001]}\n",
+    "delays-together-too-long": b"[uncertainty]\ncommand_delay = {uniform = [0.5, 0.6]}\n"
+    b"computation_delay = {uniform = [0.5, 0.6]}\n",
     "not-toml": NOT_TOML,
     "binary": BINARY,
     "empty": b"",

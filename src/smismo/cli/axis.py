@@ -10,13 +10,16 @@ import argparse
 import dataclasses
 
 from smismo.cli._parser import CommandLineError, quantity
-from smismo.errors import ParameterError
+from smismo.errors import ParameterError, UnitError
 from smismo.scenario import AxisEffects, Scenario, Sensors
 from smismo.scenario.axis import SIGNALS
+from smismo.units import parse_quantity
 
 __all__ = ["add_axis_arguments", "with_axis_arguments"]
 
 _SENSOR_KEYS = ("delay", "lag", "step", "bits", "offset", "low", "high")
+_DIMENSIONS = {"x_p": "length", "v": "velocity", "p_p": "pressure", "p_r": "pressure"}
+"""The unit suffixes a sensor's step, offset and range take (delay and lag: times)."""
 
 
 def add_axis_arguments(parser: argparse.ArgumentParser) -> None:
@@ -35,7 +38,8 @@ def add_axis_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--sensor", action="append", default=[], metavar="SIGNAL.KEY=VALUE",
         help=f"one sensor's setting, SIGNAL one of {', '.join(SIGNALS)}, KEY one of "
-        f"{', '.join(_SENSOR_KEYS)} (SI units; e.g. p_p.bits=12); repeatable",
+        f"{', '.join(_SENSOR_KEYS)} (SI units or with a unit, e.g. p_p.high=250bar, "
+        "v.delay=2ms); repeatable",
     )  # fmt: skip
     group.add_argument(
         "--dead-band", type=quantity("fraction"), metavar="F",
@@ -76,10 +80,11 @@ def _sensor_settings(entries: list[str]) -> dict[str, dict[str, float]]:
             raise CommandLineError(
                 f"--sensor {entry!r}: key {key!r}: allowed {', '.join(_SENSOR_KEYS)}"
             )
+        dimension = "time" if key in ("delay", "lag") else _DIMENSIONS[signal]
         try:
-            value = float(text)
-        except ValueError:
-            raise CommandLineError(f"--sensor {entry!r}: {text!r} is not a number") from None
+            value = float(text) if key == "bits" else parse_quantity(text, dimension)
+        except (ValueError, UnitError) as error:
+            raise CommandLineError(f"--sensor {entry!r}: {error}") from None
         settings.setdefault(signal, {})[key] = value
     return settings
 

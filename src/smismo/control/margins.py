@@ -69,8 +69,8 @@ class LoopMargins:
         The factor on both valves' commands at which the sampled loop goes unstable [-]
         (:func:`gain_limit`).
     dead_band_margin : float
-        The largest valve dead band the loop tolerates at the operating point [-]
-        (:func:`dead_band_margin`).
+        The largest valve dead band the gain margin allows at the operating point [-]
+        (:func:`dead_band_margin`: the gain beyond the band only).
     """
 
     input_peak: float
@@ -181,7 +181,8 @@ def delay_margin(controller: Controller, longest: float = 0.2) -> float:
     The same delay on every measurement (``[v, p_p, p_r]``), on the design model at its
     operating point (at mid-stroke for a scheduled controller): the first delay at which
     the loop of :func:`_sampled_loop` has an eigenvalue on or outside the unit circle,
-    found on whole samples, then quarter samples, then by bisection to 1e-4 samples.
+    found on whole samples, then quarter samples, then by bisection to 1e-4 samples (an
+    unstable pocket between two stable whole-sample delays would be missed).
     ``0`` if the loop is unstable without delay; ``inf`` if it stays stable up to
     ``longest`` [s].
 
@@ -246,13 +247,15 @@ def gain_limit(controller: Controller, highest: float = 100.0) -> float:
 
 
 def dead_band_margin(controller: Controller) -> float:
-    """The largest valve dead band [-] the loop tolerates at its operating point.
+    """The largest valve dead band [-] the loop's gain margin allows at its operating point.
 
     An overlapped spool's characteristic (:func:`smismo.plant.laws.overlap`) raises the
     valves' incremental gain beyond the band by ``1 / (1 - d)``: the loop stays stable
     while that stays below :func:`gain_limit` ``g``, so up to ``d = 1 - 1 / g`` (``1``:
-    any). Within the band the valve passes no flow and the loop is open; this margin is
-    that of an operating point whose openings lie beyond the band.
+    any). That is all the linear loop says, for operating points whose openings lie
+    beyond the band. Within the band the valve passes no flow and the loop is open: where
+    the openings cross it (a reversal, a hold at standstill) integral action winds up
+    across it and the axis hunts, which only a simulation shows.
     """
     return _tolerated_dead_band(gain_limit(controller))
 

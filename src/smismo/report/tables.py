@@ -206,7 +206,10 @@ def margins_table(
         ["guaranteed phase margin [deg]", *(f"{m.phase_margin:.3g}" for m in margins)],
         ["delay margin, every sensor [ms]", *(_milliseconds(m.delay_margin) for m in margins)],
         ["unstable at valve gain factor [-]", *(f"{m.gain_limit:.3g}" for m in margins)],
-        ["valve dead band tolerated [%]", *(f"{100 * m.dead_band_margin:.3g}" for m in margins)],
+        [
+            "dead band the gain margin allows [%]",
+            *(f"{100 * m.dead_band_margin:.3g}" for m in margins),
+        ],
     ]
     return ["margin", *names], rows
 

@@ -5,10 +5,11 @@ one a data sheet describes:
 
 - a sensor (:class:`PositionSensor`, :class:`VelocitySensor`, :class:`PressureSensor`)
   passes the physical signal through a first-order transducer lag, adds its zero offset
-  and the scenario's white noise, converts it on a grid of ``step`` (rounded to the
-  nearest level, the grid through zero; or ``bits`` over the range ``[low, high]``,
-  ``step = (high - low) / 2^bits``) and saturates it at its range; a transport delay
-  (field bus, filter group delay) shifts what the controller reads by ``delay``;
+  and the scenario's white noise, converts it to the nearest level of a grid of ``step``
+  through zero (or, with ``bits`` over the range ``[low, high]``, to the nearest of the
+  converter's ``2^bits`` codes ``low + k step``, ``step = (high - low) / 2^bits``) and
+  saturates it at its range; a transport delay (field bus, filter group delay) shifts what
+  the controller reads by ``delay``;
 - a valve (:class:`ValveEffects`) has an overlapped spool: no flow for openings within
   ``dead_band`` of centre, then the flow of the nominal characteristic rescaled so that a
   full command still gives the nominal flow; its flow gain differs between the two
@@ -16,8 +17,8 @@ one a data sheet describes:
   towards tank ``1 - a`` times the nominal flow); its command arrives ``command_delay``
   late (field bus, driver electronics);
 - the controller's sampling (:class:`Timing`) jitters (each sample instant off its grid
-  point by a seeded normal draw, truncated at 3 standard deviations) and its commands
-  leave ``computation_delay`` after the sample.
+  point by a seeded normal draw, clipped to 3 standard deviations) and its commands leave
+  ``computation_delay`` after the sample.
 
 Examples
 --------
@@ -45,6 +46,7 @@ __all__ = [
     "AxisEffects",
     "PositionSensor",
     "PressureSensor",
+    "RodPressureSensor",
     "Sensor",
     "Sensors",
     "Timing",
@@ -99,7 +101,7 @@ class Sensor(Validated):
         if self.bits and low is None:
             self._fail("bits", "needs the range low and high it divides")
         if self.bits and step:
-            self._fail("step", "and bits both set: give one")
+            self._fail("step", "cannot be given with bits: give the step or the bits")
 
     @property
     def quantisation(self) -> float:
@@ -140,20 +142,27 @@ class VelocitySensor(Sensor):
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class PressureSensor(Sensor):
-    """A chamber pressure's sensor (see :class:`Sensor`); its unit is Pa (gauge)."""
+    """The piston chamber's pressure sensor (see :class:`Sensor`); its unit is Pa (gauge)."""
 
-    section: ClassVar[str] = "sensors.p"
+    section: ClassVar[str] = "sensors.p_p"
     step: float = quantity(0.0, "Pa", NON_NEGATIVE, doc="quantisation step (0: none)")
     offset: float = quantity(0.0, "Pa", ANY, doc="zero offset")
     low: float | None = quantity(None, "Pa", ANY, doc="range, lower end", optional=True)
     high: float | None = quantity(None, "Pa", ANY, doc="range, upper end", optional=True)
 
 
+@dataclass(frozen=True, kw_only=True, slots=True)
+class RodPressureSensor(PressureSensor):
+    """The rod chamber's pressure sensor (see :class:`PressureSensor`)."""
+
+    section: ClassVar[str] = "sensors.p_r"
+
+
 _SENSOR_CLASSES: dict[str, type[Sensor]] = {
     "x_p": PositionSensor,
     "v": VelocitySensor,
     "p_p": PressureSensor,
-    "p_r": PressureSensor,
+    "p_r": RodPressureSensor,
 }
 
 
@@ -164,7 +173,7 @@ class Sensors:
     x_p: Sensor = field(default_factory=PositionSensor)
     v: Sensor = field(default_factory=VelocitySensor)
     p_p: Sensor = field(default_factory=PressureSensor)
-    p_r: Sensor = field(default_factory=PressureSensor)
+    p_r: Sensor = field(default_factory=RodPressureSensor)
 
     def __post_init__(self) -> None:
         for name in SIGNALS:
@@ -182,12 +191,7 @@ class Sensors:
             raise ParameterError(
                 f"sensors.{unknown[0]}: no such signal (allowed: {', '.join(SIGNALS)})"
             )
-        made: dict[str, Sensor] = {}
-        for name, values in changes.items():
-            try:
-                made[name] = _SENSOR_CLASSES[name](**values)
-            except ParameterError as error:
-                raise ParameterError(str(error).replace("sensors.p.", f"sensors.{name}.")) from None
+        made = {name: _SENSOR_CLASSES[name](**values) for name, values in changes.items()}
         return cls(**made)
 
     def items(self) -> list[tuple[str, Sensor]]:
@@ -238,8 +242,8 @@ class Timing(Validated):
     Attributes
     ----------
     jitter : float
-        Standard deviation of each sample instant about its grid point [s] (truncated at
-        3 standard deviations, which must stay below half a sample).
+        Standard deviation of each sample instant about its grid point [s] (clipped to 3
+        standard deviations, which must stay below half a sample).
     computation_delay : float
         Time from a sample to its command leaving the controller [s], at most
         :data:`MAX_DELAY`.

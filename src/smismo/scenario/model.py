@@ -288,7 +288,7 @@ class Scenario(Validated):
     def sample_offsets(self, seed: int | Sequence[int] | None = None) -> NDArray[np.float64]:
         """Each sample instant's offset from its grid point, in samples, shape (N + 1,).
 
-        Normal draws of the timing jitter (truncated at 3 standard deviations) from their
+        Normal draws of the timing jitter (clipped to 3 standard deviations) from their
         own stream of ``seed`` (the scenario's by default), apart from the noise's; zeros
         without jitter. The last entry is the instant that ends the run.
         """

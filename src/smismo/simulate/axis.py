@@ -31,6 +31,7 @@ from smismo._jit import jit
 from smismo.scenario.axis import SIGNALS, AxisEffects
 
 __all__ = [
+    "ANCHOR",
     "DELAY",
     "HIGH",
     "LAG",
@@ -48,9 +49,9 @@ __all__ = [
     "sensor_table",
 ]
 
-DELAY, LAG, STEP, OFFSET, LOW, HIGH = range(6)
-"""Rows of a sensor's column in :func:`sensor_table`: delay and lag in samples, step,
-offset and range in the signal's unit."""
+DELAY, LAG, STEP, OFFSET, LOW, HIGH, ANCHOR = range(7)
+"""Columns of a sensor's row in :func:`sensor_table`: delay and lag in samples; the step,
+the offset, the range and the level the grid passes through in the signal's unit."""
 _SNAP = 1e-9
 """A delay within this many samples of a whole number of samples is that number."""
 
@@ -97,8 +98,13 @@ def _in_samples(delay: float, sample_time: float) -> float:
 
 
 def sensor_table(effects: AxisEffects, sample_time: float) -> NDArray[np.float64]:
-    """The sensors of ``effects`` as a (4, 6) table (rows: :data:`SIGNALS`; see :data:`DELAY`)."""
-    table = np.zeros((len(SIGNALS), 6))
+    """The sensors of ``effects`` as a (4, 7) table (rows: :data:`SIGNALS`; see :data:`DELAY`).
+
+    A converter of ``bits`` over ``[low, high]`` has the codes ``low + k step``,
+    ``k = 0 ... 2^bits - 1``: its grid passes through ``low`` and its reading saturates at
+    the highest code; a plain ``step`` has its grid through zero.
+    """
+    table = np.zeros((len(SIGNALS), 7))
     for i, (_, sensor) in enumerate(effects.sensors.items()):
         table[i, DELAY] = _in_samples(sensor.delay, sample_time)
         table[i, LAG] = sensor.lag / sample_time
@@ -107,6 +113,9 @@ def sensor_table(effects: AxisEffects, sample_time: float) -> NDArray[np.float64
         low, high = getattr(sensor, "low"), getattr(sensor, "high")  # noqa: B009
         table[i, LOW] = -math.inf if low is None else low
         table[i, HIGH] = math.inf if high is None else high
+        if sensor.bits:
+            table[i, ANCHOR] = low
+            table[i, HIGH] = low + (2.0**sensor.bits - 1.0) * sensor.quantisation
     return table
 
 
@@ -224,7 +233,7 @@ def sense(
 ) -> None:
     """The readings ``out[:, lane]`` of ``[x_p, v, p_p, p_r]`` at ``time`` [samples].
 
-    ``tables[row]`` is the lane's (4, 6) :func:`sensor_table` (``tables`` holds a batch's,
+    ``tables[row]`` is the lane's (4, 7) :func:`sensor_table` (``tables`` holds a batch's,
     one per scenario); ``lagged`` to ``recorded`` are the arrays of the lanes'
     :class:`AxisState` (passed one by one: taking arrays out of a tuple in the loop costs
     reference counting, ten times the work of the function); the noise is the scenario's
@@ -263,7 +272,8 @@ def sense(
         value = value + tables[row, i, OFFSET] + noises[i]
         step = tables[row, i, STEP]
         if step > 0.0:
-            value = step * math.floor(value / step + 0.5)
+            anchor = tables[row, i, ANCHOR]
+            value = anchor + step * math.floor((value - anchor) / step + 0.5)
         out[i, lane] = min(max(value, tables[row, i, LOW]), tables[row, i, HIGH])
 
 

@@ -306,7 +306,7 @@ def prepare_batch(
     chosen = len(simulated)
     on = any(s.axis.active for s in scenarios)
     t = scenario.sample_time
-    sensors = np.zeros((chosen, 4, 6))
+    sensors = np.zeros((chosen, 4, 7))
     delays = np.zeros(chosen)
     jitter = any(s.axis.timing.jitter for s in scenarios)
     offsets = np.zeros((chosen, scenario.samples + 1 if jitter else 1))
@@ -335,7 +335,10 @@ def prepare_batch(
         command_delays=delays,
         offsets=offsets,
     )  # fmt: skip
-    bound = max((substep_bound(b.system, scenario.sample_time) for b in starts), default=1)
+    bound = max(
+        (substep_bound(b.system, scenario.sample_time, constants=b.constants) for b in starts),
+        default=1,
+    )
     return PreparedBatch(
         controller=controller,
         scenario=scenario,

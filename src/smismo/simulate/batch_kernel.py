@@ -228,7 +228,7 @@ class BatchRuns(NamedTuple):
         Measurement noise on ``[v, p_p, p_r]``.
     initial_commands : ndarray, shape (B, 2)
         The commands the valves hold at the start [-].
-    sensors : ndarray, shape (B, 4, 6)
+    sensors : ndarray, shape (B, 4, 7)
         Each scenario's :func:`smismo.simulate.axis.sensor_table` (axis effects).
     command_delays : ndarray, shape (B,)
         Each scenario's command delay [samples] (axis effects).

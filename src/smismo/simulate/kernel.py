@@ -1,8 +1,10 @@
 """The compiled fixed-step closed-loop kernel of one run (numba).
 
-Per controller sample ``k`` (period T): measure ``y = [v, p_p, p_r] + noise``, run the
+Per controller sample ``k`` (period T): measure ``y = [v, p_p, p_r] + noise`` (with a
+scenario's axis effects, the readings of :func:`smismo.simulate.axis.sense`), run the
 closed-loop sample of the controller (:mod:`smismo.simulate.loop`, shared with the batch
-kernel), then advance the plant over T with the commands and the external force held:
+kernel), then advance the plant over T with the commands and the external force held
+(with axis effects, over the segments between the delayed commands' due times):
 the nonlinear plant (:func:`smismo.plant.derivatives`, the one source of the physics) by
 :func:`~smismo.simulate.loop.substeps` classical Runge-Kutta steps, or the linear model by
 its exact zero-order-hold transition. Everything is preallocated; the loop allocates
@@ -101,7 +103,7 @@ class AxisRun(NamedTuple):
     on : bool
         Whether the run has any; without, the kernel reads the plant state plus noise and
         holds each command over its sample (the other fields are then unused).
-    sensors : ndarray, shape (1, 4, 6)
+    sensors : ndarray, shape (1, 4, 7)
         :func:`smismo.simulate.axis.sensor_table`.
     command_delay : float
         [samples].
@@ -204,6 +206,7 @@ def axis_step(
     k: int,
     time: float,
     end: float,
+    valve: NDArray[np.float64],
     k1: NDArray[np.float64],
     k2: NDArray[np.float64],
     k3: NDArray[np.float64],
@@ -215,13 +218,13 @@ def axis_step(
     Over each segment between the queued commands' due times (:func:`segment_end`) the
     plant takes RK4 steps sized by the segment's length; ``held[k]`` receives the
     command the valves hold at ``time`` [samples] (``delay`` after a sample its command
-    falls due [samples]). The step-by-step path calls it too.
+    falls due [samples]); ``valve`` (2,) is scratch space. The step-by-step path calls it
+    too.
     """
     due, queued, sent, applied, command = (
         state.due, state.queued, state.sent, state.applied, state.command,
     )  # fmt: skip
     send(due, queued, sent, 0, time + delay, u[0], u[1])
-    valve = np.empty(2)
     now = time
     first = True
     while now < end:
@@ -320,7 +323,7 @@ def run_closed_loop(
     lane_u = carray(stack_buffer(2), (2, 1))
     lane_raw = carray(stack_buffer(2), (2, 1))
     u = np.empty(2)
-    reading = np.empty((4, 1))
+    reading, valve = np.empty((4, 1)), np.empty(2)
     on, sensors, delay, offsets, first = (
         axis.on, axis.sensors, axis.command_delay, axis.offsets, axis.first,
     )  # fmt: skip
@@ -383,8 +386,8 @@ def run_closed_loop(
         elif on:
             axis_step(
                 x, u, forces[k], c, sample_time, step_limit, max_substeps, axis.state, delay,
-                held, k, first + k + offsets[k], first + k + 1 + offsets[k + 1], k1, k2, k3,
-                k4, trial,
+                held, k, first + k + offsets[k], first + k + 1 + offsets[k + 1], valve, k1, k2,
+                k3, k4, trial,
             )  # fmt: skip
         else:
             steps = substeps(local_rate(x, u, c), sample_time, step_limit, max_substeps)

@@ -58,7 +58,7 @@ def axis_run(scenario: Scenario, begin: RunStart, seed: int | Sequence[int]) -> 
     samples = scenario.samples
     if not scenario.axis.active:
         state = real_axis.axis_state(1, 1, np.zeros((4, 1)), np.zeros((2, 1)))
-        return AxisRun(False, np.zeros((1, 4, 6)), 0.0, np.zeros(1), 0, state, np.zeros((0, 4)),
+        return AxisRun(False, np.zeros((1, 4, 7)), 0.0, np.zeros(1), 0, state, np.zeros((0, 4)),
                        np.zeros((0, 2)))  # fmt: skip
     t = scenario.sample_time
     sensors = real_axis.sensor_table(scenario.axis, t)[np.newaxis]
@@ -214,7 +214,7 @@ def simulate(
         end_state=np.full(width, np.nan),
         end_controller=np.full(controller.order, np.nan),
     )
-    max_substeps = substep_bound(begin.system, scenario.sample_time, step_limit)
+    max_substeps = substep_bound(begin.system, scenario.sample_time, step_limit, begin.constants)
     step_times = None
     if not isinstance(controller, Realisation):
         step_times = np.full(n_samples, np.nan)

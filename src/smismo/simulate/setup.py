@@ -81,7 +81,9 @@ class RunStart:
         The valve limit [-] (``inf`` without limits).
     unreachable : str
         Why the scenario's start could not be held (the run starts from the controller's
-        linearisation point instead), or ``""``.
+        linearisation point instead; or, where the valve effects would need commands
+        beyond +-1 to hold it, from the scenario's start with the ideal valves'
+        commands), or ``""``.
     """
 
     system: SystemParameters
@@ -94,10 +96,18 @@ class RunStart:
 
 
 def substep_bound(
-    system: SystemParameters, sample_time: float, step_limit: float = STEP_LIMIT
+    system: SystemParameters,
+    sample_time: float,
+    step_limit: float = STEP_LIMIT,
+    constants: physics.PlantConstants | None = None,
 ) -> int:
-    """Most Runge-Kutta steps a sample can need: from the plant's global fastest rate."""
-    rate = physics.fastest_rate(physics.plant_constants(system))
+    """Most Runge-Kutta steps a sample can need: from the plant's global fastest rate.
+
+    ``constants``: the simulated plant's where they are not the system's (a scenario's
+    valve effects, :func:`run_constants`).
+    """
+    chosen = physics.plant_constants(system) if constants is None else constants
+    rate = physics.fastest_rate(chosen)
     return max(1, math.ceil(sample_time * rate / step_limit))
 
 
@@ -143,7 +153,9 @@ def _with_valve_commands(
 
     The valves' effects are static maps from the command to the flow: the plant's steady
     state is the ideal valves' one, at other commands (the openings of the returned
-    point are those commands).
+    point are those commands). A controller with integral action holds it from the start
+    (its bumpless state takes the commands); a static one commands the ideal valves'
+    openings and moves off it by the offset the effects give it.
     """
     if not (constants.dead_band or constants.flow_asymmetry):
         return start, ""

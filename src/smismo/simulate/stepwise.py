@@ -65,7 +65,7 @@ def run_stepwise(
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
     on = axis is not None and axis.on
-    reading = np.empty((4, 1))
+    reading, valve = np.empty((4, 1)), np.empty(2)
     for k in range(references.shape[0]):
         if not np.all(np.isfinite(x)):
             return k
@@ -108,7 +108,7 @@ def run_stepwise(
             axis_step(
                 x, log.commands[k].copy(), float(forces[k]), c, sample_time, step_limit,
                 max_substeps, axis.state, axis.command_delay, axis.held, k, now,
-                axis.first + k + 1 + float(axis.offsets[k + 1]), *scratch,
+                axis.first + k + 1 + float(axis.offsets[k + 1]), valve, *scratch,
             )  # fmt: skip
         else:
             plant_step(

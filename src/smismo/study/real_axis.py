@@ -100,7 +100,7 @@ AXIS_SEED = 2021
 
 
 def on_a_real_axis(scenario: Scenario) -> Scenario:
-    """``scenario`` with :data:`REALISTIC` (named ``<name> on a real axis``)."""
+    """``scenario`` with :data:`REALISTIC` (named ``<name>, real axis``)."""
     return dataclasses.replace(scenario, name=f"{scenario.name}, real axis", axis=REALISTIC)
 
 

@@ -34,7 +34,7 @@ from smismo.export.files import ControllerSource
 from smismo.metrics import EnergyBalance, StepMetrics, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.plant import POWER_FLOWS
-from smismo.scenario import Scenario, dumps_scenario
+from smismo.scenario import AxisEffects, Scenario, dumps_scenario
 from smismo.simulate import simulate, simulate_batch
 from smismo.simulate.batch import BatchResult
 from smismo.simulate.setup import STATUSES
@@ -46,6 +46,7 @@ from smismo.study.uncertainty import (
     apply,
     apply_to_axis,
     apply_to_system,
+    check_axis_draws,
     uncertainty_to_document,
 )
 
@@ -184,6 +185,7 @@ class StudyDefinition:
                 f"samples N = {self.samples:,} make {self.size:,} runs: allowed at most "
                 f"{MAX_RUNS:,} runs"
             )
+        check_axis_draws(self.uncertainty, self.scenario)
 
     @property
     def size(self) -> int:
@@ -361,15 +363,18 @@ def run_plants(
     level scale the scenario's.
     """
     systems: list[SystemParameters] = []
+    axes: list[AxisEffects] = []
     chosen: list[RunSpec] = []
     results: dict[int, tuple[RunSpec, str, dict[str, float]]] = {}
     for spec in specs:
         try:
             system = apply_to_system(spec.values, definition.system)
+            axis = apply_to_axis(spec.values, definition.scenario.axis)
         except SmismoError:
             results[spec.index] = (spec, "unreachable", {})
             continue
         systems.append(system)
+        axes.append(axis)
         chosen.append(spec)
     uncertain = definition.uncertainty.names
     batch = simulate_batch(
@@ -381,9 +386,7 @@ def run_plants(
         noise_levels=[s.values["noise_level"] for s in chosen]
         if "noise_level" in uncertain
         else None,
-        axes=[apply_to_axis(s.values, definition.scenario.axis) for s in chosen]
-        if any(name in uncertain for name in AXIS_PARAMETERS)
-        else None,
+        axes=axes if any(name in uncertain for name in AXIS_PARAMETERS) else None,
     )
     for i, spec in enumerate(chosen):
         results[spec.index] = (spec, batch.status[i], _batch_metrics(batch, i))

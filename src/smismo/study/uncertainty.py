@@ -39,6 +39,7 @@ __all__ = [
     "apply_to_axis",
     "apply_to_scenario",
     "apply_to_system",
+    "check_axis_draws",
     "default_uncertainty",
     "uncertainty_from_document",
     "uncertainty_to_document",
@@ -293,6 +294,28 @@ def apply_to_axis(values: Mapping[str, float], effects: AxisEffects) -> AxisEffe
         **{key: values[key] for key in ("jitter", "computation_delay") if key in values},
     )
     return AxisEffects(sensors=Sensors(**sensors), valves=valves, timing=timing)
+
+
+def check_axis_draws(space: UncertainParameters, scenario: Scenario) -> None:
+    """Raise :class:`ParameterError` unless every draw of the axis effects fits ``scenario``.
+
+    The bounds of each parameter alone cannot say that a jitter fits the sample time, that
+    the command and computation delays together stay within their range, or that a
+    quantisation step can join the scenario's sensors: the lowest and the highest values
+    of every varying axis parameter, together, are put into the scenario here.
+    """
+    varying = [(name, d) for name, d in space.items() if name in AXIS_PARAMETERS]
+    for corner in (0, 1):
+        values = {name: d.support[corner] for name, d in varying}
+        if not values:
+            return
+        try:
+            dataclasses.replace(scenario, axis=apply_to_axis(values, scenario.axis))
+        except ParameterError as error:
+            listed = ", ".join(f"{name} = {value:g}" for name, value in values.items())
+            raise ParameterError(
+                f"uncertainty: the draws {listed} do not fit the scenario: {error}"
+            ) from None
 
 
 def default_uncertainty() -> UncertainParameters:
