@@ -468,3 +468,28 @@ def test_a_study_whose_axis_draws_do_not_fit_its_scenario_is_refused() -> None:
         with pytest.raises(ParameterError, match=message):
             StudyDefinition(kind="montecarlo", controllers=("lqi",), samples=2, seed=1,
                             uncertainty=space, scenario=realistic)  # fmt: skip
+
+
+def test_the_command_line_flags_set_the_effects(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from smismo.cli import main
+
+    flags = ["--sensor-delay", "2ms", "--sensor", "p_p.lag=1ms", "--dead-band", "3%",
+             "--command-delay", "0.5ms", "--jitter", "20e-6"]  # fmt: skip
+    argv = ["simulate", "--controller", "lqi", "--duration", "2", "--json", "--quiet", *flags]
+    assert main(argv) == 0
+    printed = json.loads(capsys.readouterr().out)[0]
+    effects = AxisEffects(
+        sensors=Sensors.of(
+            x_p={"delay": 2e-3}, v={"delay": 2e-3}, p_p={"delay": 2e-3, "lag": 1e-3},
+            p_r={"delay": 2e-3},
+        ),
+        valves=ValveEffects(dead_band=0.03, command_delay=5e-4),
+        timing=Timing(jitter=2e-5),
+    )  # fmt: skip
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=2.0, metrics_step=None,
+                                   axis=effects)  # fmt: skip
+    result = simulate(SYSTEM, _lqi(), scenario)
+    rmse = math.sqrt(np.mean((result.velocity - result.velocity_reference) ** 2))
+    assert printed["velocity_rmse"] == pytest.approx(rmse, rel=1e-12)
