@@ -24,7 +24,7 @@ import time
 
 import numba
 
-from smismo.control import catalogue
+from smismo.control import Realisation, catalogue
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import AxisEffects, Sensors, ValveEffects, preset
 from smismo.simulate import prepare_batch
@@ -48,6 +48,7 @@ def main() -> None:
     args = parser.parse_args()
     system = SystemParameters()
     controller = catalogue.build("lqi", system, OperatingCondition())
+    assert isinstance(controller, Realisation)
     scenario = preset("thesis-horizontal")
     seeds = list(range(args.runs))
     prepared = {

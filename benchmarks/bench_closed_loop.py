@@ -105,7 +105,7 @@ def main() -> None:
         run_closed_loop(
             initial_state, begin.constants, False, no_model, controller_arrays,
             begin.controller_state, 1.0, setup.references, setup.forces, setup.noise,
-            SCENARIO.sample_time, STEP_LIMIT, MAX_SUBSTEPS, log,
+            SCENARIO.sample_time, STEP_LIMIT, MAX_SUBSTEPS, log, setup.axis,
         )  # fmt: skip
 
     with tempfile.TemporaryDirectory() as folder:

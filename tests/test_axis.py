@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from smismo import plant
-from smismo.control import catalogue
+from smismo.control import Controller, Realisation, catalogue
 from smismo.control.margins import delay_margin
 from smismo.errors import ConfigError, ParameterError
 from smismo.export.in_the_loop import compile_controller
@@ -37,6 +37,8 @@ from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()
 CONDITION = OperatingCondition()
+ROD_PRESSURE = preset("thesis-horizontal").rod_pressure_reference
+"""The thesis' rod-pressure reference [Pa]."""
 LINEAR = [name for name in catalogue.names() if not catalogue.entry(name).predictive]
 
 
@@ -50,7 +52,7 @@ def _step(duration: float = 1.0, noise: float = 0.0) -> Scenario:
             ReferenceSegment(start=0.2, value=1.1 * CONDITION.velocity),
         ),
         load=LoadProfile.constant(CONDITION.external_force),
-        rod_pressure_reference=CONDITION.rod_pressure,
+        rod_pressure_reference=ROD_PRESSURE,
         noise_level=noise,
     )
 
@@ -63,7 +65,7 @@ def _with(scenario: Scenario, **parts: object) -> Scenario:
     return dataclasses.replace(scenario, axis=AxisEffects(**parts))  # type: ignore[arg-type]
 
 
-def _lqi():  # type: ignore[no-untyped-def]
+def _lqi() -> Controller:
     return catalogue.build("lqi", SYSTEM, CONDITION)
 
 
@@ -226,7 +228,7 @@ def test_a_zero_offset_adds_itself() -> None:
     result = simulate(SYSTEM, _lqi(), scenario)
     assert np.array_equal(result.measurement[:, 2], result.state[:, 3] + -2e5)
     # the integral action holds the reading at the reference: the true pressure 2 bar above
-    assert result.rod_pressure[-1] == pytest.approx(CONDITION.rod_pressure + 2e5, abs=0.05e5)
+    assert result.rod_pressure[-1] == pytest.approx(ROD_PRESSURE + 2e5, abs=0.05e5)
 
 
 def _constants(dead_band: float = 0.0, asymmetry: float = 0.0) -> plant.PlantConstants:
@@ -383,6 +385,7 @@ def test_the_batch_kernel_runs_each_scenario_s_axis_as_a_single_run_does() -> No
         AxisEffects(valves=ValveEffects(dead_band=0.05), timing=Timing(jitter=5e-5)),
     ]
     controller = _lqi()
+    assert isinstance(controller, Realisation)
     seeds = [3, 4, 5, 6]
     batch = simulate_batch([SYSTEM] * 4, controller, scenario, seeds=seeds, axes=axes)
     start, end = batch.window_samples
