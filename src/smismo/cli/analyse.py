@@ -1,6 +1,7 @@
-"""``smismo analyse modes|steps|rga|svd|margins``: the system analysis (thesis chapter 6).
+"""``smismo analyse modes|steps|rga|svd|margins|metering``: the system analysis (thesis ch. 6).
 
-``margins`` analyses the controllers on the sampled loop (:mod:`smismo.cli.margins`).
+``margins`` analyses the controllers on the sampled loop (:mod:`smismo.cli.margins`),
+``metering`` the independent-metering modes (:mod:`smismo.cli.metering`).
 
 Each computes first, then writes PNG and SVG figures and CSV tables into ``--out DIR`` and
 prints a short table (or, with ``--json``, the numbers) on stdout; the tables are those of
@@ -41,6 +42,7 @@ from smismo.analysis.structure import characteristic_scale
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.format import table
 from smismo.cli.margins import margins, margins_options
+from smismo.cli.metering import metering, metering_options
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.errors import UnitError
 from smismo.params import OperatingCondition, SystemParameters
@@ -83,7 +85,7 @@ _SVD = ("sigma_max", "sigma_min", "condition number")
 
 
 def add_analyse_command(commands: Any) -> None:
-    """Register ``analyse`` and its five analyses on the sub-command parser."""
+    """Register ``analyse`` and its analyses on the sub-command parser."""
     parser = commands.add_parser("analyse", aliases=["analyze"], help="system analysis (ch. 6)")
     kinds = parser.add_subparsers(dest="analysis", metavar="ANALYSIS", required=True)
     for name, run, summary in (
@@ -92,6 +94,7 @@ def add_analyse_command(commands: Any) -> None:
         ("rga", _rga, "relative gain array over frequency and position"),
         ("svd", _svd, "singular values, condition number, controllability"),
         ("margins", margins, "every controller's margins: sensitivity, delay, gain, dead band"),
+        ("metering", metering, "where each independent-metering mode holds a steady motion"),
     ):
         sub = kinds.add_parser(name, help=summary, description=summary)
         add_operating_point_arguments(sub)
@@ -175,6 +178,7 @@ _OPTIONS: dict[str, Callable[[argparse._ArgumentGroup], None]] = {
     "rga": _rga_options,
     "svd": _svd_options,
     "margins": margins_options,
+    "metering": metering_options,
 }
 
 
