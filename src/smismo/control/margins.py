@@ -137,18 +137,27 @@ def guaranteed_margins(peak: float) -> tuple[tuple[float, float], float]:
     return (low, high), math.degrees(2.0 * math.asin(min(1.0, 0.5 * inverse)))
 
 
-def _sampled_loop(controller: Controller, delay: float, gain: float = 1.0) -> NDArray[np.float64]:
-    """The sampled closed loop's transition with every measurement ``delay`` samples late.
+_Parts = tuple[NDArray[np.float64], ...]
+"""The sampled plant ``(A_d, B_d)`` and the law ``(A, B_y, C, D_y)`` of a loop."""
 
-    State ``[x_k, y_(k-1), ..., y_(k-d-1), z_k]`` of the design model ``x`` (``y = x``),
-    the delay line and the controller. A delay ``d + f`` reads
-    ``(1 - f) y_(k-d) + f y_(k-d-1)``: the linear interpolation between instants of
-    :func:`smismo.simulate.axis.sense`. ``gain`` multiplies both valves' commands.
-    """
+
+def _parts(controller: Controller) -> _Parts:
+    """The sampled design model and the law at its operating point (computed once)."""
     model = controller.design.model
     a_d, b_d = model.discrete(controller.sample_time)
     a_c, b_c, c_c, d_c, _ = controller.at(model.operating_point.position)
-    b_y, d_y = b_c[:, :3], d_c[:, :3]
+    return a_d, b_d, a_c, b_c[:, :3], c_c, d_c[:, :3]
+
+
+def _sampled_loop(parts: _Parts, delay: float, gain: float = 1.0) -> NDArray[np.float64]:
+    """The sampled closed loop's transition with every measurement ``delay`` samples late.
+
+    State ``[x_k, y_(k-1), ..., y_(k-d-1), z_k]`` of the design model ``x`` (``y = x``),
+    the delay line and the controller (:func:`_parts`). A delay ``d + f`` reads
+    ``(1 - f) y_(k-d) + f y_(k-d-1)``: the linear interpolation between instants of
+    :func:`smismo.simulate.axis.sense`. ``gain`` multiplies both valves' commands.
+    """
+    a_d, b_d, a_c, b_y, c_c, d_y = parts
     whole = math.floor(delay)
     fraction = delay - whole
     taps = whole + 1
@@ -195,11 +204,12 @@ def delay_margin(controller: Controller, longest: float = 0.2) -> float:
     True
     """
     t = controller.sample_time
-    if not _stable(_sampled_loop(controller, 0.0)):
+    parts = _parts(controller)
+    if not _stable(_sampled_loop(parts, 0.0)):
         return 0.0
     stable = 0.0
     for whole in range(1, math.ceil(longest / t) + 1):
-        if not _stable(_sampled_loop(controller, float(whole))):
+        if not _stable(_sampled_loop(parts, float(whole))):
             unstable = float(whole)
             break
         stable = float(whole)
@@ -207,14 +217,14 @@ def delay_margin(controller: Controller, longest: float = 0.2) -> float:
         return math.inf
     low = stable
     for quarter in (0.25, 0.5, 0.75):
-        if not _stable(_sampled_loop(controller, stable + quarter)):
+        if not _stable(_sampled_loop(parts, stable + quarter)):
             unstable = stable + quarter
             break
         low = stable + quarter
     high = unstable
     while high - low > 1e-4:
         middle = 0.5 * (low + high)
-        if _stable(_sampled_loop(controller, middle)):
+        if _stable(_sampled_loop(parts, middle)):
             low = middle
         else:
             high = middle
@@ -227,11 +237,12 @@ def gain_limit(controller: Controller, highest: float = 100.0) -> float:
     On the design model at its operating point, without delay; ``inf`` if it stays
     stable up to ``highest`` [-]. Found on a geometric grid, then by bisection to 1e-4.
     """
-    if not _stable(_sampled_loop(controller, 0.0)):
+    parts = _parts(controller)
+    if not _stable(_sampled_loop(parts, 0.0)):
         return 1.0
     low = 1.0
     for high in np.geomspace(1.01, highest, 120):
-        if not _stable(_sampled_loop(controller, 0.0, float(high))):
+        if not _stable(_sampled_loop(parts, 0.0, float(high))):
             break
         low = float(high)
     else:
@@ -239,7 +250,7 @@ def gain_limit(controller: Controller, highest: float = 100.0) -> float:
     high = float(high)
     while high / low - 1.0 > 1e-4:
         middle = math.sqrt(low * high)
-        if _stable(_sampled_loop(controller, 0.0, middle)):
+        if _stable(_sampled_loop(parts, 0.0, middle)):
             low = middle
         else:
             high = middle

@@ -116,15 +116,20 @@ def axis_uncertainty() -> UncertainParameters:
 
 
 def axis_ranking_definition(
-    system: SystemParameters, condition: OperatingCondition, scenario: Scenario, samples: int
+    system: SystemParameters,
+    condition: OperatingCondition,
+    scenario: Scenario,
+    samples: int,
+    controllers: tuple[str, ...] | None = None,
 ) -> StudyDefinition:
     """The Monte Carlo of every controller over delay and dead band (:func:`axis_uncertainty`).
 
-    With anti-windup where it applies, as the ranking of the ideal axis.
+    With anti-windup where it applies, as the ranking of the ideal axis; every controller
+    of the catalogue by default.
     """
     return StudyDefinition(
         kind="montecarlo",
-        controllers=catalogue.names(),
+        controllers=catalogue.names() if controllers is None else controllers,
         samples=samples,
         seed=AXIS_SEED,
         uncertainty=axis_uncertainty(),

@@ -410,20 +410,19 @@ def run_thesis_study(
         for name in ("horizontal", "vertical")
     }
     section(10)
+    # a quick study leaves the predictive controllers (a programme per sample) out of it
+    on_axis = tuple(n for n in AXIS_CONTROLLERS if not (quick and catalogue.entry(n).predictive))
+    ranked = tuple(n for n in catalogue.names() if not (quick and catalogue.entry(n).predictive))
     for name in ("horizontal", "vertical"):
         scenarios[f"axis-{name}"] = on_a_real_axis(scenarios[name])
         comparisons[f"axis-{name}"] = _attempt(
             functools.partial(
-                compare_controllers, system, condition, AXIS_CONTROLLERS,
-                scenarios[f"axis-{name}"], anti_windup=(True,),
+                compare_controllers, system, condition, on_axis, scenarios[f"axis-{name}"],
+                anti_windup=(True,),
             )
         )  # fmt: skip
-        rankings[f"axis-{name}"] = _attempt(
-            functools.partial(
-                _run_ranking, axis_ranking_definition(system, condition, scenarios[name], samples),
-                quick,
-            )
-        )  # fmt: skip
+        definition = axis_ranking_definition(system, condition, scenarios[name], samples, ranked)
+        rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, quick))
     section(len(steps))
     return ThesisStudy(
         system=system,

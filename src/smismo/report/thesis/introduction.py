@@ -28,7 +28,8 @@ def shortened(study: ThesisStudy) -> str:
     return (
         "coarser sweeps, the thesis' scenarios cut to "
         + " and ".join(f"{d:g} s" for d in durations)
-        + f", {study.ranking_samples} Monte Carlo draws per mounting"
+        + f", {study.ranking_samples} Monte Carlo draws per mounting, the real axis "
+        "(section 9) without the predictive controllers"
     )
 
 
