@@ -139,3 +139,22 @@ def test_bad_settings_are_rejected(
 ) -> None:
     with pytest.raises(ParameterError, match=message):
         predictive_controller(model, **kwargs)  # type: ignore[arg-type]
+
+
+def test_a_ctrl_c_osqp_caught_during_a_solve_is_passed_on(model: DesignModel) -> None:
+    """OSQP's SIGINT handler ends a solve with its own status; the session raises it on."""
+    from types import SimpleNamespace
+
+    controller = predictive_controller(model, horizon=10)
+    session = controller.session()
+    info = SimpleNamespace(status_val=session._interrupted, solve_time=0.0, iter=0)
+    session._solver.solve = lambda **_: SimpleNamespace(info=info, x=None)
+    rng = np.random.default_rng(7)
+
+    def run() -> None:  # plans far beyond the limits: the first that needs a solve
+        for _ in range(40):
+            z, measurement, reference = _random_inputs(controller, rng)
+            session.step(z * 30.0, measurement, reference)
+
+    with pytest.raises(KeyboardInterrupt):
+        run()

@@ -154,6 +154,8 @@ class PredictiveSession(ControllerSession):
         osqp = _osqp()
         self._predictive = controller
         self._solved = osqp.SolverStatus.OSQP_SOLVED
+        # OSQP's own SIGINT handler ends a solve with this status: the Ctrl-C is passed on
+        self._interrupted = osqp.SolverStatus.OSQP_SIGINT
         moves = controller.hessian.shape[0]
         self._solver = osqp.OSQP()
         bounds = np.full(moves, np.inf)
@@ -185,6 +187,8 @@ class PredictiveSession(ControllerSession):
         """The constrained plan's first move (deviation from ``u_0 + u_s``), or None."""
         self._solver.update(q=gradient, l=low, u=high)
         result = self._solver.solve(raise_error=False)
+        if result.info.status_val == self._interrupted:  # OSQP caught a Ctrl-C: pass it on
+            raise KeyboardInterrupt
         self.solve_times.append(float(result.info.solve_time))
         self.iterations.append(int(result.info.iter))
         if result.info.status_val != self._solved:
