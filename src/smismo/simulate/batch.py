@@ -311,11 +311,8 @@ def prepare_batch(
     jitter = any(s.axis.timing.jitter for s in scenarios)
     offsets = np.zeros((chosen, scenario.samples + 1 if jitter else 1))
     for row, run_scenario in enumerate(scenarios):
-        if run_scenario.axis.active:
-            sensors[row] = real_axis.sensor_table(run_scenario.axis, t)
-            delays[row] = real_axis.command_delay(run_scenario.axis, t)
-        else:
-            sensors[row, :, real_axis.LOW], sensors[row, :, real_axis.HIGH] = -np.inf, np.inf
+        sensors[row] = real_axis.sensor_table(run_scenario.axis, t)  # an ideal one: no-ops
+        delays[row] = real_axis.command_delay(run_scenario.axis, t)
         if jitter:
             seed = seeds_used[row]
             offsets[row] = run_scenario.sample_offsets(
