@@ -87,6 +87,20 @@ def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_pa
     assert [m["controller"] for m in json.loads(out)] == ["lqi", "lqi+aw", "lqg-i", "lqg-i+aw"]
 
 
+def test_compare_with_metering_modes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    status, out, err = _run(
+        capsys, "compare", "--controllers", "lqi", "--anti-windup", "on", "--scenario",
+        "press-cycle", "--duration", "6", "--modes", "normal,auto", "--out", str(tmp_path),
+    )  # fmt: skip
+    assert status == 0, err
+    assert "lqi-modes+aw" in out and "Metering modes" in out
+    with (tmp_path / "metering.csv").open(newline="") as handle:
+        rows = {row[0]: row[1:] for row in csv.reader(handle)}
+    assert float(rows["time in high-side regen. [s]"][0]) > 0.5
+    assert float(rows["saving against the same controller without modes [%]"][0]) > 0.0
+    assert float(rows["lowest absolute chamber pressure [bar]"][0]) > 1.0
+
+
 def test_tracking_time_reaches_the_anti_windup(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:

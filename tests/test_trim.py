@@ -140,7 +140,7 @@ def test_rod_pressure_at_tank_cannot_drain(thesis: SystemParameters) -> None:
     ],
 )
 def test_bad_requests_are_parameter_errors(
-    thesis: SystemParameters, kwargs: dict[str, float], message: str
+    thesis: SystemParameters, kwargs: dict[str, Any], message: str
 ) -> None:
     with pytest.raises(ParameterError, match=message):
         find_operating_point(thesis, **kwargs)
@@ -164,7 +164,9 @@ def test_trim_is_a_rest_point_wherever_it_succeeds(
     velocity: float, load: float, position: float, vertical: bool
 ) -> None:
     system = SystemParameters().with_mounting(vertical=vertical)
-    given_pressure = {"rod_pressure": 20e5} if velocity > 0 else {"piston_pressure": 80e5}
+    given_pressure: dict[str, Any] = (
+        {"rod_pressure": 20e5} if velocity > 0 else {"piston_pressure": 80e5}
+    )
     try:
         op = find_operating_point(
             system, velocity=velocity, external_force=load, position=position, **given_pressure

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,11 +37,15 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.units import BAR, KILONEWTON, LITRE_PER_MINUTE
 
 __all__ = [
+    "Line",
     "OperatingPoint",
     "find_operating_point",
     "operating_point_for",
     "steady_state",
 ]
+
+Line = Literal["supply", "tank"]
+"""A line a valve connects its chamber to."""
 
 _BRACKET_START = 0.1
 """First velocity bracket of the fixed-opening solve [m/s]."""
@@ -114,6 +119,8 @@ def find_operating_point(
     position: float | None = None,
     rod_pressure: float | None = None,
     piston_pressure: float | None = None,
+    lines: tuple[Line | None, Line | None] = (None, None),
+    over_pressure: float = 0.0,
 ) -> OperatingPoint:
     """Find the steady state moving at ``velocity`` with one chamber pressure given.
 
@@ -129,6 +136,13 @@ def find_operating_point(
         Piston position x_p [m], within the stroke; mid-stroke by default.
     rod_pressure, piston_pressure : float, optional
         Exactly one: the given chamber gauge pressure [Pa].
+    lines : (str or None, str or None)
+        The line, ``"supply"`` or ``"tank"``, the piston and the rod valve connect their
+        chambers to (a metering mode, :mod:`smismo.analysis.metering`); None: the one that
+        needs the smaller opening (the thesis' points).
+    over_pressure : float
+        How far above the supply pressure a chamber may be, as a fraction of it [-]: a
+        chamber that passes oil into the supply line (high-side regeneration) is above it.
 
     Returns
     -------
@@ -144,24 +158,30 @@ def find_operating_point(
     """
     if (rod_pressure is None) == (piston_pressure is None):
         raise ParameterError("give exactly one of rod_pressure and piston_pressure")
+    for line in lines:
+        if line not in (None, "supply", "tank"):
+            raise ParameterError(f"valve line {line!r}: allowed supply, tank or None")
+    if not 0.0 <= over_pressure <= 1.0:
+        raise ParameterError(f"over_pressure = {over_pressure:g} is out of range: allowed [0, 1]")
+    highest = system.supply.supply_pressure * (1.0 + over_pressure)
     x_p = _checked_position(system, position)
     c = plant.plant_constants(system)
     context = f"v = {velocity:g} m/s, F_ext = {external_force / KILONEWTON:g} kN"
     # The net force is linear in each pressure: solve it for the one not given.
     if rod_pressure is not None:
-        _check_pressure(system, "p_r", rod_pressure, context, given=True)
+        _check_pressure(highest, "p_r", rod_pressure, context, given=True)
         p_r = float(rod_pressure)
         p_p = -plant.piston_force(x_p, velocity, 0.0, p_r, external_force, c) / c.piston_area
-        _check_pressure(system, "p_p", p_p, context)
+        _check_pressure(highest, "p_p", p_p, context)
     else:
         assert piston_pressure is not None
-        _check_pressure(system, "p_p", piston_pressure, context, given=True)
+        _check_pressure(highest, "p_p", piston_pressure, context, given=True)
         p_p = float(piston_pressure)
         p_r = plant.piston_force(x_p, velocity, p_p, 0.0, external_force, c) / c.rod_area
-        _check_pressure(system, "p_r", p_r, context)
+        _check_pressure(highest, "p_r", p_r, context)
     q_p, q_r = c.piston_area * velocity, c.rod_area * velocity
-    x_vp = _opening_for_flow(system, "x_vp", q_p, p_p, p_r, context)
-    x_vr = _opening_for_flow(system, "x_vr", q_r, p_p, p_r, context)
+    x_vp = _opening_for_flow(system, "x_vp", q_p, p_p, p_r, context, lines[0])
+    x_vr = _opening_for_flow(system, "x_vr", q_r, p_p, p_r, context, lines[1])
     return OperatingPoint(
         system=system,
         position=x_p,
@@ -246,8 +266,8 @@ def steady_state(
     velocity = 0.0 if 0.0 in (x_vp, x_vr) else _bracketed_root(residual)
     p_p, p_r = pressures(velocity)
     context = f"x_vp = {x_vp:g}, x_vr = {x_vr:g}, F_ext = {external_force / KILONEWTON:g} kN"
-    _check_pressure(system, "p_p", p_p, context)
-    _check_pressure(system, "p_r", p_r, context)
+    _check_pressure(system.supply.supply_pressure, "p_p", p_p, context)
+    _check_pressure(system.supply.supply_pressure, "p_r", p_r, context)
     q_p, q_r = plant.valve_flows(x_vp, x_vr, p_p, p_r, c)
     return OperatingPoint(
         system=system,
@@ -294,9 +314,9 @@ _PRESSURE_NAMES = {"p_p": "piston-side pressure p_p", "p_r": "rod-side pressure 
 
 
 def _check_pressure(
-    system: SystemParameters, symbol: str, value: float, context: str, *, given: bool = False
+    supply: float, symbol: str, value: float, context: str, *, given: bool = False
 ) -> None:
-    supply = system.supply.supply_pressure
+    """Check a chamber pressure against [0, ``supply``] [Pa]."""
     name = _PRESSURE_NAMES[symbol]
     if math.isnan(value):
         raise ParameterError(f"{name} is not a number")
@@ -322,13 +342,19 @@ _VALVES = {"x_vp": ("piston valve", 0), "x_vr": ("rod valve", 1)}
 
 
 def _opening_for_flow(
-    system: SystemParameters, symbol: str, flow: float, p_p: float, p_r: float, context: str
+    system: SystemParameters,
+    symbol: str,
+    flow: float,
+    p_p: float,
+    p_r: float,
+    context: str,
+    line: Line | None = None,
 ) -> float:
     """Opening of one valve passing ``flow`` [m^3/s] at the chamber pressures [Pa].
 
     The flow is linear in the opening on each side of zero (the sign picks the line), so
     the per-unit flows at +1 and -1 give both candidates; the physical one has the sign
-    its line requires.
+    its line requires, and of two the smaller, unless ``line`` names the one to take.
     """
     c = plant.plant_constants(system)
     valve, side = _VALVES[symbol]
@@ -336,10 +362,12 @@ def _opening_for_flow(
         return 0.0
     per_unit_open = plant.valve_flows(1.0, 1.0, p_p, p_r, c)[side]
     per_unit_reverse = plant.valve_flows(-1.0, -1.0, p_p, p_r, c)[side]
+    # The piston valve opens to supply at positive openings, the rod valve at negative ones.
+    positive, negative = ("supply", "tank") if side == 0 else ("tank", "supply")
     candidates = []
-    if per_unit_open != 0.0 and flow / per_unit_open >= 0.0:
+    if per_unit_open != 0.0 and flow / per_unit_open >= 0.0 and line in (None, positive):
         candidates.append(flow / per_unit_open)
-    if per_unit_reverse != 0.0 and -flow / per_unit_reverse <= 0.0:
+    if per_unit_reverse != 0.0 and -flow / per_unit_reverse <= 0.0 and line in (None, negative):
         candidates.append(-flow / per_unit_reverse)
     litres_per_minute = abs(flow) / LITRE_PER_MINUTE
     if not candidates:

@@ -28,6 +28,7 @@ __all__ = [
     "DIMENSIONS",
     "KILOJOULE",
     "KILONEWTON",
+    "KILOWATT",
     "LITRE_PER_MINUTE",
     "parse_quantity",
 ]
@@ -40,6 +41,8 @@ LITRE_PER_MINUTE: Final = 1.0e-3 / 60.0
 """One l/min in m^3/s."""
 KILOJOULE: Final = 1.0e3
 """One kJ in J."""
+KILOWATT: Final = 1.0e3
+"""One kW in W."""
 
 DIMENSIONS: Final[dict[str, dict[str, float]]] = {
     "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9, "bar": BAR, "mbar": 1e2},

@@ -60,6 +60,7 @@ __all__ = [
     "mode_map",
     "pressure_ranges",
     "pump_flow",
+    "rod_pressure_range",
 ]
 
 CAVITATION_MARGIN = 1.0 * BAR
@@ -127,14 +128,23 @@ def _limits(system: SystemParameters, margin: float) -> tuple[float, float]:
 
 
 def _chamber(
-    line: str, inflow: bool, drop: float, system: SystemParameters, limits: tuple[float, float]
+    line: str,
+    inflow: bool,
+    drop: float,
+    system: SystemParameters,
+    limits: tuple[float, float],
+    least_drop: float = 0.0,
 ) -> tuple[float, float]:
-    """The pressures [Pa] at which a chamber on ``line`` passes its flow with ``drop``."""
+    """The pressures [Pa] at which a chamber on ``line`` passes its flow.
+
+    With ``drop`` [Pa] across its valve, and ``least_drop`` [Pa] more where the oil
+    leaves the chamber.
+    """
     lowest, highest = limits
     source = system.supply.supply_pressure if line == "supply" else system.supply.tank_pressure
     if inflow:  # oil from the line into the chamber: the chamber below the line
         return lowest, source - drop
-    return source + drop, highest
+    return source + drop + least_drop, highest
 
 
 def pressure_ranges(
@@ -142,29 +152,40 @@ def pressure_ranges(
     system: SystemParameters,
     velocity: float,
     margin: float = CAVITATION_MARGIN,
+    opening: float = 1.0,
+    least_drop: float = 0.0,
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """The piston and rod chambers' admissible pressures [Pa, gauge] at ``velocity`` [m/s].
 
-    Each an interval ``(low, high)``; empty where ``low > high``.
+    Each an interval ``(low, high)``; empty where ``low > high``. ``opening`` [-] in
+    (0, 1] is the largest opening the valves may use (1: full; less keeps authority
+    in reserve for a controller): each valve's drop is ``(Q / (k_v opening))^2``, and
+    ``least_drop`` [Pa] more across a valve metering oil out of its chamber (a back
+    pressure that keeps the outflow controlled at low speed).
 
     Raises
     ------
     ParameterError
-        An unknown mode, a velocity against the mode's direction, or a negative margin.
+        An unknown mode, a velocity against the mode's direction, a negative margin or
+        an opening outside (0, 1].
     """
     connection = _mode(mode)
+    if not 0.0 < opening <= 1.0:
+        raise ParameterError(f"opening = {opening:g} is out of range: allowed (0, 1]")
+    if not (math.isfinite(least_drop) and least_drop >= 0.0):
+        raise ParameterError(f"least_drop = {least_drop:g} Pa is out of range: allowed [0, inf)")
     if velocity * connection.direction < 0.0:
         direction = "extending (v >= 0)" if connection.direction > 0 else "retracting (v <= 0)"
         raise ParameterError(f"mode {mode!r} is {direction}: velocity = {velocity:g} m/s")
     limits = _limits(system, margin)
     cylinder = system.cylinder
     speed = abs(velocity)
-    piston_drop = (cylinder.piston_area * speed / system.piston_valve.flow_gain) ** 2
-    rod_drop = (cylinder.rod_area * speed / system.rod_valve.flow_gain) ** 2
+    piston_drop = (cylinder.piston_area * speed / (system.piston_valve.flow_gain * opening)) ** 2
+    rod_drop = (cylinder.rod_area * speed / (system.rod_valve.flow_gain * opening)) ** 2
     extending = connection.direction > 0
     return (
-        _chamber(connection.piston, extending, piston_drop, system, limits),
-        _chamber(connection.rod, not extending, rod_drop, system, limits),
+        _chamber(connection.piston, extending, piston_drop, system, limits, least_drop),
+        _chamber(connection.rod, not extending, rod_drop, system, limits, least_drop),
     )
 
 
@@ -180,18 +201,49 @@ def force_range(
     system: SystemParameters,
     velocity: float,
     margin: float = CAVITATION_MARGIN,
+    opening: float = 1.0,
+    least_drop: float = 0.0,
 ) -> tuple[float, float]:
     """The external forces [N] (opposing positive motion) ``mode`` holds at ``velocity``.
 
-    ``(nan, nan)`` where the chambers have no admissible pressures at all.
+    ``(nan, nan)`` where the chambers have no admissible pressures at all; ``opening``
+    and ``least_drop`` as for :func:`pressure_ranges`.
     """
-    (p_low, p_high), (r_low, r_high) = pressure_ranges(mode, system, velocity, margin)
+    (p_low, p_high), (r_low, r_high) = pressure_ranges(
+        mode, system, velocity, margin, opening, least_drop
+    )
     if p_low > p_high or r_low > r_high:
         return math.nan, math.nan
     cylinder = system.cylinder
     other = _load_free_force(system, velocity)
     low = cylinder.piston_area * p_low - cylinder.rod_area * r_high - other
     high = cylinder.piston_area * p_high - cylinder.rod_area * r_low - other
+    return low, high
+
+
+def rod_pressure_range(
+    mode: str,
+    system: SystemParameters,
+    force: float,
+    velocity: float,
+    margin: float = CAVITATION_MARGIN,
+    opening: float = 1.0,
+    least_drop: float = 0.0,
+) -> tuple[float, float]:
+    """The rod-chamber pressures [Pa, gauge] at which ``mode`` holds a motion.
+
+    At ``velocity`` [m/s] against ``force`` [N]: those of the rod chamber's own range
+    whose force balance puts the piston chamber within its range too; ``low > high``
+    where there are none (the mode does not hold the point). ``margin``, ``opening``
+    and ``least_drop`` as for :func:`pressure_ranges`.
+    """
+    (p_low, p_high), (r_low, r_high) = pressure_ranges(
+        mode, system, velocity, margin, opening, least_drop
+    )
+    cylinder = system.cylinder
+    net = force + _load_free_force(system, velocity)
+    low = max(r_low, (cylinder.piston_area * p_low - net) / cylinder.rod_area)
+    high = min(r_high, (cylinder.piston_area * p_high - net) / cylinder.rod_area)
     return low, high
 
 

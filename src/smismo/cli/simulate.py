@@ -24,6 +24,8 @@ from smismo.export.c_code import SOURCE
 from smismo.export.files import DESCRIPTION, ControllerSource, read_controller_file
 from smismo.report import save_figure, write_csv
 from smismo.report.describe import describe_condition
+from smismo.report.metering_figures import mode_timeline_figure
+from smismo.report.metering_tables import metering_baseline, metering_table
 from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
 from smismo.report.tables import comparison_table, margins_table, step_time_table, write_table
 from smismo.scenario import (
@@ -36,6 +38,7 @@ from smismo.scenario import (
 )
 from smismo.simulate import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
+from smismo.study.metering import MODE_CHOICES
 
 __all__ = [
     "RunStatusWarning",
@@ -131,6 +134,15 @@ def _common(parser: argparse.ArgumentParser) -> None:
         metavar="T",
         help="anti-windup time constant [s] (default the scenario's, 0.1 s)",
     )
+    group.add_argument(
+        "--modes",
+        type=_modes,
+        default=("normal",),
+        metavar="LIST",
+        help="run the controllers in these ways, comma-separated: normal (the thesis: 20 bar, "
+        "no modes), powered (extension and retraction modes at the planned pressure), auto "
+        "(every metering mode, switched on the fly); default normal",
+    )
     group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
     group.add_argument("--json", action="store_true", help="print the metrics as JSON")
     group.add_argument("--quiet", action="store_true", help="no progress display")
@@ -163,6 +175,17 @@ def _with_duration(scenario: Scenario, duration: float) -> Scenario:
     step = scenario.metrics_step
     beyond = step is not None and step >= duration
     return dataclasses.replace(scenario, duration=duration, metrics_step=None if beyond else step)
+
+
+def _modes(text: str) -> tuple[str, ...]:
+    chosen = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
+    wrong = [part for part in chosen if part not in MODE_CHOICES]
+    if wrong or not chosen:
+        raise argparse.ArgumentTypeError(
+            f"{wrong[0] if wrong else text!r} is not a way to run: allowed "
+            f"{', '.join(MODE_CHOICES)}, comma-separated"
+        )
+    return chosen
 
 
 def _anti_windup(choice: str) -> tuple[bool, ...]:
@@ -217,6 +240,7 @@ def _run(
             seed=args.seed,
             progress=progress,
             built=built,
+            modes=args.modes,
         )
     finally:
         progress.close()
@@ -248,8 +272,11 @@ def _write_series(folder: Path, stem: str, result: SimulationResult) -> None:
 def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_json: bool) -> None:
     header, rows = comparison_table([run.summary for run in runs])
     margin_header, margin_rows = margins_table([run.controller for run in runs])
+    metering_header, metering_rows = metering_table([run.result for run in runs])
     if folder is not None:
         write_table(folder, "metrics", header, rows)
+        if metering_rows:
+            write_table(folder, "metering", metering_header, metering_rows)
         write_table(folder, "margins", margin_header, margin_rows)
         step_header, step_rows = step_time_table([run.result for run in runs])
         if step_rows:
@@ -263,6 +290,9 @@ def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_jso
             "\nMargins on the linear model at the linearisation point (loop broken at the valves)"
         )
         print(table(margin_header, margin_rows))
+        if metering_rows:
+            print("\nMetering modes (pump energy p_s Q_s: a constant-pressure supply)")
+            print(table(metering_header, metering_rows))
         step_header, step_rows = step_time_table([run.result for run in runs])
         if step_rows:
             sample_time = runs[0].result.scenario.sample_time
@@ -319,6 +349,15 @@ def _compare(args: argparse.Namespace) -> int:
         results = [run.result for run in runs]
         for name, draw in COMPARISON_FIGURES.items():
             save_figure(draw(results), folder, f"compare_{name}", caption)
+        for result in results:
+            if result.mode is not None:
+                timeline = mode_timeline_figure(result, metering_baseline(result, results))
+                save_figure(
+                    timeline,
+                    folder,
+                    f"modes_{label(result.controller, result.anti_windup, '_')}",
+                    caption,
+                )
         for run in runs:
             _write_series(folder, f"timeseries_{_stem(run)}", run.result)
     _report(runs, folder, caption, args.json)

@@ -259,6 +259,11 @@ def names(
     )
 
 
+def designed_at_one_point() -> tuple[str, ...]:
+    """Names of the controllers with a design method of their own (:func:`design`)."""
+    return tuple(item.name for item in _ENTRIES if item.method is not None)
+
+
 def entry(name: str) -> CatalogueEntry:
     """The catalogue's entry ``name``.
 

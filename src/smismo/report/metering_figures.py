@@ -7,13 +7,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from smismo.analysis.metering import ModeMap
+from smismo.control.modes import MODE_NAMES
+from smismo.metrics import power_flows
 from smismo.report.output import new_figure
-from smismo.units import BAR, KILONEWTON
+from smismo.simulate import SimulationResult
+from smismo.units import BAR, KILONEWTON, KILOWATT
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["metering_map_figure"]
+__all__ = ["metering_map_figure", "mode_timeline_figure"]
 
 
 def metering_map_figure(chart: ModeMap, float_curve: tuple[np.ndarray, np.ndarray]) -> Figure:
@@ -43,4 +46,54 @@ def metering_map_figure(chart: ModeMap, float_curve: tuple[np.ndarray, np.ndarra
         f"{chart.margin / BAR:g} bar above cavitation, at most the supply + 10 %)",
         fontsize=9,
     )
+    return figure
+
+
+_MEAN_TIME = 0.1
+"""The pump power is shown as its mean over this time [s] (with 10 % sensor noise the
+valves pass the noise: sample by sample the power swings over its whole range)."""
+
+
+def _mean(values: np.ndarray, width: int) -> np.ndarray:
+    """The centred moving mean of ``values`` over ``width`` samples (shorter at the ends)."""
+    kernel = np.ones(width)
+    return np.convolve(values, kernel, "same") / np.convolve(np.ones_like(values), kernel, "same")
+
+
+def mode_timeline_figure(result: SimulationResult, baseline: SimulationResult | None) -> Figure:
+    """A run with metering modes against time: velocity, mode, pressures, pump power.
+
+    ``baseline``: the same scenario without modes (the thesis' fixed 20 bar), drawn
+    beside it in the velocity and power panels.
+    """
+    if result.mode is None:
+        raise ValueError(f"{result.label} ran without metering modes")
+    figure, axes = new_figure(4, 1, width=8.5, height=10.5)
+    velocity, mode, pressure, power = axes[:, 0]
+    t = result.time
+    width = max(1, round(_MEAN_TIME / result.scenario.sample_time))
+    velocity.plot(t, 1e3 * result.velocity_reference, "k--", lw=1, label="reference")
+    if baseline is not None:
+        velocity.plot(t, 1e3 * baseline.velocity, lw=0.8, color="0.55", label=baseline.label)
+    velocity.plot(t, 1e3 * result.velocity, lw=1, label=result.label)
+    velocity.set(ylabel="velocity v [mm/s]")
+    mode.step(t, result.mode, where="post", color="C2")
+    mode.set(ylabel="metering mode", yticks=range(len(MODE_NAMES)), yticklabels=MODE_NAMES,
+             ylim=(-0.5, len(MODE_NAMES) - 0.5))  # fmt: skip
+    pressure.plot(t, result.piston_pressure / BAR, lw=1, label="p_p")
+    pressure.plot(t, result.rod_pressure / BAR, lw=1, label="p_r")
+    pressure.plot(t, result.rod_pressure_reference / BAR, "k--", lw=1, label="p_r planned")
+    pressure.axhline(result.system.supply.supply_pressure / BAR, color="0.6", lw=0.6)
+    pressure.set(ylabel="pressure [bar]")
+    for run, style in ((baseline, {"color": "0.55", "lw": 0.8}), (result, {"lw": 1.0})):
+        if run is None:
+            continue
+        flows = power_flows(run.system, run.state, run.openings, run.external_force)
+        power.plot(t, _mean(flows["pump"], width) / KILOWATT, label=run.label, **style)
+    power.set(ylabel=f"pump power p_s Q_s [kW], {1e3 * _MEAN_TIME:g} ms mean", xlabel="time t [s]")
+    for axis in axes[:, 0]:
+        axis.grid(True, alpha=0.3)
+    for axis in (velocity, pressure, power):
+        axis.legend(fontsize=7, loc="best")
+    figure.suptitle(f"Metering modes: {result.label} on {result.scenario.name}")
     return figure

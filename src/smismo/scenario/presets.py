@@ -49,6 +49,29 @@ _STROKE_SPEED = 0.05
 _TRAVEL = (Cylinder().stroke - 2 * _STROKE_MARGIN) / _STROKE_SPEED
 """Time of one full-stroke pass of the thesis cylinder at that speed [s]."""
 
+_PRESS_CYCLE = Scenario(
+    name="press-cycle",
+    duration=15.0,
+    velocity_reference=(
+        ReferenceSegment(start=0.0, value=0.0),
+        ReferenceSegment(start=1.0, value=0.03),
+        ReferenceSegment(start=4.0, value=0.01),
+        ReferenceSegment(start=8.0, value=-0.01),
+        ReferenceSegment(start=10.0, value=-0.03),
+        ReferenceSegment(start=14.0, value=0.0),
+    ),
+    load=LoadProfile(
+        times=(0.0, 4.0, 5.0, 8.0, 10.0, 10.5, 15.0),
+        forces=(0.0, 0.0, 150e3, 150e3, 50e3, 0.0, 0.0),
+    ),
+    noise_level=THESIS_NOISE_LEVEL,
+    seed=2020,
+)
+"""A press's work cycle, horizontal: a fast unloaded approach (0.03 m/s, 1-4 s), pressing
+at 0.01 m/s as the force builds to 150 kN, a slow return of 2 s while the die cushion
+still pushes (150 to 50 kN: the load drives the motion), and a fast unloaded return;
+10 % sensor noise."""
+
 _HORIZONTAL = Scenario(
     name="thesis-horizontal",
     velocity_reference=THESIS_VELOCITY_REFERENCE,
@@ -95,6 +118,7 @@ PRESETS: dict[str, Scenario] = {
         noise_level=THESIS_NOISE_LEVEL,
         seed=2020,
     ),
+    "press-cycle": _PRESS_CYCLE,
 }
 """The thesis' test scenarios: the linear comparison (Table 7.4: constant linearisation
 load, no noise and, as the thesis' numbers show, no valve limits: FSF-I asks for openings
@@ -102,7 +126,8 @@ up to 2 on its steps) and the nonlinear ones horizontal and vertical (Tables 7.6
 ``valve-capacity``: steps between +-0.06 m/s against 100 kN without noise, where the valve
 limits hold for seconds; and ``full-stroke``: from 0.02 m out to L - 0.02 m and back at
 0.05 m/s against 100 kN with 10 % noise, where the dynamics change several-fold along
-the way."""
+the way; ``press-cycle``: a press's work cycle with resistive and overrunning phases
+(for the metering modes)."""
 
 
 def preset(name: str) -> Scenario:

@@ -85,6 +85,11 @@ class SimulationResult(plant.StateSignals):
     valve_command : ndarray, shape (N, 2), or None
         With axis effects (:attr:`Scenario.axis`), the commands the valves hold at each
         sample (the delayed ones); None without them (the applied commands).
+    mode : ndarray of int8, shape (N,), or None
+        The metering mode of each sample, as codes of
+        :data:`smismo.control.modes.MODE_NAMES` (-1 after a diverged run's end), for a
+        controller that switches modes (:mod:`smismo.control.metered`); None otherwise.
+        Its ``reference`` then holds the planned rod pressure.
     """
 
     system: SystemParameters
@@ -106,6 +111,7 @@ class SimulationResult(plant.StateSignals):
     step_time: NDArray[np.float64] | None = None
     unreachable: str = ""
     valve_command: NDArray[np.float64] | None = None
+    mode: NDArray[np.int8] | None = None
 
     def plant_constants(self) -> PlantConstants:
         """The constants of the simulated plant (the scenario's valve effects set)."""

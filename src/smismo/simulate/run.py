@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo.control.controller import Controller
+from smismo.control.metered import MeteredSession
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.linear import state_matrices
@@ -218,13 +219,15 @@ def simulate(
     step_times = None
     if not isinstance(controller, Realisation):
         step_times = np.full(n_samples, np.nan)
+        session = controller.session(begin.limit)
         completed = run_stepwise(
-            controller.session(begin.limit), initial, begin.constants, plant == "linear",
+            session, initial, begin.constants, plant == "linear",
             model, begin.controller_state, setup.references, setup.forces, setup.noise,
             scenario.sample_time, float(step_limit), max_substeps, log, step_times,
             None if progress is None else lambda done: progress(done, n_samples), setup.axis,
         )  # fmt: skip
-        return _result(setup, controller, scenario, plant, log, completed, step_times)
+        record = session.record() if isinstance(session, MeteredSession) else None
+        return _result(setup, controller, scenario, plant, log, completed, step_times, record)
     if controller.order > MAX_ORDER:
         raise ParameterError(
             f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"
@@ -294,12 +297,25 @@ def _result(
     log: RunLog,
     completed: int,
     step_time: NDArray[np.float64] | None = None,
+    record: dict[str, NDArray[np.float64]] | None = None,
 ) -> SimulationResult:
+    """The result; ``record``: a metered session's modes, planned references, estimates."""
     measurement = setup.axis.measured[:, 1:4] if setup.axis.on else log.states[:, 1:4] + setup.noise
-    estimate = (
-        controller.measurement_offset
-        + np.hstack([log.controller, log.inputs]) @ controller.estimate.T
-    )
+    reference, mode = setup.references, None
+    if record is None:
+        estimate = (
+            controller.measurement_offset
+            + np.hstack([log.controller, log.inputs]) @ controller.estimate.T
+        )
+    else:
+        done = record["mode"].size
+        estimate = np.full((scenario.samples, 3), np.nan)
+        estimate[:done] = record["estimate"]
+        reference = setup.references.copy()
+        reference[:done, 1] = record["reference"]
+        reference[done:, 1] = np.nan
+        mode = np.full(scenario.samples, -1, dtype=np.int8)
+        mode[:done] = record["mode"]
     return SimulationResult(
         system=setup.begin.system,
         scenario=scenario,
@@ -312,7 +328,7 @@ def _result(
         state=log.states,
         command=log.commands,
         raw_command=log.raw,
-        reference=setup.references,
+        reference=reference,
         external_force=setup.forces,
         measurement=measurement,
         estimate=estimate,
@@ -320,6 +336,7 @@ def _result(
         step_time=step_time,
         unreachable=setup.begin.unreachable,
         valve_command=setup.axis.held if setup.axis.on else None,
+        mode=mode,
     )
 
 

@@ -33,6 +33,7 @@ from smismo.metrics import (
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulate import PlantKind, SimulationResult, simulate
+from smismo.study.metering import MODE_CHOICES, build_metered
 from smismo.trim import OperatingPoint, operating_point_for
 
 __all__ = [
@@ -247,6 +248,7 @@ def compare_controllers(
     seed: int | None = None,
     progress: Callable[[float, int, str], None] | None = None,
     built: Sequence[Controller] = (),
+    modes: Sequence[str] = ("normal",),
 ) -> list[ComparisonRun]:
     """Design each controller at the linearisation point and run it through ``scenario``.
 
@@ -271,6 +273,10 @@ def compare_controllers(
         with ``done`` the runs done and the share of this one.
     built : sequence of Controller
         Controllers to run as they are (read from files, say) after the named ones.
+    modes : sequence of str
+        Run each named controller in each of these ways
+        (:data:`smismo.study.metering.MODE_CHOICES`): ``normal`` as the thesis, ``powered``
+        or ``auto`` with metering modes (those designed at one point only).
 
     Returns
     -------
@@ -278,25 +284,40 @@ def compare_controllers(
     """
     if not controllers and not built:
         raise ParameterError("no controllers to compare")
-    plan: list[tuple[str, bool] | Controller] = []
+    for way in modes:
+        if way not in MODE_CHOICES:
+            raise ParameterError(f"modes {way!r}: allowed {', '.join(MODE_CHOICES)}")
+    plan: list[tuple[str, bool, str] | Controller] = []
     for name in controllers:
-        winds_up = catalogue.entry(name).winds_up
-        for aw in [aw for aw in dict.fromkeys(anti_windup) if winds_up or not aw] or [False]:
-            plan.append((name, aw))
+        found = catalogue.entry(name)
+        for way in dict.fromkeys(modes):
+            if way != "normal" and found.method is None:
+                designed = ", ".join(catalogue.designed_at_one_point())
+                raise ParameterError(
+                    f"{name} with metering modes {way}: allowed for the controllers designed "
+                    f"at one point ({designed})"
+                )
+            for aw in [a for a in dict.fromkeys(anti_windup) if found.winds_up or not a] or [False]:
+                plan.append((name, aw, way))
     plan += built
     runs = []
     for done, planned in enumerate(plan):
         if isinstance(planned, Controller):
             controller, title = planned, planned.label
         else:
-            name, aw = planned
-            title = label(name, aw)
+            name, aw, way = planned
+            title = label(name if way == "normal" else f"{name} ({way})", aw)
         if progress is not None:
             progress(done, len(plan), title)
         if not isinstance(planned, Controller):
-            controller = build_controller(
-                name, system, condition, scenario, domain=domain, anti_windup=aw
-            )
+            if way == "normal":
+                controller = build_controller(
+                    name, system, condition, scenario, domain=domain, anti_windup=aw
+                )
+            else:
+                controller = build_metered(
+                    name, system, condition, scenario, way, domain=domain, anti_windup=aw
+                )
         within = None
         if progress is not None:
             within = _within(progress, done, len(plan), title, scenario.sample_time)
