@@ -225,3 +225,22 @@ def test_the_real_axis_section_states_its_own_runs(quick_report: Path) -> None:
     assert f"on the real axis {best}" in section
     assert (quick_report / "data" / "real_axis.csv").exists()
     assert "Ranking over delay and dead band, vertical mounting" in section
+
+
+def test_the_metering_section_states_its_own_runs(quick_report: Path) -> None:
+    """Section 10: the three ways on the press cycle, the modes' table and the Monte Carlo."""
+    text = (quick_report / "report.md").read_text()
+    section = text.split("## 10 Independent metering")[1].split("## 11")[0]
+    data = quick_report / "data"
+    rows = {row[0]: row[1:] for row in csv.reader((data / "metering_press_cycle.csv").open())}
+    saved = rows["pump energy saved against normal [%]"]
+    assert float(saved[0]) == 0.0 and float(saved[2]) > 0.0
+    assert f"every mode saves {saved[2]} % of the pump energy" in section
+    modes = {
+        row[0]: row[1:] for row in csv.reader((data / "metering_press_cycle_modes.csv").open())
+    }
+    assert float(modes["time in high-side regen. [s]"][1]) > 0.0
+    assert float(modes["lowest absolute chamber pressure [bar]"][1]) > 1.0
+    saving = list(csv.DictReader((data / "metering_saving.csv").open()))
+    assert [row["scenario"] for row in saving] == ["press-cycle"]
+    assert (quick_report / "figures" / "metering_press_cycle.png").exists()

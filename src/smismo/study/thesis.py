@@ -50,6 +50,7 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
 from smismo.study.engines import run_study
+from smismo.study.metering import MODE_CHOICES, saving_study
 from smismo.study.real_axis import axis_ranking_definition, on_a_real_axis
 from smismo.study.robustness import StudyDefinition
 from smismo.study.summary import StudyTable, load_table
@@ -102,6 +103,12 @@ RANKING_SAMPLES = 16
 QUICK_RANKING_SAMPLES = 2
 """The same with ``quick``."""
 RANKING_SEED = 2020
+METERING_SCENARIOS = ("horizontal", "vertical", "press-cycle")
+"""The scenarios of the metering modes (the thesis' two and a press's work cycle); a quick
+study runs the press cycle only."""
+METERING_DRAWS = 8
+"""Monte Carlo draws of the saving per scenario (1 with ``quick``)."""
+METERING_SEED = 2016
 
 
 @dataclass(frozen=True, slots=True)
@@ -171,6 +178,11 @@ class ThesisStudy:
         The scenarios of the comparisons.
     timings : dict of str to float
         Wall time of each section [s].
+    savings : dict of str to Outcome
+        Per scenario of :data:`METERING_SCENARIOS`, the
+        :class:`~smismo.study.metering.SavingStudy` of the LQI with metering modes over
+        the default uncertainty; the comparisons ``"metering-<scenario>"`` run it
+        normal, powered and with every mode (:data:`~smismo.study.metering.MODE_CHOICES`).
     """
 
     system: SystemParameters
@@ -194,6 +206,7 @@ class ThesisStudy:
     rankings: dict[str, Outcome] = field(default_factory=dict)
     ranking_samples: int = RANKING_SAMPLES
     timings: dict[str, float] = field(default_factory=dict)
+    savings: dict[str, Outcome] = field(default_factory=dict)
 
     @property
     def chosen_positions(self) -> np.ndarray:
@@ -270,6 +283,7 @@ def run_thesis_study(
         "H-infinity and MPC",
         "controller ranking (Monte Carlo)",
         "a real axis",
+        "metering modes",
     ]
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -423,6 +437,8 @@ def run_thesis_study(
         )  # fmt: skip
         definition = axis_ranking_definition(system, condition, scenarios[name], samples, ranked)
         rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, quick))
+    section(11)
+    savings = _metering(system, condition, scenarios, comparisons, quick)
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -446,7 +462,37 @@ def run_thesis_study(
         rankings=rankings,
         ranking_samples=samples,
         timings=timings,
+        savings=savings,
     )
+
+
+def _metering(
+    system: SystemParameters,
+    condition: OperatingCondition,
+    scenarios: dict[str, Scenario],
+    comparisons: dict[str, Outcome],
+    quick: bool,
+) -> dict[str, Outcome]:
+    """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos."""
+    savings = {}
+    for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
+        scenario = scenarios.get(name, preset(name))
+        if quick:
+            scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
+        scenarios[f"metering-{name}"] = scenario
+        comparisons[f"metering-{name}"] = _attempt(
+            functools.partial(
+                compare_controllers, system, condition, ("lqi",), scenario, anti_windup=(True,),
+                modes=MODE_CHOICES,
+            )
+        )  # fmt: skip
+        savings[name] = _attempt(
+            functools.partial(
+                saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
+                METERING_SEED,
+            )
+        )  # fmt: skip
+    return savings
 
 
 def ranking_definition(

@@ -17,6 +17,7 @@ from smismo.report.thesis.beyond import beyond_the_thesis
 from smismo.report.thesis.comparisons import comparison
 from smismo.report.thesis.coupling import coupling
 from smismo.report.thesis.introduction import introduction, rerunning
+from smismo.report.thesis.metering import metering_modes
 from smismo.report.thesis.modes import modes
 from smismo.report.thesis.operating_points import operating_points
 from smismo.report.thesis.real_axis import on_a_real_axis
@@ -42,7 +43,8 @@ def build_report(study: ThesisStudy, command: str = "smismo reproduce") -> Repor
     comparison(report, study, "vertical", 7, "Nonlinear plant, vertical (thesis Table 7.8)")
     beyond_the_thesis(report, study)
     on_a_real_axis(report, study, 9)
-    rerunning(report, 10)
+    metering_modes(report, study, 10)
+    rerunning(report, 11)
     return report
 
 
