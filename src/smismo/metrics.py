@@ -549,9 +549,9 @@ class Switching:
         The largest change of a valve command from the sample before a switch to the
         switch's [-] (a valve changing its line crosses zero).
     largest_flow_jump : float
-        The largest change of a valve's flow over the same sample [m^3/s] (a switch
-        between modes of one direction matches the flow on the valve's new line); NaN
-        where no flows were given.
+        The largest change of a valve's flow over the same sample at a switch between
+        modes of one direction away from reference steps [m^3/s] (such a switch matches
+        the flow on the valve's new line); NaN where there was none or no flows were given.
     largest_deviation : float
         The largest velocity error within ``window`` after a switch that the reference
         did not step near [m/s] (the velocity dip of a switch the supervisor made on its
@@ -583,6 +583,7 @@ def switching(
     step: float = 1e-3,
     baseline_velocity: ArrayLike | None = None,
     flows: ArrayLike | None = None,
+    directions: ArrayLike | None = None,
 ) -> Switching:
     """:class:`Switching` of a run with modes ``mode`` (codes, shape (N,)) [SI units].
 
@@ -590,8 +591,9 @@ def switching(
     ``step`` [m/s] from one sample to the next) is a switch of the step (a change of
     direction), whose velocity error is the step response's: the largest deviation
     leaves those out. ``baseline_velocity`` (N,) [m/s]: another run's, measured over the
-    same windows. ``flows`` (N, 2) [m^3/s]: the valves' flows (:func:`valve_flows`), for
-    the flow jump of the switches the reference did not step near.
+    same windows. ``flows`` (N, 2) [m^3/s]: the valves' flows (:func:`valve_flows`), and
+    ``directions`` (N,): the direction of motion (+1, -1) of each sample's mode, for the
+    flow jump of the switches between modes of one direction.
     """
     t = np.asarray(time, dtype=float)
     codes = np.asarray(mode)
@@ -612,7 +614,8 @@ def switching(
     for k in at:
         if np.any(np.abs(jumps - t[k]) <= window):
             continue
-        if q is not None:
+        same = directions is None or np.asarray(directions)[k] == np.asarray(directions)[k - 1]
+        if q is not None and same:
             flow_jumps.append(float(np.max(np.abs(q[k] - q[k - 1]))))
         inside = (t >= t[k]) & (t < t[k] + window)
         deviations.append(float(np.max(error[inside])))

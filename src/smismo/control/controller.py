@@ -1,4 +1,4 @@
-"""What the simulator runs: a controller, of one of two kinds.
+"""What the simulator runs: a controller, of one of three kinds.
 
 Once per sample ``k`` every controller reads ``w = [y - y_0; r - r_0]`` (the measured
 ``[v, p_p, p_r]`` and the references ``[v_ref, p_r,ref]`` as deviations from its operating
@@ -8,16 +8,19 @@ point) and its state ``z``, and computes
     u     = clip(u_raw, -limit, limit)              (the valve limits)
     z    <- A z + B w + E (u - u_base)              (anti-windup: E feeds the clipping back)
 
-where ``u_base`` is the command of its linear law ``u_0 + C z + D w``. There are two kinds,
-each a final class on the abstract :class:`Controller` (which holds the linear law):
+where ``u_base`` is the command of its linear law ``u_0 + C z + D w``. There are three
+kinds, each a final class on the abstract :class:`Controller` (which holds the linear law):
 
 - :class:`~smismo.control.realisation.Realisation`: a linear law, ``u_raw = u_base``; its
   matrices may follow the measured position (gain scheduling). The compiled kernels run
   it from its :class:`ControllerArrays`.
 - :class:`~smismo.control.mpc.PredictiveController`: ``u_raw`` is the first move of a
   programme solved at every sample; it runs on the step-by-step path.
+- :class:`~smismo.control.metered.MeteredController`: a linear law per metering mode, a
+  supervisor that switches them and a planner of the rod pressure's reference; it runs on
+  the step-by-step path (its session keeps each valve on its mode's line).
 
-:meth:`ControllerSession.step` is the closed-loop sample in plain numpy, for both kinds:
+:meth:`ControllerSession.step` is the closed-loop sample in plain numpy, for every kind:
 the reference the compiled kernels (:mod:`smismo.simulate.loop`) are tested against, and
 the sample of the step-by-step path.
 """
@@ -126,8 +129,9 @@ class Controller(ABC):
 
     The fields are those of the controller's linear law (a predictive controller's
     unconstrained law): what its state update, its bumpless start and its small-signal
-    margins need. The two kinds (:class:`~smismo.control.realisation.Realisation`,
-    :class:`~smismo.control.mpc.PredictiveController`) are final.
+    margins need. The kinds (:class:`~smismo.control.realisation.Realisation`,
+    :class:`~smismo.control.mpc.PredictiveController`,
+    :class:`~smismo.control.metered.MeteredController`) are final.
 
     Attributes
     ----------

@@ -90,7 +90,7 @@ def metering_table(results: Sequence[SimulationResult]) -> tuple[list[str], list
             *(f"{s.switching.largest_command_jump:.2f}" for s in summaries),
         ],
         [
-            "largest valve flow jump at a switch away from reference steps [l/min]",
+            "largest valve flow jump at a switch of one direction [l/min]",
             *(_per_minute(s.switching.largest_flow_jump) for s in summaries),
         ],
         [

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo.analysis.metering import MODES
 from smismo.control import catalogue
 from smismo.control.metered import MeteredController, metered_controller
 from smismo.control.modes import MODE_NAMES, ModeSupervisor, PressurePlanner
@@ -151,6 +152,7 @@ def mode_summary(result: SimulationResult, baseline: SimulationResult | None = N
             result.velocity_reference[done],
             baseline_velocity=None if baseline is None else baseline.velocity[done],
             flows=valve_flows(result.system, state, openings, constants),
+            directions=np.array([MODES[MODE_NAMES[c]].direction if c >= 0 else 0 for c in mode]),
         ),
         lowest_absolute_pressure=result.lowest_pressure + result.system.fluid.atmospheric_pressure,
         residual_share=max(residuals) / pump,
