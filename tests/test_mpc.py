@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import signal
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,3 +162,61 @@ def test_a_ctrl_c_osqp_caught_during_a_solve_is_passed_on(model: DesignModel) ->
 
     with pytest.raises(KeyboardInterrupt):
         run()
+
+
+_LOST_CTRL_C = """
+import os, signal, sys
+import smismo  # first, as the command line does: the threads it starts block SIGINT
+import numpy as np
+from smismo.control import design_model
+from smismo.control.mpc import predictive_controller
+from smismo.params import SystemParameters
+from smismo.trim import find_operating_point
+
+op = find_operating_point(SystemParameters(), velocity=0.03, external_force=100e3,
+                          rod_pressure=20e5)
+controller = predictive_controller(design_model(op), horizon=10)
+session = controller.session()
+real = session._solver.solve
+
+def solve(**kwargs):  # as OSQP: a handler of its own for the length of the solve
+    previous = signal.signal(signal.SIGINT, lambda *_: None)
+    try:
+        os.kill(os.getpid(), signal.SIGINT)  # after the solver's last look at its flag
+        return real(**kwargs)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+session._solver.solve = solve
+rng = np.random.default_rng(7)
+try:
+    for _ in range(40):  # plans far beyond the limits: the first that needs a solve
+        z = rng.normal(size=controller.order) * np.array([1e-4, 1e3]) * 30.0
+        session.step(z, controller.measurement_offset, controller.reference_offset)
+except KeyboardInterrupt:
+    sys.exit(130)
+sys.exit(0 if session.solve_times else 3)
+"""
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks here")
+def test_a_ctrl_c_a_solver_s_own_handler_would_lose_reaches_python() -> None:
+    """A Ctrl-C while OSQP's handler is in place, after its last check, is not lost."""
+    done = subprocess.run([sys.executable, "-c", _LOST_CTRL_C], capture_output=True, timeout=300)
+    assert done.returncode == 130, done.stderr.decode()[-2000:]
+
+
+def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
+    """Every thread smismo's import starts blocks SIGINT (the kernel picks the main one)."""
+    script = (
+        "import os, smismo.cli\n"
+        "ts = os.listdir('/proc/self/task')\n"
+        "masks = [int(next(l for l in open(f'/proc/self/task/{t}/status') if"
+        " l.startswith('SigBlk')).split()[1], 16) for t in sorted(ts, key=int)]\n"
+        "print(len(ts), *[(m >> 1) & 1 for m in masks])\n"
+    )
+    if not Path("/proc/self/task").is_dir():
+        pytest.skip("no /proc here")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    count, main, *others = (int(x) for x in done.stdout.split())
+    assert count > 1 and main == 0 and others and all(others), done.stdout

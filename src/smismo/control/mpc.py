@@ -51,6 +51,7 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo._signals import interrupts_held
 from smismo.control.controller import (
     COMMAND_LIMIT,
     DEFAULT_TRACKING_TIME,
@@ -186,7 +187,8 @@ class PredictiveSession(ControllerSession):
     ) -> NDArray[np.float64] | None:
         """The constrained plan's first move (deviation from ``u_0 + u_s``), or None."""
         self._solver.update(q=gradient, l=low, u=high)
-        result = self._solver.solve(raise_error=False)
+        with interrupts_held():  # a Ctrl-C during the solve is not lost (smismo._signals)
+            result = self._solver.solve(raise_error=False)
         if result.info.status_val == self._interrupted:  # OSQP caught a Ctrl-C: pass it on
             raise KeyboardInterrupt
         self.solve_times.append(float(result.info.solve_time))

@@ -1,0 +1,48 @@
+"""Ctrl-C reaches Python's handler in the main thread, also past a solver's own handler.
+
+OSQP installs its own SIGINT handler for the length of a solve (the handler is the
+process's, for every thread) and restores Python's after it. A Ctrl-C its handler catches
+ends the solve with the status OSQP_SIGINT, but one that arrives after the solver's last
+check of its flag is lost, and the run goes on. Two pieces keep every Ctrl-C:
+
+- :func:`threads_without_interrupts`: the threads libraries start while smismo is
+  imported (numpy's BLAS, numba's pool) block SIGINT, so the kernel delivers it to the
+  main thread;
+- :func:`interrupts_held`: the main thread blocks SIGINT while OSQP solves; the signal
+  stays pending and reaches Python's handler once the solve has returned.
+
+Where signal masks do not exist (Windows) both do nothing and OSQP's status is the only
+way through.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+__all__ = ["interrupts_held", "threads_without_interrupts"]
+
+
+def _maskable() -> bool:
+    return hasattr(signal, "pthread_sigmask") and (
+        threading.current_thread() is threading.main_thread()
+    )
+
+
+@contextlib.contextmanager
+def interrupts_held() -> Iterator[None]:
+    """Hold SIGINT back from the main thread inside; a pending one is delivered after."""
+    if not _maskable():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+threads_without_interrupts = interrupts_held
+"""Threads started inside inherit the block of SIGINT (the main thread's ends with it)."""
