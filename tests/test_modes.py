@@ -8,6 +8,7 @@ cavitation, a bumpless switch between modes of one direction, no chattering.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -124,6 +125,14 @@ def test_an_operating_point_on_given_lines() -> None:
         (lambda: ModeSupervisor(modes=("float",)), "supervisor.modes: 'float' is not allowed"),
         (lambda: ModeSupervisor(exit_margin=2e4), "exit_margin.*at most force_hysteresis"),
         (lambda: metered_controller("mpc", SYSTEM, BASE), "mpc is not"),
+        (lambda: valve_box("float", 1.0), "metering mode 'float': allowed extension"),
+        (lambda: PressurePlanner().interval("up", SYSTEM, 0.0, 0.03), "metering mode 'up'"),
+        (lambda: ModeSupervisor(modes=None), "supervisor.modes = None is not a list"),  # type: ignore[arg-type]
+        (lambda: ModeSupervisor(modes="extension"), "is not a list of mode names"),  # type: ignore[arg-type]
+        (
+            lambda: ModeSupervisor().cheapest(0, SYSTEM, PressurePlanner(), 0.0, 0.0),
+            r"direction = 0: allowed \+1",
+        ),
     ],
 )
 def test_bad_settings_are_refused(make: object, message: str) -> None:
@@ -235,3 +244,35 @@ def test_the_controller_is_a_controller_of_its_own_kind() -> None:
     assert controller.reference_offset[1] == pytest.approx(
         PressurePlanner().target("extension", SYSTEM, BASE.external_force, BASE.velocity)
     )
+
+
+def test_a_mode_that_cannot_be_designed_is_not_used() -> None:
+    # Planning within 0.3 of a valve's opening, the rod chamber cannot fill from the 3 bar
+    # tank line at any of the design speeds tried (a quarter of 30 mm/s needs a 4 bar drop).
+    planner = PressurePlanner(opening=0.3)
+    controller = metered_controller("lqi", SYSTEM, BASE, planner=planner)
+    assert "low-side regeneration, retracting" not in controller.laws
+    assert "low-side regeneration, retracting" not in controller.supervisor.modes
+    assert "high-side regeneration" in controller.supervisor.modes
+
+
+def test_a_diverged_run_saves_nothing_it_can_state(
+    press: tuple[SimulationResult, SimulationResult],
+) -> None:
+    normal, modes = press
+    cut = dataclasses.replace(modes, completed=modes.completed - 1)
+    assert cut.diverged and math.isnan(saving(cut, normal))
+    assert math.isnan(saving(normal, cut))
+
+
+def test_the_flow_jump_counts_switches_within_a_direction() -> None:
+    time = np.arange(6) * 0.1
+    mode = np.array([0, 2, 2, 1, 1, 1])  # extension -> high-side (+1 both) -> retraction
+    directions = np.array([1, 1, 1, -1, -1, -1])
+    command = np.zeros((6, 2))
+    flows = np.array([[1.0, 0.5], [1.2, 0.4], [1.2, 0.4], [-3.0, -2.0], [-3.0, -2.0], [0, 0]])
+    v = np.full(6, 0.03)
+    found = switching(time, mode, command, v, v, window=0.05, flows=flows, directions=directions)
+    assert found.count == 2
+    assert found.largest_flow_jump == pytest.approx(0.2)  # the reversal's 4.2 left out
+    assert math.isnan(switching(time, mode, command, v, v).largest_flow_jump)

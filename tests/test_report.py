@@ -234,7 +234,9 @@ def test_the_metering_section_states_its_own_runs(quick_report: Path) -> None:
     data = quick_report / "data"
     rows = {row[0]: row[1:] for row in csv.reader((data / "metering_press_cycle.csv").open())}
     saved = rows["pump energy saved against normal [%]"]
-    assert float(saved[0]) == 0.0 and float(saved[2]) > 0.0
+    pump = [float(cell) for cell in rows["pump energy p_s Q_s [kJ]"]]
+    assert float(saved[2]) == pytest.approx(100 * (1 - pump[2] / pump[0]), abs=0.2)
+    assert float(saved[2]) > 0.0
     assert f"every mode saves {saved[2]} % of the pump energy" in section
     modes = {
         row[0]: row[1:] for row in csv.reader((data / "metering_press_cycle_modes.csv").open())

@@ -190,6 +190,9 @@ def metered_controller(
         laws[mode] = realise(
             designed, anti_windup=anti_windup and found.winds_up, tracking_time=tracking_time
         )
+    supervisor = dataclasses.replace(
+        supervisor, modes=tuple(mode for mode in supervisor.modes if mode in laws)
+    )  # a mode that could not be designed is not used
     base = laws["extension"]
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(Controller)}
     fields["name"] = name + suffix
@@ -242,9 +245,9 @@ class MeteredSession(ControllerSession):
     def record(self) -> dict[str, NDArray[np.float64]]:
         """The run so far, per sample.
 
-        ``mode`` (codes of :data:`~smismo.control.modes.MODE_NAMES`), ``reference``
-        ``[v_ref, p_r,ref]`` as planned (SI units) and ``estimate`` ``[v, p_p, p_r]`` of
-        the active law.
+        ``mode`` (codes of :data:`~smismo.control.modes.MODE_NAMES`), ``reference``: the
+        planned rod-pressure reference [Pa], and ``estimate``: ``[v, p_p, p_r]`` of the
+        active law, shape (K, 3) (SI units).
         """
         return {
             "mode": np.array(self._modes, dtype=np.int8),
@@ -272,6 +275,8 @@ class MeteredSession(ControllerSession):
         Its sign and its rate [Pa/s] at the reference velocity, ``beta A_r |v| / V_r``: a
         chamber emptying (extending) rises so, one filling falls so.
         """
+        if self._holding:  # at rest either line is free: no change is the motion's alone
+            return 0, math.inf
         c = self._constants
         _, volume = plant.chamber_volumes(position, c)
         rate = plant.bulk_modulus(float(filtered[2]), c) * c.rod_area * abs(v_ref) / volume
@@ -307,7 +312,8 @@ class MeteredSession(ControllerSession):
         """Switch to ``new``: the new law's state that holds the matched command.
 
         On a change of direction, the last command as it is: the valves cross zero as the
-        law sends them, within the new mode's lines from the next sample.
+        law sends them (kept to the new mode's lines from this sample on). The reference
+        starts at the filtered rod pressure and holds for the sample.
         """
         if self._last is None:  # the first sample: what the start's law commands
             law = self._law()
@@ -358,8 +364,8 @@ class MeteredSession(ControllerSession):
         elif moving and planner.holds(self._mode, system, force, v_ref, supervisor.exit_margin):
             wanted = self._mode  # not steady: no new mode, but one in use is kept
         if wanted != self._mode and self._approach is None:
-            if self._mode not in ("extension", "retraction"):  # leaving a regeneration mode
-                z = self._switch(wanted, z, measurement, planned, filtered, position)
+            if self._mode not in ("extension", "retraction"):  # leave regeneration at once
+                z = self._switch(powered(direction), z, measurement, planned, filtered, position)
             elif self._since * t >= supervisor.dwell:
                 self._approach, self._approach_since = wanted, 0
         if self._approach is not None:
@@ -374,6 +380,8 @@ class MeteredSession(ControllerSession):
                 z = self._switch(self._approach, z, measurement, planned, filtered, position)
             elif self._approach_since * t >= supervisor.approach_timeout:
                 self._approach, self._since = None, 0
+        if self._since == 0:  # a switch this sample: the new law holds the pressure it met
+            return z
         goal = self._approach if self._approach is not None else self._mode
         self._reference = planner.step(
             self._reference, planner.target(goal, system, force, v_ref),

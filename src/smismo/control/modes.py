@@ -30,10 +30,11 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smismo.analysis.metering import MODES, force_range, rod_pressure_range
+from smismo.analysis.metering import MODES, Connection, force_range, rod_pressure_range
 from smismo.errors import ParameterError
 from smismo.params import NON_NEGATIVE, Bound, SystemParameters, Validated, quantity
 from smismo.units import BAR, KILONEWTON
@@ -55,13 +56,20 @@ def powered(direction: int) -> str:
     return "extension" if direction > 0 else "retraction"
 
 
+def _known(mode: str) -> Connection:
+    """The connections of ``mode``, or a ParameterError naming the allowed ones."""
+    if mode not in MODES:
+        raise ParameterError(f"metering mode {mode!r}: allowed {', '.join(MODE_NAMES)}")
+    return MODES[mode]
+
+
 def valve_box(mode: str, limit: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """The command ranges [-] that keep each valve on its line in ``mode``.
 
     The piston valve opens to supply at positive commands, the rod valve at negative
     ones; ``limit`` [-] is the valve limit.
     """
-    connection = MODES[mode]
+    connection = _known(mode)
     piston = (0.0, limit) if connection.piston == "supply" else (-limit, 0.0)
     rod = (-limit, 0.0) if connection.rod == "supply" else (0.0, limit)
     return piston, rod
@@ -83,8 +91,8 @@ class PressurePlanner(Validated):
         chamber: a back pressure that keeps the outflow under control at low speed (an
         overrunning load reversing, say) where the flow alone would ask for none.
     rate : float
-        Largest rate of change of the reference [Pa/s] within the pressures that hold the
-        motion (a change of load that narrows them moves the reference at once): a rod
+        Largest rate of change of the reference [Pa/s] (a load that lowers the top of the
+        pressures that hold the motion moves it down at once): a rod
         chamber is brought to a regeneration mode's level by the motion compressing it
         (about 230 bar/s at 0.03 m/s mid-stroke for the thesis cylinder), so faster is
         not followed.
@@ -125,7 +133,7 @@ class PressurePlanner(Validated):
         against the mode's direction counts as rest (the axis holding between motions).
         With a fixed ``level`` the powered modes' interval is that level alone.
         """
-        direction = MODES[mode].direction
+        direction = _known(mode).direction
         velocity = direction * max(0.0, direction * velocity)
         if self.level is not None and mode in ("extension", "retraction"):
             return self.level, self.level
@@ -146,7 +154,7 @@ class PressurePlanner(Validated):
         At ``velocity`` [m/s] against every force within ``margin`` [N] of ``force`` [N],
         at this planner's margins (never against the mode's direction).
         """
-        if velocity * MODES[mode].direction < 0.0:
+        if velocity * _known(mode).direction < 0.0:
             return False
         low, high = force_range(
             mode, system, velocity, self.cavitation_margin, self.opening, self.least_drop
@@ -196,7 +204,9 @@ class ModeSupervisor(Validated):
     exit_margin : float
         A mode in use is left when the load comes this close [N] to its range's end.
     dwell : float
-        Least time in a mode before it is left for another of the same direction [s].
+        Least time [s] in a powered mode before a regeneration mode is approached, and of
+        a steady reference before one is entered (a regeneration mode that no longer holds
+        the load is left at once).
     hold_velocity : float
         Below this reference speed [m/s] the axis is holding: the powered mode of the last
         direction, each valve free to take either line.
@@ -244,7 +254,15 @@ class ModeSupervisor(Validated):
             self._fail(
                 "exit_margin", f"must be at most force_hysteresis = {self.force_hysteresis:g} N"
             )
-        modes = tuple(self.modes)
+        given: object = self.modes
+        wrong = ParameterError(f"supervisor.modes = {given!r} is not a list of mode names")
+        if isinstance(given, str):
+            raise wrong
+        if not isinstance(given, Iterable):
+            raise wrong
+        modes = tuple(given)
+        if not all(isinstance(m, str) for m in modes):
+            raise wrong
         unknown = [m for m in modes if m not in MODES or m in ("extension", "retraction")]
         if unknown:
             allowed = ", ".join(m for m in MODE_NAMES if m not in ("extension", "retraction"))
@@ -265,6 +283,8 @@ class ModeSupervisor(Validated):
         At ``velocity`` [m/s] against ``force`` [N]: ``current`` within ``exit_margin`` of
         its range, any other within ``force_hysteresis``.
         """
+        if direction not in ECONOMY:
+            raise ParameterError(f"direction = {direction!r}: allowed +1 (extending), -1")
         for mode in ECONOMY[direction]:
             if mode not in self.modes:
                 continue

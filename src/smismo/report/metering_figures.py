@@ -71,7 +71,7 @@ def mode_timeline_figure(result: SimulationResult, baseline: SimulationResult | 
     figure, axes = new_figure(4, 1, width=8.5, height=10.5)
     velocity, mode, pressure, power = axes[:, 0]
     t = result.time
-    width = max(1, round(_MEAN_TIME / result.scenario.sample_time))
+    width = max(1, min(t.size, round(_MEAN_TIME / result.scenario.sample_time)))
     velocity.plot(t, 1e3 * result.velocity_reference, "k--", lw=1, label="reference")
     if baseline is not None:
         velocity.plot(t, 1e3 * baseline.velocity, lw=0.8, color="0.55", label=baseline.label)

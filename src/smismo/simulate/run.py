@@ -308,14 +308,14 @@ def _result(
             + np.hstack([log.controller, log.inputs]) @ controller.estimate.T
         )
     else:
-        done = record["mode"].size
+        done = completed  # a sample whose commands stopped being finite is not the run's
         estimate = np.full((scenario.samples, 3), np.nan)
-        estimate[:done] = record["estimate"]
+        estimate[:done] = record["estimate"][:done]
         reference = setup.references.copy()
-        reference[:done, 1] = record["reference"]
+        reference[:done, 1] = record["reference"][:done]
         reference[done:, 1] = np.nan
         mode = np.full(scenario.samples, -1, dtype=np.int8)
-        mode[:done] = record["mode"]
+        mode[:done] = record["mode"][:done]
     return SimulationResult(
         system=setup.begin.system,
         scenario=scenario,

@@ -160,7 +160,12 @@ def mode_summary(result: SimulationResult, baseline: SimulationResult | None = N
 
 
 def saving(result: SimulationResult, baseline: SimulationResult) -> float:
-    """The pump energy ``result`` saves against ``baseline`` [-] (0.2: 20 % less)."""
+    """The pump energy ``result`` saves against ``baseline`` [-] (0.2: 20 % less).
+
+    NaN where either run diverged (its energy covers only part of the scenario).
+    """
+    if result.diverged or baseline.diverged:
+        return math.nan
     ours, theirs = _pump(result), _pump(baseline)
     return 1.0 - ours / theirs if theirs > 0 else math.nan
 
@@ -200,8 +205,14 @@ class SavingStudy:
     residual_share: NDArray[np.float64]
 
     def interval(self, values: NDArray[np.float64] | None = None) -> tuple[float, float, float]:
-        """Mean and the 2.5 and 97.5 % points of the draws (of the saving by default)."""
+        """Mean and the 2.5 and 97.5 % points of the draws (of the saving by default).
+
+        Over the draws where both runs finished (NaN if none did).
+        """
         data = self.saving if values is None else values
+        data = data[np.isfinite(data)]
+        if data.size == 0:
+            return math.nan, math.nan, math.nan
         low, high = np.percentile(data, [2.5, 97.5])
         return float(np.mean(data)), float(low), float(high)
 
@@ -239,10 +250,10 @@ def saving_study(
         plant, drawn = apply(space.sample(generator), system, scenario)
         runs = [simulate(plant, c, drawn, seed=(seed, draw)) for c in (normal, metered)]
         summary = mode_summary(runs[1])
-        errors = [rmse(r.velocity, r.velocity_reference) for r in runs]
+        errors = [math.nan if r.diverged else rmse(r.velocity, r.velocity_reference) for r in runs]
         for column, value in zip(
             columns,
-            (saving(runs[1], runs[0]), errors[1] / errors[0],
+            (saving(runs[1], runs[0]), errors[1] / errors[0] if errors[0] > 0 else math.nan,
              summary.lowest_absolute_pressure, summary.residual_share),
             strict=True,
         ):  # fmt: skip

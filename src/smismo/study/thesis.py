@@ -476,7 +476,7 @@ def _metering(
     """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos."""
     savings = {}
     for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
-        scenario = scenarios.get(name, preset(name))
+        scenario = scenarios[name] if name in scenarios else preset(name)
         if quick:
             scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
         scenarios[f"metering-{name}"] = scenario

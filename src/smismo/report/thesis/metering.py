@@ -12,6 +12,9 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
+from smismo.control.modes import ModeSupervisor, PressurePlanner
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.metering_figures import mode_timeline_figure
 from smismo.report.metering_tables import metering_baseline, metering_table
@@ -34,6 +37,7 @@ _WAYS = {
 def metering_modes(report: Report, study: ThesisStudy, number: int) -> None:
     """Append the section (numbered ``number``) to ``report``."""
     report.add(Heading(f"{number} Independent metering: modes and a planned pressure"))
+    planner = PressurePlanner()
     report.add(
         Paragraph(
             "Each chamber's valve is free, so a controller may keep it on one line (supply "
@@ -41,12 +45,13 @@ def metering_modes(report: Report, study: ThesisStudy, number: int) -> None:
             "allows, and regenerate. The thesis' LQI (anti-windup on) was run three ways: "
             "as the thesis runs it (20 bar, each valve free to cross to the other line), in "
             "the powered modes only (extension and retraction, each valve kept on its "
-            "mode's line, the rod pressure planned: the lowest with 2 bar to cavitation, 0.8 "
-            "of a valve's opening and 5 bar across a valve metering out), and with every "
-            "mode switched by the supervisor (high-side regeneration extending, low-side "
-            "regeneration under an overrunning load), each mode with its own design. The "
-            "supply is the thesis' constant-pressure pump, so the pump's energy is "
-            "p_s Q_s: only less pump flow saves energy."
+            "mode's line, the rod pressure planned: the lowest with "
+            f"{planner.cavitation_margin / BAR:g} bar to cavitation, {planner.opening:g} of "
+            f"a valve's opening and {planner.least_drop / BAR:g} bar across a valve metering "
+            "out), and with every mode switched by the supervisor (high-side regeneration "
+            "extending, low-side regeneration under an overrunning load), each mode with its "
+            "own design. The supply is the thesis' constant-pressure pump, so the pump's "
+            "energy is p_s Q_s: only less pump flow saves energy."
         )
     )
     for name in ("horizontal", "vertical", "press-cycle"):
@@ -131,13 +136,26 @@ def _verdict(runs: Sequence[ComparisonRun], scenario: str) -> str:
         f"the pump energy at {100 * (ratio - 1):+.1f} % velocity RMSE"
     )
     if powered is not None:
-        text += (
-            f"; the powered modes alone save {100 * saving(powered.result, normal.result):.1f} "
-            "% (each valve kept on its line: the thesis' LQI lets the sensor noise push "
-            "a valve across zero, and each crossing draws oil from the supply and dumps it "
-            "to tank)"
-        )
+        saved = saving(powered.result, normal.result)
+        text += f"; the powered modes alone save {100 * saved:.1f} %"
+        if saved > 0.0:
+            text += (
+                " (each valve kept on its line: the thesis' LQI has a valve on the other "
+                f"line than its motion's in {100 * _crossed(normal):.0f} % of the samples in "
+                "motion, its commands pushed across zero by the sensor noise, and each "
+                "crossing draws oil from the supply and dumps it to tank)"
+            )
     return text + f" ({'within' if ratio <= 1.1 else 'beyond'} the 10 % allowed)."
+
+
+def _crossed(run: ComparisonRun) -> float:
+    """The share of samples in motion with a valve on the other line than the direction's."""
+    result = run.result
+    reference = result.velocity_reference
+    moving = np.abs(reference) > ModeSupervisor().hold_velocity
+    direction = np.sign(reference[moving])[:, None]
+    # extending: piston valve to supply (+), rod valve to tank (+); retracting: both -
+    return float(np.mean(np.any(result.command[moving] * direction < 0.0, axis=1)))
 
 
 def _monte_carlo(report: Report, study: ThesisStudy) -> None:
