@@ -166,6 +166,7 @@ def test_a_ctrl_c_osqp_caught_during_a_solve_is_passed_on(model: DesignModel) ->
 
 _LOST_CTRL_C = """
 import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # also where the tests ignore it
 import smismo  # first, as the command line does: the threads it starts block SIGINT
 import numpy as np
 from smismo.control import design_model

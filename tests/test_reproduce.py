@@ -162,12 +162,23 @@ def test_users_own_system_reports_unreachable_points(tmp_path: Path) -> None:
     assert "Not run: operating point unreachable" in text  # the linearisation point itself
 
 
+_INTERRUPTIBLE = (
+    "import runpy, signal, sys\n"
+    "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+    "sys.argv[0] = 'smismo'\n"
+    "runpy.run_module('smismo', run_name='__main__', alter_sys=True)\n"
+)
+"""``python -m smismo`` with SIGINT as in a terminal, also where the tests run with it
+ignored (a background job of a shell without job control inherits SIGINT ignored)."""
+
+
 def _run_reproduce(folder: Path) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
-        [sys.executable, "-m", "smismo", "reproduce", "--quick", "--quiet", "--out", str(folder)],
+        [sys.executable, "-c", _INTERRUPTIBLE, "reproduce", "--quick", "--quiet", "--out",
+         str(folder)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
-    )
+    )  # fmt: skip
 
 
 def _started(folder: Path) -> bool:
