@@ -309,6 +309,23 @@ class ControllerSession(ABC):
         ``c`` and ``d`` are the linear law's output matrices at the sample's position.
         """
 
+    def law(self) -> Controller:
+        """The controller whose linear law runs this sample (the session's own)."""
+        return self._controller
+
+    def command_range(self) -> tuple[float | NDArray[np.float64], float | NDArray[np.float64]]:
+        """The lowest and highest command [-] of this sample: the valve limit."""
+        return -self._limit, self._limit
+
+    def inputs(
+        self, measurement: NDArray[np.float64], reference: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``w = [y - y_0; r - r_0]`` about the operating point of :meth:`law` (SI units)."""
+        law = self.law()
+        return np.concatenate(
+            [measurement - law.measurement_offset, reference - law.reference_offset]
+        )
+
     def step(
         self,
         z: NDArray[np.float64],
@@ -317,12 +334,12 @@ class ControllerSession(ABC):
         *,
         position: float = 0.0,
     ) -> Sample:
-        """The closed-loop sample in numpy (module notes), at piston position ``position`` [m]."""
-        controller = self._controller
-        a, b, c, d, e = controller.at(position)
-        w = np.concatenate(
-            [measurement - controller.measurement_offset, reference - controller.reference_offset]
-        )
+        """The closed-loop sample in numpy (module notes), at piston position ``position`` [m].
+
+        Of :meth:`law`'s matrices, clipped to :meth:`command_range`.
+        """
+        a, b, c, d, e = self.law().at(position)
+        w = self.inputs(measurement, reference)
         raw, base = self.command(z, w, c, d)
-        command = np.clip(raw, -self._limit, self._limit)
+        command = np.clip(raw, *self.command_range())
         return Sample(command, raw, a @ z + b @ w + e @ (command - base), w)

@@ -236,11 +236,22 @@ class MeteredSession(ControllerSession):
         d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The active law's ``u_0 + C z + D w``, twice."""
-        raw = self._law().command_offset + c @ z + d @ w
+        raw = self.law().command_offset + c @ z + d @ w
         return raw, raw
 
-    def _law(self) -> Realisation:
+    def law(self) -> Realisation:
+        """The law of the present mode."""
         return self._metered.laws[self._mode]
+
+    def command_range(self) -> tuple[float | NDArray[np.float64], float | NDArray[np.float64]]:
+        """The commands [-] that keep each valve on the present mode's line.
+
+        At rest the valve limit: either line, as without modes.
+        """
+        if self._holding:
+            return -self.limit, self.limit
+        (p_low, p_high), (r_low, r_high) = valve_box(self._mode, self.limit)
+        return np.array([p_low, r_low]), np.array([p_high, r_high])
 
     def record(self) -> dict[str, NDArray[np.float64]]:
         """The run so far, per sample.
@@ -316,10 +327,9 @@ class MeteredSession(ControllerSession):
         starts at the filtered rod pressure and holds for the sample.
         """
         if self._last is None:  # the first sample: what the start's law commands
-            law = self._law()
-            _, _, c, d, _ = law.at(position)
-            w = self._input(law, measurement, reference)
-            now = np.clip(law.command_offset + c @ z + d @ w, -self.limit, self.limit)
+            _, _, c, d, _ = self.law().at(position)
+            raw, _ = self.command(z, self.inputs(measurement, reference), c, d)
+            now = np.clip(raw, -self.limit, self.limit)
         else:
             now = self._last
         reversing = MODES[new].direction != MODES[self._mode].direction
@@ -327,7 +337,7 @@ class MeteredSession(ControllerSession):
         self._mode, self._since, self._approach = new, 0, None
         self._reference = float(filtered[2])  # the new mode starts where the pressure is
         reference = self._planned(reference)
-        return self._law().bumpless_state(measurement, reference, command, position=position)
+        return self.law().bumpless_state(measurement, reference, command, position=position)
 
     def _choose(
         self,
@@ -382,12 +392,13 @@ class MeteredSession(ControllerSession):
                 self._approach, self._since = None, 0
         if self._since == 0:  # a switch this sample: the new law holds the pressure it met
             return z
-        goal = self._approach if self._approach is not None else self._mode
-        self._reference = planner.step(
-            self._reference, planner.target(goal, system, force, v_ref),
-            planner.interval(self._mode, system, force, v_ref), t,
-            self._passive(filtered, position, v_ref),
+        present = planner.interval(self._mode, system, force, v_ref)
+        target = (
+            present[0] if self._approach is None
+            else planner.target(self._approach, system, force, v_ref)
         )  # fmt: skip
+        passive = self._passive(filtered, position, v_ref)
+        self._reference = planner.step(self._reference, target, present, t, passive)
         return z
 
     def step(
@@ -403,30 +414,16 @@ class MeteredSession(ControllerSession):
         The scenario's rod-pressure reference is the planner's start; then its own.
         """
         z = self._choose(z, measurement, reference, position)
-        planned = self._planned(reference)
-        law = self._law()
-        a, b, c, d, e = law.at(position)
-        w = self._input(law, measurement, planned)
-        raw = law.command_offset + c @ z + d @ w
-        if self._holding:  # at rest each valve may take either line, as without modes
-            (p_low, p_high), (r_low, r_high) = (-self.limit, self.limit), (-self.limit, self.limit)
-        else:
-            (p_low, p_high), (r_low, r_high) = valve_box(self._mode, self.limit)
-        command = np.array([min(p_high, max(p_low, raw[0])), min(r_high, max(r_low, raw[1]))])
+        sample = super().step(z, measurement, self._planned(reference), position=position)
+        law = self.law()
         self._since += 1
-        self._last = command
+        self._last = sample.command
         self._modes.append(MODE_NAMES.index(self._mode))
         self._references.append(self._reference)
-        self._estimates.append(law.measurement_offset + law.estimate @ np.concatenate([z, w]))
-        return Sample(command, raw, a @ z + b @ w + e @ (command - raw), w)
+        self._estimates.append(
+            law.measurement_offset + law.estimate @ np.concatenate([z, sample.input])
+        )
+        return sample
 
     def _planned(self, reference: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.array([float(reference[0]), self._reference])
-
-    @staticmethod
-    def _input(
-        law: Realisation, measurement: NDArray[np.float64], reference: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        return np.concatenate(
-            [measurement - law.measurement_offset, reference - law.reference_offset]
-        )
