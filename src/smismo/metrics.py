@@ -450,32 +450,6 @@ def energy_by_mode(
 
 
 @jit_entry
-def _line_flow_samples(
-    state: NDArray[np.float64], openings: NDArray[np.float64], c: plant.PlantConstants
-) -> NDArray[np.float64]:
-    """Per sample, the valves' flows by line [m^3/s], shape (N, 3).
-
-    From the supply line into the chambers, from the chambers into the supply line, and
-    from the tank line into the chambers.
-    """
-    out = np.zeros((state.shape[0], 3))
-    for i in range(state.shape[0]):
-        x_vp, x_vr = openings[i, 0], openings[i, 1]
-        q_p, q_r = plant.valve_flows(x_vp, x_vr, state[i, 2], state[i, 3], c)
-        into = (q_p, -q_r)  # into each chamber
-        supply = (x_vp >= 0.0, x_vr < 0.0)  # its valve on the supply line
-        for j in range(2):
-            if supply[j]:
-                if into[j] >= 0.0:
-                    out[i, 0] += into[j]
-                else:
-                    out[i, 1] -= into[j]
-            elif into[j] > 0.0:
-                out[i, 2] += into[j]
-    return out
-
-
-@jit_entry
 def _valve_flow_samples(
     state: NDArray[np.float64], openings: NDArray[np.float64], c: plant.PlantConstants
 ) -> NDArray[np.float64]:
@@ -520,17 +494,23 @@ def line_volumes(
 ) -> dict[str, float]:
     """The volumes [m^3] of :data:`LINE_VOLUMES` over a run (trapezoidal rule).
 
-    Each valve's flow on its own, from :func:`smismo.plant.valve_flows` at the effective
-    ``openings`` (the pump delivers what the chambers draw from the supply line less what
-    they pass into it, where that is positive).
+    Each valve's flow on its own (:func:`valve_flows`), by the line its opening connects
+    its chamber to (the pump delivers what the chambers draw from the supply line less
+    what they pass into it, where that is positive).
     """
-    flows = _line_flow_samples(
-        np.ascontiguousarray(state, dtype=np.float64),
-        np.ascontiguousarray(openings, dtype=np.float64),
-        plant.plant_constants(system) if constants is None else constants,
+    q = valve_flows(system, state, openings, constants)
+    into = np.column_stack([q[:, 0], -q[:, 1]])  # into each chamber
+    x = np.asarray(openings, dtype=float)
+    supply = np.column_stack([x[:, 0] >= 0.0, x[:, 1] < 0.0])  # its valve on the supply line
+    by_line = (
+        np.where(supply & (into >= 0.0), into, 0.0).sum(axis=1),
+        np.where(supply & (into < 0.0), -into, 0.0).sum(axis=1),
+        np.where(~supply & (into > 0.0), into, 0.0).sum(axis=1),
     )
     t = np.asarray(time, dtype=float)
-    return {name: float(np.trapezoid(flows[:, i], t)) for i, name in enumerate(LINE_VOLUMES)}
+    return {
+        name: float(np.trapezoid(flow, t)) for name, flow in zip(LINE_VOLUMES, by_line, strict=True)
+    }
 
 
 @dataclass(frozen=True, slots=True)
@@ -610,11 +590,12 @@ def switching(
         else np.abs(np.asarray(baseline_velocity, dtype=float) - reference)
     )  # fmt: skip
     q = None if flows is None else np.asarray(flows, dtype=float)
+    way = None if directions is None else np.asarray(directions)
     deviations, baseline, flow_jumps = [], [], []
     for k in at:
         if np.any(np.abs(jumps - t[k]) <= window):
             continue
-        same = directions is None or np.asarray(directions)[k] == np.asarray(directions)[k - 1]
+        same = way is None or way[k] == way[k - 1]
         if q is not None and same:
             flow_jumps.append(float(np.max(np.abs(q[k] - q[k - 1]))))
         inside = (t >= t[k]) & (t < t[k] + window)

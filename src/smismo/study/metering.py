@@ -55,6 +55,8 @@ __all__ = [
 MODE_CHOICES = ("normal", "powered", "auto")
 """How a controller may run: as the thesis, in the powered modes, or switching all."""
 _SUFFIX = {"powered": "-powered", "auto": "-modes"}
+_DIRECTIONS = np.array([MODES[name].direction for name in MODE_NAMES] + [0])
+"""Each mode code's direction of motion; the last, 0, for the code -1 (no mode)."""
 
 
 def build_metered(
@@ -152,7 +154,7 @@ def mode_summary(result: SimulationResult, baseline: SimulationResult | None = N
             result.velocity_reference[done],
             baseline_velocity=None if baseline is None else baseline.velocity[done],
             flows=valve_flows(result.system, state, openings, constants),
-            directions=np.array([MODES[MODE_NAMES[c]].direction if c >= 0 else 0 for c in mode]),
+            directions=_DIRECTIONS[mode],
         ),
         lowest_absolute_pressure=result.lowest_pressure + result.system.fluid.atmospheric_pressure,
         residual_share=max(residuals) / pump,
