@@ -8,6 +8,7 @@ import numba
 import numpy as np
 import pytest
 
+from smismo import plant
 from smismo.control import Realisation
 from smismo.errors import ParameterError
 from smismo.params import ModelOptions, SystemParameters
@@ -52,6 +53,12 @@ def _prepared(definition: StudyDefinition) -> PreparedBatch:
     )  # fmt: skip
 
 
+def _change(constants: np.ndarray, row: int, **changes: float) -> None:
+    """Change primary plant constants of a batch's row, its derived ones with them."""
+    c = plant.PlantConstants(*constants[row])
+    constants[row] = plant.constants_row(plant.constants_with(c, **changes))
+
+
 def _run(prepared: PreparedBatch, rows: slice) -> tuple[np.ndarray, np.ndarray]:
     """Run the scenarios ``rows`` alone; their (window, sums)."""
     result = prepared.select(rows).run()
@@ -65,8 +72,8 @@ def test_each_scenario_of_a_batch_gets_its_own_result() -> None:
     definition = _definition(LANES + 3)
     prepared = dataclasses.replace(_prepared(definition), max_substeps=MAX_SUBSTEPS)
     constants = prepared.runs.constants
-    constants[2, MASS] = 1e-6  # diverges
-    constants[5, BULK_MODULUS] *= 1000.0  # a stiffer fluid: more steps per sample
+    _change(constants, 2, mass=1e-6)  # diverges
+    _change(constants, 5, bulk_modulus=1000.0 * constants[5, BULK_MODULUS])  # more steps
 
     window, sums = _run(prepared, slice(None))
     threads = numba.get_num_threads()

@@ -13,7 +13,7 @@ import pytest
 
 SOURCE = Path(__file__).parents[1] / "src" / "smismo"
 LAYERS = (
-    ("errors", "_jit", "_atomic", "_csv", "_signals", "units", "thesis"),
+    ("errors", "_jit", "_vecmath", "_noise", "_atomic", "_csv", "_signals", "units", "thesis"),
     ("params",),
     ("config",),
     ("plant",),

@@ -57,9 +57,11 @@ from smismo.plant.components import (
     valve_openings,
 )
 from smismo.plant.constants import (
+    DERIVED,
     PlantConstants,
     constants_at,
     constants_row,
+    constants_with,
     plant_constants,
     with_valve_effects,
 )
@@ -72,10 +74,9 @@ from smismo.plant.equations import (
     state_rates,
 )
 from smismo.plant.fluid import (
-    air_expansion,
     bulk_modulus,
+    bulk_modulus_parts,
     bulk_modulus_slope,
-    bulk_modulus_with,
 )
 from smismo.plant.laws import (
     clip_unit,
@@ -110,6 +111,7 @@ from smismo.plant.stiffness import (
 )
 
 __all__ = [
+    "DERIVED",
     "INPUT_NAMES",
     "POSITION",
     "POWER_FLOWS",
@@ -121,10 +123,9 @@ __all__ = [
     "VELOCITY",
     "PlantConstants",
     "StateSignals",
-    "air_expansion",
     "bulk_modulus",
+    "bulk_modulus_parts",
     "bulk_modulus_slope",
-    "bulk_modulus_with",
     "chamber_volumes",
     "clip_unit",
     "clip_unit_slope",
@@ -132,6 +133,7 @@ __all__ = [
     "command_for_opening",
     "constants_at",
     "constants_row",
+    "constants_with",
     "derivatives",
     "end_stop_force",
     "end_stop_slopes",

@@ -6,15 +6,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
+from smismo._vecmath import larger, smaller
 from smismo.plant.constants import PlantConstants
 from smismo.plant.laws import (
     clip_unit,
+    orifice_root,
     overlap,
     overlap_inverse,
+    sign_law,
     signed_sqrt,
     signed_sqrt_inverse,
     signed_sqrt_slope,
-    smooth_sign,
 )
 
 __all__ = [
@@ -37,7 +39,7 @@ __all__ = [
 @jit
 def chamber_volumes(x_p: float, c: PlantConstants) -> tuple[float, float]:
     """Chamber volumes (V_p, V_r) [m^3] at piston position ``x_p`` [m], clipped to the stroke."""
-    x = min(max(x_p, 0.0), c.stroke)
+    x = smaller(larger(x_p, 0.0), c.stroke)
     return (
         c.dead_volume_piston + c.piston_area * x,
         c.dead_volume_rod + c.rod_area * (c.stroke - x),
@@ -114,17 +116,14 @@ def valve_flows(
         Chamber gauge pressures [Pa].
     c : PlantConstants
     """
-    width = c.laminar_pressure
     k_p, k_r = _gains(x_vp, x_vr, c)
-    if x_vp >= 0.0:
-        q_p = k_p * x_vp * signed_sqrt(c.supply_pressure - p_p, width)
-    else:
-        q_p = k_p * x_vp * signed_sqrt(p_p - c.tank_pressure, width)
-    if x_vr >= 0.0:
-        q_r = k_r * x_vr * signed_sqrt(p_r - c.tank_pressure, width)
-    else:
-        q_r = k_r * x_vr * signed_sqrt(c.supply_pressure - p_r, width)
-    return q_p, q_r
+    drop_p = c.supply_pressure - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
+    drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else c.supply_pressure - p_r
+    width, root, inverse = c.laminar_pressure, c.root_laminar, c.inverse_laminar
+    return (
+        k_p * x_vp * orifice_root(drop_p, width, root, inverse),
+        k_r * x_vr * orifice_root(drop_r, width, root, inverse),
+    )
 
 
 @jit
@@ -158,29 +157,24 @@ def valve_flow_slopes(
     """Partial derivatives (dQ_p/dx_vp, dQ_p/dp_p, dQ_r/dx_vr, dQ_r/dp_r) of the flows."""
     width = c.laminar_pressure
     k_p, k_r = _gains(x_vp, x_vr, c)
-    if x_vp >= 0.0:
-        dp = c.supply_pressure - p_p
-        dq_p_dx = k_p * signed_sqrt(dp, width)
-        dq_p_dp = -k_p * x_vp * signed_sqrt_slope(dp, width)
-    else:
-        dp = p_p - c.tank_pressure
-        dq_p_dx = k_p * signed_sqrt(dp, width)
-        dq_p_dp = k_p * x_vp * signed_sqrt_slope(dp, width)
-    if x_vr >= 0.0:
-        dp = p_r - c.tank_pressure
-        dq_r_dx = k_r * signed_sqrt(dp, width)
-        dq_r_dp = k_r * x_vr * signed_sqrt_slope(dp, width)
-    else:
-        dp = c.supply_pressure - p_r
-        dq_r_dx = k_r * signed_sqrt(dp, width)
-        dq_r_dp = -k_r * x_vr * signed_sqrt_slope(dp, width)
-    return dq_p_dx, dq_p_dp, dq_r_dx, dq_r_dp
+    drop_p = c.supply_pressure - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
+    drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else c.supply_pressure - p_r
+    # d(drop)/dp is -1 towards supply, +1 towards tank (straight-line code: vectorised)
+    toward_p = -k_p if x_vp >= 0.0 else k_p
+    toward_r = k_r if x_vr >= 0.0 else -k_r
+    return (
+        k_p * signed_sqrt(drop_p, width),
+        toward_p * x_vp * signed_sqrt_slope(drop_p, width),
+        k_r * signed_sqrt(drop_r, width),
+        toward_r * x_vr * signed_sqrt_slope(drop_r, width),
+    )
 
 
 @jit
 def friction_force(v: float, c: PlantConstants) -> float:
     """Viscous and (smoothed) Coulomb friction opposing the motion, B_v v + F_c sign(v) [N]."""
-    return c.viscous_friction * v + c.coulomb_friction * smooth_sign(v, c.friction_velocity)
+    sign = sign_law(v, c.friction_velocity, c.inverse_friction_velocity)
+    return c.viscous_friction * v + c.coulomb_friction * sign
 
 
 @jit
@@ -188,10 +182,10 @@ def end_stop_force(x_p: float, v: float, c: PlantConstants) -> float:
     """Contact force of the end stops on the piston [N]: zero inside the stroke."""
     if x_p < 0.0:
         push = c.end_stop_stiffness * (-x_p) - c.end_stop_damping * v
-        return max(push, 0.0)
+        return larger(push, 0.0)
     if x_p > c.stroke:
         push = c.end_stop_stiffness * (x_p - c.stroke) + c.end_stop_damping * v
-        return -max(push, 0.0)
+        return -larger(push, 0.0)
     return 0.0
 
 

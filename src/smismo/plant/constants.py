@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -11,9 +12,13 @@ from smismo._jit import jit
 from smismo.params import SystemParameters
 
 __all__ = [
+    "DERIVED",
+    "PRIMARY",
     "PlantConstants",
     "constants_at",
     "constants_row",
+    "constants_with",
+    "derived",
     "plant_constants",
     "with_valve_effects",
 ]
@@ -80,12 +85,47 @@ class PlantConstants(NamedTuple):
     """[rad/s]."""
     rod_spool_damping: float
     """[-]."""
-    dead_band: float = 0.0
+    dead_band: float
     """Spool overlap of both valves as a fraction of the full opening [-]
     (:func:`smismo.plant.laws.overlap`)."""
-    flow_asymmetry: float = 0.0
+    flow_asymmetry: float
     """Both valves' flow gain is ``1 + a`` times nominal towards supply, ``1 - a`` towards
     tank [-]."""
+    # Derived from the fields above by plant_constants (DERIVED): reciprocals and roots
+    # the state equations would otherwise divide by or take at every evaluation.
+    inverse_mass: float
+    """1 / m [1/kg]."""
+    inverse_laminar: float
+    """1 / laminar_pressure [1/Pa]."""
+    root_laminar: float
+    """sqrt(laminar_pressure) [Pa^0.5]."""
+    inverse_friction_velocity: float
+    """1 / friction_velocity [s/m]."""
+    air_ratio: float
+    """(1 - eps_a) / eps_a [-] (0 without air)."""
+    inverse_atmospheric: float
+    """1 / p_atm [1/Pa]."""
+    inverse_index: float
+    """1 / polytropic_index [-]."""
+    inverse_cavitation: float
+    """1 / cavitation_pressure [1/Pa]."""
+
+
+DERIVED = (
+    "inverse_mass",
+    "inverse_laminar",
+    "root_laminar",
+    "inverse_friction_velocity",
+    "air_ratio",
+    "inverse_atmospheric",
+    "inverse_index",
+    "inverse_cavitation",
+)
+"""The fields of :class:`PlantConstants` computed from the others (:func:`derived`): a
+table of constants (:func:`constants_row`) whose primary columns are changed must have
+them recomputed (:func:`constants_with`)."""
+PRIMARY = len(PlantConstants._fields) - len(DERIVED)
+"""The number of primary fields (the derived ones follow them)."""
 
 
 def plant_constants(system: SystemParameters) -> PlantConstants:
@@ -102,7 +142,7 @@ def plant_constants(system: SystemParameters) -> PlantConstants:
         Plain floats in SI units.
     """
     cylinder, load, fluid, model = system.cylinder, system.load, system.fluid, system.model
-    return PlantConstants(
+    return _completed(
         piston_area=cylinder.piston_area,
         rod_area=cylinder.rod_area,
         stroke=cylinder.stroke,
@@ -130,12 +170,45 @@ def plant_constants(system: SystemParameters) -> PlantConstants:
         piston_spool_damping=system.piston_valve.spool_damping_ratio,
         rod_spool_frequency=system.rod_valve.spool_natural_frequency,
         rod_spool_damping=system.rod_valve.spool_damping_ratio,
+        dead_band=0.0,
+        flow_asymmetry=0.0,
     )
+
+
+def derived(primary: tuple[float, ...]) -> tuple[float, ...]:
+    """The :data:`DERIVED` fields [SI] of the primary fields ``primary`` (in field order)."""
+    c = dict(zip(PlantConstants._fields[:PRIMARY], primary, strict=True))
+    air = c["air_content"]
+    return (
+        1.0 / c["mass"],
+        1.0 / c["laminar_pressure"],
+        math.sqrt(c["laminar_pressure"]),
+        1.0 / c["friction_velocity"],
+        (1.0 - air) / air if air > 0.0 else 0.0,
+        1.0 / c["atmospheric_pressure"],
+        1.0 / c["polytropic_index"],
+        1.0 / c["cavitation_pressure"],
+    )
+
+
+def _completed(**primary: float) -> PlantConstants:
+    values = tuple(primary[name] for name in PlantConstants._fields[:PRIMARY])
+    return PlantConstants(*values, *derived(values))  # type: ignore[arg-type]
+
+
+def constants_with(c: PlantConstants, **changes: float) -> PlantConstants:
+    """``c`` with primary fields changed and its derived fields recomputed."""
+    unknown = set(changes) - set(PlantConstants._fields[:PRIMARY])
+    if unknown:
+        raise ValueError(f"not primary plant constants: {sorted(unknown)}")
+    primary = c._asdict()
+    primary.update(changes)
+    return _completed(**{name: primary[name] for name in PlantConstants._fields[:PRIMARY]})
 
 
 @jit
 def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
-    """Rebuild :class:`PlantConstants` from column ``lane`` of a (29, L) table in compiled code.
+    """Rebuild :class:`PlantConstants` from column ``lane`` of a (37, L) table in compiled code.
 
     The table holds one plant per column (:func:`constants_row` as columns), the layout
     of the batch kernel, whose loops run over the columns.
@@ -145,7 +218,8 @@ def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
         t[0, j], t[1, j], t[2, j], t[3, j], t[4, j], t[5, j], t[6, j], t[7, j], t[8, j],
         t[9, j], t[10, j], t[11, j], t[12, j], t[13, j], t[14, j], t[15, j], t[16, j],
         t[17, j], t[18, j], t[19, j], t[20, j], t[21, j], t[22, j] != 0.0, t[23, j],
-        t[24, j], t[25, j], t[26, j], t[27, j], t[28, j],
+        t[24, j], t[25, j], t[26, j], t[27, j], t[28, j], t[29, j], t[30, j], t[31, j],
+        t[32, j], t[33, j], t[34, j], t[35, j], t[36, j],
     )  # fmt: skip
 
 
@@ -161,4 +235,4 @@ def with_valve_effects(
 
     (:class:`smismo.scenario.ValveEffects`; a system's own valves have neither.)
     """
-    return c._replace(dead_band=float(dead_band), flow_asymmetry=float(flow_asymmetry))
+    return constants_with(c, dead_band=float(dead_band), flow_asymmetry=float(flow_asymmetry))

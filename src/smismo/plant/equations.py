@@ -15,7 +15,7 @@ from smismo.plant.components import (
     valve_openings,
 )
 from smismo.plant.constants import PlantConstants
-from smismo.plant.fluid import bulk_modulus, bulk_modulus_slope
+from smismo.plant.fluid import bulk_modulus, bulk_modulus_parts, bulk_modulus_slope
 from smismo.plant.laws import clip_unit, clip_unit_slope, overlap_slope, smooth_sign_slope
 
 __all__ = [
@@ -37,8 +37,6 @@ def state_rates(
     x_vp: float,
     x_vr: float,
     f_ext: float,
-    beta_p: float,
-    beta_r: float,
     c: PlantConstants,
 ) -> tuple[float, float, float, float]:
     """Time derivatives of ``[x_p, v, p_p, p_r]`` at valve openings ``x_vp, x_vr``.
@@ -48,6 +46,11 @@ def state_rates(
     evaluates the plant through this function (:func:`derivatives` for one state
     vector, the batch kernel for many scenarios side by side).
 
+    Both chambers' ``beta_e / V`` come from one division: with
+    ``beta_e = N / D`` (:func:`~smismo.plant.fluid.bulk_modulus_parts`),
+    ``1 / (D_p V_p D_r V_r)`` times the other chamber's ``D V``. The code is straight
+    (selections between values, no library calls), the form a compiler vectorises.
+
     Parameters
     ----------
     x_p, v, p_p, p_r : float
@@ -56,10 +59,6 @@ def state_rates(
         Effective valve openings [-] in [-1, 1] (:func:`valve_openings`).
     f_ext : float
         External force opposing positive motion [N].
-    beta_p, beta_r : float
-        Effective bulk moduli of the chambers at ``p_p`` and ``p_r`` [Pa]
-        (:func:`bulk_modulus`; an argument so that a caller evaluating many scenarios
-        computes them in a loop of their own, apart from the vectorised rest).
     c : PlantConstants
 
     Returns
@@ -69,11 +68,16 @@ def state_rates(
     """
     q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
     v_p, v_r = chamber_volumes(x_p, c)
+    numerator_p, denominator_p = bulk_modulus_parts(p_p, c)
+    numerator_r, denominator_r = bulk_modulus_parts(p_r, c)
+    compliance_p = denominator_p * v_p
+    compliance_r = denominator_r * v_r
+    shared = 1.0 / (compliance_p * compliance_r)
     return (
         v,
-        piston_force(x_p, v, p_p, p_r, f_ext, c) / c.mass,
-        beta_p / v_p * (q_p - c.piston_area * v),
-        beta_r / v_r * (c.rod_area * v - q_r),
+        piston_force(x_p, v, p_p, p_r, f_ext, c) * c.inverse_mass,
+        numerator_p * (q_p - c.piston_area * v) * (compliance_r * shared),
+        numerator_r * (c.rod_area * v - q_r) * (compliance_p * shared),
     )
 
 
@@ -114,11 +118,9 @@ def derivatives(
         Receives ``dx/dt``.
     """
     x_vp, x_vr = valve_openings(state, command, c)
-    p_p, p_r = state[2], state[3]
     out[0], out[1], out[2], out[3] = state_rates(
-        state[0], state[1], p_p, p_r, x_vp, x_vr, f_ext, bulk_modulus(p_p, c),
-        bulk_modulus(p_r, c), c,
-    )  # fmt: skip
+        state[0], state[1], state[2], state[3], x_vp, x_vr, f_ext, c
+    )
     if c.spool_dynamics:
         out[4], out[5] = spool_rates(
             state[4], state[5], command[0], c.piston_spool_frequency, c.piston_spool_damping

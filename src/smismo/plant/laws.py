@@ -8,14 +8,17 @@ from __future__ import annotations
 import math
 
 from smismo._jit import jit
+from smismo._vecmath import larger, smaller
 from smismo.plant.layout import VALVE_LIMIT
 
 __all__ = [
     "clip_unit",
     "clip_unit_slope",
+    "orifice_root",
     "overlap",
     "overlap_inverse",
     "overlap_slope",
+    "sign_law",
     "signed_sqrt",
     "signed_sqrt_inverse",
     "signed_sqrt_slope",
@@ -25,8 +28,26 @@ __all__ = [
 
 
 @jit
+def orifice_root(dp: float, width: float, root_width: float, inverse_width: float) -> float:
+    """:func:`signed_sqrt` [Pa^0.5] given ``sqrt(width)`` and ``1 / width`` of its width.
+
+    The law itself, as the state equations evaluate it: straight-line code (the choice a
+    selection between values) with the width's root and reciprocal precomputed
+    (:class:`smismo.plant.PlantConstants`), which a compiler vectorises.
+    """
+    magnitude = abs(dp)
+    z = dp * inverse_width
+    laminar = root_width * z * (1.25 - 0.25 * z * z)
+    turbulent = math.copysign(math.sqrt(magnitude), dp)
+    return turbulent if magnitude >= width else laminar
+
+
+@jit
 def signed_sqrt(dp: float, width: float) -> float:
     """Regularised ``sqrt(|dp|) sign(dp)`` of the orifice law [Pa^0.5].
+
+    ``sqrt(width) (5/4 z - 1/4 z^3)``, ``z = dp / width``, inside the laminar width
+    (:func:`orifice_root`).
 
     Parameters
     ----------
@@ -35,21 +56,17 @@ def signed_sqrt(dp: float, width: float) -> float:
     width : float
         Laminar width [Pa], > 0; exact outside ``|dp| < width``.
     """
-    magnitude = abs(dp)
-    if magnitude >= width:
-        return math.copysign(math.sqrt(magnitude), dp)
-    z = dp / width
-    return math.sqrt(width) * z * (1.25 - 0.25 * z * z)
+    return orifice_root(dp, width, math.sqrt(width), 1.0 / width)
 
 
 @jit
 def signed_sqrt_slope(dp: float, width: float) -> float:
     """Derivative of :func:`signed_sqrt` with respect to ``dp`` [Pa^-0.5]."""
     magnitude = abs(dp)
-    if magnitude >= width:
-        return 0.5 / math.sqrt(magnitude)
     z = dp / width
-    return (1.25 - 0.75 * z * z) / math.sqrt(width)
+    inside = (1.25 - 0.75 * z * z) / math.sqrt(width)
+    outside = 0.5 / math.sqrt(magnitude)
+    return outside if magnitude >= width else inside  # straight-line code (vectorised)
 
 
 @jit
@@ -75,29 +92,35 @@ def signed_sqrt_inverse(y: float, width: float) -> float:
 
 
 @jit
+def sign_law(v: float, width: float, inverse_width: float) -> float:
+    """:func:`smooth_sign` [-] given ``1 / width`` [s/m] (straight-line code)."""
+    z = v * inverse_width
+    inside = z * (1.5 - 0.5 * z * z)
+    outside = 1.0 if v >= width else -1.0
+    return inside if abs(v) < width else outside
+
+
+@jit
 def smooth_sign(v: float, width: float) -> float:
-    """Regularised ``sign(v)`` of Coulomb friction [-], exact outside ``|v| < width``."""
-    if v >= width:
-        return 1.0
-    if v <= -width:
-        return -1.0
-    z = v / width
-    return z * (1.5 - 0.5 * z * z)
+    """Regularised ``sign(v)`` of Coulomb friction [-], exact outside ``|v| < width``.
+
+    ``3/2 z - 1/2 z^3``, ``z = v / width``, inside (:func:`sign_law`).
+    """
+    return sign_law(v, width, 1.0 / width)
 
 
 @jit
 def smooth_sign_slope(v: float, width: float) -> float:
     """Derivative of :func:`smooth_sign` with respect to ``v`` [s/m]."""
-    if abs(v) >= width:
-        return 0.0
     z = v / width
-    return 1.5 * (1.0 - z * z) / width
+    inside = 1.5 * (1.0 - z * z) / width
+    return 0.0 if abs(v) >= width else inside  # straight-line code (vectorised)
 
 
 @jit
 def clip_unit(value: float) -> float:
     """``value`` clipped to [-1, 1] (a valve opening or command) [-]."""
-    return min(VALVE_LIMIT, max(-VALVE_LIMIT, value))
+    return smaller(VALVE_LIMIT, larger(-VALVE_LIMIT, value))
 
 
 @jit
@@ -114,9 +137,8 @@ def overlap(opening: float, dead_band: float) -> float:
     full opening (a data sheet's flow characteristic of an overlapped spool):
     ``sign(x) max(|x| - d, 0) / (1 - d)``. Without a dead band, the opening itself.
     """
-    if dead_band == 0.0:
-        return opening
-    return math.copysign(max(abs(opening) - dead_band, 0.0) / (1.0 - dead_band), opening)
+    shaped = math.copysign(larger(abs(opening) - dead_band, 0.0) / (1.0 - dead_band), opening)
+    return opening if dead_band == 0.0 else shaped  # straight-line code (vectorised)
 
 
 @jit

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit
+from smismo._vecmath import larger
 from smismo.plant.components import end_stop_force, friction_force, valve_flows
 from smismo.plant.constants import PlantConstants
 
@@ -84,15 +85,15 @@ def power_flows(
     piston_drop = c.supply_pressure - p_p if piston_from_supply else p_p - c.tank_pressure
     rod_drop = p_r - c.tank_pressure if rod_to_tank else c.supply_pressure - p_r
     return (
-        c.supply_pressure * max(supply_flow, 0.0),
-        c.tank_pressure * max(tank_flow, 0.0),
+        c.supply_pressure * larger(supply_flow, 0.0),
+        c.tank_pressure * larger(tank_flow, 0.0),
         abs(q_p * piston_drop),
         abs(q_r * rod_drop),
         f_ext * v,
         friction_force(v, c) * v,
         c.weight_force * v,
-        c.supply_pressure * max(-supply_flow, 0.0),
-        c.tank_pressure * max(-tank_flow, 0.0),
+        c.supply_pressure * larger(-supply_flow, 0.0),
+        c.tank_pressure * larger(-tank_flow, 0.0),
         p_p * (q_p - c.piston_area * v),
         p_r * (c.rod_area * v - q_r),
         -end_stop_force(x_p, v, c) * v,

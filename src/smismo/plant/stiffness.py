@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
+from smismo._vecmath import larger
 from smismo.plant.components import chamber_volumes, valve_flow_slopes, valve_openings
 from smismo.plant.constants import PlantConstants
 from smismo.plant.laws import smooth_sign_slope
@@ -40,17 +41,19 @@ def rate_bound(
     v_p, v_r = chamber_volumes(x_p, c)
     beta_p = beta_r = c.bulk_modulus
     _, dq_p_dp, _, dq_r_dp = valve_flow_slopes(x_vp, x_vr, p_p, p_r, c)
-    rate = max(beta_p / v_p * abs(dq_p_dp), beta_r / v_r * abs(dq_r_dp))
+    rate = larger(beta_p / v_p * abs(dq_p_dp), beta_r / v_r * abs(dq_r_dp))
     stiffness = beta_p * c.piston_area**2 / v_p + beta_r * c.rod_area**2 / v_r
-    rate = max(rate, math.sqrt(stiffness / c.mass))
+    rate = larger(rate, math.sqrt(stiffness * c.inverse_mass))
     friction = c.viscous_friction + c.coulomb_friction * smooth_sign_slope(v, c.friction_velocity)
-    rate = max(rate, friction / c.mass)
-    if x_p < 0.0 or x_p > c.stroke:
-        rate = max(rate, math.sqrt(c.end_stop_stiffness / c.mass) + c.end_stop_damping / c.mass)
-    if c.spool_dynamics:
-        rate = max(rate, c.piston_spool_frequency * (1.0 + c.piston_spool_damping))
-        rate = max(rate, c.rod_spool_frequency * (1.0 + c.rod_spool_damping))
-    return rate
+    rate = larger(rate, friction * c.inverse_mass)
+    # straight-line code (each choice a selection): vectorised across lanes
+    contact = math.sqrt(c.end_stop_stiffness / c.mass) + c.end_stop_damping / c.mass
+    rate = larger(rate, contact) if x_p < 0.0 or x_p > c.stroke else rate
+    spools = larger(
+        c.piston_spool_frequency * (1.0 + c.piston_spool_damping),
+        c.rod_spool_frequency * (1.0 + c.rod_spool_damping),
+    )
+    return larger(rate, spools) if c.spool_dynamics else rate
 
 
 def fastest_rate(c: PlantConstants) -> float:

@@ -16,6 +16,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smismo._noise import fill_noise, noise_key
 from smismo.control.controller import DEFAULT_TRACKING_TIME
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME
 from smismo.errors import ParameterError
@@ -257,6 +258,22 @@ class Scenario(Validated):
         """External force at every sample [N], shape (N,)."""
         return self.load.at(self.time())
 
+    def noise_factors(self, scale: ArrayLike) -> NDArray[np.float64]:
+        """Standard deviations of the noise on ``[v, p_p, p_r]`` (SI units), shape (3,).
+
+        The noise level times the magnitudes ``scale`` [m/s, Pa, Pa] it refers to.
+        """
+        return np.asarray(self.noise_level * np.abs(np.asarray(scale, dtype=float)))
+
+    def noise_key(self, seed: int | Sequence[int] | None = None) -> int:
+        """The counter-based noise key [-] of ``seed`` (the scenario's by default).
+
+        See :mod:`smismo._noise`: the noise at sample ``k`` on channel ``j`` is a pure
+        function of the key and ``3 k + j``, drawn where it is needed (the batch kernel
+        draws it in its loop), the same numbers on every engine.
+        """
+        return noise_key(self.seed if seed is None else seed)
+
     def noise(
         self,
         scale: ArrayLike,
@@ -270,19 +287,16 @@ class Scenario(Validated):
         scale : array_like, shape (3,)
             Magnitudes of v [m/s], p_p [Pa] and p_r [Pa] the noise level refers to.
         seed : int or sequence of int, optional
-            Overrides the scenario's seed (a sequence is entropy for ``default_rng``).
+            Overrides the scenario's seed (a sequence is entropy for
+            ``numpy.random.SeedSequence``, :meth:`noise_key`).
         out : ndarray, shape (N, 3), optional
-            Receives the noise (C-contiguous float64), e.g. a slot of a batch's array; the
-            same numbers as without it.
+            Receives the noise (C-contiguous float64); the same numbers as without it.
         """
-        generator = np.random.default_rng(self.seed if seed is None else seed)
-        factor = self.noise_level * np.abs(np.asarray(scale, dtype=float))
         if out is None:
-            return np.asarray(generator.standard_normal((self.samples, 3)) * factor)
-        if out.shape != (self.samples, 3):
+            out = np.empty((self.samples, 3))
+        elif out.shape != (self.samples, 3):
             raise ValueError(f"out has shape {out.shape}: allowed ({self.samples}, 3)")
-        generator.standard_normal(out=out)
-        out *= factor
+        fill_noise(np.uint64(self.noise_key(seed)), self.noise_factors(scale), out)
         return out
 
     def sample_offsets(self, seed: int | Sequence[int] | None = None) -> NDArray[np.float64]:

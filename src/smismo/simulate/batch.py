@@ -25,7 +25,6 @@ Examples
 from __future__ import annotations
 
 import dataclasses
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -166,7 +165,7 @@ class PreparedBatch:
     def select(self, rows: slice | Sequence[int]) -> PreparedBatch:
         """The batch of the simulated runs ``rows`` alone (positions among them)."""
         chosen = np.arange(self.simulated.size)[rows]
-        runs = BatchRuns(*(np.ascontiguousarray(array[chosen]) for array in self.runs))
+        runs = BatchRuns._make(np.ascontiguousarray(array[chosen]) for array in self.runs)
         return dataclasses.replace(
             self,
             status=tuple("ok" for _ in chosen),
@@ -213,22 +212,6 @@ class PreparedBatch:
         )
 
 
-_BUFFERS = threading.local()
-
-
-def _noise_buffer(count: int, samples: int) -> NDArray[np.float64]:
-    """An uninitialised (count, samples, 3) array, reused across batches on each thread.
-
-    A fresh array of a batch's noise (some MB) costs more in page faults than drawing the
-    noise into it; the buffer is replaced only when too small or of other samples.
-    """
-    buffer: NDArray[np.float64] | None = getattr(_BUFFERS, "noise", None)
-    if buffer is None or buffer.shape[0] < count or buffer.shape[1] != samples:
-        buffer = np.empty((count, samples, 3))
-        _BUFFERS.noise = buffer
-    return buffer[:count]
-
-
 def _levels(values: Sequence[float] | None, count: int, what: str) -> list[float | None]:
     if values is None:
         return [None] * count
@@ -246,12 +229,13 @@ def prepare_batch(
     load_levels: Sequence[float] | None = None,
     noise_levels: Sequence[float] | None = None,
     step_limit: float = STEP_LIMIT,
-    noise: NDArray[np.float64] | None = None,
     axes: Sequence[AxisEffects] | None = None,
 ) -> PreparedBatch:
     """Set up a batch of runs for the kernel (see :func:`simulate_batch`).
 
-    ``noise`` (B, N, 3), if given, receives the runs' noise; by default a fresh array.
+    Each run's noise is drawn in the kernel from its seed's key
+    (:meth:`smismo.scenario.Scenario.noise_key`): the numbers of
+    :meth:`~smismo.scenario.Scenario.noise`, without an array of them.
     """
     count = len(systems)
     if len(seeds) != count:
@@ -264,7 +248,8 @@ def prepare_batch(
     if axes is not None and len(axes) != count:
         raise ParameterError(f"axes: {len(axes)} sets of axis effects for {count} runs")
     effects = [scenario.axis] * count if axes is None else list(axes)
-    draws = np.empty((count, scenario.samples, 3)) if noise is None else noise
+    keys: list[int] = []
+    factors: list[NDArray[np.float64]] = []
     status: list[str] = []
     errors: list[str] = []
     simulated: list[int] = []
@@ -292,10 +277,9 @@ def prepare_batch(
             status.append("unreachable")
             errors.append(f"the scenario's start cannot be held ({begin.unreachable})")
             continue
-        slot = draws[len(simulated)]
         seed = seeds[i]
-        run_scenario.noise(begin.noise_scale, seed=seed if isinstance(seed, int) else list(seed),
-                           out=slot)  # fmt: skip
+        keys.append(run_scenario.noise_key(seed if isinstance(seed, int) else list(seed)))
+        factors.append(run_scenario.noise_factors(begin.noise_scale))
         status.append("ok")
         errors.append("")
         simulated.append(i)
@@ -326,7 +310,8 @@ def prepare_batch(
             [begin.controller_state for begin in starts]
         ).reshape(chosen, controller.order) if chosen else np.zeros((0, controller.order)),
         load_levels=np.array(levels),
-        noise=draws[:chosen],
+        noise_keys=np.array(keys, dtype=np.uint64),
+        noise_factors=np.array(factors).reshape(chosen, 3),
         initial_commands=np.array([begin.start.command() for begin in starts]).reshape(chosen, 2),
         sensors=sensors,
         command_delays=delays,
@@ -378,7 +363,7 @@ def simulate_batch(
     scenario : Scenario
         References, load profile, noise level, mounting, duration (shared).
     seeds : sequence of int or sequence of int
-        Each run's noise seed (entropy for ``default_rng``).
+        Each run's noise seed (entropy for ``numpy.random.SeedSequence``).
     load_levels : sequence of float, optional
         Factors on the scenario's load profile [-], one per run (1 by default).
     noise_levels : sequence of float, optional
@@ -392,8 +377,7 @@ def simulate_batch(
     -------
     BatchResult
     """
-    noise = _noise_buffer(len(systems), scenario.samples)
     return prepare_batch(
         systems, controller, scenario, seeds, load_levels=load_levels,
-        noise_levels=noise_levels, step_limit=step_limit, noise=noise, axes=axes,
+        noise_levels=noise_levels, step_limit=step_limit, axes=axes,
     ).run()  # fmt: skip

@@ -3,14 +3,19 @@
 Each scenario of a batch has its own plant (a row of constants: mass, bulk modulus,
 friction, supply pressure, valve gains, ...), its own load level, its own noise and start;
 all share one controller realisation and the reference. Scenarios run in groups of
-:data:`LANES`, one group per task of the thread pool: within a group every quantity is an
-array with one column per scenario and every loop runs over the columns innermost, so the
-compiler evaluates the plant (:func:`smismo.plant.state_rates`, the one source of the
-physics) for several scenarios in one vector instruction. Each scenario keeps its own
-Runge-Kutta steps, sized by its own local rate by the rule of the single-run kernel
-(:func:`smismo.simulate.loop.substeps`); a scenario that needs fewer steps than its group's
-slowest sits the extra ones out. The closed-loop sample is the single-run kernel's
-(:mod:`smismo.simulate.loop`), with one lane per scenario.
+:data:`LANES`, one group per task of the thread pool. A group keeps every quantity of the
+plant step in one workspace array, row ``r`` of lane ``l`` at ``r * LANES + l`` with the
+rows at offsets fixed in this module: the compiler then sees one array with known offsets
+(no checks of aliasing between arrays) and every loop over the lanes, innermost, becomes
+vector instructions. The plant's functions (:func:`smismo.plant.state_rates`, the one
+source of the physics) are straight-line code for that: each choice a selection between
+values, the power function of eq. 4.9 in plain arithmetic (:mod:`smismo._vecmath`), no
+library calls. Each scenario keeps its own Runge-Kutta steps, sized by its own local rate
+by the rule of the single-run kernel (:func:`smismo.simulate.loop.substeps`); a scenario
+that needs fewer steps than its group's slowest sits the extra ones out. The closed-loop
+sample is the single-run kernel's (:mod:`smismo.simulate.loop`), with one lane per
+scenario. Each scenario's noise is drawn in the loop from its key
+(:func:`smismo._noise.sample_noise`): the numbers a single run of the same seed draws.
 
 Nothing is logged per sample: the kernel keeps what the metrics need, the velocity around
 the measured step and running sums (squared tracking errors, saturated samples, the
@@ -19,7 +24,8 @@ is its front door.
 
 Scenarios are independent: a scenario's result does not depend on the batch or the group
 it runs in, nor on the number of threads (the operations per scenario are those of a
-scalar loop, in the same order; no fast-math reassociation).
+scalar loop, in the same order; no fast-math reassociation or contraction), and it is the
+single-run kernel's bit for bit.
 """
 
 from __future__ import annotations
@@ -31,15 +37,14 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import jit_entry
+from smismo._jit import jit, jit_entry
+from smismo._noise import CHANNELS, sample_noise
+from smismo._vecmath import larger, smaller
 from smismo.control.controller import COMMAND_LIMIT, ControllerArrays
 from smismo.plant import (
     POWER_FLOWS,
     PlantConstants,
-    air_expansion,
-    bulk_modulus_with,
     clipped_openings,
-    constants_at,
     power_flows,
     rate_bound,
     spool_rates,
@@ -51,14 +56,56 @@ from smismo.simulate.loop import (
     controller_sample,
     lane_law,
     schedule_law,
-    substeps,
+    step_count,
 )
 
 __all__ = ["LANES", "SUMS", "BatchOutputs", "BatchRuns", "BatchShared", "run_batch"]
 
 LANES = 32
-"""Scenarios per group: the columns of the group's arrays (measured: 8 columns 300, 16
-columns 258, 32 columns 244 ns per scenario and sample on one core)."""
+"""Scenarios per group: the columns of the group's workspace."""
+_STATE_ROWS = 8
+"""Rows kept for a state (4, or 8 with spool dynamics)."""
+# The group's workspace: one float array, row r of lane l at [r * LANES + l]. Every
+# quantity of the plant step lives in it at a row fixed here, so that the compiler sees
+# one array with offsets it knows (no aliasing checks between arrays) and vectorises the
+# loops over lanes.
+_X = 0
+"""State rows."""
+_K1, _K2, _K3, _RATES, _TRIAL = 8, 16, 24, 32, 40
+"""The Runge-Kutta stages (the last one the rates :func:`_rates` writes) and the trial
+state it reads."""
+_U = 48
+"""The commands the valves hold (2 rows)."""
+_FORCE = 50
+"""External force [N]."""
+_H = 51
+"""Step size [s]."""
+_SIXTH = 52
+"""Step size / 6 [s]."""
+_STEPS = 53
+"""Steps this sample (as a float)."""
+_NOISE = 54
+"""This sample's noise on ``[v, p_p, p_r]`` (3 rows)."""
+_RATE = 57
+"""The plant's local rate bound [1/s] (step sizing)."""
+_ALIVE = 58
+"""1 while the lane's state is finite, then 0."""
+_RAW = 59
+"""The unclipped commands (2 rows)."""
+_TALLY = 61
+"""Running sums: squared velocity error, squared rod pressure error, saturated samples."""
+_LOW, _HIGH = 64, 65
+"""Lowest and highest chamber pressure so far [Pa]."""
+_FINAL = 66
+"""The velocity at the last sample alive [m/s]."""
+_ENERGY = 67
+"""The energies integrated from the power flows (12 rows) [J]."""
+_PREVIOUS = _ENERGY + 12
+"""The power flows at the previous sample (12 rows) [W]."""
+_TABLE = _PREVIOUS + 12
+"""The plant constants (:func:`smismo.plant.constants_row`, one row per field)."""
+_WORKSPACE = _TABLE + len(PlantConstants._fields)
+"""Rows of the workspace."""
 _SPOOL_COLUMN = PlantConstants._fields.index("spool_dynamics")
 """Column of the spool-dynamics flag in :func:`smismo.plant.constants_row`."""
 _MASS_COLUMN = PlantConstants._fields.index("mass")
@@ -84,131 +131,131 @@ _FLOWS = len(POWER_FLOWS)
 _FIRST_FLOW = SUMS.index(POWER_FLOWS[0])
 
 
-@jit_entry
-def _openings(
-    x: NDArray[np.float64],
-    u: NDArray[np.float64],
-    table: NDArray[np.float64],
-    spool: bool,
-    out: NDArray[np.float64],
-) -> None:
-    """Valve openings [-] of every column into ``out``, shape (2, L).
+@jit
+def _at(row: int, lane: int) -> int:
+    """Index of ``row`` of ``lane`` in a group's workspace."""
+    return row * LANES + lane
 
-    The clipped commands, or with spool dynamics the clipped spool positions, through
-    the column's valve overlap (:func:`smismo.plant.valve_openings`).
+
+@jit
+def _lane_constants(ws: NDArray[np.float64], lane: int) -> PlantConstants:
+    """The :class:`PlantConstants` of ``lane`` from the workspace's table rows."""
+    _T = _TABLE * LANES + lane
+    return PlantConstants(
+        ws[_T], ws[_T + 1 * LANES], ws[_T + 2 * LANES], ws[_T + 3 * LANES], ws[_T + 4 * LANES],
+        ws[_T + 5 * LANES], ws[_T + 6 * LANES], ws[_T + 7 * LANES], ws[_T + 8 * LANES],
+        ws[_T + 9 * LANES], ws[_T + 10 * LANES], ws[_T + 11 * LANES], ws[_T + 12 * LANES],
+        ws[_T + 13 * LANES], ws[_T + 14 * LANES], ws[_T + 15 * LANES], ws[_T + 16 * LANES],
+        ws[_T + 17 * LANES], ws[_T + 18 * LANES], ws[_T + 19 * LANES], ws[_T + 20 * LANES],
+        ws[_T + 21 * LANES], ws[_T + 22 * LANES] != 0.0, ws[_T + 23 * LANES],
+        ws[_T + 24 * LANES], ws[_T + 25 * LANES], ws[_T + 26 * LANES], ws[_T + 27 * LANES],
+        ws[_T + 28 * LANES], ws[_T + 29 * LANES], ws[_T + 30 * LANES], ws[_T + 31 * LANES],
+        ws[_T + 32 * LANES], ws[_T + 33 * LANES], ws[_T + 34 * LANES], ws[_T + 35 * LANES],
+        ws[_T + 36 * LANES],
+    )  # fmt: skip
+
+
+@jit_entry
+def _rates(ws: NDArray[np.float64], spool: bool) -> None:
+    """State derivatives of every lane: the rows ``_RATES`` = f(rows ``_TRIAL``, commands, force).
+
+    One loop over the lanes without branches between them (the plant's functions are
+    straight-line code) and with the workspace's rows at offsets the compiler knows,
+    which it vectorises.
     """
     if spool:
-        for lane in range(x.shape[1]):
-            c = constants_at(table, lane)
-            out[0, lane], out[1, lane] = clipped_openings(x[4, lane], x[6, lane], c)
-    else:
-        for lane in range(x.shape[1]):
-            c = constants_at(table, lane)
-            out[0, lane], out[1, lane] = clipped_openings(u[0, lane], u[1, lane], c)
-
-
-@jit_entry
-def _rates(
-    x: NDArray[np.float64],
-    u: NDArray[np.float64],
-    force: NDArray[np.float64],
-    table: NDArray[np.float64],
-    spool: bool,
-    beta: NDArray[np.float64],
-    opening: NDArray[np.float64],
-    out: NDArray[np.float64],
-) -> None:
-    """State derivatives of every column: ``out[:, l] = f(x[:, l], u[:, l], force[l])``.
-
-    The power functions of the bulk moduli (library calls) come first in a loop of their
-    own; the rest of the bulk moduli and of the state equations follows in loops without
-    branches between columns, which the compiler vectorises. ``beta`` and ``opening``,
-    shape (2, L), are scratch space.
-    """
-    lanes = x.shape[1]
-    for lane in range(lanes):
-        c = constants_at(table, lane)
-        beta[0, lane] = air_expansion(x[2, lane], c)
-        beta[1, lane] = air_expansion(x[3, lane], c)
-    for lane in range(lanes):
-        c = constants_at(table, lane)
-        beta[0, lane] = bulk_modulus_with(x[2, lane], beta[0, lane], c)
-        beta[1, lane] = bulk_modulus_with(x[3, lane], beta[1, lane], c)
-    _openings(x, u, table, spool, opening)
-    for lane in range(lanes):
-        c = constants_at(table, lane)
-        out[0, lane], out[1, lane], out[2, lane], out[3, lane] = state_rates(
-            x[0, lane], x[1, lane], x[2, lane], x[3, lane], opening[0, lane], opening[1, lane],
-            force[lane], beta[0, lane], beta[1, lane], c,
-        )  # fmt: skip
-    if spool:
-        for lane in range(lanes):
-            c = constants_at(table, lane)
-            out[4, lane], out[5, lane] = spool_rates(
-                x[4, lane], x[5, lane], u[0, lane], c.piston_spool_frequency,
-                c.piston_spool_damping,
+        for lane in range(LANES):
+            c = _lane_constants(ws, lane)
+            s = _TRIAL * LANES + lane
+            x_vp, x_vr = clipped_openings(ws[s + 4 * LANES], ws[s + 6 * LANES], c)
+            r0, r1, r2, r3 = state_rates(
+                ws[s], ws[s + LANES], ws[s + 2 * LANES], ws[s + 3 * LANES], x_vp, x_vr,
+                ws[_at(_FORCE, lane)], c,
             )  # fmt: skip
-            out[6, lane], out[7, lane] = spool_rates(
-                x[6, lane], x[7, lane], u[1, lane], c.rod_spool_frequency, c.rod_spool_damping
-            )
+            d = _RATES * LANES + lane
+            ws[d], ws[d + LANES], ws[d + 2 * LANES], ws[d + 3 * LANES] = r0, r1, r2, r3
+            ws[d + 4 * LANES], ws[d + 5 * LANES] = spool_rates(
+                ws[s + 4 * LANES], ws[s + 5 * LANES], ws[_at(_U, lane)],
+                c.piston_spool_frequency, c.piston_spool_damping,
+            )  # fmt: skip
+            ws[d + 6 * LANES], ws[d + 7 * LANES] = spool_rates(
+                ws[s + 6 * LANES], ws[s + 7 * LANES], ws[_at(_U + 1, lane)],
+                c.rod_spool_frequency, c.rod_spool_damping,
+            )  # fmt: skip
+        return
+    for lane in range(LANES):
+        c = _lane_constants(ws, lane)
+        s = _TRIAL * LANES + lane
+        x_vp, x_vr = clipped_openings(ws[_at(_U, lane)], ws[_at(_U + 1, lane)], c)
+        r0, r1, r2, r3 = state_rates(
+            ws[s], ws[s + LANES], ws[s + 2 * LANES], ws[s + 3 * LANES], x_vp, x_vr,
+            ws[_at(_FORCE, lane)], c,
+        )  # fmt: skip
+        d = _RATES * LANES + lane
+        ws[d], ws[d + LANES], ws[d + 2 * LANES], ws[d + 3 * LANES] = r0, r1, r2, r3
+
+
+@jit
+def _stage(ws: NDArray[np.float64], stage: int, weight: float, n: int) -> None:
+    """Keep the rates as stage ``stage``; the next trial state ``x + weight h k``."""
+    for i in range(n):
+        for lane in range(LANES):
+            k = ws[_at(_RATES + i, lane)]
+            ws[_at(stage + i, lane)] = k
+            ws[_at(_TRIAL + i, lane)] = ws[_at(_X + i, lane)] + weight * ws[_at(_H, lane)] * k
 
 
 @jit_entry
 def _plant_step(
-    x: NDArray[np.float64],
-    u: NDArray[np.float64],
-    force: NDArray[np.float64],
-    table: NDArray[np.float64],
-    spool: bool,
+    ws: NDArray[np.float64], spool: bool, n: int, step_limit: float, max_substeps: int,
     durations: NDArray[np.float64],
-    step_limit: float,
-    max_substeps: int,
-    steps: NDArray[np.int64],
-    h: NDArray[np.float64],
-    k1: NDArray[np.float64],
-    k2: NDArray[np.float64],
-    k3: NDArray[np.float64],
-    k4: NDArray[np.float64],
-    trial: NDArray[np.float64],
-    beta: NDArray[np.float64],
-    opening: NDArray[np.float64],
-) -> None:
-    """Advance every column over its duration [s]: classical RK4, steps sized per column.
+) -> None:  # fmt: skip
+    """Advance every lane over its duration [s]: classical RK4, steps sized per lane.
 
-    Column ``l`` takes :func:`~smismo.simulate.loop.substeps` steps over
-    ``durations[l]``, from its local rate (none where the duration is zero).
+    Lane ``l`` takes :func:`~smismo.simulate.loop.substeps` steps over ``durations[l]``
+    (shape (LANES,)), from its local rate (none where the duration is zero, as in the
+    lanes that only pad the group).
     """
-    n, lanes = x.shape
-    most = 1
-    _openings(x, u, table, spool, opening)
-    for lane in range(lanes):
-        c = constants_at(table, lane)
-        x_vp, x_vr = opening[0, lane], opening[1, lane]
-        rate = rate_bound(x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, c)
+    for lane in range(LANES):  # the local rates: one vectorised loop
+        c = _lane_constants(ws, lane)
+        if spool:
+            x_vp, x_vr = clipped_openings(ws[_at(_X + 4, lane)], ws[_at(_X + 6, lane)], c)
+        else:
+            x_vp, x_vr = clipped_openings(ws[_at(_U, lane)], ws[_at(_U + 1, lane)], c)
+        ws[_at(_RATE, lane)] = rate_bound(
+            ws[_at(_X, lane)], ws[_at(_X + 1, lane)], ws[_at(_X + 2, lane)],
+            ws[_at(_X + 3, lane)], x_vp, x_vr, c,
+        )  # fmt: skip
+    most = 1.0
+    for lane in range(LANES):  # the step counts and sizes: vectorised too
         duration = durations[lane]
-        steps[lane] = substeps(rate, duration, step_limit, max_substeps) if duration > 0.0 else 0
-        h[lane] = duration / steps[lane] if duration > 0.0 else 0.0
-        most = max(most, steps[lane])
-    for step in range(most):
-        _rates(x, u, force, table, spool, beta, opening, k1)
+        count = step_count(ws[_at(_RATE, lane)], duration, step_limit, max_substeps)
+        steps = count if duration > 0.0 else 0.0
+        h = duration / count
+        h = h if duration > 0.0 else 0.0
+        ws[_at(_STEPS, lane)] = steps
+        ws[_at(_H, lane)] = h
+        ws[_at(_SIXTH, lane)] = h / 6.0
+        most = larger(most, steps)
+    for step in range(int(most)):
         for i in range(n):
-            for lane in range(lanes):
-                trial[i, lane] = x[i, lane] + 0.5 * h[lane] * k1[i, lane]
-        _rates(trial, u, force, table, spool, beta, opening, k2)
+            for lane in range(LANES):
+                ws[_at(_TRIAL + i, lane)] = ws[_at(_X + i, lane)]
+        _rates(ws, spool)
+        _stage(ws, _K1, 0.5, n)
+        _rates(ws, spool)
+        _stage(ws, _K2, 0.5, n)
+        _rates(ws, spool)
+        _stage(ws, _K3, 1.0, n)
+        _rates(ws, spool)
         for i in range(n):
-            for lane in range(lanes):
-                trial[i, lane] = x[i, lane] + 0.5 * h[lane] * k2[i, lane]
-        _rates(trial, u, force, table, spool, beta, opening, k3)
-        for i in range(n):
-            for lane in range(lanes):
-                trial[i, lane] = x[i, lane] + h[lane] * k3[i, lane]
-        _rates(trial, u, force, table, spool, beta, opening, k4)
-        for i in range(n):
-            for lane in range(lanes):
-                advanced = x[i, lane] + h[lane] / 6.0 * (
-                    k1[i, lane] + 2.0 * k2[i, lane] + 2.0 * k3[i, lane] + k4[i, lane]
-                )
-                x[i, lane] = advanced if step < steps[lane] else x[i, lane]
+            for lane in range(LANES):
+                x = ws[_at(_X + i, lane)]
+                advanced = x + ws[_at(_SIXTH, lane)] * (
+                    ws[_at(_K1 + i, lane)] + 2.0 * ws[_at(_K2 + i, lane)]
+                    + 2.0 * ws[_at(_K3 + i, lane)] + ws[_at(_RATES + i, lane)]
+                )  # fmt: skip
+                ws[_at(_X + i, lane)] = advanced if step < ws[_at(_STEPS, lane)] else x
 
 
 class BatchRuns(NamedTuple):
@@ -218,14 +265,18 @@ class BatchRuns(NamedTuple):
     ----------
     initial_states : ndarray, shape (B, n)
         Plant states at t = 0.
-    constants : ndarray, shape (B, 29)
+    constants : ndarray, shape (B, 37)
         Plant constants (:func:`smismo.plant.constants_row`).
     initial_controllers : ndarray, shape (B, n_z)
         Controller states at t = 0 (bumpless).
     load_levels : ndarray, shape (B,)
         Factors on the shared load profile [-].
-    noise : ndarray, shape (B, N, 3)
-        Measurement noise on ``[v, p_p, p_r]``.
+    noise_keys : ndarray of uint64, shape (B,)
+        Each scenario's noise key (:func:`smismo._noise.noise_key`): its noise on
+        ``[v, p_p, p_r]`` at sample ``k`` is drawn in the kernel,
+        ``noise_factors[b, j] sample_noise(key, k)[j]``.
+    noise_factors : ndarray, shape (B, 3)
+        Each scenario's noise standard deviations (SI units).
     initial_commands : ndarray, shape (B, 2)
         The commands the valves hold at the start [-].
     sensors : ndarray, shape (B, 4, 7)
@@ -241,7 +292,8 @@ class BatchRuns(NamedTuple):
     constants: NDArray[np.float64]
     initial_controllers: NDArray[np.float64]
     load_levels: NDArray[np.float64]
-    noise: NDArray[np.float64]
+    noise_keys: NDArray[np.uint64]
+    noise_factors: NDArray[np.float64]
     initial_commands: NDArray[np.float64]
     sensors: NDArray[np.float64]
     command_delays: NDArray[np.float64]
@@ -298,12 +350,145 @@ class BatchOutputs(NamedTuple):
     sums: NDArray[np.float64]
 
 
+@jit
+def _integrate(
+    ws: NDArray[np.float64], j: int, lane: int, flow: float, on: bool, sample_time: float
+) -> None:
+    """Add the trapezoid of power flow ``j`` [W] over the last sample to its energy [J]."""
+    trapezoid = 0.5 * (ws[_at(_PREVIOUS + j, lane)] + flow) * sample_time
+    energy = ws[_at(_ENERGY + j, lane)] + trapezoid
+    ws[_at(_ENERGY + j, lane)] = energy if on else ws[_at(_ENERGY + j, lane)]
+    ws[_at(_PREVIOUS + j, lane)] = flow
+
+
+@jit_entry
+def _account(
+    ws: NDArray[np.float64], k: int, v_ref: float, p_ref: float, sample_time: float,
+    spool: bool,
+) -> None:  # fmt: skip
+    """The running sums of sample ``k`` in every lane alive (one vectorised loop).
+
+    Squared tracking errors, saturated samples, extreme pressures, the last velocity, and
+    the trapezoids of the power flows at the openings the valves hold.
+    """
+    for lane in range(LANES):
+        c = _lane_constants(ws, lane)
+        live = ws[_at(_ALIVE, lane)] != 0.0
+        x_p, v = ws[_at(_X, lane)], ws[_at(_X + 1, lane)]
+        p_p, p_r = ws[_at(_X + 2, lane)], ws[_at(_X + 3, lane)]
+        tally = ws[_at(_TALLY, lane)] + (v - v_ref) ** 2
+        ws[_at(_TALLY, lane)] = tally if live else ws[_at(_TALLY, lane)]
+        tally = ws[_at(_TALLY + 1, lane)] + (p_r - p_ref) ** 2
+        ws[_at(_TALLY + 1, lane)] = tally if live else ws[_at(_TALLY + 1, lane)]
+        saturated = (
+            abs(ws[_at(_RAW, lane)]) >= COMMAND_LIMIT
+            or abs(ws[_at(_RAW + 1, lane)]) >= COMMAND_LIMIT
+        )
+        tally = ws[_at(_TALLY + 2, lane)] + 1.0
+        ws[_at(_TALLY + 2, lane)] = tally if live and saturated else ws[_at(_TALLY + 2, lane)]
+        low = smaller(ws[_at(_LOW, lane)], smaller(p_p, p_r))
+        ws[_at(_LOW, lane)] = low if live else ws[_at(_LOW, lane)]
+        high = larger(ws[_at(_HIGH, lane)], larger(p_p, p_r))
+        ws[_at(_HIGH, lane)] = high if live else ws[_at(_HIGH, lane)]
+        ws[_at(_FINAL, lane)] = v if live else ws[_at(_FINAL, lane)]
+        if spool:  # the openings of the single-run metrics (result.openings)
+            x_vp, x_vr = clipped_openings(ws[_at(_X + 4, lane)], ws[_at(_X + 6, lane)], c)
+        else:  # the commands the valves hold (clipped, with limits off too)
+            x_vp, x_vr = clipped_openings(ws[_at(_U, lane)], ws[_at(_U + 1, lane)], c)
+        f = power_flows(x_p, v, p_p, p_r, x_vp, x_vr, ws[_at(_FORCE, lane)], c)
+        on = live and k > 0
+        # one call per flow: a tuple indexed in a loop compiles to a switch (not vectorised)
+        _integrate(ws, 0, lane, f[0], on, sample_time)
+        _integrate(ws, 1, lane, f[1], on, sample_time)
+        _integrate(ws, 2, lane, f[2], on, sample_time)
+        _integrate(ws, 3, lane, f[3], on, sample_time)
+        _integrate(ws, 4, lane, f[4], on, sample_time)
+        _integrate(ws, 5, lane, f[5], on, sample_time)
+        _integrate(ws, 6, lane, f[6], on, sample_time)
+        _integrate(ws, 7, lane, f[7], on, sample_time)
+        _integrate(ws, 8, lane, f[8], on, sample_time)
+        _integrate(ws, 9, lane, f[9], on, sample_time)
+        _integrate(ws, 10, lane, f[10], on, sample_time)
+        _integrate(ws, 11, lane, f[11], on, sample_time)
+
+
+@jit_entry
+def _fixed_sample(
+    controller: ControllerArrays, limit: float, z: NDArray[np.float64], w: NDArray[np.float64],
+    u: NDArray[np.float64], raw: NDArray[np.float64], z_next: NDArray[np.float64], lanes: int,
+) -> None:  # fmt: skip
+    """:func:`~smismo.simulate.loop.controller_sample` of a controller without a schedule.
+
+    The same operations in the same order, with each matrix entry read once for all
+    lanes (the scheduled form reads each lane's own copy): the loops over lanes vectorise.
+    """
+    a, b, c, d, e = (
+        controller.a[0],
+        controller.b[0],
+        controller.c[0],
+        controller.d[0],
+        controller.e[0],
+    )
+    offset = controller.command_offset
+    order = z.shape[0]
+    for j in range(2):
+        for lane in range(lanes):
+            raw[j, lane] = offset[j]
+        for i in range(order):
+            gain = c[j, i]
+            for lane in range(lanes):
+                raw[j, lane] += gain * z[i, lane]
+        for i in range(5):
+            gain = d[j, i]
+            for lane in range(lanes):
+                raw[j, lane] += gain * w[i, lane]
+        for lane in range(lanes):
+            u[j, lane] = smaller(limit, larger(-limit, raw[j, lane]))
+    for i in range(order):
+        for lane in range(lanes):
+            z_next[i, lane] = 0.0
+        for m in range(order):
+            gain = a[i, m]
+            for lane in range(lanes):
+                z_next[i, lane] += gain * z[m, lane]
+        for m in range(5):
+            gain = b[i, m]
+            for lane in range(lanes):
+                z_next[i, lane] += gain * w[m, lane]
+        for j in range(2):
+            gain = e[i, j]
+            for lane in range(lanes):
+                z_next[i, lane] += gain * (u[j, lane] - raw[j, lane])
+    for i in range(order):
+        for lane in range(lanes):
+            z[i, lane] = z_next[i, lane]
+
+
+@jit_entry
+def _draw_noise(
+    ws: NDArray[np.float64], keys: NDArray[np.uint64], factors: NDArray[np.float64], k: int
+) -> None:
+    """Each lane's noise of sample ``k`` into the workspace's noise rows.
+
+    A padding lane draws its first lane's.
+    """
+    for lane in range(LANES):
+        first, second, third = sample_noise(keys[lane], k)
+        ws[_at(_NOISE, lane)] = factors[0, lane] * first
+        ws[_at(_NOISE + 1, lane)] = factors[1, lane] * second
+        ws[_at(_NOISE + 2, lane)] = factors[2, lane] * third
+
+
 @jit_entry
 def _run_group(
     first: int, last: int, runs: BatchRuns, controller: ControllerArrays, shared: BatchShared,
     out: BatchOutputs,
 ) -> None:  # fmt: skip
-    """Scenarios ``first`` to ``last - 1`` (at most :data:`LANES`) as the columns of a group."""
+    """Scenarios ``first`` to ``last - 1`` (at most :data:`LANES`) as the lanes of a group.
+
+    Lanes past ``last - first`` pad the group with copies of its first scenario: the
+    plant step's loops always run over :data:`LANES` lanes.
+    """
     references, base_forces, command_limit = (
         shared.references, shared.base_forces, shared.command_limit,
     )  # fmt: skip
@@ -313,30 +498,35 @@ def _run_group(
     window_start, window_end = shared.window_start, shared.window_end
     lanes = last - first
     samples = references.shape[0]
-    constants, noise = runs.constants, runs.noise
+    constants = runs.constants
     n = runs.initial_states.shape[1]
     order = controller.a.shape[1]
     scheduled = controller.schedule.shape[0] > 1
-    table = np.empty((constants.shape[1], lanes))
-    x = np.empty((n, lanes))
+    ws = np.zeros(_WORKSPACE * LANES)
+    keys = np.empty(LANES, np.uint64)
+    factors = np.empty((CHANNELS, LANES))
     z = np.empty((order, lanes))
     level = np.empty(lanes)
-    for lane in range(lanes):
-        b = first + lane
+    for lane in range(LANES):
+        b = first + (lane if lane < lanes else 0)
         for j in range(constants.shape[1]):
-            table[j, lane] = constants[b, j]
+            ws[_at(_TABLE + j, lane)] = constants[b, j]
         for i in range(n):
-            x[i, lane] = runs.initial_states[b, i]
+            ws[_at(_X + i, lane)] = runs.initial_states[b, i]
+        keys[lane] = runs.noise_keys[b]
+        for j in range(CHANNELS):
+            factors[j, lane] = runs.noise_factors[b, j]
+    for lane in range(lanes):
         for i in range(order):
-            z[i, lane] = runs.initial_controllers[b, i]
-        level[lane] = runs.load_levels[b]
-    spool = table[_SPOOL_COLUMN, 0] != 0.0
+            z[i, lane] = runs.initial_controllers[first + lane, i]
+        level[lane] = runs.load_levels[first + lane]
+    spool = constants[first, _SPOOL_COLUMN] != 0.0
     on = shared.axis
     signals = np.empty((4, lanes))
     held = np.empty((2, lanes))
     for lane in range(lanes):
         for i in range(4):
-            signals[i, lane] = x[i, lane]
+            signals[i, lane] = ws[_at(_X + i, lane)]
         for j in range(2):
             held[j, lane] = runs.initial_commands[first + lane, j] if on else 0.0
     state = axis_state_lanes(shared.ring if on else 1, lanes, signals, held)
@@ -348,45 +538,37 @@ def _run_group(
     )  # fmt: skip
     sensors, delays, offsets = runs.sensors, runs.command_delays, runs.offsets
     reading = np.empty((4, lanes))
-    now, end, durations = np.empty(lanes), np.empty(lanes), np.full(lanes, sample_time)
+    now, end = np.empty(lanes), np.empty(lanes)
+    durations = np.zeros(LANES)  # the padding lanes' stay zero: they take no steps
+    durations[:lanes] = sample_time
     jitter = offsets.shape[1] > 1
     law = lane_law(order, lanes)
     schedule_law(controller, np.zeros(lanes), law)
+    position = np.empty(lanes)
     w = np.empty((5, lanes))
     u, raw = np.empty((2, lanes)), np.empty((2, lanes))
     z_next = np.empty((order, lanes))
-    force = np.empty(lanes)
-    steps, h = np.empty(lanes, np.int64), np.empty(lanes)
-    k1, k2, k3, k4 = (
-        np.empty((n, lanes)),
-        np.empty((n, lanes)),
-        np.empty((n, lanes)),
-        np.empty((n, lanes)),
-    )
-    trial, beta, opening = np.empty((n, lanes)), np.empty((2, lanes)), np.empty((2, lanes))
-    sums = np.zeros((len(SUMS) - 1, lanes))
-    for lane in range(lanes):
-        sums[_LOWEST, lane] = np.inf
-        sums[_HIGHEST, lane] = -np.inf
-    previous = np.zeros((_FLOWS, lanes))
-    alive = np.ones(lanes, np.bool_)
-    final_velocity = np.zeros(lanes)
+    for lane in range(LANES):
+        ws[_at(_LOW, lane)] = np.inf
+        ws[_at(_HIGH, lane)] = -np.inf
+        ws[_at(_ALIVE, lane)] = 1.0 if lane < lanes else 0.0
     completed = np.full(lanes, samples, np.int64)
     for k in range(samples):
         running = False
         for lane in range(lanes):
-            if alive[lane]:
+            if ws[_at(_ALIVE, lane)] != 0.0:
                 for i in range(n):
-                    if not math.isfinite(x[i, lane]):
-                        alive[lane] = False
-                if alive[lane]:
+                    if not math.isfinite(ws[_at(_X + i, lane)]):
+                        ws[_at(_ALIVE, lane)] = 0.0
+                if ws[_at(_ALIVE, lane)] != 0.0:
                     running = True
                 else:
                     completed[lane] = k
         if not running:
             break
-        for lane in range(lanes):
-            force[lane] = base_forces[k] * level[lane]
+        for lane in range(LANES):
+            ws[_at(_FORCE, lane)] = base_forces[k] * level[lane if lane < lanes else 0]
+        _draw_noise(ws, keys, factors, k)
         if on:
             for lane in range(lanes):
                 b = first + lane
@@ -394,8 +576,9 @@ def _run_group(
                 end[lane] = k + 1 + (offsets[b, k + 1] if jitter else 0.0)
                 sense(
                     sensors, b, lagged, before, times, history, recorded, lane, now[lane],
-                    x[0, lane], x[1, lane], x[2, lane], x[3, lane], noise[b, k, 0],
-                    noise[b, k, 1], noise[b, k, 2], reading,
+                    ws[_at(_X, lane)], ws[_at(_X + 1, lane)], ws[_at(_X + 2, lane)],
+                    ws[_at(_X + 3, lane)], ws[_at(_NOISE, lane)], ws[_at(_NOISE + 1, lane)],
+                    ws[_at(_NOISE + 2, lane)], reading,
                 )  # fmt: skip
                 controller_input(
                     controller, reading[1, lane], reading[2, lane], reading[3, lane],
@@ -405,16 +588,21 @@ def _run_group(
                 schedule_law(controller, reading[0], law)
         else:
             for lane in range(lanes):
-                b = first + lane
                 controller_input(
-                    controller, x[1, lane] + noise[b, k, 0], x[2, lane] + noise[b, k, 1],
-                    x[3, lane] + noise[b, k, 2], references[k, 0], references[k, 1], w, lane,
+                    controller, ws[_at(_X + 1, lane)] + ws[_at(_NOISE, lane)],
+                    ws[_at(_X + 2, lane)] + ws[_at(_NOISE + 1, lane)],
+                    ws[_at(_X + 3, lane)] + ws[_at(_NOISE + 2, lane)], references[k, 0],
+                    references[k, 1], w, lane,
                 )  # fmt: skip
+                position[lane] = ws[_at(_X, lane)]
             if scheduled:
-                schedule_law(controller, x[0], law)
-        controller_sample(
-            law, controller.command_offset, command_limit, z, w, u, raw, z_next, lanes
-        )
+                schedule_law(controller, position, law)
+        if scheduled:
+            controller_sample(
+                law, controller.command_offset, command_limit, z, w, u, raw, z_next, lanes
+            )
+        else:
+            _fixed_sample(controller, command_limit, z, w, u, raw, z_next, lanes)
         if on:  # queue the commands; the valves hold those due now
             for lane in range(lanes):
                 b = first + lane
@@ -423,57 +611,30 @@ def _run_group(
                 held[0, lane], held[1, lane] = command[0, lane], command[1, lane]
                 durations[lane] = (stop - now[lane]) * sample_time
                 now[lane] = stop
-        for lane in range(lanes):
-            if alive[lane]:
-                final_velocity[lane] = x[1, lane]
         if window_start <= k < window_end:
             for lane in range(lanes):
-                out.window[first + lane, k - window_start] = x[1, lane]
+                out.window[first + lane, k - window_start] = ws[_at(_X + 1, lane)]
         for lane in range(lanes):
-            if alive[lane]:
-                sums[0, lane] += (x[1, lane] - references[k, 0]) ** 2
-                sums[1, lane] += (x[3, lane] - references[k, 1]) ** 2
-                low = min(x[2, lane], x[3, lane])
-                high = max(x[2, lane], x[3, lane])
-                sums[_LOWEST, lane] = min(sums[_LOWEST, lane], low)
-                sums[_HIGHEST, lane] = max(sums[_HIGHEST, lane], high)
-                if abs(raw[0, lane]) >= COMMAND_LIMIT or abs(raw[1, lane]) >= COMMAND_LIMIT:
-                    sums[2, lane] += 1.0
-        for lane in range(lanes):  # the openings of the single-run metrics (result.openings)
-            c = constants_at(table, lane)
-            if spool:
-                x_vp, x_vr = clipped_openings(x[4, lane], x[6, lane], c)
-            elif on:  # the commands the valves hold
-                x_vp, x_vr = clipped_openings(held[0, lane], held[1, lane], c)
-            else:  # the commands as the valves take them (clipped, with limits off too)
-                x_vp, x_vr = clipped_openings(u[0, lane], u[1, lane], c)
-            flows = power_flows(
-                x[0, lane], x[1, lane], x[2, lane], x[3, lane], x_vp, x_vr, force[lane], c
-            )
-            for j in range(_FLOWS):
-                if alive[lane] and k > 0:
-                    trapezoid = 0.5 * (previous[j, lane] + flows[j]) * sample_time
-                    sums[_FIRST_FLOW + j, lane] += trapezoid
-                previous[j, lane] = flows[j]
+            ws[_at(_U, lane)] = held[0, lane] if on else u[0, lane]
+            ws[_at(_U + 1, lane)] = held[1, lane] if on else u[1, lane]
+        for lane in range(lanes, LANES):  # padding lanes hold the first lane's commands
+            ws[_at(_U, lane)], ws[_at(_U + 1, lane)] = ws[_at(_U, 0)], ws[_at(_U + 1, 0)]
+        for lane in range(lanes):
+            ws[_at(_RAW, lane)], ws[_at(_RAW + 1, lane)] = raw[0, lane], raw[1, lane]
+        _account(ws, k, references[k, 0], references[k, 1], sample_time, spool)
         if not on:
-            _plant_step(
-                x, u, force, table, spool, durations, step_limit, max_substeps, steps, h,
-                k1, k2, k3, k4, trial, beta, opening,
-            )  # fmt: skip
+            _plant_step(ws, spool, n, step_limit, max_substeps, durations)
             continue
         while True:  # the segments between the commands' due times, in every lane at once
-            _plant_step(
-                x, held, force, table, spool, durations, step_limit, max_substeps, steps, h,
-                k1, k2, k3, k4, trial, beta, opening,
-            )  # fmt: skip
+            _plant_step(ws, spool, n, step_limit, max_substeps, durations)
             going = False
             for lane in range(lanes):
                 if now[lane] < end[lane]:
                     stop = segment_end(
                         due, queued, sent, applied, command, lane, now[lane], end[lane]
                     )
-                    held[0, lane] = command[0, lane]
-                    held[1, lane] = command[1, lane]
+                    ws[_at(_U, lane)] = command[0, lane]
+                    ws[_at(_U + 1, lane)] = command[1, lane]
                     durations[lane] = (stop - now[lane]) * sample_time
                     now[lane] = stop
                     going = True
@@ -482,14 +643,20 @@ def _run_group(
             if not going:
                 break
     for lane in range(lanes):
-        if alive[lane]:  # the kinetic energy gained from the first sample to the last one
-            start = runs.initial_states[first + lane, 1]
-            sums[_KINETIC, lane] = (
-                0.5 * table[_MASS_COLUMN, lane] * (final_velocity[lane] ** 2 - start**2)
-            )
-        for j in range(len(SUMS) - 1):
-            out.sums[first + lane, j] = sums[j, lane]
-        out.sums[first + lane, len(SUMS) - 1] = completed[lane]
+        b = first + lane
+        for j in range(3):
+            out.sums[b, j] = ws[_at(_TALLY + j, lane)]
+        for j in range(_FLOWS):
+            out.sums[b, _FIRST_FLOW + j] = ws[_at(_ENERGY + j, lane)]
+        if ws[_at(_ALIVE, lane)] != 0.0:  # the kinetic energy gained over the run
+            start = runs.initial_states[b, 1]
+            mass = ws[_at(_TABLE + _MASS_COLUMN, lane)]
+            out.sums[b, _KINETIC] = 0.5 * mass * (ws[_at(_FINAL, lane)] ** 2 - start**2)
+        else:
+            out.sums[b, _KINETIC] = 0.0
+        out.sums[b, _LOWEST] = ws[_at(_LOW, lane)]
+        out.sums[b, _HIGHEST] = ws[_at(_HIGH, lane)]
+        out.sums[b, len(SUMS) - 1] = completed[lane]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
+from smismo._vecmath import larger, smaller
 from smismo.control.controller import ControllerArrays
 
 __all__ = [
@@ -34,6 +35,7 @@ __all__ = [
     "lane_law",
     "schedule_law",
     "schedule_point",
+    "step_count",
     "substeps",
 ]
 
@@ -61,6 +63,14 @@ def lane_law(order: int, lanes: int) -> LaneLaw:
 
 
 @jit
+def step_count(rate: float, sample_time: float, step_limit: float, max_substeps: int) -> float:
+    """:func:`substeps` as a float (straight-line code: a loop over lanes vectorises it)."""
+    wanted = np.ceil(sample_time * rate / step_limit)
+    wanted = wanted if math.isfinite(rate) else 1.0
+    return smaller(larger(wanted, 1.0), float(max_substeps))
+
+
+@jit
 def substeps(rate: float, sample_time: float, step_limit: float, max_substeps: int) -> int:
     """Runge-Kutta steps over one sample: ``ceil(T rate / step_limit)``, 1 to ``max_substeps``.
 
@@ -68,8 +78,7 @@ def substeps(rate: float, sample_time: float, step_limit: float, max_substeps: i
     (:func:`smismo.plant.rate_bound`); a rate that is not finite takes one step (the
     state is checked for finite values at the next sample).
     """
-    wanted = math.ceil(sample_time * rate / step_limit) if math.isfinite(rate) else 1
-    steps: int = min(max(wanted, 1), max_substeps)
+    steps: int = int(step_count(rate, sample_time, step_limit, max_substeps))
     return steps
 
 
@@ -163,7 +172,7 @@ def controller_sample(
             for lane in range(lanes):
                 raw[j, lane] += law.d[j, i, lane] * w[i, lane]
         for lane in range(lanes):
-            u[j, lane] = min(limit, max(-limit, raw[j, lane]))
+            u[j, lane] = smaller(limit, larger(-limit, raw[j, lane]))
     for i in range(order):
         for lane in range(lanes):
             z_next[i, lane] = 0.0

@@ -24,6 +24,7 @@ from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from smismo.config import Configuration, dumps_config
 from smismo.control import catalogue
@@ -388,31 +389,54 @@ def run_plants(
         else None,
         axes=axes if any(name in uncertain for name in AXIS_PARAMETERS) else None,
     )
+    columns = _BatchColumns.of(batch)
     for i, spec in enumerate(chosen):
-        results[spec.index] = (spec, batch.status[i], _batch_metrics(batch, i))
+        results[spec.index] = (spec, batch.status[i], columns.metrics(i))
     return [results[spec.index] for spec in specs]
 
 
-def _batch_metrics(batch: BatchResult, i: int) -> dict[str, float]:
-    """Run ``i``'s table columns from the batch (none unless it finished)."""
-    if batch.status[i] in ("diverged", "unreachable"):
-        return {}
-    energy = EnergyBalance(
-        **{name: float(values[i]) for name, values in batch.energies().items()},
-        kinetic_energy=float(batch.total("kinetic_energy")[i]),
-    )
-    metrics = {
-        "velocity_rmse": float(batch.velocity_rmse[i]),
-        "rod_pressure_rmse": float(batch.rod_pressure_rmse[i]),
-        "saturation_time": float(batch.saturation_time[i]),
-        "lowest_pressure": float(batch.total("lowest_pressure")[i]),
-        "highest_pressure": float(batch.total("highest_pressure")[i]),
-        **{f"energy_{name}": value for name, value in _energy_columns(energy).items()},
-    }
-    step = batch.scenario.measured_step
-    if step is not None:
-        measured = step_metrics(
-            batch.window_time(), batch.window[i], batch.window_reference(), step_time=step
+@dataclass(frozen=True)
+class _BatchColumns:
+    """A batch's columns, each computed once for all its runs (SI units)."""
+
+    batch: BatchResult
+    sums: dict[str, NDArray[np.float64]]
+    energies: dict[str, NDArray[np.float64]]
+    window_time: NDArray[np.float64]
+    window_reference: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, batch: BatchResult) -> _BatchColumns:
+        sums = {
+            "velocity_rmse": batch.velocity_rmse,
+            "rod_pressure_rmse": batch.rod_pressure_rmse,
+            "saturation_time": batch.saturation_time,
+            "lowest_pressure": batch.total("lowest_pressure"),
+            "highest_pressure": batch.total("highest_pressure"),
+            "kinetic_energy": batch.total("kinetic_energy"),
+        }
+        return cls(batch, sums, batch.energies(), batch.window_time(), batch.window_reference())
+
+    def metrics(self, i: int) -> dict[str, float]:
+        """Run ``i``'s table columns (none unless it finished)."""
+        if self.batch.status[i] in ("diverged", "unreachable"):
+            return {}
+        energy = EnergyBalance(
+            **{name: float(values[i]) for name, values in self.energies.items()},
+            kinetic_energy=float(self.sums["kinetic_energy"][i]),
         )
-        metrics.update(_step_columns(measured))
-    return metrics
+        metrics = {
+            name: float(self.sums[name][i])
+            for name in (
+                "velocity_rmse", "rod_pressure_rmse", "saturation_time", "lowest_pressure",
+                "highest_pressure",
+            )
+        }  # fmt: skip
+        metrics.update({f"energy_{name}": value for name, value in _energy_columns(energy).items()})
+        step = self.batch.scenario.measured_step
+        if step is not None:
+            measured = step_metrics(
+                self.window_time, self.batch.window[i], self.window_reference, step_time=step
+            )
+            metrics.update(_step_columns(measured))
+        return metrics

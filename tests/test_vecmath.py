@@ -1,0 +1,93 @@
+"""The vectorisable elementary functions and the counter-based noise."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+from scipy import stats
+
+from smismo._noise import CHANNELS, fill_noise, noise_key, sample_noise
+from smismo._vecmath import larger, log_parts, log_short, power, smaller
+
+
+@numba.njit(error_model="numpy")
+def _powers(x: np.ndarray, y: float, out: np.ndarray) -> None:
+    for i in range(x.size):
+        out[i] = power(x[i], y)
+
+
+@numba.njit(error_model="numpy")
+def _library_powers(x: np.ndarray, y: float, out: np.ndarray) -> None:
+    for i in range(x.size):
+        out[i] = x[i] ** y
+
+
+@pytest.mark.parametrize("index", [1.0, 1.1, 1.2, 1.3, 1.4])
+def test_power_is_within_one_ulp_of_the_library_pow_over_the_plants_range(index: float) -> None:
+    """x = p_abs / p_atm from cavitation (1e-3) to far beyond the supply (1e3)."""
+    rng = np.random.default_rng(int(index * 10))
+    x = np.concatenate([np.exp(rng.uniform(np.log(1e-3), np.log(1e3), 200_000)), [1.0, 2.0]])
+    own, library = np.empty_like(x), np.empty_like(x)
+    _powers(x, 1.0 / index, own)
+    _library_powers(x, 1.0 / index, library)
+    ulp = np.abs(own - library) / np.spacing(library)
+    assert ulp.max() <= 1.0
+    assert np.mean(ulp) < 0.2  # mostly the correctly rounded value
+    assert power(1.0, 1.0 / index) == 1.0
+
+
+def test_power_of_subnormal_and_large_arguments() -> None:
+    for x, y in ((1e-310, 0.5), (5e-324, 0.25), (1e300, 0.5), (3.0, 600.0)):
+        assert power(x, y) == pytest.approx(x**y, rel=4e-16)
+
+
+def test_log_parts_carry_the_logarithm_beyond_double_precision() -> None:
+    rng = np.random.default_rng(3)
+    for x in np.exp(rng.uniform(-700.0, 700.0, 2000)):
+        hi, lo = log_parts(float(x))
+        exact = np.log(np.longdouble(x))  # 64-bit mantissa where numpy has it
+        assert abs(np.longdouble(hi) + np.longdouble(lo) - exact) <= 2e-18 * max(1.0, abs(hi))
+        assert log_short(float(x)) == pytest.approx(math.log(x), rel=5e-16, abs=5e-16)
+
+
+def test_larger_and_smaller_are_pythons_max_and_min() -> None:
+    for a, b in ((1.0, 2.0), (2.0, 1.0), (-0.0, 0.0), (0.0, -0.0), (3.0, 3.0)):
+        assert math.copysign(1.0, larger(a, b)) == math.copysign(1.0, max(a, b))
+        assert larger(a, b) == max(a, b)
+        assert math.copysign(1.0, smaller(a, b)) == math.copysign(1.0, min(a, b))
+        assert smaller(a, b) == min(a, b)
+
+
+def test_noise_is_a_pure_function_of_key_and_number() -> None:
+    key = np.uint64(noise_key([7, 1, 2]))
+    out = np.empty((1000, CHANNELS))
+    fill_noise(key, np.array([1.0, 2.0, 3.0]), out)
+    for k in (0, 1, 517, 999):
+        draws = sample_noise(key, k)
+        for j in range(CHANNELS):
+            assert out[k, j] == (j + 1.0) * draws[j]
+    again = np.empty_like(out)
+    fill_noise(key, np.array([1.0, 2.0, 3.0]), again)
+    np.testing.assert_array_equal(out, again)
+    other = np.empty_like(out)
+    fill_noise(np.uint64(noise_key([7, 1, 3])), np.array([1.0, 2.0, 3.0]), other)
+    assert not np.any(out == other)
+    assert noise_key(5) == noise_key([5]) != noise_key(6)
+
+
+def test_noise_is_standard_normal_and_white() -> None:
+    out = np.empty((100_000, CHANNELS))
+    fill_noise(np.uint64(noise_key(2016)), np.ones(CHANNELS), out)
+    z = out.ravel()
+    assert abs(z.mean()) < 0.01
+    assert z.std() == pytest.approx(1.0, abs=0.01)
+    assert stats.kstest(z, "norm").pvalue > 1e-3
+    assert stats.normaltest(z).pvalue > 1e-3
+    correlation = np.atleast_2d(np.corrcoef(out.T))
+    assert np.all(np.abs(correlation[np.triu_indices(CHANNELS, 1)]) < 0.02)
+    lagged = float(np.atleast_2d(np.corrcoef(out[:-1, 0], out[1:, 0]))[0, 1])
+    assert abs(lagged) < 0.02
+    assert np.abs(z).max() < 6.67  # 32-bit uniforms: the largest draw Box-Muller can give
