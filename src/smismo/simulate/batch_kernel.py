@@ -71,9 +71,8 @@ _STATE_ROWS = 8
 # loops over lanes.
 _X = 0
 """State rows."""
-_K1, _K2, _K3, _RATES, _TRIAL = 8, 16, 24, 32, 40
-"""The Runge-Kutta stages (the last one the rates :func:`_rates` writes) and the trial
-state it reads."""
+_SUM, _TRIAL = 8, 16
+"""The Runge-Kutta stages' running sum ``k1 + 2 k2 + 2 k3`` and the trial state."""
 _U = 48
 """The commands the valves hold (2 rows)."""
 _FORCE = 50
@@ -155,59 +154,95 @@ def _lane_constants(ws: NDArray[np.float64], lane: int) -> PlantConstants:
     )  # fmt: skip
 
 
-@jit_entry
-def _rates(ws: NDArray[np.float64], spool: bool) -> None:
-    """State derivatives of every lane: the rows ``_RATES`` = f(rows ``_TRIAL``, commands, force).
+@jit
+def _advance(
+    ws: NDArray[np.float64], lane: int, i: int, rate: float, stage: int, step: int
+) -> None:
+    """Runge-Kutta stage ``stage`` (1 to 4) of state row ``i`` given its ``rate``.
 
-    One loop over the lanes without branches between them (the plant's functions are
-    straight-line code) and with the workspace's rows at offsets the compiler knows,
-    which it vectorises.
+    Stages 1 to 3 keep the running sum ``k1 + 2 k2 + 2 k3`` and the next trial state
+    ``x + w h k``; stage 4 advances ``x`` by ``h / 6 (k1 + 2 k2 + 2 k3 + k4)`` in a lane
+    that takes step ``step``. Each choice a selection: the same operations, in the same
+    order, as the single-run kernel's step.
     """
+    x = ws[_at(_X + i, lane)]
+    total = ws[_at(_SUM + i, lane)]
+    weight = 1.0 if stage == 3 else 0.5
+    doubled = 2.0 * rate
+    ws[_at(_SUM + i, lane)] = rate if stage == 1 else total + doubled
+    ws[_at(_TRIAL + i, lane)] = x + weight * ws[_at(_H, lane)] * rate
+    advanced = x + ws[_at(_SIXTH, lane)] * (total + rate)
+    taken = stage == 4 and step < ws[_at(_STEPS, lane)]
+    ws[_at(_X + i, lane)] = advanced if taken else x
+
+
+@jit_entry
+def _rates(ws: NDArray[np.float64], spool: bool, stage: int, step: int) -> None:
+    """Runge-Kutta stage ``stage`` of every lane: the rates, then :func:`_advance`.
+
+    The rates at the trial state (the state itself at stage 1). One loop over the lanes
+    without branches between them (the plant's functions are straight-line code) and with
+    the workspace's rows at offsets the compiler knows, which it vectorises.
+    """
+    first = stage == 1
     if spool:
         for lane in range(LANES):
             c = _lane_constants(ws, lane)
-            s = _TRIAL * LANES + lane
-            x_vp, x_vr = clipped_openings(ws[s + 4 * LANES], ws[s + 6 * LANES], c)
+            y = _trial(ws, lane, first)
+            s_p, s_pv, s_r, s_rv = (
+                _row(ws, 4, lane, first), _row(ws, 5, lane, first), _row(ws, 6, lane, first),
+                _row(ws, 7, lane, first),
+            )  # fmt: skip
+            x_vp, x_vr = clipped_openings(s_p, s_r, c)
             r0, r1, r2, r3 = state_rates(
-                ws[s], ws[s + LANES], ws[s + 2 * LANES], ws[s + 3 * LANES], x_vp, x_vr,
-                ws[_at(_FORCE, lane)], c,
-            )  # fmt: skip
-            d = _RATES * LANES + lane
-            ws[d], ws[d + LANES], ws[d + 2 * LANES], ws[d + 3 * LANES] = r0, r1, r2, r3
-            ws[d + 4 * LANES], ws[d + 5 * LANES] = spool_rates(
-                ws[s + 4 * LANES], ws[s + 5 * LANES], ws[_at(_U, lane)],
-                c.piston_spool_frequency, c.piston_spool_damping,
-            )  # fmt: skip
-            ws[d + 6 * LANES], ws[d + 7 * LANES] = spool_rates(
-                ws[s + 6 * LANES], ws[s + 7 * LANES], ws[_at(_U + 1, lane)],
-                c.rod_spool_frequency, c.rod_spool_damping,
-            )  # fmt: skip
+                y[0], y[1], y[2], y[3], x_vp, x_vr, ws[_at(_FORCE, lane)], c
+            )
+            r4, r5 = spool_rates(
+                s_p, s_pv, ws[_at(_U, lane)], c.piston_spool_frequency, c.piston_spool_damping
+            )
+            r6, r7 = spool_rates(
+                s_r, s_rv, ws[_at(_U + 1, lane)], c.rod_spool_frequency, c.rod_spool_damping
+            )
+            _advance(ws, lane, 0, r0, stage, step)
+            _advance(ws, lane, 1, r1, stage, step)
+            _advance(ws, lane, 2, r2, stage, step)
+            _advance(ws, lane, 3, r3, stage, step)
+            _advance(ws, lane, 4, r4, stage, step)
+            _advance(ws, lane, 5, r5, stage, step)
+            _advance(ws, lane, 6, r6, stage, step)
+            _advance(ws, lane, 7, r7, stage, step)
         return
     for lane in range(LANES):
         c = _lane_constants(ws, lane)
-        s = _TRIAL * LANES + lane
+        y = _trial(ws, lane, first)
         x_vp, x_vr = clipped_openings(ws[_at(_U, lane)], ws[_at(_U + 1, lane)], c)
-        r0, r1, r2, r3 = state_rates(
-            ws[s], ws[s + LANES], ws[s + 2 * LANES], ws[s + 3 * LANES], x_vp, x_vr,
-            ws[_at(_FORCE, lane)], c,
-        )  # fmt: skip
-        d = _RATES * LANES + lane
-        ws[d], ws[d + LANES], ws[d + 2 * LANES], ws[d + 3 * LANES] = r0, r1, r2, r3
+        r0, r1, r2, r3 = state_rates(y[0], y[1], y[2], y[3], x_vp, x_vr, ws[_at(_FORCE, lane)], c)
+        _advance(ws, lane, 0, r0, stage, step)
+        _advance(ws, lane, 1, r1, stage, step)
+        _advance(ws, lane, 2, r2, stage, step)
+        _advance(ws, lane, 3, r3, stage, step)
 
 
 @jit
-def _stage(ws: NDArray[np.float64], stage: int, weight: float, n: int) -> None:
-    """Keep the rates as stage ``stage``; the next trial state ``x + weight h k``."""
-    for i in range(n):
-        for lane in range(LANES):
-            k = ws[_at(_RATES + i, lane)]
-            ws[_at(stage + i, lane)] = k
-            ws[_at(_TRIAL + i, lane)] = ws[_at(_X + i, lane)] + weight * ws[_at(_H, lane)] * k
+def _row(ws: NDArray[np.float64], i: int, lane: int, first: bool) -> float:
+    """State row ``i`` of the stage's argument: the state at stage 1, else the trial."""
+    state: float = ws[_at(_X + i, lane)]
+    trial: float = ws[_at(_TRIAL + i, lane)]
+    return state if first else trial  # both read: a selection, not a branch
+
+
+@jit
+def _trial(ws: NDArray[np.float64], lane: int, first: bool) -> tuple[float, float, float, float]:
+    """``[x_p, v, p_p, p_r]`` of the stage's argument (:func:`_row`)."""
+    return (
+        _row(ws, 0, lane, first), _row(ws, 1, lane, first), _row(ws, 2, lane, first),
+        _row(ws, 3, lane, first),
+    )  # fmt: skip
 
 
 @jit_entry
 def _plant_step(
-    ws: NDArray[np.float64], spool: bool, n: int, step_limit: float, max_substeps: int,
+    ws: NDArray[np.float64], spool: bool, step_limit: float, max_substeps: int,
     durations: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Advance every lane over its duration [s]: classical RK4, steps sized per lane.
@@ -238,24 +273,8 @@ def _plant_step(
         ws[_at(_SIXTH, lane)] = h / 6.0
         most = larger(most, steps)
     for step in range(int(most)):
-        for i in range(n):
-            for lane in range(LANES):
-                ws[_at(_TRIAL + i, lane)] = ws[_at(_X + i, lane)]
-        _rates(ws, spool)
-        _stage(ws, _K1, 0.5, n)
-        _rates(ws, spool)
-        _stage(ws, _K2, 0.5, n)
-        _rates(ws, spool)
-        _stage(ws, _K3, 1.0, n)
-        _rates(ws, spool)
-        for i in range(n):
-            for lane in range(LANES):
-                x = ws[_at(_X + i, lane)]
-                advanced = x + ws[_at(_SIXTH, lane)] * (
-                    ws[_at(_K1 + i, lane)] + 2.0 * ws[_at(_K2 + i, lane)]
-                    + 2.0 * ws[_at(_K3 + i, lane)] + ws[_at(_RATES + i, lane)]
-                )  # fmt: skip
-                ws[_at(_X + i, lane)] = advanced if step < ws[_at(_STEPS, lane)] else x
+        for stage in range(1, 5):
+            _rates(ws, spool, stage, step)
 
 
 class BatchRuns(NamedTuple):
@@ -623,10 +642,10 @@ def _run_group(
             ws[_at(_RAW, lane)], ws[_at(_RAW + 1, lane)] = raw[0, lane], raw[1, lane]
         _account(ws, k, references[k, 0], references[k, 1], sample_time, spool)
         if not on:
-            _plant_step(ws, spool, n, step_limit, max_substeps, durations)
+            _plant_step(ws, spool, step_limit, max_substeps, durations)
             continue
         while True:  # the segments between the commands' due times, in every lane at once
-            _plant_step(ws, spool, n, step_limit, max_substeps, durations)
+            _plant_step(ws, spool, step_limit, max_substeps, durations)
             going = False
             for lane in range(lanes):
                 if now[lane] < end[lane]:
