@@ -158,3 +158,23 @@ def test_a_batch_does_not_simulate_a_start_it_cannot_hold() -> None:
     assert result.status == ("unreachable", "unreachable")
     assert "p_p would be" in result.errors[0]
     assert np.isnan(result.sums).all()
+
+
+@pytest.mark.parametrize(
+    "system",
+    [SystemParameters(), SystemParameters(model=ModelOptions(spool_dynamics=True))],
+    ids=["fixed-lqi", "spool-dynamics"],
+)
+def test_batch_runs_are_the_single_runs_bit_for_bit(system: SystemParameters) -> None:
+    """The velocity around the measured step and the extreme pressures, exactly."""
+    controller = _controller(_definition(1, system), "lqi")
+    assert isinstance(controller, Realisation)
+    seeds = [11, 12, 13]
+    batch = simulate_batch([system] * 3, controller, SHORT, seeds=seeds)
+    start, end = batch.window_samples
+    assert end > start
+    for i, seed in enumerate(seeds):
+        single = simulate(system, controller, SHORT, seed=seed)
+        assert np.array_equal(batch.window[i], single.velocity[start:end])
+        assert batch.total("lowest_pressure")[i] == single.lowest_pressure
+        assert batch.total("highest_pressure")[i] == single.highest_pressure

@@ -28,7 +28,9 @@ class PlantConstants(NamedTuple):
     """Every constant the plant equations need, as plain floats in SI units.
 
     Built from :class:`smismo.params.SystemParameters` by :func:`plant_constants`; a flat
-    tuple so that compiled code reads it without any lookup.
+    tuple so that compiled code reads it without any lookup. The last fields
+    (:data:`DERIVED`) are computed from the others: change primary fields with
+    :func:`constants_with`, not ``_replace`` (which would leave them stale).
     """
 
     piston_area: float

@@ -11,14 +11,16 @@ __all__ = ["bulk_modulus", "bulk_modulus_parts", "bulk_modulus_slope"]
 
 @jit
 def bulk_modulus_parts(p: float, c: PlantConstants) -> tuple[float, float]:
-    """Effective bulk modulus at gauge pressure ``p`` [Pa] as ``(numerator [Pa], denominator [-])``.
+    """Effective bulk modulus at gauge pressure ``p`` [Pa] as ``(N, D)`` with ``beta_e = N / D``.
 
     Eq. 4.9, ``1 / beta_e = 1 / beta_0 + air / (n p_abs)`` with the air's volume share
     ``air = 1 / (R (p_abs / p_atm)^(1/n) + 1)``, ``R = (1 - eps_a) / eps_a``, written as
-    ``beta_e = beta_0 D / (D + beta_0)``, ``D = (R (p_abs / p_atm)^(1/n) + 1) n p_abs``:
-    one division instead of four, which the state equations share between both chambers
-    (:func:`smismo.plant.state_rates`). Without air, ``beta_0 / 1``. Below the cavitation
-    pressure (absolute) the numerator tapers to zero at absolute vacuum.
+    ``beta_e = beta_0 K / (K + beta_0)``, ``K = (R (p_abs / p_atm)^(1/n) + 1) n p_abs``
+    [Pa] (the air's stiffness): ``N = beta_0 K`` [Pa^2] and ``D = K + beta_0`` [Pa], one
+    division instead of four, which the state equations share between both chambers
+    (:func:`smismo.plant.state_rates`). Without air ``N = beta_0`` [Pa] and ``D = 1`` [-].
+    Below the cavitation pressure (absolute) the numerator tapers to zero at absolute
+    vacuum.
 
     Straight-line code (each choice a selection between values, the power function
     :func:`smismo._vecmath.power`): the form a compiler vectorises across chambers. The
@@ -28,9 +30,9 @@ def bulk_modulus_parts(p: float, c: PlantConstants) -> tuple[float, float]:
     positive = absolute if absolute > 0.0 else 1.0
     aerated = c.air_content > 0.0
     expansion = power(positive * c.inverse_atmospheric, c.inverse_index)
-    compliance = (c.air_ratio * expansion + 1.0) * (c.polytropic_index * positive)
-    numerator = c.bulk_modulus * compliance if aerated else c.bulk_modulus
-    denominator = compliance + c.bulk_modulus if aerated else 1.0
+    stiffness = (c.air_ratio * expansion + 1.0) * (c.polytropic_index * positive)
+    numerator = c.bulk_modulus * stiffness if aerated else c.bulk_modulus
+    denominator = stiffness + c.bulk_modulus if aerated else 1.0
     y = absolute * c.inverse_cavitation
     numerator = numerator * (y * (2.0 - y)) if y < 1.0 else numerator
     return (numerator if absolute > 0.0 else 0.0), denominator

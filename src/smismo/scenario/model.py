@@ -128,7 +128,8 @@ class Scenario(Validated):
         Standard deviation of the white measurement noise on v, p_p and p_r, as a
         fraction of their values at the linearisation point [-] (0.1: the thesis' 10 %).
     seed : int
-        Seed of the noise generator (``numpy.random.default_rng``).
+        Seed of the noise (its key, :meth:`noise_key`; the timing jitter's own stream
+        ``numpy.random.default_rng``).
     start_position : float or None
         Piston position at t = 0 [m]; mid-stroke by default.
     metrics_step : float or None
@@ -268,9 +269,10 @@ class Scenario(Validated):
     def noise_key(self, seed: int | Sequence[int] | None = None) -> int:
         """The counter-based noise key [-] of ``seed`` (the scenario's by default).
 
-        See :mod:`smismo._noise`: the noise at sample ``k`` on channel ``j`` is a pure
-        function of the key and ``3 k + j``, drawn where it is needed (the batch kernel
-        draws it in its loop), the same numbers on every engine.
+        See :mod:`smismo._noise`: the noise of sample ``k`` is a pure function of the key
+        and ``k`` (SplitMix64 counters ``2 k`` and ``2 k + 1``, Box-Muller pairs), drawn
+        where it is needed (the batch kernel draws it in its loop), the same numbers on
+        every engine.
         """
         return noise_key(self.seed if seed is None else seed)
 

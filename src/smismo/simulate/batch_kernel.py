@@ -71,39 +71,45 @@ _STATE_ROWS = 8
 # loops over lanes.
 _X = 0
 """State rows."""
-_SUM, _TRIAL = 8, 16
-"""The Runge-Kutta stages' running sum ``k1 + 2 k2 + 2 k3`` and the trial state."""
-_U = 48
+_SUM = _X + _STATE_ROWS
+"""The Runge-Kutta stages' running sum ``k1 + 2 k2 + 2 k3``."""
+_TRIAL = _SUM + _STATE_ROWS
+"""The trial state of the next stage."""
+_U = _TRIAL + _STATE_ROWS
 """The commands the valves hold (2 rows)."""
-_FORCE = 50
+_FORCE = _U + 2
 """External force [N]."""
-_H = 51
+_H = _FORCE + 1
 """Step size [s]."""
-_SIXTH = 52
+_SIXTH = _H + 1
 """Step size / 6 [s]."""
-_STEPS = 53
+_STEPS = _SIXTH + 1
 """Steps this sample (as a float)."""
-_NOISE = 54
+_NOISE = _STEPS + 1
 """This sample's noise on ``[v, p_p, p_r]`` (3 rows)."""
-_RATE = 57
+_RATE = _NOISE + 3
 """The plant's local rate bound [1/s] (step sizing)."""
-_ALIVE = 58
+_ALIVE = _RATE + 1
 """1 while the lane's state is finite, then 0."""
-_RAW = 59
+_RAW = _ALIVE + 1
 """The unclipped commands (2 rows)."""
-_TALLY = 61
+_TALLY = _RAW + 2
 """Running sums: squared velocity error, squared rod pressure error, saturated samples."""
-_LOW, _HIGH = 64, 65
-"""Lowest and highest chamber pressure so far [Pa]."""
-_FINAL = 66
+_LOW = _TALLY + 3
+"""Lowest chamber pressure so far [Pa]."""
+_HIGH = _LOW + 1
+"""Highest chamber pressure so far [Pa]."""
+_FINAL = _HIGH + 1
 """The velocity at the last sample alive [m/s]."""
-_ENERGY = 67
+_ENERGY = _FINAL + 1
 """The energies integrated from the power flows (12 rows) [J]."""
 _PREVIOUS = _ENERGY + 12
 """The power flows at the previous sample (12 rows) [W]."""
 _TABLE = _PREVIOUS + 12
 """The plant constants (:func:`smismo.plant.constants_row`, one row per field)."""
-_WORKSPACE = _TABLE + len(PlantConstants._fields)
+_FIELDS = len(PlantConstants._fields)
+"""Columns of a constants row (:func:`smismo.plant.constants_row`)."""
+_WORKSPACE = _TABLE + _FIELDS
 """Rows of the workspace."""
 _SPOOL_COLUMN = PlantConstants._fields.index("spool_dynamics")
 """Column of the spool-dynamics flag in :func:`smismo.plant.constants_row`."""
@@ -528,7 +534,7 @@ def _run_group(
     level = np.empty(lanes)
     for lane in range(LANES):
         b = first + (lane if lane < lanes else 0)
-        for j in range(constants.shape[1]):
+        for j in range(_FIELDS):
             ws[_at(_TABLE + j, lane)] = constants[b, j]
         for i in range(n):
             ws[_at(_X + i, lane)] = runs.initial_states[b, i]
@@ -549,7 +555,7 @@ def _run_group(
         for j in range(2):
             held[j, lane] = runs.initial_commands[first + lane, j] if on else 0.0
     state = axis_state_lanes(shared.ring if on else 1, lanes, signals, held)
-    lagged, before, times, history, recorded = (  # not "previous": the flows' below
+    lagged, before, times, history, recorded = (
         state.lagged, state.previous, state.times, state.history, state.recorded,
     )  # fmt: skip
     due, queued, sent, applied, command = (
@@ -636,7 +642,7 @@ def _run_group(
         for lane in range(lanes):
             ws[_at(_U, lane)] = held[0, lane] if on else u[0, lane]
             ws[_at(_U + 1, lane)] = held[1, lane] if on else u[1, lane]
-        for lane in range(lanes, LANES):  # padding lanes hold the first lane's commands
+        for lane in range(lanes, LANES):  # padding lanes: the first lane's at the sample's start
             ws[_at(_U, lane)], ws[_at(_U + 1, lane)] = ws[_at(_U, 0)], ws[_at(_U + 1, 0)]
         for lane in range(lanes):
             ws[_at(_RAW, lane)], ws[_at(_RAW + 1, lane)] = raw[0, lane], raw[1, lane]
@@ -696,6 +702,8 @@ def run_batch(
         Receives the window and the sums.
     """
     count = runs.initial_states.shape[0]
+    if count and runs.constants.shape[1] != _FIELDS:
+        raise ValueError("the constants table must have one column per PlantConstants field")
     groups = (count + LANES - 1) // LANES
     for g in numba.prange(groups):
         _run_group(g * LANES, min(count, (g + 1) * LANES), runs, controller, shared, out)

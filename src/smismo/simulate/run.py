@@ -170,8 +170,9 @@ def simulate(
     plant : {"nonlinear", "linear"}
         The nonlinear plant, or the linear model at the controller's operating point.
     seed : int or sequence of int, optional
-        Noise seed (a sequence is entropy for ``default_rng``, as the robustness studies
-        use); the scenario's by default. The same seed gives bit-identical results.
+        Noise seed (a sequence is entropy for ``numpy.random.SeedSequence``, as the
+        robustness studies use); the scenario's by default. The same seed gives
+        bit-identical results.
     step_limit : float
         Largest ``|lambda| h`` of the nonlinear plant's Runge-Kutta steps: each sample is
         split into as many steps as the plant's local rate asks for (usually one at 1 kHz;

@@ -3,9 +3,10 @@
 A :class:`StudyDefinition` fixes everything: the nominal system and its linearisation point
 (where the controllers are designed, once), the scenario, the controllers, the uncertain
 parameters and the seed. Its runs are numbered; run ``i`` is a pure function of the
-definition and ``i`` (its parameters and its noise come from
-``numpy.random.default_rng([seed, sample, ...])``), so any engine, in any order and any
-batch, computes the same row for it.
+definition and ``i`` (its parameters come from
+``numpy.random.default_rng([seed, sample, ...])``, its noise from the counter-based key of
+such a seed, :mod:`smismo._noise`), so any engine, in any order and any batch, computes
+the same row for it.
 
 - Monte Carlo: ``samples`` draws of all uncertain parameters; every controller runs every
   draw (paired: the same plant and the same noise), run ``i`` = draw ``i // controllers``.
