@@ -51,15 +51,20 @@ static inline __attribute__((always_inline)) double log_series(double s2) {
     return fma(fma(b2, s8, b1), s8, b0);
 }
 
+/* x = m 2^e with m in [sqrt(1/2), sqrt(2)), from the representation of a normal x > 0 */
+static inline __attribute__((always_inline)) void reduced(int64_t bits, double *e, double *m) {
+    double exponent = float_of((int64_t)((uint64_t)bits >> 52) | 0x4330000000000000LL)
+                      - (4503599627370496.0 + 1023.0);
+    double mantissa = float_of((bits & 0x000FFFFFFFFFFFFFLL) | 0x3FF0000000000000LL);
+    int big = mantissa > 1.4142135623730951;
+    *m = big ? 0.5 * mantissa : mantissa;
+    *e = big ? exponent + 1.0 : exponent;
+}
+
 /* x^y for x > 0 normal: log as hi + lo, exp by its Taylor polynomial (smismo._vecmath) */
 static inline __attribute__((always_inline)) double power(double x, double y) {
-    int64_t bits = bits_of(x);
-    double e = float_of((int64_t)((uint64_t)bits >> 52) | 0x4330000000000000LL)
-               - (4503599627370496.0 + 1023.0);
-    double m = float_of((bits & 0x000FFFFFFFFFFFFFLL) | 0x3FF0000000000000LL);
-    int big = m > 1.4142135623730951;
-    m = big ? 0.5 * m : m;
-    e = big ? e + 1.0 : e;
+    double e, m;
+    reduced(bits_of(x), &e, &m);
     double f = m - 1.0, d_hi = m + 1.0;
     double bb = d_hi - m, d_lo = (m - (d_hi - bb)) + (1.0 - bb);
     double q = 1.0 / d_hi, s = f * q;
@@ -85,13 +90,8 @@ static inline __attribute__((always_inline)) double power(double x, double y) {
 }
 
 static inline __attribute__((always_inline)) double log_short(double x) {
-    int64_t bits = bits_of(x);
-    double e = float_of((int64_t)((uint64_t)bits >> 52) | 0x4330000000000000LL)
-               - (4503599627370496.0 + 1023.0);
-    double m = float_of((bits & 0x000FFFFFFFFFFFFFLL) | 0x3FF0000000000000LL);
-    int big = m > 1.4142135623730951;
-    m = big ? 0.5 * m : m;
-    e = big ? e + 1.0 : e;
+    double e, m;
+    reduced(bits_of(x), &e, &m);
     double s = (m - 1.0) / (m + 1.0), s2 = s * s;
     return e * LN2_HI + (2.0 * s + (s * s2 * log_series(s2) + e * LN2_LO));
 }

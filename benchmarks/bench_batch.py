@@ -26,8 +26,6 @@ from __future__ import annotations
 import argparse
 import ctypes
 import os
-import shutil
-import subprocess
 import tempfile
 import threading
 import time
@@ -50,7 +48,6 @@ from smismo.study.uncertainty import apply, default_uncertainty
 
 SEQUENTIAL = 16
 """Scenarios of the sequential peers (plain C loop, simulate)."""
-HERE = Path(__file__).parent
 
 
 def _definition(count: int) -> StudyDefinition:
@@ -70,18 +67,8 @@ def _seconds(function: Callable[[], object]) -> float:
     return time.perf_counter() - start
 
 
-def _peer_library(folder: Path) -> ctypes.CDLL:
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        raise SystemExit("no C compiler (cc or gcc) on this machine")
-    library = folder / "batch_peer.so"
-    subprocess.run(
-        [compiler, "-O3", "-march=native", "-fopenmp-simd", "-fno-math-errno",
-         "-fno-trapping-math", "-shared", "-fPIC", "-o",
-         str(library), str(HERE / "batch_peer.c"), "-lm"],
-        check=True,
-    )  # fmt: skip
-    return ctypes.CDLL(str(library))
+PEER_FLAGS = ("-O3", "-march=native", "-fopenmp-simd", "-fno-math-errno", "-fno-trapping-math")
+"""The C peer's compiler options: vectorised, both sides of a choice computable."""
 
 
 class _Peer:
@@ -215,7 +202,7 @@ def main() -> None:
         return run
 
     with tempfile.TemporaryDirectory() as folder:
-        peer = _Peer(_peer_library(Path(folder)), prepared)
+        peer = _Peer(_c_library(Path(folder), "batch_peer.c", PEER_FLAGS), prepared)
         plain = _plain_loop(_c_library(Path(folder)), prepared, SEQUENTIAL)
         ways: list[tuple[str, Callable[[], object], int, int]] = [
             (f"batch kernel, {threads} threads", kernel_threads(threads), count, threads),

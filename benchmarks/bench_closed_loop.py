@@ -60,22 +60,16 @@ def _best(function: Callable[[], object], repeat: int) -> float:
     return min(times)
 
 
-def _c_library(folder: Path) -> ctypes.CDLL:
+def _c_library(
+    folder: Path, source: str = "closed_loop_peer.c", flags: tuple[str, ...] = ("-O2",)
+) -> ctypes.CDLL:
+    """Compile ``source`` of this folder with the system's C compiler into ``folder``."""
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise SystemExit("no C compiler (cc or gcc) on this machine")
-    library = folder / "closed_loop_peer.so"
+    library = folder / Path(source).with_suffix(".so").name
     subprocess.run(
-        [
-            compiler,
-            "-O2",
-            "-shared",
-            "-fPIC",
-            "-o",
-            str(library),
-            str(HERE / "closed_loop_peer.c"),
-            "-lm",
-        ],
+        [compiler, *flags, "-shared", "-fPIC", "-o", str(library), str(HERE / source), "-lm"],
         check=True,
     )
     return ctypes.CDLL(str(library))

@@ -205,6 +205,18 @@ def _two_sum(a: float, b: float) -> tuple[float, float]:
 
 
 @jit
+def _reduced(bits: int) -> tuple[float, float]:
+    """``(e, m)`` with ``x = m 2^e`` and ``m`` in [sqrt(1/2), sqrt(2)).
+
+    ``bits`` is the representation of a normal ``x > 0``.
+    """
+    exponent = float_of(_top_bits(bits) | _TWO52_BITS) - _EXPONENT_BASE
+    m = float_of((bits & _MANTISSA) | _ONE_BITS)  # [1, 2)
+    big = m > SQRT2
+    return (exponent + 1.0 if big else exponent), (0.5 * m if big else m)
+
+
+@jit
 def log_parts(x: float) -> tuple[float, float]:
     """``log(x)`` [-] of a finite ``x > 0`` as ``(hi, lo)``: hi + lo to about 2^-100.
 
@@ -213,13 +225,8 @@ def log_parts(x: float) -> tuple[float, float]:
     """
     tiny = x < _SMALLEST_NORMAL  # subnormals: scaled into the normal range first
     scaled = x * _TWO54 if tiny else x
-    bits = bits_of(scaled)
-    exponent = float_of(_top_bits(bits) | _TWO52_BITS) - _EXPONENT_BASE
+    exponent, m = _reduced(bits_of(scaled))
     exponent = exponent - 54.0 if tiny else exponent
-    m = float_of((bits & _MANTISSA) | _ONE_BITS)  # [1, 2)
-    big = m > SQRT2
-    m = 0.5 * m if big else m
-    exponent = exponent + 1.0 if big else exponent
     f = m - 1.0  # exact (m within a factor 2 of 1)
     d_hi, d_lo = _two_sum(m, 1.0)
     q = 1.0 / d_hi
@@ -239,12 +246,7 @@ def log_short(x: float) -> float:
 
     :func:`log_parts` without its corrections (for noise, where that is plenty).
     """
-    bits = bits_of(x)
-    exponent = float_of(_top_bits(bits) | _TWO52_BITS) - _EXPONENT_BASE
-    m = float_of((bits & _MANTISSA) | _ONE_BITS)
-    big = m > SQRT2
-    m = 0.5 * m if big else m
-    exponent = exponent + 1.0 if big else exponent
+    exponent, m = _reduced(bits_of(x))
     s = (m - 1.0) / (m + 1.0)
     s2 = s * s
     return exponent * LN2_HI + (2.0 * s + (s * s2 * _log_series(s2) + exponent * LN2_LO))

@@ -59,7 +59,6 @@ from smismo.plant.components import (
 from smismo.plant.constants import (
     DERIVED,
     PlantConstants,
-    constants_at,
     constants_row,
     constants_with,
     plant_constants,
@@ -131,7 +130,6 @@ __all__ = [
     "clip_unit_slope",
     "clipped_openings",
     "command_for_opening",
-    "constants_at",
     "constants_row",
     "constants_with",
     "derivatives",

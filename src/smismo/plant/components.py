@@ -14,7 +14,6 @@ from smismo.plant.laws import (
     overlap,
     overlap_inverse,
     sign_law,
-    signed_sqrt,
     signed_sqrt_inverse,
     signed_sqrt_slope,
 )
@@ -155,7 +154,7 @@ def valve_flow_slopes(
     x_vp: float, x_vr: float, p_p: float, p_r: float, c: PlantConstants
 ) -> tuple[float, float, float, float]:
     """Partial derivatives (dQ_p/dx_vp, dQ_p/dp_p, dQ_r/dx_vr, dQ_r/dp_r) of the flows."""
-    width = c.laminar_pressure
+    width, root, inverse = c.laminar_pressure, c.root_laminar, c.inverse_laminar
     k_p, k_r = _gains(x_vp, x_vr, c)
     drop_p = c.supply_pressure - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
     drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else c.supply_pressure - p_r
@@ -163,9 +162,9 @@ def valve_flow_slopes(
     toward_p = -k_p if x_vp >= 0.0 else k_p
     toward_r = k_r if x_vr >= 0.0 else -k_r
     return (
-        k_p * signed_sqrt(drop_p, width),
+        k_p * orifice_root(drop_p, width, root, inverse),
         toward_p * x_vp * signed_sqrt_slope(drop_p, width),
-        k_r * signed_sqrt(drop_r, width),
+        k_r * orifice_root(drop_r, width, root, inverse),
         toward_r * x_vr * signed_sqrt_slope(drop_r, width),
     )
 

@@ -8,14 +8,12 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import jit
 from smismo.params import SystemParameters
 
 __all__ = [
     "DERIVED",
     "PRIMARY",
     "PlantConstants",
-    "constants_at",
     "constants_row",
     "constants_with",
     "derived",
@@ -206,23 +204,6 @@ def constants_with(c: PlantConstants, **changes: float) -> PlantConstants:
     primary = c._asdict()
     primary.update(changes)
     return _completed(**{name: primary[name] for name in PlantConstants._fields[:PRIMARY]})
-
-
-@jit
-def constants_at(table: NDArray[np.float64], lane: int) -> PlantConstants:
-    """Rebuild :class:`PlantConstants` from column ``lane`` of a (37, L) table in compiled code.
-
-    The table holds one plant per column (:func:`constants_row` as columns), the layout
-    of the batch kernel, whose loops run over the columns.
-    """
-    t, j = table, lane
-    return PlantConstants(
-        t[0, j], t[1, j], t[2, j], t[3, j], t[4, j], t[5, j], t[6, j], t[7, j], t[8, j],
-        t[9, j], t[10, j], t[11, j], t[12, j], t[13, j], t[14, j], t[15, j], t[16, j],
-        t[17, j], t[18, j], t[19, j], t[20, j], t[21, j], t[22, j] != 0.0, t[23, j],
-        t[24, j], t[25, j], t[26, j], t[27, j], t[28, j], t[29, j], t[30, j], t[31, j],
-        t[32, j], t[33, j], t[34, j], t[35, j], t[36, j],
-    )  # fmt: skip
 
 
 def constants_row(c: PlantConstants) -> NDArray[np.float64]:
