@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 import subprocess
 import sys
@@ -12,14 +13,21 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
+from smismo._jit import CYCLE_COUNTER
 from smismo.control import design, design_model, realise
 from smismo.control.model import DesignModel
-from smismo.control.mpc import PredictiveController, predictive_controller
+from smismo.control.mpc import PredictiveController, PredictiveSession, predictive_controller
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
-from smismo.scenario import Scenario, preset
+from smismo.scenario import AxisEffects, Scenario, preset
 from smismo.simulate import simulate, simulate_reference
+from smismo.simulate.kernel import RunLog
+from smismo.simulate.predictive import run_predictive
+from smismo.simulate.run import _NO_LINEAR_PLANT, _linear_plant, _linear_start, axis_run
+from smismo.simulate.setup import run_start, substep_bound
+from smismo.simulate.stepwise import run_stepwise
 from smismo.study.comparison import design_point
+from smismo.study.real_axis import REALISTIC
 from smismo.trim import OperatingPoint
 
 pytest.importorskip("osqp")
@@ -218,6 +226,92 @@ def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
     )
     if not Path("/proc/self/task").is_dir():
         pytest.skip("no /proc here")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    # without the thread limits distributed's import sets for its workers (os.environ)
+    limits = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    env = {name: value for name, value in os.environ.items() if name not in limits}
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env)
     count, main, *others = (int(x) for x in done.stdout.split())
     assert count > 1 and main == 0 and others and all(others), done.stdout
+
+
+def _both_loops(
+    controller: PredictiveController, scenario: Scenario, linear: bool = False
+) -> tuple[RunLog, RunLog, PredictiveSession, PredictiveSession, np.ndarray]:
+    """The same run on the compiled predictive loop and on the step-by-step loop."""
+    system = SystemParameters()
+    begin = run_start(system, controller, scenario)
+    n = scenario.samples
+    if linear:
+        op, model = _linear_plant(controller, begin.system)
+        initial = _linear_start(op, begin.start, model.transition, model.inputs)
+    else:
+        model, initial = _NO_LINEAR_PLANT, begin.start.state()
+    width = initial.size
+    bound = substep_bound(begin.system, scenario.sample_time)
+    logs, sessions, times = [], [], np.full(n, np.nan)
+    for compiled in (True, False):
+        log = RunLog(np.full((n, width), np.nan), np.full((n, 2), np.nan),
+                     np.full((n, 2), np.nan), np.full((n, controller.order), np.nan),
+                     np.full((n, 5), np.nan), np.full(width, np.nan),
+                     np.full(controller.order, np.nan))  # fmt: skip
+        session = controller.session(begin.limit)
+        assert isinstance(session, PredictiveSession)
+        arguments = (
+            session, initial, begin.constants, linear, model, begin.controller_state,
+            scenario.references(), scenario.forces(), scenario.noise(begin.noise_scale),
+            scenario.sample_time, 1.0, bound, log,
+        )  # fmt: skip
+        axis = axis_run(scenario, begin, scenario.seed)  # each loop advances its own
+        if compiled:
+            done = run_predictive(*arguments, times, axis)
+        else:
+            done = run_stepwise(*arguments, np.empty(n), None, axis)
+        assert done == n
+        logs.append(log)
+        sessions.append(session)
+    return logs[0], logs[1], sessions[0], sessions[1], times
+
+
+@pytest.mark.parametrize("axis", [False, True])
+def test_the_compiled_loop_runs_the_step_by_step_loop_s_samples(axis: bool) -> None:
+    """Same law (the compiled plan), same plant steps: equal to round-off, same solves."""
+    scenario = dataclasses.replace(preset("thesis-vertical"), duration=2.0, metrics_step=None,
+                                   axis=REALISTIC if axis else AxisEffects())  # fmt: skip
+    system = SystemParameters()
+    controller = predictive_controller(design_model(_design_point(system, scenario)),
+                                       anti_windup=True)  # fmt: skip
+    compiled, stepwise, fast, slow, times = _both_loops(controller, scenario)
+    assert len(fast.solve_times) == len(slow.solve_times) > 100  # the limits bind
+    assert fast.fallbacks == slow.fallbacks == 0
+    np.testing.assert_allclose(compiled.states, stepwise.states, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(compiled.commands, stepwise.commands, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled.controller, stepwise.controller, rtol=1e-9, atol=1e-12)
+    assert np.all(np.isfinite(times)) == CYCLE_COUNTER
+    solved = times[np.isfinite(times)]
+    assert np.all(solved > 0.0)
+    # a step with a solve takes at least OSQP's own time for it
+    assert np.sum(solved) >= sum(fast.solve_times)
+
+
+def test_the_compiled_loop_runs_the_linear_model() -> None:
+    system, scenario = SystemParameters(), preset("thesis-linear")
+    scenario = dataclasses.replace(scenario, duration=2.0, metrics_step=None)
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    compiled, stepwise, _, _, _ = _both_loops(controller, scenario, linear=True)
+    np.testing.assert_allclose(compiled.states, stepwise.states, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(compiled.end_state, stepwise.end_state, rtol=1e-12, atol=1e-12)
+
+
+def test_a_run_in_pieces_is_the_whole_run_to_the_last_bit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr("smismo.simulate.predictive.PROGRESS_PERIOD", 0.0)  # report each piece
+    system = SystemParameters()
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=3.0, metrics_step=None)
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    shown: list[int] = []
+    whole = simulate(system, controller, scenario)
+    pieces = simulate(system, controller, scenario, progress=lambda done, _: shown.append(done))
+    np.testing.assert_array_equal(whole.state, pieces.state)
+    np.testing.assert_array_equal(whole.raw_command, pieces.raw_command)
+    assert len(shown) >= 2 and shown == sorted(shown) and shown[-1] < scenario.samples

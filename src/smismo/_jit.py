@@ -14,15 +14,26 @@ fixed-step simulation kernel alike. Setting the environment variable
 
 from __future__ import annotations
 
+import platform
+import time
 from collections.abc import Callable
 from typing import Any, Final, TypeVar, cast
 
 import numba
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["carray", "jit", "jit_entry", "stack_buffer"]
+__all__ = [
+    "CYCLE_COUNTER",
+    "bound_entry",
+    "carray",
+    "cycle_count",
+    "jit",
+    "jit_entry",
+    "stack_buffer",
+]
 
 _Function = TypeVar("_Function", bound=Callable[..., Any])
 _ERROR_MODEL: Final = "numpy"
@@ -78,3 +89,66 @@ must assume other arrays may alias) never is. Compiled code only.
 """
 carray = cast(Callable[..., Any], numba.carray)  # type: ignore[attr-defined]
 """``numba.carray(pointer, shape)``: an array over memory a pointer gives (compiled code)."""
+
+
+CYCLE_COUNTER: Final = platform.machine().lower() in {"x86_64", "amd64"}
+"""Whether :func:`cycle_count` reads the processor's time-stamp counter (x86-64: constant
+rate on current processors); elsewhere it returns 0 (on AArch64 the corresponding register
+may not be readable from user code)."""
+
+
+@intrinsic
+def _cycle_count(typingctx: Any) -> Any:  # pragma: no cover - compiled only
+    def codegen(context: Any, builder: Any, signature: Any, arguments: Any) -> Any:
+        if not CYCLE_COUNTER:
+            return context.get_constant(types.int64, 0)
+        function = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.IntType(64), []), "llvm.readcyclecounter"
+        )
+        return builder.call(function, [])
+
+    return types.int64(), codegen
+
+
+_counter = cast(Callable[[], int], _cycle_count)
+
+
+def _cycle_count_python() -> int:
+    return time.perf_counter_ns()
+
+
+def _cycle_count_compiled() -> int:  # pragma: no cover - compiled
+    return _counter()
+
+
+cycle_count: Callable[[], int] = (
+    _cycle_count_python
+    if getattr(numba.config, "DISABLE_JIT", False)
+    else numba.njit(cache=True, nogil=True)(_cycle_count_compiled)
+)
+"""``cycle_count()``: the time-stamp counter [cycles] (0 where :data:`CYCLE_COUNTER` is
+false; nanoseconds with ``NUMBA_DISABLE_JIT=1``).
+
+A clock for compiled code (numba has none): calibrate it against :func:`time.perf_counter`
+over the interval measured.
+"""
+
+
+def bound_entry(function: _Function, *arguments: Any) -> _Function:
+    """``function``'s compiled code for the types of ``arguments``, without numba's dispatch.
+
+    A compiled function called from Python first finds the types of its arguments, which
+    for NamedTuples of arrays costs more than a short call itself (about 14 of 18 us for
+    the predictive loop's arguments, measured). For a caller that calls ``function``
+    many times with arguments of the same types (the same arrays, other integers), this
+    resolves them once, compiling (or loading) as a first call would. Calling the result
+    with arguments of other types is an error the caller must not make. Returns
+    ``function`` itself where it is not compiled (``NUMBA_DISABLE_JIT=1``).
+    """
+    dispatcher: Any = function
+    if not isinstance(dispatcher, numba.core.registry.CPUDispatcher):
+        return function
+    signature = tuple(dispatcher.typeof_pyval(argument) for argument in arguments)
+    dispatcher.compile(signature)
+    compiled: Any = dispatcher.overloads[signature]
+    return cast(_Function, compiled.entry_point)

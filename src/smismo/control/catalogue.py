@@ -102,7 +102,7 @@ class CatalogueEntry:
         Its matrices follow the measured position along the stroke.
     kind : type
         :class:`~smismo.control.realisation.Realisation` (the compiled kernels run it) or
-        :class:`~smismo.control.mpc.PredictiveController` (the step-by-step path).
+        :class:`~smismo.control.mpc.PredictiveController` (the compiled predictive loop).
     anti_windup : str or None
         What anti-windup does for it: ``"back-calculation"`` of its integrators,
         ``"observer form"`` for a dynamic controller's states, or None (nothing winds up).
@@ -135,7 +135,7 @@ class CatalogueEntry:
 
     @property
     def predictive(self) -> bool:
-        """Whether it solves a programme per sample (and runs step by step)."""
+        """Whether it solves a programme per sample (and runs in the predictive loop)."""
         return issubclass(self.kind, PredictiveController)
 
     def build(self, request: BuildRequest) -> Controller:

@@ -17,11 +17,12 @@ the free optimum (the LQI's plan, ``-H^-1 F xi``) leaves the limits; otherwise t
 is the exact solution and no solver is needed. Should OSQP not converge, the sample falls
 back to the clipped LQI command.
 
-An MPC is not a linear realisation: it is the other final kind of
-:class:`~smismo.control.controller.Controller`, and runs on the step-by-step path of the
-simulator (:func:`smismo.simulate.simulate` dispatches it there), where each step's wall
-time is recorded. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent,
-which gives the state update, the bumpless start and the small-signal margins.
+An MPC is not a linear realisation: it is another final kind of
+:class:`~smismo.control.controller.Controller`. Its sample around the programme is
+compiled (:mod:`smismo.control.plan`); the simulator runs it in a compiled loop that calls
+OSQP where the limits bind (:mod:`smismo.simulate.predictive`) and records each step's
+time. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent, which gives
+the state update, the bumpless start and the small-signal margins.
 
 OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``.
 
@@ -60,19 +61,33 @@ from smismo.control.controller import (
     Sample,
 )
 from smismo.control.model import DesignModel
+from smismo.control.plan import (
+    PlanArrays,
+    PlanWork,
+    plan_sample,
+    plan_work,
+    planned_command,
+    snap_move,
+)
 from smismo.control.presets import LQI_WEIGHTS, thesis_lqg_i, thesis_lqi
 from smismo.control.realisation import realise
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, RICCATI_SOLVER, augmented_model
 from smismo.errors import ParameterError, SmismoError
 
-__all__ = ["DEFAULT_HORIZON", "PredictiveController", "PredictiveSession", "predictive_controller"]
+__all__ = [
+    "DEFAULT_HORIZON",
+    "SNAP",
+    "PredictiveController",
+    "PredictiveSession",
+    "predictive_controller",
+]
 
 DEFAULT_HORIZON = 20
 """Prediction horizon [samples]: 20 ms at 1 kHz, several times the valve-limited
 transients of the thesis' scenarios; the terminal cost covers the rest."""
 _TOLERANCE = 1e-7
 """OSQP's absolute and relative tolerances (on commands of order 1)."""
-_SNAP = 1e-5
+SNAP = 1e-5
 """A planned command this close to a limit [-] is set onto it (OSQP meets a bound to
 within its tolerance, from either side)."""
 _MAX_ITERATIONS = 4000
@@ -119,6 +134,15 @@ class PredictiveController(Controller):
     steady_state: NDArray[np.float64] = field(default_factory=lambda: np.zeros((5, 2)))
     steady_command: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 2)))
     lqi_gain: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 5)))
+
+    def plan_arrays(self) -> PlanArrays:
+        """The matrices of the compiled sample (:mod:`smismo.control.plan`)."""
+        return PlanArrays(
+            *(np.ascontiguousarray(m, dtype=np.float64) for m in (
+                self.estimate, self.steady_command, self.steady_state, self.lqi_gain,
+                self.free_plan, self.gradient, self.command_offset,
+            ))
+        )  # fmt: skip
 
     def session(self, limit: float = COMMAND_LIMIT) -> PredictiveSession:
         """A fresh solver for one run.
@@ -173,35 +197,45 @@ class PredictiveSession(ControllerSession):
             eps_rel=_TOLERANCE,
             max_iter=_MAX_ITERATIONS,
         )
+        self._arrays = controller.plan_arrays()
+        self._work = plan_work(moves)
         self.step_times: list[float] = []
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
         self.fallbacks = 0
         self.excess = -np.inf
 
-    def _solve(
-        self,
-        gradient: NDArray[np.float64],
-        low: NDArray[np.float64],
-        high: NDArray[np.float64],
-    ) -> NDArray[np.float64] | None:
-        """The constrained plan's first move (deviation from ``u_0 + u_s``), or None."""
-        self._solver.update(q=gradient, l=low, u=high)
+    @property
+    def plan(self) -> PlanArrays:
+        """The controller's matrices as the compiled sample takes them."""
+        return self._arrays
+
+    @property
+    def work(self) -> PlanWork:
+        """The present sample's plan (:func:`~smismo.control.plan.plan_sample` fills it)."""
+        return self._work
+
+    def solve(self) -> bool:
+        """Solve the programme of :attr:`work`; whether OSQP converged.
+
+        If it did, ``work.move`` holds the first move (from ``u_0 + u_s``), set onto a
+        limit it meets to within :data:`SNAP`; if not, the step counts in
+        :attr:`fallbacks`.
+        """
+        work = self._work
+        self._solver.update(q=work.gradient, l=work.low, u=work.high)
         with interrupts_held():  # a Ctrl-C during the solve is not lost (smismo._signals)
             result = self._solver.solve(raise_error=False)
-        if result.info.status_val == self._interrupted:  # OSQP caught a Ctrl-C: pass it on
+        info = result.info
+        if info.status_val == self._interrupted:  # OSQP caught a Ctrl-C: pass it on
             raise KeyboardInterrupt
-        self.solve_times.append(float(result.info.solve_time))
-        self.iterations.append(int(result.info.iter))
-        if result.info.status_val != self._solved:
+        self.solve_times.append(float(info.solve_time))
+        self.iterations.append(int(info.iter))
+        if info.status_val != self._solved:
             self.fallbacks += 1
-            return None
-        move = np.asarray(result.x[:2], dtype=float)
-        self.excess = max(
-            self.excess, float(np.max(move - high[:2])), float(np.max(low[:2] - move))
-        )
-        on_high, on_low = np.abs(move - high[:2]) < _SNAP, np.abs(move - low[:2]) < _SNAP
-        return np.where(on_high, high[:2], np.where(on_low, low[:2], move))
+            return False
+        self.excess = max(self.excess, snap_move(work, result.x, SNAP))
+        return True
 
     def command(
         self,
@@ -214,21 +248,10 @@ class PredictiveSession(ControllerSession):
 
         The plan lies within the limits up to OSQP's tolerance (the sample clips it).
         """
-        p = self._predictive
-        dr = w[3:]
-        xi = np.concatenate([p.estimate @ np.concatenate([z, w]), z[-2:]])
-        steady = p.steady_command @ dr
-        deviation = xi - p.steady_state @ dr
-        unconstrained = p.command_offset + steady - p.lqi_gain @ deviation
-        low = np.tile(-self._limit - p.command_offset - steady, p.horizon)
-        high = np.tile(self._limit - p.command_offset - steady, p.horizon)
-        plan = p.free_plan @ deviation
-        if np.all(plan >= low) and np.all(plan <= high):  # the free optimum is feasible
-            raw = p.command_offset + steady + plan[:2]
-        else:
-            move = self._solve(p.gradient @ deviation, low, high)
-            raw = unconstrained if move is None else p.command_offset + steady + move
-        return raw, unconstrained
+        work = self._work
+        if not plan_sample(self._arrays, z, w, self._limit, work):
+            planned_command(self._arrays, work, self.solve())
+        return work.raw.copy(), work.unconstrained.copy()
 
     def step(
         self,

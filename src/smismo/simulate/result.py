@@ -77,8 +77,10 @@ class SimulationResult(plant.StateSignals):
     completed : int
         Samples completed; fewer than N if the run diverged (then the rest is NaN).
     step_time : ndarray, shape (N,), or None
-        Wall time of each controller step [s], where the controller ran step by step
-        (predictive control); None for a realisation run by the compiled kernel.
+        Time of each controller step [s] where the controller is not a realisation
+        (predictive control: its compiled sample by the time-stamp counter plus its
+        solve, :mod:`smismo.simulate.predictive`; else the wall time of each session
+        step); None for a realisation run by the compiled kernel.
     unreachable : str
         Why the scenario's start could not be held, so that the run started from the
         controller's linearisation point instead; ``""`` if it was held.

@@ -1,8 +1,10 @@
 """Run a controller on the plant through a scenario.
 
 :func:`simulate` prepares the arrays and calls the compiled kernel (a predictive
-controller, which solves a programme per sample, runs on the step-by-step loop of
-:mod:`smismo.simulate.stepwise` instead);
+controller, which solves a programme where the limits bind, runs on the compiled
+predictive loop of :mod:`smismo.simulate.predictive`; the other kinds, a metered
+controller and an exported controller's C, on the step-by-step loop of
+:mod:`smismo.simulate.stepwise`);
 :func:`simulate_reference` runs the same loop in plain Python with scipy's ``solve_ivp``
 between samples: slow, and the trusted reference the kernel is tested against.
 """
@@ -21,6 +23,7 @@ from numpy.typing import NDArray
 
 from smismo.control.controller import Controller
 from smismo.control.metered import MeteredSession
+from smismo.control.mpc import PredictiveSession
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.linear import state_matrices
@@ -29,6 +32,7 @@ from smismo.params import SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulate import axis as real_axis
 from smismo.simulate.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, run_closed_loop
+from smismo.simulate.predictive import run_predictive
 from smismo.simulate.result import SimulationResult
 from smismo.simulate.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.simulate.stepwise import PROGRESS_PERIOD, run_stepwise
@@ -155,9 +159,10 @@ def simulate(
 ) -> SimulationResult:
     """Run ``controller`` on the plant through ``scenario``.
 
-    A :class:`~smismo.control.realisation.Realisation` runs in the compiled kernel; every
-    other kind (a :class:`~smismo.control.mpc.PredictiveController`, an exported
-    controller's C in the loop) on the step-by-step path (the same plant steps).
+    A :class:`~smismo.control.realisation.Realisation` runs in the compiled kernel, a
+    :class:`~smismo.control.mpc.PredictiveController` in the compiled predictive loop
+    (OSQP called between its pieces); every other kind (a metered controller, an
+    exported controller's C in the loop) on the step-by-step path (the same plant steps).
 
     Parameters
     ----------
@@ -221,12 +226,21 @@ def simulate(
     if not isinstance(controller, Realisation):
         step_times = np.full(n_samples, np.nan)
         session = controller.session(begin.limit)
-        completed = run_stepwise(
-            session, initial, begin.constants, plant == "linear",
-            model, begin.controller_state, setup.references, setup.forces, setup.noise,
-            scenario.sample_time, float(step_limit), max_substeps, log, step_times,
-            None if progress is None else lambda done: progress(done, n_samples), setup.axis,
-        )  # fmt: skip
+        shown = None if progress is None else lambda done: progress(done, n_samples)
+        if isinstance(session, PredictiveSession):
+            completed = run_predictive(
+                session, initial, begin.constants, plant == "linear", _contiguous(model),
+                begin.controller_state, setup.references, setup.forces, setup.noise,
+                scenario.sample_time, float(step_limit), max_substeps, log, step_times,
+                setup.axis, shown,
+            )  # fmt: skip
+        else:
+            completed = run_stepwise(
+                session, initial, begin.constants, plant == "linear",
+                model, begin.controller_state, setup.references, setup.forces, setup.noise,
+                scenario.sample_time, float(step_limit), max_substeps, log, step_times,
+                shown, setup.axis,
+            )  # fmt: skip
         record = session.record() if isinstance(session, MeteredSession) else None
         return _result(setup, controller, scenario, plant, log, completed, step_times, record)
     if controller.order > MAX_ORDER:

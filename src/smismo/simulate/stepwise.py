@@ -1,7 +1,9 @@
 """The step-by-step closed loop, for controllers that are not a linear realisation.
 
-A predictive controller solves an optimisation problem at every sample, in Python (OSQP);
-an exported controller runs its compiled C (:mod:`smismo.export.in_the_loop`). This loop
+A metered controller switches its laws in Python (:mod:`smismo.control.metered`); an
+exported controller runs its compiled C (:mod:`smismo.export.in_the_loop`); a predictive
+controller's session runs here too when called directly (:func:`simulate` runs it on the
+compiled loop of :mod:`smismo.simulate.predictive`, the same samples). This loop
 runs the session's closed-loop sample
 (:meth:`~smismo.control.controller.ControllerSession.step`) once per sample and advances the
 plant with the compiled kernel's own :func:`~smismo.simulate.kernel.plant_step` (the same

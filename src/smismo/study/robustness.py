@@ -285,7 +285,8 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
     """Simulate the runs ``indices`` and return their table rows.
 
     Linear controllers run in the batch kernel (:func:`smismo.simulate.simulate_batch`),
-    the others (predictive, compiled C) step by step. Rows follow
+    the others one by one (:func:`smismo.simulate.simulate`: predictive ones in the
+    compiled predictive loop, compiled C step by step). Rows follow
     :meth:`StudyDefinition.columns`; the status is ``ok``, ``diverged`` (the state stopped
     being finite; its metrics are NaN) or ``unreachable`` (the run's plant cannot hold the
     scenario's starting point).

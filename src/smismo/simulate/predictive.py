@@ -1,0 +1,294 @@
+"""The predictive controller's closed loop, compiled, with OSQP called between its pieces.
+
+A :class:`~smismo.control.mpc.PredictiveSession`'s samples run here instead of on the
+step-by-step loop of :mod:`smismo.simulate.stepwise`: the sample (the compiled law of
+:mod:`smismo.control.plan`, the clipping, the state update) and the plant's advance (the
+compiled kernel's own functions, with a scenario's axis effects) run in a compiled loop,
+which returns to Python only at a sample whose free plan leaves the limits. There the
+session's OSQP solve (:meth:`~smismo.control.mpc.PredictiveSession.solve`) gives the first
+move, and the loop goes on from the same sample.
+
+Each sample's controller time is measured in the loop by the processor's time-stamp counter
+(:func:`smismo._jit.cycle_count`, calibrated against :func:`time.perf_counter` over the
+run), plus the wall time of its solve, if it had one; where there is no such counter
+(:data:`smismo._jit.CYCLE_COUNTER`), only the samples with a solve are timed (the others are
+NaN).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit_entry
+from smismo.control.mpc import PredictiveSession
+from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
+from smismo.plant import PlantConstants
+from smismo.simulate.axis import sense
+from smismo.simulate.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
+from smismo.simulate.stepwise import PROGRESS_PERIOD
+
+__all__ = ["run_predictive"]
+
+_REACHED, _SOLVE, _ENDED = 0, 1, 2
+"""What the compiled loop stopped at: the sample asked for, a sample that needs the solver,
+or a sample whose state or commands stopped being finite."""
+_PIECE = 1000
+"""Samples per compiled call when the run reports its progress."""
+
+
+class _Loop(NamedTuple):
+    """The state of the compiled loop between its calls (one run)."""
+
+    plan: PlanArrays
+    work: PlanWork
+    a: NDArray[np.float64]
+    b: NDArray[np.float64]
+    e: NDArray[np.float64]
+    measurement_offset: NDArray[np.float64]
+    reference_offset: NDArray[np.float64]
+    x: NDArray[np.float64]
+    z: NDArray[np.float64]
+    w: NDArray[np.float64]
+    u: NDArray[np.float64]
+    z_next: NDArray[np.float64]
+    cycles: NDArray[np.int64]
+    scratch: NDArray[np.float64]
+
+
+@jit_entry
+def _finish(loop: _Loop, k: int, limit: float, log: RunLog) -> None:
+    """Clip the sample's planned command, advance the controller state, log the sample."""
+    raw, base = loop.work.raw, loop.work.unconstrained
+    u, z, w, z_next = loop.u, loop.z, loop.w, loop.z_next
+    for j in range(2):
+        value = raw[j]
+        if value > limit:
+            value = limit
+        elif value < -limit:
+            value = -limit
+        u[j] = value
+    order = z.shape[0]
+    for i in range(order):
+        state = 0.0
+        for m in range(order):
+            state += loop.a[i, m] * z[m]
+        inputs = 0.0
+        for m in range(5):
+            inputs += loop.b[i, m] * w[m]
+        clipping = 0.0
+        for j in range(2):
+            clipping += loop.e[i, j] * (u[j] - base[j])
+        z_next[i] = state + inputs + clipping
+    for i in range(order):
+        z[i] = z_next[i]
+    for i in range(5):
+        log.inputs[k, i] = w[i]
+    for j in range(2):
+        log.commands[k, j] = u[j]
+        log.raw[k, j] = raw[j]
+
+
+@jit_entry
+def _advance(
+    loop: _Loop,
+    k: int,
+    c: PlantConstants,
+    linear: bool,
+    model: LinearPlant,
+    forces: NDArray[np.float64],
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    axis: AxisRun,
+) -> None:
+    """The plant over sample ``k`` with its commands (as the step-by-step loop advances it)."""
+    x, u, s = loop.x, loop.u, loop.scratch
+    n = x.shape[0]
+    if linear:
+        for i in range(n):
+            value = 0.0
+            for m in range(n):
+                value += model.transition[i, m] * x[m]
+            deviation = 0.0
+            for j in range(2):
+                deviation += model.inputs[i, j] * (u[j] - model.operating_inputs[j])
+            value += deviation + model.inputs[i, 2] * (forces[k] - model.operating_inputs[2])
+            s[0, i] = value
+        for i in range(n):
+            x[i] = s[0, i]
+    elif axis.on:
+        now = axis.first + k + axis.offsets[k]
+        axis_step(
+            x, u, forces[k], c, sample_time, step_limit, max_substeps, axis.state,
+            axis.command_delay, axis.held, k, now, axis.first + k + 1 + axis.offsets[k + 1],
+            s[5, :2], s[0], s[1], s[2], s[3], s[4],
+        )  # fmt: skip
+    else:
+        plant_step(
+            x, u, forces[k], c, sample_time, step_limit, max_substeps, s[0], s[1], s[2], s[3],
+            s[4],
+        )  # fmt: skip
+
+
+@jit_entry
+def _run(
+    loop: _Loop,
+    start: int,
+    resume: bool,
+    solved: bool,
+    stop: int,
+    limit: float,
+    c: PlantConstants,
+    linear: bool,
+    model: LinearPlant,
+    references: NDArray[np.float64],
+    forces: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    log: RunLog,
+    axis: AxisRun,
+) -> tuple[int, int]:
+    """Samples ``start`` to ``stop``: ``(sample, what it stopped at)``.
+
+    With ``resume`` the sample ``start`` is finished with the solver's move
+    (``loop.work.move``, or the unconstrained command where not ``solved``).
+    """
+    x, z, w = loop.x, loop.z, loop.w
+    n = x.shape[0]
+    k = start
+    if resume:
+        began = cycle_count()
+        planned_command(loop.plan, loop.work, solved)
+        _finish(loop, k, limit, log)
+        loop.cycles[k] += cycle_count() - began
+        if not linear and not (math.isfinite(loop.u[0]) and math.isfinite(loop.u[1])):
+            return k, _ENDED
+        _advance(loop, k, c, linear, model, forces, sample_time, step_limit, max_substeps, axis)
+        k += 1
+    reading = np.empty((4, 1))
+    while k < stop:
+        for i in range(n):
+            if not math.isfinite(x[i]):
+                return k, _ENDED
+        for i in range(n):
+            log.states[k, i] = x[i] + (model.offset[i] if linear else 0.0)
+        if axis.on:
+            now = axis.first + k + axis.offsets[k]
+            state = axis.state
+            sense(
+                axis.sensors, 0, state.lagged, state.previous, state.times, state.history,
+                state.recorded, 0, now, log.states[k, 0], log.states[k, 1], log.states[k, 2],
+                log.states[k, 3], noise[k, 0], noise[k, 1], noise[k, 2], reading,
+            )  # fmt: skip
+            for i in range(4):
+                axis.measured[k, i] = reading[i, 0]
+                if i > 0:
+                    w[i - 1] = reading[i, 0] - loop.measurement_offset[i - 1]
+        else:
+            for i in range(3):
+                w[i] = (log.states[k, i + 1] + noise[k, i]) - loop.measurement_offset[i]
+        for j in range(2):
+            w[3 + j] = references[k, j] - loop.reference_offset[j]
+        for i in range(z.shape[0]):
+            log.controller[k, i] = z[i]
+        began = cycle_count()
+        if not plan_sample(loop.plan, z, w, limit, loop.work):
+            loop.cycles[k] = cycle_count() - began
+            return k, _SOLVE
+        _finish(loop, k, limit, log)
+        loop.cycles[k] = cycle_count() - began
+        if not linear and not (math.isfinite(loop.u[0]) and math.isfinite(loop.u[1])):
+            return k, _ENDED
+        _advance(loop, k, c, linear, model, forces, sample_time, step_limit, max_substeps, axis)
+        k += 1
+    return k, _REACHED
+
+
+def run_predictive(
+    session: PredictiveSession,
+    initial_state: NDArray[np.float64],
+    c: PlantConstants,
+    linear: bool,
+    model: LinearPlant,
+    initial_controller: NDArray[np.float64],
+    references: NDArray[np.float64],
+    forces: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    log: RunLog,
+    step_times_out: NDArray[np.float64],
+    axis: AxisRun,
+    progress: Callable[[int], None] | None = None,
+) -> int:
+    """Run a predictive session's closed loop; the arguments of ``run_stepwise``.
+
+    ``axis`` is the run's axis effects (:func:`smismo.simulate.run.axis_run`; ``on`` false
+    for none).
+
+    ``step_times_out`` (N,) receives each sample's controller time [s] (module notes).
+    Returns the number of samples completed (fewer than N if the state stopped being
+    finite).
+    """
+    controller = session.controller
+    a, b, _, _, e = controller.at(0.0)
+    order = controller.order
+    samples = references.shape[0]
+    loop = _Loop(
+        plan=session.plan,
+        work=session.work,
+        a=np.ascontiguousarray(a, dtype=np.float64),
+        b=np.ascontiguousarray(b, dtype=np.float64),
+        e=np.ascontiguousarray(e, dtype=np.float64),
+        measurement_offset=np.ascontiguousarray(controller.measurement_offset, dtype=np.float64),
+        reference_offset=np.ascontiguousarray(controller.reference_offset, dtype=np.float64),
+        x=np.array(initial_state, dtype=np.float64),
+        z=np.array(initial_controller, dtype=np.float64),
+        w=np.empty(5),
+        u=np.empty(2),
+        z_next=np.empty(order),
+        cycles=np.zeros(samples, np.int64),
+        scratch=np.empty((6, initial_state.shape[0])),
+    )
+    solve_times = np.zeros(samples)
+    arguments = (
+        session.limit, c, linear, model, references, forces, noise, sample_time, step_limit,
+        max_substeps, log, axis,
+    )  # fmt: skip
+    run = bound_entry(_run, loop, 0, False, False, 0, *arguments)
+    solved, resume, k = False, False, 0
+    shown = wall = time.perf_counter()
+    counted = cycle_count()
+    stop = samples if progress is None else min(samples, _PIECE)
+    while True:
+        k, status = run(loop, k, resume, solved, stop, *arguments)
+        resume = status == _SOLVE
+        if resume:
+            began = time.perf_counter()
+            solved = session.solve()
+            solve_times[k] = time.perf_counter() - began
+            continue
+        if status == _ENDED or k >= samples:
+            break
+        if progress is not None and time.perf_counter() - shown > PROGRESS_PERIOD:
+            progress(k)
+            shown = time.perf_counter()
+        stop = min(samples, k + _PIECE)
+    wall, counted = time.perf_counter() - wall, cycle_count() - counted
+    if CYCLE_COUNTER and counted > 0:
+        step_times_out[:k] = loop.cycles[:k] * (wall / counted) + solve_times[:k]
+    else:
+        step_times_out[:k] = np.where(solve_times[:k] > 0.0, solve_times[:k], np.nan)
+    if status != _ENDED:
+        log.end_state[:] = loop.x
+        log.end_controller[:] = loop.z
+    return k
