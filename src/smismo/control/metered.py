@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant
+from smismo._jit import bound_entry
 from smismo.analysis.metering import MODES, OVER_PRESSURE, force_range
 from smismo.control.catalogue import design, designed_at_one_point, entry
 from smismo.control.controller import (
@@ -211,7 +212,12 @@ class MeteredSession(ControllerSession):
     def __init__(self, controller: MeteredController, limit: float) -> None:
         super().__init__(controller, limit)
         self._metered = controller
-        self._constants = plant.plant_constants(controller.system)
+        self._constants = c = plant.plant_constants(controller.system)
+        # the plant's compiled functions without numba's dispatch at every sample
+        self._piston_force = bound_entry(plant.piston_force, 0.0, 0.0, 0.0, 0.0, 0.0, c)
+        self._chamber_volumes = bound_entry(plant.chamber_volumes, 0.0, c)
+        self._bulk_modulus = bound_entry(plant.bulk_modulus, 0.0, c)
+        self._valve_flows = bound_entry(plant.valve_flows, 0.0, 0.0, 0.0, 0.0, c)
         self._sample_time = controller.sample_time
         self._filtered: NDArray[np.float64] | None = None
         self._mode = "extension"
@@ -276,7 +282,7 @@ class MeteredSession(ControllerSession):
 
     def _load(self, filtered: NDArray[np.float64], position: float) -> float:
         v, p_p, p_r = (float(x) for x in filtered)
-        return plant.piston_force(position, v, p_p, p_r, 0.0, self._constants)
+        return self._piston_force(float(position), v, p_p, p_r, 0.0, self._constants)
 
     def _passive(
         self, filtered: NDArray[np.float64], position: float, v_ref: float
@@ -289,8 +295,8 @@ class MeteredSession(ControllerSession):
         if self._holding:  # at rest either line is free: no change is the motion's alone
             return 0, math.inf
         c = self._constants
-        _, volume = plant.chamber_volumes(position, c)
-        rate = plant.bulk_modulus(float(filtered[2]), c) * c.rod_area * abs(v_ref) / volume
+        _, volume = self._chamber_volumes(float(position), c)
+        rate = self._bulk_modulus(float(filtered[2]), c) * c.rod_area * abs(v_ref) / volume
         return (1 if MODES[self._mode].direction > 0 else -1), rate
 
     def _matched(
@@ -299,14 +305,14 @@ class MeteredSession(ControllerSession):
         """The command of ``new`` passing the flows ``command`` passes now (module notes)."""
         c = self._constants
         p_p, p_r = float(filtered[1]), float(filtered[2])
-        flows = plant.valve_flows(float(command[0]), float(command[1]), p_p, p_r, c)
+        flows = self._valve_flows(float(command[0]), float(command[1]), p_p, p_r, c)
         boxes = valve_box(new, self.limit)
         matched = command.copy()
         for j, (low, high) in enumerate(boxes):
             if low <= command[j] <= high:
                 continue
             unit = 1.0 if high > 0.0 else -1.0
-            per_unit = plant.valve_flows(unit, unit, p_p, p_r, c)[j]
+            per_unit = self._valve_flows(unit, unit, p_p, p_r, c)[j]
             opening = unit * flows[j] / per_unit if per_unit else 0.0
             matched[j] = min(high, max(low, opening))
         return matched

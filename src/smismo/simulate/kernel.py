@@ -36,6 +36,7 @@ __all__ = [
     "AxisRun",
     "LinearPlant",
     "RunLog",
+    "all_finite",
     "axis_step",
     "plant_step",
     "run_closed_loop",
@@ -130,7 +131,8 @@ class AxisRun(NamedTuple):
 
 
 @jit
-def _all_finite(values: NDArray[np.float64]) -> bool:
+def all_finite(values: NDArray[np.float64]) -> bool:
+    """Whether every entry of ``values`` is finite."""
     for value in values:  # noqa: SIM110 - numba compiles loops, not generator expressions
         if not math.isfinite(value):
             return False
@@ -336,7 +338,7 @@ def run_closed_loop(
     x_next = np.empty(n)
     states = log.states
     for k in range(references.shape[0]):
-        if not _all_finite(x):
+        if not all_finite(x):
             return k
         for i in range(n):
             states[k, i] = x[i] + (model.offset[i] if linear else 0.0)

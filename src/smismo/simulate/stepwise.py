@@ -23,10 +23,18 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo._jit import bound_entry
 from smismo.control.controller import ControllerSession
 from smismo.plant import PlantConstants
 from smismo.simulate.axis import sense
-from smismo.simulate.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
+from smismo.simulate.kernel import (
+    AxisRun,
+    LinearPlant,
+    RunLog,
+    all_finite,
+    axis_step,
+    plant_step,
+)
 
 __all__ = ["PROGRESS_PERIOD", "run_stepwise"]
 
@@ -68,8 +76,14 @@ def run_stepwise(
     scratch = [np.empty_like(x) for _ in range(5)]
     on = axis is not None and axis.on
     reading, valve = np.empty((4, 1)), np.empty(2)
+    finite = bound_entry(all_finite, x)
+    # the compiled plant steps without numba's dispatch on every call (_jit.bound_entry)
+    step = plant_step
+    if not linear and not on:
+        step = bound_entry(plant_step, x, np.zeros(2), 0.0, c, sample_time, step_limit,
+                           max_substeps, *scratch)  # fmt: skip
     for k in range(references.shape[0]):
-        if not np.all(np.isfinite(x)):
+        if not finite(x):
             return k
         log.states[k] = x + (model.offset if linear else 0.0)
         if axis is not None and on:
@@ -113,7 +127,7 @@ def run_stepwise(
                 axis.first + k + 1 + float(axis.offsets[k + 1]), valve, *scratch,
             )  # fmt: skip
         else:
-            plant_step(
+            step(
                 x, log.commands[k].copy(), float(forces[k]), c, sample_time, step_limit,
                 max_substeps, *scratch,
             )  # fmt: skip
