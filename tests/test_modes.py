@@ -22,7 +22,8 @@ from smismo.metrics import energy_balance, energy_by_mode, line_volumes, switchi
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulate import SimulationResult, simulate
-from smismo.study.metering import build_metered, mode_summary, saving
+from smismo.study.engines import worker_pool
+from smismo.study.metering import build_metered, mode_summary, saving, saving_study
 from smismo.trim import find_operating_point
 from smismo.units import BAR
 
@@ -289,3 +290,14 @@ def test_the_flow_jump_counts_switches_within_a_direction() -> None:
     assert found.count == 2
     assert found.largest_flow_jump == pytest.approx(0.2)  # the reversal's 4.2 left out
     assert math.isnan(switching(time, mode, command, v, v).largest_flow_jump)
+
+
+def test_the_saving_study_on_worker_processes_is_the_one_run_here() -> None:
+    scenario = dataclasses.replace(preset("press-cycle"), duration=6.0)
+    here = saving_study(SYSTEM, BASE, scenario, 2, 11)
+    with worker_pool(2) as pool:
+        there = saving_study(SYSTEM, BASE, scenario, 2, 11, executor=pool)
+    for field in ("saving", "rmse_ratio", "lowest_absolute_pressure", "residual_share"):
+        np.testing.assert_array_equal(getattr(there, field), getattr(here, field))
+    assert here.saving.shape == (2,) and np.all(np.isfinite(here.saving))
+    assert here.saving[0] != here.saving[1]  # two draws, two plants

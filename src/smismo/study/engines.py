@@ -33,7 +33,15 @@ from smismo.simulate.batch_kernel import LANES
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.store import ResultStore
 
-__all__ = ["ENGINES", "MAX_WORKERS", "StudyError", "StudyRun", "default_batch", "run_study"]
+__all__ = [
+    "ENGINES",
+    "MAX_WORKERS",
+    "StudyError",
+    "StudyRun",
+    "default_batch",
+    "run_study",
+    "worker_pool",
+]
 
 Engine = Literal["serial", "local", "dask"]
 ENGINES = ("serial", "local", "dask")
@@ -98,6 +106,20 @@ def _watch_parent(parent: int) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name="smismo-parent-watch", daemon=True).start()
+
+
+def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExecutor:
+    """Worker processes for a study's own tasks, as the local engine starts them.
+
+    ``workers`` processes (all cores by default), started afresh (``spawn``: no state
+    inherited), each ending as soon as the process that started it is gone.
+    """
+    return concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers or os.cpu_count() or 1,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_watch_parent,
+        initargs=(os.getpid(),),
+    )
 
 
 def default_batch(definition: StudyDefinition, workers: int) -> int:

@@ -15,7 +15,10 @@ energy.
 
 from __future__ import annotations
 
+import contextlib
 import math
+from concurrent.futures import Executor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +26,7 @@ from numpy.typing import NDArray
 
 from smismo.analysis.metering import MODES
 from smismo.control import catalogue
+from smismo.control.controller import Controller
 from smismo.control.metered import MeteredController, metered_controller
 from smismo.control.modes import MODE_NAMES, ModeSupervisor, PressurePlanner
 from smismo.control.synthesis import Domain
@@ -219,6 +223,29 @@ class SavingStudy:
         return float(np.mean(data)), float(low), float(high)
 
 
+def _saving_draw(
+    normal: Controller,
+    metered: MeteredController,
+    plant: SystemParameters,
+    drawn: Scenario,
+    seed: tuple[int, int],
+) -> tuple[float, float, float, float]:
+    """One draw of :func:`saving_study`, both controllers run on the same noise.
+
+    Returns the saving [-], the RMSE ratio [-], the lowest absolute pressure [Pa] and
+    the residual share [-].
+    """
+    runs = [simulate(plant, c, drawn, seed=seed) for c in (normal, metered)]
+    summary = mode_summary(runs[1])
+    errors = [math.nan if r.diverged else rmse(r.velocity, r.velocity_reference) for r in runs]
+    return (
+        saving(runs[1], runs[0]),
+        errors[1] / errors[0] if errors[0] > 0 else math.nan,
+        summary.lowest_absolute_pressure,
+        summary.residual_share,
+    )
+
+
 def saving_study(
     system: SystemParameters,
     condition: OperatingCondition,
@@ -229,13 +256,16 @@ def saving_study(
     name: str = "lqi",
     anti_windup: bool = True,
     space: UncertainParameters | None = None,
+    executor: Executor | None = None,
 ) -> SavingStudy:
     """Run ``name`` with and without metering modes on ``draws`` drawn plants.
 
     Both controllers are designed once on the nominal ``system``; each draw puts the
     drawn parameters of ``space`` (:func:`~smismo.study.uncertainty.default_uncertainty`
     by default) into the plant and scenario and runs both on the same noise (the seed
-    sequence ``(seed, draw)``).
+    sequence ``(seed, draw)``). The draws run on ``executor`` (worker processes, say)
+    where one is given, else here (also where the executor loses a worker); the result
+    is the same.
     """
     if draws < 1:
         raise ParameterError(f"draws = {draws} is out of range: allowed 1 or more")
@@ -247,17 +277,15 @@ def saving_study(
     )  # fmt: skip
     metered = build_metered(name, system, condition, scenario, "auto", anti_windup=anti_windup)
     generator = np.random.default_rng(seed)
-    columns: list[list[float]] = [[], [], [], []]
-    for draw in range(draws):
-        plant, drawn = apply(space.sample(generator), system, scenario)
-        runs = [simulate(plant, c, drawn, seed=(seed, draw)) for c in (normal, metered)]
-        summary = mode_summary(runs[1])
-        errors = [math.nan if r.diverged else rmse(r.velocity, r.velocity_reference) for r in runs]
-        for column, value in zip(
-            columns,
-            (saving(runs[1], runs[0]), errors[1] / errors[0] if errors[0] > 0 else math.nan,
-             summary.lowest_absolute_pressure, summary.residual_share),
-            strict=True,
-        ):  # fmt: skip
-            column.append(value)
+    drawn = [apply(space.sample(generator), system, scenario) for _ in range(draws)]
+    plants, scenarios = [plant for plant, _ in drawn], [run for _, run in drawn]
+    seeds = [(seed, draw) for draw in range(draws)]
+    arguments = ([normal] * draws, [metered] * draws, plants, scenarios, seeds)
+    rows = None
+    if executor is not None:
+        with contextlib.suppress(BrokenProcessPool):  # a worker lost: the draws run here
+            rows = list(executor.map(_saving_draw, *arguments))
+    if rows is None:
+        rows = list(map(_saving_draw, *arguments))
+    columns = zip(*rows, strict=True)
     return SavingStudy(metered.label, *(np.array(column) for column in columns))

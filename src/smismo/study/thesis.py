@@ -18,6 +18,7 @@ cannot hold, say) records the reason instead of stopping the study.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import tempfile
@@ -49,7 +50,7 @@ from smismo.linear import linearise, modes
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
-from smismo.study.engines import run_study
+from smismo.study.engines import run_study, worker_pool
 from smismo.study.metering import MODE_CHOICES, saving_study
 from smismo.study.real_axis import axis_ranking_definition, on_a_real_axis
 from smismo.study.robustness import StudyDefinition
@@ -473,25 +474,30 @@ def _metering(
     comparisons: dict[str, Outcome],
     quick: bool,
 ) -> dict[str, Outcome]:
-    """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos."""
+    """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos.
+
+    The Monte Carlos' draws run on all cores (here, for a quick study's one draw).
+    """
     savings = {}
-    for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
-        scenario = scenarios[name] if name in scenarios else preset(name)
-        if quick:
-            scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
-        scenarios[f"metering-{name}"] = scenario
-        comparisons[f"metering-{name}"] = _attempt(
-            functools.partial(
-                compare_controllers, system, condition, ("lqi",), scenario, anti_windup=(True,),
-                modes=MODE_CHOICES,
-            )
-        )  # fmt: skip
-        savings[name] = _attempt(
-            functools.partial(
-                saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
-                METERING_SEED,
-            )
-        )  # fmt: skip
+    with contextlib.ExitStack() as stack:
+        pool = None if quick else stack.enter_context(worker_pool())
+        for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
+            scenario = scenarios[name] if name in scenarios else preset(name)
+            if quick:
+                scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
+            scenarios[f"metering-{name}"] = scenario
+            comparisons[f"metering-{name}"] = _attempt(
+                functools.partial(
+                    compare_controllers, system, condition, ("lqi",), scenario,
+                    anti_windup=(True,), modes=MODE_CHOICES,
+                )
+            )  # fmt: skip
+            savings[name] = _attempt(
+                functools.partial(
+                    saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
+                    METERING_SEED, executor=pool,
+                )
+            )  # fmt: skip
     return savings
 
 
