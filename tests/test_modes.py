@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ import pytest
 from smismo.control import build
 from smismo.control.metered import MeteredController, metered_controller
 from smismo.control.modes import MODE_NAMES, ModeSupervisor, PressurePlanner, valve_box
-from smismo.errors import ParameterError
+from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.metrics import energy_balance, energy_by_mode, line_volumes, switching, valve_flows
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
@@ -301,3 +302,16 @@ def test_the_saving_study_on_worker_processes_is_the_one_run_here() -> None:
         np.testing.assert_array_equal(getattr(there, field), getattr(here, field))
     assert here.saving.shape == (2,) and np.all(np.isfinite(here.saving))
     assert here.saving[0] != here.saving[1]  # two draws, two plants
+
+
+@pytest.mark.parametrize("workers", [0, -1, 2.5, True])
+def test_a_worker_pool_of_no_workers_is_refused(workers: object) -> None:
+    with pytest.raises(ParameterError, match="workers"):
+        worker_pool(workers)  # type: ignore[arg-type]
+
+
+def test_an_unreachable_point_reaches_the_parent_process_as_it_was_raised() -> None:
+    error = UnreachableOperatingPoint("beyond the valve", quantity="x_vr", value=1.2, limit=1.0)
+    again = pickle.loads(pickle.dumps(error))
+    assert isinstance(again, UnreachableOperatingPoint) and str(again) == "beyond the valve"
+    assert (again.quantity, again.value, again.limit) == ("x_vr", 1.2, 1.0)

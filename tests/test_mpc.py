@@ -7,13 +7,13 @@ import os
 import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from smismo._jit import CYCLE_COUNTER
 from smismo.control import design, design_model, realise
 from smismo.control.model import DesignModel
 from smismo.control.mpc import PredictiveController, PredictiveSession, predictive_controller
@@ -21,7 +21,7 @@ from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import AxisEffects, Scenario, preset
 from smismo.simulate import simulate, simulate_reference
-from smismo.simulate.kernel import RunLog
+from smismo.simulate.kernel import AxisRun, RunLog
 from smismo.simulate.predictive import run_predictive
 from smismo.simulate.run import _NO_LINEAR_PLANT, _linear_plant, _linear_start, axis_run
 from smismo.simulate.setup import run_start, substep_bound
@@ -235,9 +235,17 @@ def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
 
 
 def _both_loops(
-    controller: PredictiveController, scenario: Scenario, linear: bool = False
-) -> tuple[RunLog, RunLog, PredictiveSession, PredictiveSession, np.ndarray]:
-    """The same run on the compiled predictive loop and on the step-by-step loop."""
+    controller: PredictiveController,
+    scenario: Scenario,
+    linear: bool = False,
+    noise: np.ndarray | None = None,
+    prepare: Callable[[PredictiveSession], None] = lambda session: None,
+) -> tuple[list[RunLog], list[PredictiveSession], list[AxisRun], list[int], np.ndarray]:
+    """The same run on the compiled predictive loop and on the step-by-step loop.
+
+    Returns, for each loop (compiled first): its log, session, axis effects and samples
+    completed; and the compiled loop's step times.
+    """
     system = SystemParameters()
     begin = run_start(system, controller, scenario)
     n = scenario.samples
@@ -248,7 +256,8 @@ def _both_loops(
         model, initial = _NO_LINEAR_PLANT, begin.start.state()
     width = initial.size
     bound = substep_bound(begin.system, scenario.sample_time)
-    logs, sessions, times = [], [], np.full(n, np.nan)
+    noise = scenario.noise(begin.noise_scale) if noise is None else noise
+    logs, sessions, axes, done, times = [], [], [], [], np.full(n, np.nan)
     for compiled in (True, False):
         log = RunLog(np.full((n, width), np.nan), np.full((n, 2), np.nan),
                      np.full((n, 2), np.nan), np.full((n, controller.order), np.nan),
@@ -256,50 +265,127 @@ def _both_loops(
                      np.full(controller.order, np.nan))  # fmt: skip
         session = controller.session(begin.limit)
         assert isinstance(session, PredictiveSession)
+        prepare(session)
         arguments = (
             session, initial, begin.constants, linear, model, begin.controller_state,
-            scenario.references(), scenario.forces(), scenario.noise(begin.noise_scale),
-            scenario.sample_time, 1.0, bound, log,
+            scenario.references(), scenario.forces(), noise, scenario.sample_time, 1.0, bound,
+            log,
         )  # fmt: skip
         axis = axis_run(scenario, begin, scenario.seed)  # each loop advances its own
         if compiled:
-            done = run_predictive(*arguments, times, axis)
+            done.append(run_predictive(*arguments, times, axis))
         else:
-            done = run_stepwise(*arguments, np.empty(n), None, axis)
-        assert done == n
+            done.append(run_stepwise(*arguments, np.empty(n), None, axis))
         logs.append(log)
         sessions.append(session)
-    return logs[0], logs[1], sessions[0], sessions[1], times
+        axes.append(axis)
+    return logs, sessions, axes, done, times
 
 
-@pytest.mark.parametrize("axis", [False, True])
-def test_the_compiled_loop_runs_the_step_by_step_loop_s_samples(axis: bool) -> None:
+def _assert_close(actual: np.ndarray, desired: np.ndarray, share: float = 1e-12) -> None:
+    """Equal to ``share`` of each column's largest magnitude (NaN where the other is)."""
+    actual, desired = np.atleast_2d(actual.T).T, np.atleast_2d(desired.T).T  # columns
+    scale = np.nanmax(np.abs(desired), axis=0, initial=1e-300)
+    np.testing.assert_allclose(actual / scale, desired / scale, rtol=0, atol=share)
+
+
+def _assert_same_runs(compiled: RunLog, stepwise: RunLog) -> None:
+    """The two loops' logs to round-off (NaN where either stopped)."""
+    for field in ("states", "end_state"):
+        _assert_close(getattr(compiled, field), getattr(stepwise, field))
+    for field in ("commands", "raw", "inputs"):  # a Kalman filter's gains amplify round-off
+        _assert_close(getattr(compiled, field), getattr(stepwise, field), 1e-10)
+    for field in ("controller", "end_controller"):  # integrators that add it up
+        _assert_close(getattr(compiled, field), getattr(stepwise, field), 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("name", "axis", "estimator"),
+    [("thesis-vertical", False, False), ("thesis-vertical", True, False),
+     ("thesis-horizontal", False, True)],  # where each binds the limits within 3 s
+)  # fmt: skip
+def test_the_compiled_loop_runs_the_step_by_step_loop_s_samples(
+    name: str, axis: bool, estimator: bool
+) -> None:
     """Same law (the compiled plan), same plant steps: equal to round-off, same solves."""
-    scenario = dataclasses.replace(preset("thesis-vertical"), duration=2.0, metrics_step=None,
+    scenario = dataclasses.replace(preset(name), duration=3.0, metrics_step=None,
                                    axis=REALISTIC if axis else AxisEffects())  # fmt: skip
     system = SystemParameters()
     controller = predictive_controller(design_model(_design_point(system, scenario)),
-                                       anti_windup=True)  # fmt: skip
-    compiled, stepwise, fast, slow, times = _both_loops(controller, scenario)
+                                       estimator=estimator, anti_windup=True)  # fmt: skip
+    logs, (fast, slow), axes, done, times = _both_loops(controller, scenario)
+    assert done == [scenario.samples] * 2
     assert len(fast.solve_times) == len(slow.solve_times) > 100  # the limits bind
-    assert fast.fallbacks == slow.fallbacks == 0
-    np.testing.assert_allclose(compiled.states, stepwise.states, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(compiled.commands, stepwise.commands, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(compiled.controller, stepwise.controller, rtol=1e-9, atol=1e-12)
-    assert np.all(np.isfinite(times)) == CYCLE_COUNTER
-    solved = times[np.isfinite(times)]
-    assert np.all(solved > 0.0)
+    assert fast.iterations == slow.iterations and fast.fallbacks == slow.fallbacks == 0
+    _assert_same_runs(*logs)
+    if axis:
+        np.testing.assert_allclose(axes[0].measured, axes[1].measured, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(axes[0].held, axes[1].held)
+    assert np.all(np.isfinite(times)) and np.all(times > 0.0)
     # a step with a solve takes at least OSQP's own time for it
-    assert np.sum(solved) >= sum(fast.solve_times)
+    assert np.sum(times) >= sum(fast.solve_times)
+
+
+def test_the_loops_stop_alike_where_the_run_stops_being_finite() -> None:
+    scenario = dataclasses.replace(preset("thesis-vertical"), duration=1.0, metrics_step=None)
+    system = SystemParameters()
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    begin = run_start(system, controller, scenario)
+    noise = scenario.noise(begin.noise_scale)
+    noise[400, 1] = np.nan  # a reading that is not a number: the commands follow
+    logs, _, _, done, times = _both_loops(controller, scenario, noise=noise)
+    assert done[0] == done[1] == 400
+    _assert_same_runs(*logs)
+    assert np.all(np.isfinite(times[:401])) and np.all(np.isnan(times[401:]))
+
+
+def test_the_loops_fall_back_alike_where_the_solver_fails() -> None:
+    from types import SimpleNamespace
+
+    def failing(session: PredictiveSession) -> None:  # every solve ends unsolved
+        real = session._solver.solve
+
+        def solve(**kwargs: object) -> SimpleNamespace:
+            result = real(**kwargs)
+            info = SimpleNamespace(status_val=-999, solve_time=result.info.solve_time, iter=1)
+            return SimpleNamespace(info=info, x=result.x)
+
+        session._solver.solve = solve
+
+    scenario = dataclasses.replace(preset("thesis-vertical"), duration=1.0, metrics_step=None)
+    system = SystemParameters()
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    logs, (fast, slow), _, done, _ = _both_loops(controller, scenario, prepare=failing)
+    assert done[0] == done[1] == scenario.samples
+    assert fast.fallbacks == slow.fallbacks > 10
+    _assert_same_runs(*logs)
+
+
+def test_the_compiled_loop_refuses_arrays_of_another_run() -> None:
+    scenario = dataclasses.replace(preset("thesis-horizontal"), duration=0.5, metrics_step=None)
+    system = SystemParameters()
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    begin = run_start(system, controller, scenario)
+    n = scenario.samples
+    short = RunLog(np.zeros((n - 1, 4)), np.zeros((n, 2)), np.zeros((n, 2)),
+                   np.zeros((n, controller.order)), np.zeros((n, 5)), np.zeros(4),
+                   np.zeros(controller.order))  # fmt: skip
+    with pytest.raises(ParameterError, match=r"log.states has shape \(499, 4\)"):
+        run_predictive(
+            controller.session(), begin.start.state(), begin.constants, False,
+            _NO_LINEAR_PLANT, begin.controller_state, scenario.references(),
+            scenario.forces(), scenario.noise(begin.noise_scale), scenario.sample_time, 1.0,
+            4, short, np.empty(n), axis_run(scenario, begin, scenario.seed),
+        )  # fmt: skip
 
 
 def test_the_compiled_loop_runs_the_linear_model() -> None:
     system, scenario = SystemParameters(), preset("thesis-linear")
     scenario = dataclasses.replace(scenario, duration=2.0, metrics_step=None)
     controller = predictive_controller(design_model(_design_point(system, scenario)))
-    compiled, stepwise, _, _, _ = _both_loops(controller, scenario, linear=True)
-    np.testing.assert_allclose(compiled.states, stepwise.states, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(compiled.end_state, stepwise.end_state, rtol=1e-12, atol=1e-12)
+    logs, _, _, done, _ = _both_loops(controller, scenario, linear=True)
+    assert done == [scenario.samples] * 2
+    _assert_same_runs(*logs)
 
 
 def test_a_run_in_pieces_is_the_whole_run_to_the_last_bit(

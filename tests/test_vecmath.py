@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count
 from smismo._noise import CHANNELS, fill_noise, noise_key, sample_noise
 from smismo._vecmath import larger, log_parts, log_short, power, smaller
+from smismo.simulate.kernel import all_finite
 
 
 @numba.njit(error_model="numpy")
@@ -91,3 +93,19 @@ def test_noise_is_standard_normal_and_white() -> None:
     lagged = float(np.atleast_2d(np.corrcoef(out[:-1, 0], out[1:, 0]))[0, 1])
     assert abs(lagged) < 0.02
     assert np.abs(z).max() < 6.67  # 32-bit uniforms: the largest draw Box-Muller can give
+
+
+def test_a_bound_entry_is_the_compiled_function_without_dispatch() -> None:
+    values = np.array([1.0, -2.0, 3.5])
+    bound = bound_entry(all_finite, values)
+    assert bound is not all_finite  # the entry point, not the dispatcher
+    assert bound(values) is True
+    values[1] = np.nan
+    assert bound(values) is False  # the same array object, read afresh
+
+
+def test_the_cycle_counter_runs_at_a_rate_of_its_own() -> None:
+    first = cycle_count()
+    total = sum(math.sqrt(i) for i in range(100_000))  # some work between the readings
+    assert total > 0.0
+    assert (cycle_count() > first) == CYCLE_COUNTER

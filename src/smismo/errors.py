@@ -64,7 +64,17 @@ class UnreachableOperatingPoint(SmismoError, ValueError):  # noqa: N818 - names 
         self.value = value
         self.limit = limit
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickled with its keywords (raised in a worker process, it reaches the parent)."""
+        return _unreachable, (str(self), self.quantity, self.value, self.limit)
+
     @property
     def excess(self) -> float:
         """How far the value lies beyond the limit (SI units, positive)."""
         return abs(self.value - self.limit)
+
+
+def _unreachable(
+    message: str, quantity: str, value: float, limit: float
+) -> UnreachableOperatingPoint:
+    return UnreachableOperatingPoint(message, quantity=quantity, value=value, limit=limit)

@@ -22,8 +22,9 @@ kinds, each a final class on the abstract :class:`Controller` (which holds the l
   the step-by-step path (its session keeps each valve on its mode's line).
 
 :meth:`ControllerSession.step` is the closed-loop sample in plain numpy, for every kind:
-the reference the compiled kernels (:mod:`smismo.simulate.loop`) are tested against, and
-the sample of the step-by-step path.
+the reference the compiled kernels (:mod:`smismo.simulate.loop`, and the predictive loop of
+:mod:`smismo.simulate.predictive`) are tested against, and the sample of the step-by-step
+path.
 """
 
 from __future__ import annotations

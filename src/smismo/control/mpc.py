@@ -159,7 +159,9 @@ class PredictiveSession(ControllerSession):
     Attributes
     ----------
     step_times : list of float
-        Wall time of each :meth:`step` [s] (programme update, solve, integrator update).
+        Wall time of each :meth:`step` [s] (programme update, solve, integrator update);
+        the simulator's compiled loop (:mod:`smismo.simulate.predictive`) does not call
+        :meth:`step` and records its own times.
     solve_times : list of float
         OSQP's own solve time [s] of each step that needed it: where the free optimum
         of the programme (the LQI plan) would leave the limits.
@@ -199,6 +201,10 @@ class PredictiveSession(ControllerSession):
         )
         self._arrays = controller.plan_arrays()
         self._work = plan_work(moves)
+        # the compiled functions loaded (or compiled) now, not within a timed step
+        plan_sample(self._arrays, np.zeros(controller.order), np.zeros(5), 1.0, self._work)
+        planned_command(self._arrays, self._work, False)
+        snap_move(self._work, np.zeros(moves), SNAP)
         self.step_times: list[float] = []
         self.solve_times: list[float] = []
         self.iterations: list[int] = []

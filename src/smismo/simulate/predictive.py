@@ -10,9 +10,10 @@ move, and the loop goes on from the same sample.
 
 Each sample's controller time is measured in the loop by the processor's time-stamp counter
 (:func:`smismo._jit.cycle_count`, calibrated against :func:`time.perf_counter` over the
-run), plus the wall time of its solve, if it had one; where there is no such counter
-(:data:`smismo._jit.CYCLE_COUNTER`), only the samples with a solve are timed (the others are
-NaN).
+run), plus the wall time of its solve, if it had one. Where there is no such counter
+(:data:`smismo._jit.CYCLE_COUNTER` false), each compiled stretch's wall time is shared
+evenly by the samples it ran, the plant's steps included (an upper bound of the
+controller's time).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from numpy.typing import NDArray
 from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit_entry
 from smismo.control.mpc import PredictiveSession
 from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
+from smismo.errors import ParameterError
 from smismo.plant import PlantConstants
 from smismo.simulate.axis import sense
 from smismo.simulate.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
@@ -39,7 +41,8 @@ _REACHED, _SOLVE, _ENDED = 0, 1, 2
 """What the compiled loop stopped at: the sample asked for, a sample that needs the solver,
 or a sample whose state or commands stopped being finite."""
 _PIECE = 1000
-"""Samples per compiled call when the run reports its progress."""
+"""Samples per compiled call at most (between them the run reports its progress, and a
+Ctrl-C is seen)."""
 
 
 class _Loop(NamedTuple):
@@ -212,6 +215,45 @@ def _run(
     return k, _REACHED
 
 
+def _check_shapes(
+    session: PredictiveSession,
+    initial_state: NDArray[np.float64],
+    initial_controller: NDArray[np.float64],
+    references: NDArray[np.float64],
+    forces: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    log: RunLog,
+    step_times_out: NDArray[np.float64],
+    axis: AxisRun,
+) -> None:
+    """Raise :class:`ParameterError` unless the arrays fit one run (the loop does not check)."""
+    samples, width, order = references.shape[0], initial_state.shape[0], session.controller.order
+    wanted = {
+        "initial_state": (initial_state, (width,)),
+        "initial_controller": (initial_controller, (order,)),
+        "references": (references, (samples, 2)),
+        "forces": (forces, (samples,)),
+        "noise": (noise, (samples, 3)),
+        "log.states": (log.states, (samples, width)),
+        "log.commands": (log.commands, (samples, 2)),
+        "log.raw": (log.raw, (samples, 2)),
+        "log.controller": (log.controller, (samples, order)),
+        "log.inputs": (log.inputs, (samples, 5)),
+        "log.end_state": (log.end_state, (width,)),
+        "log.end_controller": (log.end_controller, (order,)),
+        "step_times_out": (step_times_out, (samples,)),
+    }
+    if axis.on:
+        wanted |= {
+            "axis.offsets": (axis.offsets, (samples + 1,)),
+            "axis.measured": (axis.measured, (samples, 4)),
+            "axis.held": (axis.held, (samples, 2)),
+        }
+    for name, (array, shape) in wanted.items():
+        if np.shape(array) != shape:
+            raise ParameterError(f"{name} has shape {np.shape(array)}: allowed {shape}")
+
+
 def run_predictive(
     session: PredictiveSession,
     initial_state: NDArray[np.float64],
@@ -230,15 +272,21 @@ def run_predictive(
     axis: AxisRun,
     progress: Callable[[int], None] | None = None,
 ) -> int:
-    """Run a predictive session's closed loop; the arguments of ``run_stepwise``.
+    """Run a predictive session's closed loop.
 
-    ``axis`` is the run's axis effects (:func:`smismo.simulate.run.axis_run`; ``on`` false
-    for none).
+    The arguments of :func:`~smismo.simulate.stepwise.run_stepwise`, but for ``axis``, the
+    run's axis effects (:func:`smismo.simulate.run.axis_run`; ``on`` false for none),
+    which comes before ``progress`` and is required. ``step_times_out`` (N,) receives each
+    sample's controller time [s] (module notes). Returns the number of samples completed
+    (fewer than N if the state or the commands stopped being finite).
 
-    ``step_times_out`` (N,) receives each sample's controller time [s] (module notes).
-    Returns the number of samples completed (fewer than N if the state stopped being
-    finite).
+    Raises
+    ------
+    ParameterError
+        If an array does not fit the run (N samples of the references).
     """
+    _check_shapes(session, initial_state, initial_controller, references, forces, noise, log,
+                  step_times_out, axis)  # fmt: skip
     controller = session.controller
     a, b, _, _, e = controller.at(0.0)
     order = controller.order
@@ -259,18 +307,23 @@ def run_predictive(
         cycles=np.zeros(samples, np.int64),
         scratch=np.empty((6, initial_state.shape[0])),
     )
-    solve_times = np.zeros(samples)
+    solve_times, spent = np.zeros(samples), np.zeros(samples)
     arguments = (
         session.limit, c, linear, model, references, forces, noise, sample_time, step_limit,
         max_substeps, log, axis,
     )  # fmt: skip
     run = bound_entry(_run, loop, 0, False, False, 0, *arguments)
+    cycle_count()  # compiled (or loaded) before the clocks start
     solved, resume, k = False, False, 0
-    shown = wall = time.perf_counter()
-    counted = cycle_count()
-    stop = samples if progress is None else min(samples, _PIECE)
+    wall, counted = time.perf_counter(), cycle_count()
+    shown = wall
+    stop = min(samples, _PIECE)  # in pieces: a Ctrl-C is seen between them
     while True:
+        first, began = k, time.perf_counter()
         k, status = run(loop, k, resume, solved, stop, *arguments)
+        last = k + (status != _REACHED)  # the sample a solve or a stop is at, begun
+        if last > first:  # without a counter: each stretch's time shared by its samples
+            spent[first:last] += (time.perf_counter() - began) / (last - first)
         resume = status == _SOLVE
         if resume:
             began = time.perf_counter()
@@ -283,11 +336,13 @@ def run_predictive(
             progress(k)
             shown = time.perf_counter()
         stop = min(samples, k + _PIECE)
-    wall, counted = time.perf_counter() - wall, cycle_count() - counted
+    counted, wall = cycle_count() - counted, time.perf_counter() - wall
+    # a sample whose commands stopped being finite ran its controller: it has a time
+    timed = min(samples, k + 1) if status == _ENDED and loop.cycles[k] > 0 else k
     if CYCLE_COUNTER and counted > 0:
-        step_times_out[:k] = loop.cycles[:k] * (wall / counted) + solve_times[:k]
+        step_times_out[:timed] = loop.cycles[:timed] * (wall / counted) + solve_times[:timed]
     else:
-        step_times_out[:k] = np.where(solve_times[:k] > 0.0, solve_times[:k], np.nan)
+        step_times_out[:timed] = spent[:timed] + solve_times[:timed]
     if status != _ENDED:
         log.end_state[:] = loop.x
         log.end_controller[:] = loop.z

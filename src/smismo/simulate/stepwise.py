@@ -71,7 +71,7 @@ def run_stepwise(
     """
     shown = time.perf_counter()
     own_times: list[float] | None = getattr(session, "step_times", None)
-    x = initial_state.copy()
+    x = np.array(initial_state, dtype=np.float64)  # the types the compiled calls are bound to
     z = initial_controller.copy()
     scratch = [np.empty_like(x) for _ in range(5)]
     on = axis is not None and axis.on

@@ -109,13 +109,24 @@ def _watch_parent(parent: int) -> None:
 
 
 def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExecutor:
-    """Worker processes for a study's own tasks, as the local engine starts them.
+    """Worker processes for a study's own tasks (the metering Monte Carlos' draws, say).
 
-    ``workers`` processes (all cores by default), started afresh (``spawn``: no state
-    inherited), each ending as soon as the process that started it is gone.
+    ``workers`` processes, 1 to :data:`MAX_WORKERS` (by default one per core this process
+    may use), started afresh (``spawn``: no state inherited) and each ending as soon as
+    the process that started it is gone, as the local engine's.
+
+    Raises
+    ------
+    ParameterError
+        If ``workers`` is out of range.
     """
+    if workers is None:
+        affinity = getattr(os, "sched_getaffinity", None)
+        workers = len(affinity(0)) if affinity is not None else os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or not workers >= 1:
+        raise ParameterError(f"workers = {workers!r} is out of range: allowed 1 to {MAX_WORKERS}")
     return concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers or os.cpu_count() or 1,
+        max_workers=min(workers, MAX_WORKERS),
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_watch_parent,
         initargs=(os.getpid(),),

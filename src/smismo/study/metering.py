@@ -15,9 +15,8 @@ energy.
 
 from __future__ import annotations
 
-import contextlib
 import math
-from concurrent.futures import Executor
+from concurrent.futures import Executor, Future
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
@@ -246,6 +245,20 @@ def _saving_draw(
     )
 
 
+_Draw = tuple[Controller, MeteredController, SystemParameters, Scenario, tuple[int, int]]
+"""The arguments of :func:`_saving_draw`."""
+
+
+def _result_or_here(
+    future: Future[tuple[float, float, float, float]], task: _Draw
+) -> tuple[float, float, float, float]:
+    """A draw's row from its worker, or computed here if the worker was lost."""
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        return _saving_draw(*task)
+
+
 def saving_study(
     system: SystemParameters,
     condition: OperatingCondition,
@@ -264,8 +277,8 @@ def saving_study(
     drawn parameters of ``space`` (:func:`~smismo.study.uncertainty.default_uncertainty`
     by default) into the plant and scenario and runs both on the same noise (the seed
     sequence ``(seed, draw)``). The draws run on ``executor`` (worker processes, say)
-    where one is given, else here (also where the executor loses a worker); the result
-    is the same.
+    where one is given, else here; a draw whose worker was lost runs here. The result is
+    the same.
     """
     if draws < 1:
         raise ParameterError(f"draws = {draws} is out of range: allowed 1 or more")
@@ -278,14 +291,13 @@ def saving_study(
     metered = build_metered(name, system, condition, scenario, "auto", anti_windup=anti_windup)
     generator = np.random.default_rng(seed)
     drawn = [apply(space.sample(generator), system, scenario) for _ in range(draws)]
-    plants, scenarios = [plant for plant, _ in drawn], [run for _, run in drawn]
-    seeds = [(seed, draw) for draw in range(draws)]
-    arguments = ([normal] * draws, [metered] * draws, plants, scenarios, seeds)
-    rows = None
-    if executor is not None:
-        with contextlib.suppress(BrokenProcessPool):  # a worker lost: the draws run here
-            rows = list(executor.map(_saving_draw, *arguments))
-    if rows is None:
-        rows = list(map(_saving_draw, *arguments))
+    tasks: list[_Draw] = [
+        (normal, metered, plant, run, (seed, draw)) for draw, (plant, run) in enumerate(drawn)
+    ]
+    if executor is None:
+        rows = [_saving_draw(*task) for task in tasks]
+    else:
+        futures = [executor.submit(_saving_draw, *task) for task in tasks]
+        rows = [_result_or_here(future, task) for future, task in zip(futures, tasks, strict=True)]
     columns = zip(*rows, strict=True)
     return SavingStudy(metered.label, *(np.array(column) for column in columns))

@@ -304,15 +304,15 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
                 rows[spec.index] = _row(spec, status, metrics, names)
         else:
             for spec in group:
-                status, metrics = _simulate_stepwise(definition, controller, spec)
+                status, metrics = _simulate_one(definition, controller, spec)
                 rows[spec.index] = _row(spec, status, metrics, names)
     return [rows[spec.index] for spec in specs]
 
 
-def _simulate_stepwise(
+def _simulate_one(
     definition: StudyDefinition, controller: Controller, spec: RunSpec
 ) -> tuple[str, dict[str, float]]:
-    """One run of a controller that is not a realisation, step by step: status and metrics.
+    """One run of a controller that is not a realisation (``simulate``): status, metrics.
 
     The same plant, start and noise as the batch kernel's runs (``simulate`` builds them
     from the run's system and scenario and its noise seed).

@@ -315,9 +315,12 @@ def _step_times(report: Report, study: ThesisStudy) -> None:
     report.add(
         Paragraph(
             "Most samples need no solver: where the unconstrained plan stays within the "
-            "limits it is the exact solution. The worst steps include the machine's own "
-            "interruptions (a shared one here); `benchmarks/bench_mpc.py` sets them against "
-            "a peer loop running the LQI's plain step and reports OSQP's own solve times."
+            "limits it is the exact solution, computed in the simulator's compiled loop "
+            "(timed by the processor's time-stamp counter); a sample where the limits bind "
+            "adds OSQP's solve, called from Python. The worst steps include the machine's "
+            "own interruptions (a shared one here); `benchmarks/bench_predictive.py` sets "
+            "whole runs against the same session on the step-by-step loop and reports "
+            "OSQP's own solve times."
         )
     )
 
