@@ -90,10 +90,7 @@ def main() -> None:
     no_model = LinearPlant(np.zeros((4, 4)), np.zeros((4, 3)), np.zeros(4), np.zeros(3))
     controller_arrays = controller.arrays()
     initial_state = begin.start.state()
-    log = RunLog(
-        np.empty((n, 4)), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, controller.order)),
-        np.empty((n, 5)), np.empty(4), np.empty(controller.order),
-    )  # fmt: skip
+    log = RunLog.empty(n, 4, controller.order)
 
     def kernel() -> None:
         run_closed_loop(

@@ -42,10 +42,7 @@ def _stepwise(controller: Controller, scenario: Scenario) -> tuple[float, float,
     step-by-step loop, set up as ``simulate`` sets up its run."""
     setup = _setup(SYSTEM, controller, scenario, None)
     begin, n = setup.begin, scenario.samples
-    width = begin.start.state().size
-    log = RunLog(np.full((n, width), np.nan), np.full((n, 2), np.nan), np.full((n, 2), np.nan),
-                 np.full((n, controller.order), np.nan), np.full((n, 5), np.nan),
-                 np.full(width, np.nan), np.full(controller.order, np.nan))  # fmt: skip
+    log = RunLog.empty(n, begin.start.state().size, controller.order)
     session = controller.session(begin.limit)
     assert isinstance(session, PredictiveSession)
     bound = substep_bound(begin.system, scenario.sample_time, STEP_LIMIT, begin.constants)

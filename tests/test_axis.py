@@ -345,11 +345,7 @@ def test_the_step_by_step_path_runs_the_kernel_s_axis(name: str) -> None:
     kernel = simulate(SYSTEM, controller, scenario)
     begin = run_start(SYSTEM, controller, scenario)
     n = scenario.samples
-    width = begin.start.state().size
-    run_log = RunLog(np.full((n, width), np.nan), np.full((n, 2), np.nan),
-                     np.full((n, 2), np.nan), np.full((n, controller.order), np.nan),
-                     np.full((n, 5), np.nan), np.full(width, np.nan),
-                     np.full(controller.order, np.nan))  # fmt: skip
+    run_log = RunLog.empty(n, begin.start.state().size, controller.order)
     done = run_stepwise(
         controller.session(begin.limit), begin.start.state(), begin.constants, False,
         _NO_LINEAR_PLANT, begin.controller_state, scenario.references(), scenario.forces(),

@@ -259,10 +259,7 @@ def _both_loops(
     noise = scenario.noise(begin.noise_scale) if noise is None else noise
     logs, sessions, axes, done, times = [], [], [], [], np.full(n, np.nan)
     for compiled in (True, False):
-        log = RunLog(np.full((n, width), np.nan), np.full((n, 2), np.nan),
-                     np.full((n, 2), np.nan), np.full((n, controller.order), np.nan),
-                     np.full((n, 5), np.nan), np.full(width, np.nan),
-                     np.full(controller.order, np.nan))  # fmt: skip
+        log = RunLog.empty(n, width, controller.order)
         session = controller.session(begin.limit)
         assert isinstance(session, PredictiveSession)
         prepare(session)

@@ -179,7 +179,6 @@ class PredictiveSession(ControllerSession):
 
         super().__init__(controller, limit)
         osqp = _osqp()
-        self._predictive = controller
         self._solved = osqp.SolverStatus.OSQP_SOLVED
         # OSQP's own SIGINT handler ends a solve with this status: the Ctrl-C is passed on
         self._interrupted = osqp.SolverStatus.OSQP_SIGINT

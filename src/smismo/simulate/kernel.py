@@ -95,6 +95,18 @@ class RunLog(NamedTuple):
     end_state: NDArray[np.float64]
     end_controller: NDArray[np.float64]
 
+    @classmethod
+    def empty(cls, samples: int, width: int, order: int) -> RunLog:
+        """A log of ``samples`` samples, a ``width``-state plant, an order-``order`` controller.
+
+        Every entry NaN: what no sample writes (after a run stopped) stays NaN.
+        """
+        return cls(
+            np.full((samples, width), np.nan), np.full((samples, 2), np.nan),
+            np.full((samples, 2), np.nan), np.full((samples, order), np.nan),
+            np.full((samples, 5), np.nan), np.full(width, np.nan), np.full(order, np.nan),
+        )  # fmt: skip
+
 
 class AxisRun(NamedTuple):
     """A run's axis effects (:mod:`smismo.simulate.axis`), in one lane.

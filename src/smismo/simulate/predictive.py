@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit_entry
+from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit, jit_entry
 from smismo.control.mpc import PredictiveSession
 from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
 from smismo.errors import ParameterError
@@ -139,6 +139,34 @@ def _advance(
         )  # fmt: skip
 
 
+@jit
+def _close(
+    loop: _Loop,
+    k: int,
+    began: int,
+    limit: float,
+    c: PlantConstants,
+    linear: bool,
+    model: LinearPlant,
+    forces: NDArray[np.float64],
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    log: RunLog,
+    axis: AxisRun,
+) -> bool:
+    """Finish sample ``k`` (its controller time counted from ``began``), advance the plant.
+
+    False where the sample's commands are not finite (the plant is then not advanced).
+    """
+    _finish(loop, k, limit, log)
+    loop.cycles[k] += cycle_count() - began
+    if not linear and not (math.isfinite(loop.u[0]) and math.isfinite(loop.u[1])):
+        return False
+    _advance(loop, k, c, linear, model, forces, sample_time, step_limit, max_substeps, axis)
+    return True
+
+
 @jit_entry
 def _run(
     loop: _Loop,
@@ -170,11 +198,9 @@ def _run(
     if resume:
         began = cycle_count()
         planned_command(loop.plan, loop.work, solved)
-        _finish(loop, k, limit, log)
-        loop.cycles[k] += cycle_count() - began
-        if not linear and not (math.isfinite(loop.u[0]) and math.isfinite(loop.u[1])):
+        if not _close(loop, k, began, limit, c, linear, model, forces, sample_time, step_limit,
+                      max_substeps, log, axis):  # fmt: skip
             return k, _ENDED
-        _advance(loop, k, c, linear, model, forces, sample_time, step_limit, max_substeps, axis)
         k += 1
     reading = np.empty((4, 1))
     while k < stop:
@@ -206,11 +232,9 @@ def _run(
         if not plan_sample(loop.plan, z, w, limit, loop.work):
             loop.cycles[k] = cycle_count() - began
             return k, _SOLVE
-        _finish(loop, k, limit, log)
-        loop.cycles[k] = cycle_count() - began
-        if not linear and not (math.isfinite(loop.u[0]) and math.isfinite(loop.u[1])):
+        if not _close(loop, k, began, limit, c, linear, model, forces, sample_time, step_limit,
+                      max_substeps, log, axis):  # fmt: skip
             return k, _ENDED
-        _advance(loop, k, c, linear, model, forces, sample_time, step_limit, max_substeps, axis)
         k += 1
     return k, _REACHED
 
@@ -322,7 +346,7 @@ def run_predictive(
         first, began = k, time.perf_counter()
         k, status = run(loop, k, resume, solved, stop, *arguments)
         last = k + (status != _REACHED)  # the sample a solve or a stop is at, begun
-        if last > first:  # without a counter: each stretch's time shared by its samples
+        if not CYCLE_COUNTER and last > first:  # each stretch's time shared by its samples
             spent[first:last] += (time.perf_counter() - began) / (last - first)
         resume = status == _SOLVE
         if resume:

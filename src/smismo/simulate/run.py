@@ -212,15 +212,7 @@ def simulate(
         model = _NO_LINEAR_PLANT
         initial = begin.start.state()
         width = initial.size
-    log = RunLog(
-        states=np.full((n_samples, width), np.nan),
-        commands=np.full((n_samples, 2), np.nan),
-        raw=np.full((n_samples, 2), np.nan),
-        controller=np.full((n_samples, controller.order), np.nan),
-        inputs=np.full((n_samples, 5), np.nan),
-        end_state=np.full(width, np.nan),
-        end_controller=np.full(controller.order, np.nan),
-    )
+    log = RunLog.empty(n_samples, width, controller.order)
     max_substeps = substep_bound(begin.system, scenario.sample_time, step_limit, begin.constants)
     step_times = None
     if not isinstance(controller, Realisation):
@@ -377,15 +369,7 @@ def simulate_reference(
     setup = _setup(system, controller, scenario, seed)
     begin = setup.begin
     n_samples = scenario.samples
-    log = RunLog(
-        states=np.empty((n_samples, begin.start.state().size)),
-        commands=np.empty((n_samples, 2)),
-        raw=np.empty((n_samples, 2)),
-        controller=np.empty((n_samples, controller.order)),
-        inputs=np.empty((n_samples, 5)),
-        end_state=np.empty(begin.start.state().size),
-        end_controller=np.empty(controller.order),
-    )
+    log = RunLog.empty(n_samples, begin.start.state().size, controller.order)
     x = begin.start.state()
     z = begin.controller_state.copy()
     t = scenario.sample_time

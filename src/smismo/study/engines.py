@@ -109,11 +109,11 @@ def _watch_parent(parent: int) -> None:
 
 
 def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExecutor:
-    """Worker processes for a study's own tasks (the metering Monte Carlos' draws, say).
+    """Worker processes: the local engine's, and a study's own tasks' (metering draws).
 
     ``workers`` processes, 1 to :data:`MAX_WORKERS` (by default one per core this process
     may use), started afresh (``spawn``: no state inherited) and each ending as soon as
-    the process that started it is gone, as the local engine's.
+    the process that started it is gone.
 
     Raises
     ------
@@ -123,10 +123,10 @@ def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExe
     if workers is None:
         affinity = getattr(os, "sched_getaffinity", None)
         workers = len(affinity(0)) if affinity is not None else os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or not workers >= 1:
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
         raise ParameterError(f"workers = {workers!r} is out of range: allowed 1 to {MAX_WORKERS}")
     return concurrent.futures.ProcessPoolExecutor(
-        max_workers=min(workers, MAX_WORKERS),
+        max_workers=workers,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_watch_parent,
         initargs=(os.getpid(),),
@@ -267,15 +267,11 @@ def _run_local(
 
     Batches the lost pool finished are kept; the rest go to the new pool.
     """
-    context = multiprocessing.get_context("spawn")
     pending = dict(enumerate(batches))
     for _ in range(MAX_LOSSES + 1):
         lost = False
         try:
-            with concurrent.futures.ProcessPoolExecutor(
-                max_workers=count, mp_context=context, initializer=_watch_parent,
-                initargs=(os.getpid(),),
-            ) as pool:  # fmt: skip
+            with worker_pool(count) as pool:
                 futures = {
                     pool.submit(evaluate_single_threaded, definition, indices): key
                     for key, indices in pending.items()
