@@ -215,6 +215,47 @@ def test_figure_processes_stop_when_their_report_is_killed(tmp_path: Path) -> No
     assert 0 < len(written) < 40
 
 
+def _quick_figure() -> object:
+    from smismo.report.output import new_figure
+
+    figure, axes = new_figure(width=2.0, height=1.5)
+    axes[0, 0].plot([0.0, 1.0], [0.0, 1.0])
+    axes[0, 0].set_xlabel("t [s]")
+    return figure
+
+
+def _broken_figure() -> object:
+    raise RuntimeError("no data")
+
+
+def test_every_figure_is_drawn_and_reported_once(tmp_path: Path) -> None:
+    builders = {"slow": _slow_figure, **{f"quick_{i}": _quick_figure for i in range(5)}}
+    seen: list[str] = []
+    images = render_figures(
+        builders,  # type: ignore[arg-type]
+        tmp_path,
+        progress=lambda done, total, label: seen.append(label),
+        total=7,
+    )
+    assert sorted(seen) == sorted(f"figure {stem}" for stem in builders)
+    assert set(images) == set(builders)
+    assert all(image.startswith(b"\x89PNG") for image in images.values())
+    assert all((tmp_path / f"{stem}.svg").read_text().count("<svg") == 1 for stem in builders)
+
+
+def test_a_figure_that_fails_in_a_child_fails_the_report(tmp_path: Path) -> None:
+    from smismo.errors import OutputError
+
+    builders = {"fine": _quick_figure, "broken": _broken_figure}
+    if (os.cpu_count() or 1) > 1:
+        with pytest.raises(OutputError, match="drawing the figures"):
+            render_figures(builders, tmp_path)  # type: ignore[arg-type]
+        assert multiprocessing.active_children() == []
+    else:  # pragma: no cover - drawn in this process
+        with pytest.raises(RuntimeError, match="no data"):
+            render_figures(builders, tmp_path)  # type: ignore[arg-type]
+
+
 def test_the_real_axis_section_states_its_own_runs(quick_report: Path) -> None:
     """Section 9: the realistic axis' table, and the verdict names its best run."""
     text = (quick_report / "report.md").read_text()

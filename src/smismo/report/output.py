@@ -76,6 +76,9 @@ def save_figure(
 ) -> list[Path]:
     """Save a figure as PNG and SVG atomically, with an optional caption under it.
 
+    The figure's layout is computed once, for the first format; the others keep it (the
+    figure is left without a layout engine).
+
     Returns
     -------
     list of pathlib.Path
@@ -91,4 +94,5 @@ def save_figure(
         buffer = io.BytesIO()
         figure.savefig(buffer, format=extension, dpi=_DPI)
         written.append(write_bytes_atomic(Path(folder) / f"{stem}.{extension}", buffer.getvalue()))
+        figure.set_layout_engine("none")  # laid out by the first save
     return written

@@ -3,8 +3,8 @@
 ``report.html`` (self-contained), ``report.md``, ``figures/`` (PNG, SVG), ``data/`` (a CSV
 per table and time series, all of them in one ``.mat`` file), ``manifest.json`` (what
 produced it), ``config.toml`` and ``scenario_*.toml``. Figures are drawn on all cores
-where processes can be forked: each child inherits the figure builders (never pickled)
-and reports each figure it wrote on a queue.
+where processes can be forked: each child inherits the figure builders (never pickled),
+takes the next figure in turn and reports each one it wrote on its pipe.
 """
 
 from __future__ import annotations
@@ -15,11 +15,12 @@ import multiprocessing
 import os
 import platform
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from datetime import UTC, datetime
 from importlib.metadata import version
+from multiprocessing.connection import wait
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from scipy.io import savemat
@@ -34,6 +35,8 @@ from smismo.scenario import dumps_scenario
 from smismo.study.thesis import ThesisStudy
 
 if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
+
     from matplotlib.figure import Figure as MatplotlibFigure
 
 __all__ = ["manifest", "render_figures", "write_data", "write_report_files"]
@@ -87,23 +90,70 @@ def write_data(report: Report, folder: Path, stem: str = "smismo_thesis") -> Non
 
 
 def _render_share(
-    builders: Builders, stems: Sequence[str], folder: str, done: Any, parent: int
+    builders: Builders, stems: Sequence[str], turn: Any, folder: str, done: Any, parent: int
 ) -> None:
-    """A child's share of the figures: draw and save each, then say so on ``done``.
+    """A child's share of the figures: take the next one, draw and save it, say so on ``done``.
 
-    It stops as soon as its parent ``parent`` is gone (killed), and leaves quietly if the
-    folder went with it.
+    ``turn`` is the index of the next figure, shared by all children (each takes one at a
+    time, so a child that drew quick figures draws more). It stops as soon as its parent
+    ``parent`` is gone (killed), and leaves quietly if the folder went with it.
     """
-    for stem in stems:
-        if os.getppid() != parent:
+    while os.getppid() == parent:
+        with turn.get_lock():
+            index = turn.value
+            turn.value += 1
+        if index >= len(stems):
             return
+        stem = stems[index]
         try:
             save_figure(builders[stem](), folder, stem)
         except OSError:
             if os.getppid() != parent:
                 return
             raise
-        done.put(stem)
+        done.send(stem)
+
+
+def _drawn_by_children(
+    builders: Builders, stems: list[str], folder: Path, workers: int
+) -> Iterator[str]:
+    """Draw ``stems`` in ``workers`` forked children; yield each stem as it is saved.
+
+    The parent sleeps in :func:`multiprocessing.connection.wait` on the children's pipes
+    (a child's pipe reports end-of-file when it exits), never polling.
+
+    Raises
+    ------
+    OutputError
+        If a child failed (it exited without drawing its figures); the others are stopped.
+    """
+    context = multiprocessing.get_context("fork")
+    turn = context.Value("i", 0)
+    children: dict[Any, Any] = {}
+    try:
+        for _ in range(workers):
+            reader, writer = context.Pipe(duplex=False)
+            child = context.Process(
+                target=_render_share,
+                args=(builders, stems, turn, str(folder), writer, os.getpid()),
+            )
+            child.start()
+            writer.close()
+            children[reader] = child
+        while children:
+            for ready in wait(list(children)):
+                pipe = cast("Connection[Any, str]", ready)
+                try:
+                    yield pipe.recv()
+                except EOFError:
+                    child = children.pop(pipe)
+                    child.join()
+                    if child.exitcode != 0:
+                        raise OutputError(f"drawing the figures into {folder} failed") from None
+    finally:
+        for child in children.values():
+            child.kill()
+            child.join()
 
 
 def render_figures(
@@ -125,29 +175,9 @@ def render_figures(
     workers = min(len(stems), os.cpu_count() or 1)
     total = total or len(stems)
     if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-        context = multiprocessing.get_context("fork")
-        done = context.SimpleQueue()
-        children = [
-            context.Process(
-                target=_render_share,
-                args=(builders, stems[i::workers], str(folder), done, os.getpid()),
-            )
-            for i in range(workers)
-        ]
-        for child in children:
-            child.start()
-        for count in range(len(stems)):
-            while done.empty():
-                if any(child.exitcode not in (None, 0) for child in children):
-                    for child in children:
-                        child.kill()
-                    raise OutputError(f"drawing the figures into {folder} failed")
-                children[0].join(0.05)
-            stem = done.get()
+        for count, stem in enumerate(_drawn_by_children(builders, stems, folder, workers)):
             if progress is not None:
                 progress(count + 1, total, f"figure {stem}")
-        for child in children:
-            child.join()
     else:
         for count, stem in enumerate(stems):
             if progress is not None:
