@@ -119,10 +119,11 @@ def rank_controllers(table: StudyTable) -> list[Ranked]:
     """
     if "velocity_rmse" not in table.numbers or not table.controllers:
         raise ParameterError("a ranking needs a Monte Carlo table with velocity_rmse rows")
-    velocity = {c: _by_draw(table, c, "velocity_rmse") for c in table.controllers}
-    runs = {c: int(np.sum(table.text["controller"] == c)) for c in table.controllers}
+    controllers = table.controllers
+    velocity = {c: _by_draw(table, c, "velocity_rmse") for c in controllers}
+    runs = {c: int(np.sum(table.text["controller"] == c)) for c in controllers}
     order = sorted(
-        table.controllers,
+        controllers,
         key=lambda c: (
             -len(velocity[c]) / max(runs[c], 1),
             np.mean(list(velocity[c].values())) if velocity[c] else math.inf,
@@ -130,7 +131,7 @@ def rank_controllers(table: StudyTable) -> list[Ranked]:
     )
     common = set.intersection(*(set(v) for v in velocity.values()))
     winners = [
-        min(table.controllers, key=lambda controller: velocity[controller][draw])
+        min(controllers, key=lambda controller: velocity[controller][draw])
         for draw in sorted(common)
     ]
     first = velocity[order[0]]
