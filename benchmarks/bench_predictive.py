@@ -5,6 +5,8 @@ Run by hand: ``python benchmarks/bench_predictive.py [--rounds R]``. Per thesis 
 
 - ``simulate`` of mpc+aw, which runs the compiled predictive loop
   (:mod:`smismo.simulate.predictive`, OSQP called where the limits bind);
+- the same compiled loop with each solve through OSQP's Python interface (``update``,
+  ``solve``) instead of its solver object (:mod:`smismo.control.programme`);
 - its peer, the same session on the step-by-step loop (:func:`run_stepwise`, the
   session's numpy sample in Python each step) from the same start, noise and references;
 - the LQI+aw in the compiled kernel: the run without a programme;
@@ -18,13 +20,17 @@ compiled one, and the largest velocity difference between the two runs [m/s].
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import time
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
 from smismo.control import Controller
 from smismo.control.mpc import PredictiveSession
+from smismo.control.programme import BoxProgramme
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.simulate import simulate
@@ -55,6 +61,22 @@ def _stepwise(controller: Controller, scenario: Scenario) -> tuple[float, float,
     return time.perf_counter() - start, float(sum(session.solve_times)), log.states[:, 1]
 
 
+@contextlib.contextmanager
+def _through_interface() -> Iterator[None]:
+    """Every programme set up meanwhile solves through OSQP's Python interface."""
+    setup = BoxProgramme.__init__
+
+    def interface_only(self: BoxProgramme, *arguments: Any) -> None:
+        setup(self, *arguments)
+        self._direct = None
+
+    BoxProgramme.__init__ = interface_only  # type: ignore[method-assign,assignment]
+    try:
+        yield
+    finally:
+        BoxProgramme.__init__ = setup  # type: ignore[method-assign]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (3)")
@@ -65,13 +87,19 @@ def main() -> None:
         mpc = build_controller("mpc", SYSTEM, CONDITION, scenario, anti_windup=True)
         lqi = build_controller("lqi", SYSTEM, CONDITION, scenario, anti_windup=True)
         simulate(SYSTEM, mpc, scenario), simulate(SYSTEM, lqi, scenario)  # compiled, warm
-        times: dict[str, list[float]] = {"compiled loop": [], "step by step": [], "lqi kernel": [],
+        times: dict[str, list[float]] = {"compiled loop": [], "via interface": [],
+                                         "step by step": [], "lqi kernel": [],
                                          "osqp solves": []}  # fmt: skip
         difference = 0.0
         for _ in range(options.rounds):
             start = time.perf_counter()
             result = simulate(SYSTEM, mpc, scenario)
             times["compiled loop"].append(time.perf_counter() - start)
+            with _through_interface():
+                start = time.perf_counter()
+                interface = simulate(SYSTEM, mpc, scenario)
+                times["via interface"].append(time.perf_counter() - start)
+            assert np.array_equal(interface.state, result.state, equal_nan=True)
             stepwise, solves, velocity = _stepwise(mpc, scenario)
             times["step by step"].append(stepwise)
             times["osqp solves"].append(solves)
@@ -87,6 +115,8 @@ def main() -> None:
             )
         ratio = np.median(times["step by step"]) / np.median(times["compiled loop"])
         print(f"  step by step / compiled loop: {ratio:.2f}x; largest |dv| {difference:.1e} m/s")
+        ratio = np.median(times["via interface"]) / np.median(times["compiled loop"])
+        print(f"  via interface / compiled loop: {ratio:.2f}x (the same states, bit for bit)")
 
 
 if __name__ == "__main__":

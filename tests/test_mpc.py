@@ -12,11 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 from scipy.optimize import lsq_linear
 
 from smismo.control import design, design_model, realise
 from smismo.control.model import DesignModel
 from smismo.control.mpc import PredictiveController, PredictiveSession, predictive_controller
+from smismo.control.programme import BoxProgramme, Solution
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import AxisEffects, Scenario, preset
@@ -153,14 +155,33 @@ def test_bad_settings_are_rejected(
         predictive_controller(model, **kwargs)  # type: ignore[arg-type]
 
 
+def test_the_solver_object_solves_as_osqp_s_interface_does(model: DesignModel) -> None:
+    """Solves through OSQP's solver object give its interface's solutions, bit for bit."""
+    controller = predictive_controller(model, horizon=10)
+    direct, public = (BoxProgramme(controller.hessian, 1e-7, 4000) for _ in range(2))
+    assert direct.direct
+    public._direct = None  # the interface's own update and solve
+    rng = np.random.default_rng(3)
+    moves = controller.hessian.shape[0]
+    for k in range(30):  # warm-started from one another, as in a run
+        gradient = np.asarray(rng.normal(size=moves) * 50.0)
+        low = np.asarray(-rng.uniform(0.1, 1.0, moves))
+        high = np.asarray(rng.uniform(0.1, 1.0, moves))
+        if k == 5:
+            low[:] = -np.inf  # clamped onto OSQP's infinity, as the interface does
+        ours, theirs = direct.solve(gradient, low, high), public.solve(gradient, low, high)
+        assert ours.status == theirs.status == direct.solved
+        assert ours.iterations == theirs.iterations
+        assert np.array_equal(ours.x, theirs.x)
+        assert np.all(ours.x >= low - 1e-6) and np.all(ours.x <= high + 1e-6)
+
+
 def test_a_ctrl_c_osqp_caught_during_a_solve_is_passed_on(model: DesignModel) -> None:
     """OSQP's SIGINT handler ends a solve with its own status; the session raises it on."""
-    from types import SimpleNamespace
-
     controller = predictive_controller(model, horizon=10)
     session = controller.session()
-    info = SimpleNamespace(status_val=session._interrupted, solve_time=0.0, iter=0)
-    session._solver.solve = lambda **_: SimpleNamespace(info=info, x=None)
+    interrupted = Solution(session._programme.interrupted, 0, 0.0, np.zeros(20))
+    session._programme.solve = lambda *_: interrupted  # type: ignore[method-assign]
     rng = np.random.default_rng(7)
 
     def run() -> None:  # plans far beyond the limits: the first that needs a solve
@@ -186,17 +207,17 @@ op = find_operating_point(SystemParameters(), velocity=0.03, external_force=100e
                           rod_pressure=20e5)
 controller = predictive_controller(design_model(op), horizon=10)
 session = controller.session()
-real = session._solver.solve
+real = session._programme.solve
 
-def solve(**kwargs):  # as OSQP: a handler of its own for the length of the solve
+def solve(*arguments):  # as OSQP: a handler of its own for the length of the solve
     previous = signal.signal(signal.SIGINT, lambda *_: None)
     try:
         os.kill(os.getpid(), signal.SIGINT)  # after the solver's last look at its flag
-        return real(**kwargs)
+        return real(*arguments)
     finally:
         signal.signal(signal.SIGINT, previous)
 
-session._solver.solve = solve
+session._programme.solve = solve
 rng = np.random.default_rng(7)
 try:
     for _ in range(40):  # plans far beyond the limits: the first that needs a solve
@@ -337,17 +358,15 @@ def test_the_loops_stop_alike_where_the_run_stops_being_finite() -> None:
 
 
 def test_the_loops_fall_back_alike_where_the_solver_fails() -> None:
-    from types import SimpleNamespace
-
     def failing(session: PredictiveSession) -> None:  # every solve ends unsolved
-        real = session._solver.solve
+        real = session._programme.solve
 
-        def solve(**kwargs: object) -> SimpleNamespace:
-            result = real(**kwargs)
-            info = SimpleNamespace(status_val=-999, solve_time=result.info.solve_time, iter=1)
-            return SimpleNamespace(info=info, x=result.x)
+        def solve(
+            gradient: NDArray[np.float64], low: NDArray[np.float64], high: NDArray[np.float64]
+        ) -> Solution:
+            return real(gradient, low, high)._replace(status=-999, iterations=1)
 
-        session._solver.solve = solve
+        session._programme.solve = solve  # type: ignore[method-assign]
 
     scenario = dataclasses.replace(preset("thesis-vertical"), duration=1.0, metrics_step=None)
     system = SystemParameters()

@@ -46,7 +46,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import Any, final
+from typing import final
 
 import control as ct
 import numpy as np
@@ -70,9 +70,10 @@ from smismo.control.plan import (
     snap_move,
 )
 from smismo.control.presets import LQI_WEIGHTS, thesis_lqg_i, thesis_lqi
+from smismo.control.programme import BoxProgramme, osqp_module
 from smismo.control.realisation import realise
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, RICCATI_SOLVER, augmented_model
-from smismo.errors import ParameterError, SmismoError
+from smismo.errors import ParameterError
 
 __all__ = [
     "DEFAULT_HORIZON",
@@ -91,14 +92,6 @@ SNAP = 1e-5
 """A planned command this close to a limit [-] is set onto it (OSQP meets a bound to
 within its tolerance, from either side)."""
 _MAX_ITERATIONS = 4000
-
-
-def _osqp() -> Any:
-    try:
-        import osqp
-    except ImportError:  # pragma: no cover - osqp is in the [mpc] extra
-        raise SmismoError("predictive control needs OSQP: pip install 'smismo[mpc]'") from None
-    return osqp
 
 
 @final
@@ -175,29 +168,9 @@ class PredictiveSession(ControllerSession):
     """
 
     def __init__(self, controller: PredictiveController, limit: float) -> None:
-        import scipy.sparse as sparse
-
         super().__init__(controller, limit)
-        osqp = _osqp()
-        self._solved = osqp.SolverStatus.OSQP_SOLVED
-        # OSQP's own SIGINT handler ends a solve with this status: the Ctrl-C is passed on
-        self._interrupted = osqp.SolverStatus.OSQP_SIGINT
+        self._programme = BoxProgramme(controller.hessian, _TOLERANCE, _MAX_ITERATIONS)
         moves = controller.hessian.shape[0]
-        self._solver = osqp.OSQP()
-        bounds = np.full(moves, np.inf)
-        self._solver.setup(
-            sparse.csc_matrix(np.triu(controller.hessian)),
-            np.zeros(moves),
-            sparse.identity(moves, format="csc"),
-            -bounds,
-            bounds,
-            verbose=False,
-            polishing=False,  # OSQP 1.x prints a line per polished solve
-            warm_starting=True,
-            eps_abs=_TOLERANCE,
-            eps_rel=_TOLERANCE,
-            max_iter=_MAX_ITERATIONS,
-        )
         self._arrays = controller.plan_arrays()
         self._work = plan_work(moves)
         # the compiled functions loaded (or compiled) now, not within a timed step
@@ -227,16 +200,14 @@ class PredictiveSession(ControllerSession):
         limit it meets to within :data:`SNAP`; if not, the step counts in
         :attr:`fallbacks`.
         """
-        work = self._work
-        self._solver.update(q=work.gradient, l=work.low, u=work.high)
+        work, programme = self._work, self._programme
         with interrupts_held():  # a Ctrl-C during the solve is not lost (smismo._signals)
-            result = self._solver.solve(raise_error=False)
-        info = result.info
-        if info.status_val == self._interrupted:  # OSQP caught a Ctrl-C: pass it on
+            result = programme.solve(work.gradient, work.low, work.high)
+        if result.status == programme.interrupted:  # OSQP caught a Ctrl-C: pass it on
             raise KeyboardInterrupt
-        self.solve_times.append(float(info.solve_time))
-        self.iterations.append(int(info.iter))
-        if info.status_val != self._solved:
+        self.solve_times.append(result.solve_time)
+        self.iterations.append(result.iterations)
+        if result.status != programme.solved:
             self.fallbacks += 1
             return False
         self.excess = max(self.excess, snap_move(work, result.x, SNAP))
@@ -310,7 +281,7 @@ def predictive_controller(
     """
     if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
         raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
-    _osqp()
+    osqp_module()
     base = thesis_lqg_i if estimator else thesis_lqi
     lqi = base(model, domain="discrete", sample_time=sample_time)
     realised = realise(lqi, anti_windup=anti_windup, tracking_time=tracking_time)
