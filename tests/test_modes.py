@@ -8,9 +8,12 @@ cavitation, a bumpless switch between modes of one direction, no chattering.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
 import pickle
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
 
 import numpy as np
 import pytest
@@ -293,13 +296,22 @@ def test_the_flow_jump_counts_switches_within_a_direction() -> None:
     assert math.isnan(switching(time, mode, command, v, v).largest_flow_jump)
 
 
+class _BrokenPool(concurrent.futures.Executor):
+    """A pool whose workers were lost before the study began."""
+
+    def submit(self, *_: object, **__: object) -> concurrent.futures.Future[Any]:
+        raise BrokenProcessPool("the pool's workers were lost")
+
+
 def test_the_saving_study_on_worker_processes_is_the_one_run_here() -> None:
     scenario = dataclasses.replace(preset("press-cycle"), duration=6.0)
     here = saving_study(SYSTEM, BASE, scenario, 2, 11)
     with worker_pool(2) as pool:
         there = saving_study(SYSTEM, BASE, scenario, 2, 11, executor=pool)
+    lost = saving_study(SYSTEM, BASE, scenario, 2, 11, executor=_BrokenPool())  # run here
     for field in ("saving", "rmse_ratio", "lowest_absolute_pressure", "residual_share"):
         np.testing.assert_array_equal(getattr(there, field), getattr(here, field))
+        np.testing.assert_array_equal(getattr(lost, field), getattr(here, field))
     assert here.saving.shape == (2,) and np.all(np.isfinite(here.saving))
     assert here.saving[0] != here.saving[1]  # two draws, two plants
 

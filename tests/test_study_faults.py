@@ -149,6 +149,30 @@ def test_workers_lost_again_and_again_stop_the_study_resumable(
     assert (folder / "results.csv").read_bytes() == (undisturbed / "results.csv").read_bytes()
 
 
+class _BrokenPool(concurrent.futures.ProcessPoolExecutor):
+    """A shared pool whose workers were lost before the study began."""
+
+    def __init__(self) -> None:
+        pass
+
+    def submit(self, *_: object, **__: object) -> Future[object]:  # type: ignore[override]
+        raise BrokenProcessPool("the pool's workers were lost")
+
+
+def test_studies_in_turn_on_one_pool_give_their_own_tables(
+    undisturbed: Path, tmp_path: Path
+) -> None:
+    with engines.worker_pool(2) as pool:
+        for name in ("first", "second"):
+            run = run_study(_definition(), tmp_path / name, engine="local", batch=2, executor=pool)
+            assert run.computed == 8
+            assert run.results.read_bytes() == (undisturbed / "results.csv").read_bytes()
+        assert pool.submit(sum, (1, 2)).result() == 3  # still the caller's, working
+    lost = run_study(_definition(), tmp_path / "lost", engine="local", workers=2,
+                     batch=2, executor=_BrokenPool())  # fmt: skip
+    assert lost.results.read_bytes() == (undisturbed / "results.csv").read_bytes()
+
+
 def _children(pid: int) -> list[int]:
     """Processes whose parent is ``pid`` (Linux /proc)."""
     found = []

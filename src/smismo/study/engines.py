@@ -188,6 +188,7 @@ def run_study(
     workers: int | None = None,
     batch: int | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    executor: concurrent.futures.ProcessPoolExecutor | None = None,
 ) -> StudyRun:
     """Compute every run of ``definition`` not yet in ``folder``'s table, then finish it.
 
@@ -206,6 +207,11 @@ def run_study(
         Runs per batch; :func:`default_batch` by default.
     progress : callable, optional
         Called as ``progress(done, total, label)`` as batches finish.
+    executor : concurrent.futures.ProcessPoolExecutor, optional
+        The local engine's worker processes (:func:`worker_pool`), for several studies
+        in turn: started once, their workers load the kernels once. Should it lose a
+        worker, the rest of the study runs on pools of its own. By default each study
+        starts its own (``workers`` of them).
 
     Returns
     -------
@@ -250,7 +256,7 @@ def run_study(
             finally:
                 numba.set_num_threads(threads)
         elif engine == "local" and batches:
-            _run_local(definition, batches, count, finished)
+            _run_local(definition, batches, count, finished, executor)
         elif engine == "dask" and batches:
             _run_dask(client, definition, batches, finished)
         return StudyRun(results=store.finalise(), computed=len(todo), total=total)
@@ -262,26 +268,33 @@ def _run_local(
     batches: list[list[int]],
     count: int,
     finished: Callable[[list[list[Any]]], None],
+    executor: concurrent.futures.ProcessPoolExecutor | None = None,
 ) -> None:
     """The batches on worker processes; a pool that loses a worker is started again.
 
-    Batches the lost pool finished are kept; the rest go to the new pool.
+    The first pool is ``executor`` where given. Batches the lost pool finished are kept;
+    the rest go to the new pool.
     """
     pending = dict(enumerate(batches))
-    for _ in range(MAX_LOSSES + 1):
+    for attempt in range(MAX_LOSSES + 1):
         lost = False
+        shared = executor if attempt == 0 else None
         try:
-            with worker_pool(count) as pool:
+            with contextlib.nullcontext(shared) if shared else worker_pool(count) as pool:
                 futures = {
                     pool.submit(evaluate_single_threaded, definition, indices): key
                     for key, indices in pending.items()
                 }
-                for future in concurrent.futures.as_completed(futures):
-                    if isinstance(future.exception(), BrokenProcessPool):
-                        lost = True  # its worker died; the others' results are still here
-                        continue
-                    finished(future.result())
-                    del pending[futures[future]]
+                try:
+                    for future in concurrent.futures.as_completed(futures):
+                        if isinstance(future.exception(), BrokenProcessPool):
+                            lost = True  # its worker died; the others' results are still here
+                            continue
+                        finished(future.result())
+                        del pending[futures[future]]
+                finally:  # a shared pool goes on to other work: leave none of this study's
+                    for future in futures:
+                        future.cancel()
         except BrokenProcessPool:
             lost = True  # the pool broke while batches were being submitted
         if not lost:

@@ -249,14 +249,24 @@ _Draw = tuple[Controller, MeteredController, SystemParameters, Scenario, tuple[i
 """The arguments of :func:`_saving_draw`."""
 
 
+def _submitted(executor: Executor, task: _Draw) -> Future[tuple[float, float, float, float]] | None:
+    """The draw's future on ``executor``, or None if its workers were lost already."""
+    try:
+        return executor.submit(_saving_draw, *task)
+    except BrokenProcessPool:
+        return None
+
+
 def _result_or_here(
-    future: Future[tuple[float, float, float, float]], task: _Draw
+    future: Future[tuple[float, float, float, float]] | None, task: _Draw
 ) -> tuple[float, float, float, float]:
     """A draw's row from its worker, or computed here if the worker was lost."""
     try:
-        return future.result()
+        if future is not None:
+            return future.result()
     except BrokenProcessPool:
-        return _saving_draw(*task)
+        pass
+    return _saving_draw(*task)
 
 
 def saving_study(
@@ -297,7 +307,7 @@ def saving_study(
     if executor is None:
         rows = [_saving_draw(*task) for task in tasks]
     else:
-        futures = [executor.submit(_saving_draw, *task) for task in tasks]
+        futures = [_submitted(executor, task) for task in tasks]
         rows = [_result_or_here(future, task) for future, task in zip(futures, tasks, strict=True)]
     columns = zip(*rows, strict=True)
     return SavingStudy(metered.label, *(np.array(column) for column in columns))

@@ -24,6 +24,7 @@ import functools
 import tempfile
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -418,28 +419,41 @@ def run_thesis_study(
     )  # fmt: skip
     section(9)
     samples = QUICK_RANKING_SAMPLES if quick else RANKING_SAMPLES
-    rankings = {
-        name: _attempt(
-            functools.partial(_ranking, system, condition, scenarios[name], samples, quick)
-        )
-        for name in ("horizontal", "vertical")
-    }
-    section(10)
-    # a quick study leaves the predictive controllers (a programme per sample) out of it
-    on_axis = tuple(n for n in AXIS_CONTROLLERS if not (quick and catalogue.entry(n).predictive))
-    ranked = tuple(n for n in catalogue.names() if not (quick and catalogue.entry(n).predictive))
-    for name in ("horizontal", "vertical"):
-        scenarios[f"axis-{name}"] = on_a_real_axis(scenarios[name])
-        comparisons[f"axis-{name}"] = _attempt(
-            functools.partial(
-                compare_controllers, system, condition, on_axis, scenarios[f"axis-{name}"],
-                anti_windup=(True,),
+    # one pool of workers for the rankings and the metering draws (a quick study's few
+    # runs take less time than starting them)
+    with contextlib.ExitStack() as stack:
+        pool = None if quick else stack.enter_context(worker_pool())
+        rankings = {
+            name: _attempt(
+                functools.partial(
+                    _run_ranking, ranking_definition(system, condition, scenarios[name], samples),
+                    pool,
+                )
             )
-        )  # fmt: skip
-        definition = axis_ranking_definition(system, condition, scenarios[name], samples, ranked)
-        rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, quick))
-    section(11)
-    savings = _metering(system, condition, scenarios, comparisons, quick)
+            for name in ("horizontal", "vertical")
+        }  # fmt: skip
+        section(10)
+        # a quick study leaves the predictive controllers (a programme per sample) out
+        on_axis = tuple(
+            n for n in AXIS_CONTROLLERS if not (quick and catalogue.entry(n).predictive)
+        )
+        ranked = tuple(
+            n for n in catalogue.names() if not (quick and catalogue.entry(n).predictive)
+        )
+        for name in ("horizontal", "vertical"):
+            scenarios[f"axis-{name}"] = on_a_real_axis(scenarios[name])
+            comparisons[f"axis-{name}"] = _attempt(
+                functools.partial(
+                    compare_controllers, system, condition, on_axis, scenarios[f"axis-{name}"],
+                    anti_windup=(True,),
+                )
+            )  # fmt: skip
+            definition = axis_ranking_definition(
+                system, condition, scenarios[name], samples, ranked
+            )
+            rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, pool))
+        section(11)
+        savings = _metering(system, condition, scenarios, comparisons, quick, pool)
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -473,31 +487,30 @@ def _metering(
     scenarios: dict[str, Scenario],
     comparisons: dict[str, Outcome],
     quick: bool,
+    pool: ProcessPoolExecutor | None,
 ) -> dict[str, Outcome]:
     """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos.
 
-    The Monte Carlos' draws run on all cores (here, for a quick study's one draw).
+    The Monte Carlos' draws run on ``pool``'s workers (here, without one).
     """
     savings = {}
-    with contextlib.ExitStack() as stack:
-        pool = None if quick else stack.enter_context(worker_pool())
-        for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
-            scenario = scenarios[name] if name in scenarios else preset(name)
-            if quick:
-                scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
-            scenarios[f"metering-{name}"] = scenario
-            comparisons[f"metering-{name}"] = _attempt(
-                functools.partial(
-                    compare_controllers, system, condition, ("lqi",), scenario,
-                    anti_windup=(True,), modes=MODE_CHOICES,
-                )
-            )  # fmt: skip
-            savings[name] = _attempt(
-                functools.partial(
-                    saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
-                    METERING_SEED, executor=pool,
-                )
-            )  # fmt: skip
+    for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
+        scenario = scenarios[name] if name in scenarios else preset(name)
+        if quick:
+            scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
+        scenarios[f"metering-{name}"] = scenario
+        comparisons[f"metering-{name}"] = _attempt(
+            functools.partial(
+                compare_controllers, system, condition, ("lqi",), scenario,
+                anti_windup=(True,), modes=MODE_CHOICES,
+            )
+        )  # fmt: skip
+        savings[name] = _attempt(
+            functools.partial(
+                saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
+                METERING_SEED, executor=pool,
+            )
+        )  # fmt: skip
     return savings
 
 
@@ -518,27 +531,14 @@ def ranking_definition(
     )
 
 
-def _ranking(
-    system: SystemParameters,
-    condition: OperatingCondition,
-    scenario: Scenario,
-    samples: int,
-    quick: bool,
-) -> StudyTable:
-    """The ranking study's table, on all cores (serially for a quick run).
-
-    A quick run's few runs take less time than starting the worker processes.
-    """
-    return _run_ranking(ranking_definition(system, condition, scenario, samples), quick)
-
-
-def _run_ranking(definition: StudyDefinition, quick: bool) -> StudyTable:
-    """A ranking study's table, on all cores (serially for a quick run)."""
+def _run_ranking(definition: StudyDefinition, pool: ProcessPoolExecutor | None) -> StudyTable:
+    """A ranking study's table, on ``pool``'s workers (serially without one)."""
     with tempfile.TemporaryDirectory(prefix="smismo-ranking-") as folder:
         run = run_study(
             definition,
             folder,
-            engine="serial" if quick else "local",
+            engine="serial" if pool is None else "local",
+            executor=pool,
         )
         return load_table(run.results)
 
