@@ -99,7 +99,8 @@ def main() -> None:
                 start = time.perf_counter()
                 interface = simulate(SYSTEM, mpc, scenario)
                 times["via interface"].append(time.perf_counter() - start)
-            assert np.array_equal(interface.state, result.state, equal_nan=True)
+            if not np.array_equal(interface.state, result.state, equal_nan=True):
+                raise SystemExit("the solves through OSQP's interface gave another run")
             stepwise, solves, velocity = _stepwise(mpc, scenario)
             times["step by step"].append(stepwise)
             times["osqp solves"].append(solves)

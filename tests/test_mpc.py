@@ -169,6 +169,8 @@ def test_the_solver_object_solves_as_osqp_s_interface_does(model: DesignModel) -
         high = np.asarray(rng.uniform(0.1, 1.0, moves))
         if k == 5:
             low[:] = -np.inf  # clamped onto OSQP's infinity, as the interface does
+        if k == 9:
+            high[:] = np.inf
         ours, theirs = direct.solve(gradient, low, high), public.solve(gradient, low, high)
         assert ours.status == theirs.status == direct.solved
         assert ours.iterations == theirs.iterations

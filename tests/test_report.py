@@ -243,17 +243,39 @@ def test_every_figure_is_drawn_and_reported_once(tmp_path: Path) -> None:
     assert all((tmp_path / f"{stem}.svg").read_text().count("<svg") == 1 for stem in builders)
 
 
-def test_a_figure_that_fails_in_a_child_fails_the_report(tmp_path: Path) -> None:
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="figures are drawn here on one core")
+def test_a_figure_that_fails_in_a_child_stops_the_others(tmp_path: Path) -> None:
     from smismo.errors import OutputError
 
-    builders = {"fine": _quick_figure, "broken": _broken_figure}
-    if (os.cpu_count() or 1) > 1:
-        with pytest.raises(OutputError, match="drawing the figures"):
-            render_figures(builders, tmp_path)  # type: ignore[arg-type]
-        assert multiprocessing.active_children() == []
-    else:  # pragma: no cover - drawn in this process
-        with pytest.raises(RuntimeError, match="no data"):
-            render_figures(builders, tmp_path)  # type: ignore[arg-type]
+    builders = {"broken": _broken_figure, **{f"slow_{i}": _slow_figure for i in range(8)}}
+    with pytest.raises(OutputError, match="drawing the figures"):
+        render_figures(builders, tmp_path)  # type: ignore[arg-type]
+    assert multiprocessing.active_children() == []  # every child stopped and reaped
+    assert len(list(tmp_path.glob("slow_*.png"))) < 8  # the slow ones were cut short
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="figures are drawn here on one core")
+def test_a_progress_display_that_fails_stops_the_children(tmp_path: Path) -> None:
+    def progress(done: int, total: int, label: str) -> None:
+        raise KeyboardInterrupt
+
+    builders = {f"quick_{i}": _quick_figure for i in range(2)}
+    builders.update({f"slow_{i}": _slow_figure for i in range(8)})
+    with pytest.raises(KeyboardInterrupt):
+        render_figures(builders, tmp_path, progress=progress)  # type: ignore[arg-type]
+    assert multiprocessing.active_children() == []
+    assert len(list(tmp_path.glob("slow_*.png"))) < 8
+
+
+def test_a_figure_saved_twice_keeps_its_first_layout(tmp_path: Path) -> None:
+    from smismo.report.output import save_figure
+
+    figure = _quick_figure()
+    save_figure(figure, tmp_path, "once", caption="a caption")  # type: ignore[arg-type]
+    position = figure.axes[0].get_position().bounds  # type: ignore[attr-defined]
+    save_figure(figure, tmp_path, "twice", caption="another")  # type: ignore[arg-type]
+    assert figure.axes[0].get_position().bounds == position  # type: ignore[attr-defined]
+    assert (tmp_path / "twice.svg").read_text().count("<svg") == 1
 
 
 def test_the_real_axis_section_states_its_own_runs(quick_report: Path) -> None:

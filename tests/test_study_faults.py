@@ -173,6 +173,17 @@ def test_studies_in_turn_on_one_pool_give_their_own_tables(
     assert lost.results.read_bytes() == (undisturbed / "results.csv").read_bytes()
 
 
+def test_a_pool_shared_by_studies_is_started_again_once_it_broke() -> None:
+    with engines.WorkerPools(2) as pools:
+        first = pools.current()
+        assert pools.current() is first  # working: the same pool
+        with pytest.raises(BrokenProcessPool):
+            first.submit(os._exit, 1).result()  # a worker lost
+        second = pools.current()
+        assert second is not first
+        assert second.submit(sum, (1, 2)).result() == 3
+
+
 def _children(pid: int) -> list[int]:
     """Processes whose parent is ``pid`` (Linux /proc)."""
     found = []

@@ -3,12 +3,12 @@
 ``min 1/2 u' H u + q' u  s.t.  l <= u <= h``, with ``H`` fixed and ``q``, ``l``, ``h``
 new at each solve, warm-started from the solve before. :class:`BoxProgramme` sets it up
 through OSQP's Python interface (:class:`osqp.OSQP`) and solves it through the solver
-object that interface wraps, where it has one: the interface's ``update`` and ``solve``
-clamp the bounds, copy the solution and gather every info field into a namespace at each
-call, 60-90 us a solve beyond OSQP's own solve time on this model's programmes
-(``benchmarks/bench_predictive.py``); the solver object's calls are the same computation
-(the same data reach the same C solver) without them. OSQP releases where it is not the
-1.x interface fall back to the public calls.
+object that interface wraps: the interface's ``update`` and ``solve`` clamp the bounds,
+fetch the dual solution and the certificates and gather every info field into a
+namespace at each call, 60-90 us a solve beyond OSQP's own solve time on this model's
+programmes (``benchmarks/bench_predictive.py``); the solver object's calls are the same
+computation (the same data reach the same C solver) without them. A 1.x release whose
+interface has no such object is solved through the interface's own calls.
 
 OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``.
 """
@@ -101,7 +101,7 @@ class BoxProgramme:
     ) -> Solution:
         """Solve with ``q = gradient`` and ``low <= u <= high``, warm-started.
 
-        The solution is OSQP's own array, valid until the next solve.
+        The solution may be OSQP's own array: use it before the next solve.
         """
         solver = self._direct
         if solver is None:

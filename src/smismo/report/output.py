@@ -77,17 +77,19 @@ def save_figure(
     """Save a figure as PNG and SVG atomically, with an optional caption under it.
 
     The figure's layout is computed once, for the first format; the others keep it (the
-    figure is left without a layout engine).
+    figure's layout engine is turned off: it is saved as laid out from then on).
 
     Returns
     -------
     list of pathlib.Path
         The written files.
     """
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
     if caption:
         engine = figure.get_layout_engine()
-        if engine is not None:
-            engine.set(rect=(0.0, 0.06, 1.0, 0.94))  # type: ignore[call-arg]  # constrained layout
+        if isinstance(engine, ConstrainedLayoutEngine):  # room for the caption
+            engine.set(rect=(0.0, 0.06, 1.0, 0.94))
         figure.text(0.5, 0.01, caption, ha="center", va="bottom", fontsize=8, wrap=True)
     written = []
     for extension in FIGURE_FORMATS:

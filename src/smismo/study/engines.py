@@ -38,6 +38,7 @@ __all__ = [
     "MAX_WORKERS",
     "StudyError",
     "StudyRun",
+    "WorkerPools",
     "default_batch",
     "run_study",
     "worker_pool",
@@ -131,6 +132,39 @@ def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExe
         initializer=_watch_parent,
         initargs=(os.getpid(),),
     )
+
+
+class WorkerPools:
+    """One pool of workers (:func:`worker_pool`) for several studies in turn.
+
+    :meth:`current` gives the pool, started on first use and started again should it
+    have lost a worker (a broken pool refuses work), so that each study starts on a
+    working pool. Use as a context manager: the pool is shut down at its end.
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        self._workers = workers
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+
+    def current(self) -> concurrent.futures.ProcessPoolExecutor:
+        """The pool, working as far as can be told (started again if it broke)."""
+        if self._pool is not None:
+            try:
+                self._pool.submit(int)  # a broken pool raises at once
+            except BrokenProcessPool:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
+        if self._pool is None:
+            self._pool = worker_pool(self._workers)
+        return self._pool
+
+    def __enter__(self) -> WorkerPools:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
 
 def default_batch(definition: StudyDefinition, workers: int) -> int:
@@ -292,8 +326,8 @@ def _run_local(
                             continue
                         finished(future.result())
                         del pending[futures[future]]
-                finally:  # a shared pool goes on to other work: leave none of this study's
-                    for future in futures:
+                finally:  # a shared pool goes on to other work: this study's batches that
+                    for future in futures:  # no worker has taken yet are withdrawn
                         future.cancel()
         except BrokenProcessPool:
             lost = True  # the pool broke while batches were being submitted

@@ -308,6 +308,13 @@ def saving_study(
         rows = [_saving_draw(*task) for task in tasks]
     else:
         futures = [_submitted(executor, task) for task in tasks]
-        rows = [_result_or_here(future, task) for future, task in zip(futures, tasks, strict=True)]
+        try:
+            rows = [
+                _result_or_here(future, task) for future, task in zip(futures, tasks, strict=True)
+            ]
+        finally:  # on an error, the draws no worker has taken yet are withdrawn
+            for future in futures:
+                if future is not None:
+                    future.cancel()
     columns = zip(*rows, strict=True)
     return SavingStudy(metered.label, *(np.array(column) for column in columns))

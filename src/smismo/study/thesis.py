@@ -24,7 +24,6 @@ import functools
 import tempfile
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -51,7 +50,7 @@ from smismo.linear import linearise, modes
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
-from smismo.study.engines import run_study, worker_pool
+from smismo.study.engines import WorkerPools, run_study
 from smismo.study.metering import MODE_CHOICES, saving_study
 from smismo.study.real_axis import axis_ranking_definition, on_a_real_axis
 from smismo.study.robustness import StudyDefinition
@@ -422,16 +421,13 @@ def run_thesis_study(
     # one pool of workers for the rankings and the metering draws (a quick study's few
     # runs take less time than starting them)
     with contextlib.ExitStack() as stack:
-        pool = None if quick else stack.enter_context(worker_pool())
+        pools = None if quick else stack.enter_context(WorkerPools())
         rankings = {
             name: _attempt(
-                functools.partial(
-                    _run_ranking, ranking_definition(system, condition, scenarios[name], samples),
-                    pool,
-                )
+                functools.partial(_ranking, system, condition, scenarios[name], samples, pools)
             )
             for name in ("horizontal", "vertical")
-        }  # fmt: skip
+        }
         section(10)
         # a quick study leaves the predictive controllers (a programme per sample) out
         on_axis = tuple(
@@ -451,9 +447,9 @@ def run_thesis_study(
             definition = axis_ranking_definition(
                 system, condition, scenarios[name], samples, ranked
             )
-            rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, pool))
+            rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, pools))
         section(11)
-        savings = _metering(system, condition, scenarios, comparisons, quick, pool)
+        savings = _metering(system, condition, scenarios, comparisons, quick, pools)
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -487,11 +483,11 @@ def _metering(
     scenarios: dict[str, Scenario],
     comparisons: dict[str, Outcome],
     quick: bool,
-    pool: ProcessPoolExecutor | None,
+    pools: WorkerPools | None,
 ) -> dict[str, Outcome]:
     """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos.
 
-    The Monte Carlos' draws run on ``pool``'s workers (here, without one).
+    The Monte Carlos' draws run on the workers of ``pools`` (here, without).
     """
     savings = {}
     for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
@@ -508,7 +504,7 @@ def _metering(
         savings[name] = _attempt(
             functools.partial(
                 saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
-                METERING_SEED, executor=pool,
+                METERING_SEED, executor=None if pools is None else pools.current(),
             )
         )  # fmt: skip
     return savings
@@ -531,14 +527,25 @@ def ranking_definition(
     )
 
 
-def _run_ranking(definition: StudyDefinition, pool: ProcessPoolExecutor | None) -> StudyTable:
-    """A ranking study's table, on ``pool``'s workers (serially without one)."""
+def _ranking(
+    system: SystemParameters,
+    condition: OperatingCondition,
+    scenario: Scenario,
+    samples: int,
+    pools: WorkerPools | None,
+) -> StudyTable:
+    """The ranking study's table (:func:`ranking_definition`, :func:`_run_ranking`)."""
+    return _run_ranking(ranking_definition(system, condition, scenario, samples), pools)
+
+
+def _run_ranking(definition: StudyDefinition, pools: WorkerPools | None) -> StudyTable:
+    """A ranking study's table, on the workers of ``pools`` (serially without)."""
     with tempfile.TemporaryDirectory(prefix="smismo-ranking-") as folder:
         run = run_study(
             definition,
             folder,
-            engine="serial" if pool is None else "local",
-            executor=pool,
+            engine="serial" if pools is None else "local",
+            executor=None if pools is None else pools.current(),
         )
         return load_table(run.results)
 

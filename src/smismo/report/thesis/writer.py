@@ -9,13 +9,14 @@ takes the next figure in turn and reports each one it wrote on its pipe.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import multiprocessing
 import os
 import platform
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from datetime import UTC, datetime
 from importlib.metadata import version
 from multiprocessing.connection import wait
@@ -107,16 +108,16 @@ def _render_share(
         stem = stems[index]
         try:
             save_figure(builders[stem](), folder, stem)
-        except OSError:
+            done.send(stem)
+        except OSError:  # the folder or the parent's end of the pipe went with the parent
             if os.getppid() != parent:
                 return
             raise
-        done.send(stem)
 
 
 def _drawn_by_children(
     builders: Builders, stems: list[str], folder: Path, workers: int
-) -> Iterator[str]:
+) -> Generator[str, None, None]:
     """Draw ``stems`` in ``workers`` forked children; yield each stem as it is saved.
 
     The parent sleeps in :func:`multiprocessing.connection.wait` on the children's pipes
@@ -125,35 +126,46 @@ def _drawn_by_children(
     Raises
     ------
     OutputError
-        If a child failed (it exited without drawing its figures); the others are stopped.
+        If a child failed, or the children ended without drawing every figure; the
+        others are stopped.
     """
     context = multiprocessing.get_context("fork")
     turn = context.Value("i", 0)
     children: dict[Any, Any] = {}
+    drawn = 0
     try:
         for _ in range(workers):
             reader, writer = context.Pipe(duplex=False)
-            child = context.Process(
+            children[reader] = context.Process(
                 target=_render_share,
                 args=(builders, stems, turn, str(folder), writer, os.getpid()),
             )
-            child.start()
-            writer.close()
-            children[reader] = child
+            try:
+                children[reader].start()
+            finally:
+                writer.close()
         while children:
             for ready in wait(list(children)):
                 pipe = cast("Connection[Any, str]", ready)
                 try:
-                    yield pipe.recv()
+                    stem = pipe.recv()
                 except EOFError:
                     child = children.pop(pipe)
+                    pipe.close()
                     child.join()
                     if child.exitcode != 0:
                         raise OutputError(f"drawing the figures into {folder} failed") from None
+                    continue
+                drawn += 1
+                yield stem
+        if drawn != len(stems):
+            raise OutputError(f"{len(stems) - drawn} figures were not drawn into {folder}")
     finally:
-        for child in children.values():
-            child.kill()
-            child.join()
+        for pipe, child in children.items():
+            if child.pid is not None:
+                child.kill()
+                child.join()
+            pipe.close()
 
 
 def render_figures(
@@ -175,9 +187,10 @@ def render_figures(
     workers = min(len(stems), os.cpu_count() or 1)
     total = total or len(stems)
     if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-        for count, stem in enumerate(_drawn_by_children(builders, stems, folder, workers)):
-            if progress is not None:
-                progress(count + 1, total, f"figure {stem}")
+        with contextlib.closing(_drawn_by_children(builders, stems, folder, workers)) as drawn:
+            for count, stem in enumerate(drawn):
+                if progress is not None:
+                    progress(count + 1, total, f"figure {stem}")
     else:
         for count, stem in enumerate(stems):
             if progress is not None:
