@@ -97,6 +97,35 @@ def test_the_supervisor_picks_the_cheapest_mode_with_hysteresis() -> None:
     assert ModeSupervisor(modes=()).cheapest(+1, SYSTEM, planner, 0.0, 0.03) == "extension"
 
 
+@pytest.mark.parametrize("level", [None, 25 * BAR])
+def test_the_planner_bound_to_a_system_gives_the_planner_s_numbers(level: float | None) -> None:
+    planner = PressurePlanner(level=level)
+    for system in (SYSTEM, SYSTEM.with_mounting(vertical=True)):
+        bound = planner.bound(system)
+        # the same and new velocities in turn, either sign of zero: kept pressures reused
+        for velocity in (0.03, 0.03, -0.02, 0.03, 0.0, -0.0, 0.05, -0.02):
+            for force in (-50e3, 0.0, 100e3, 250e3):
+                for mode in MODE_NAMES:
+                    expected = planner.interval(mode, system, force, velocity)
+                    found = bound.interval(mode, force, velocity)
+                    np.testing.assert_array_equal(found, expected)
+                    assert bound.target(mode, force, velocity) == expected[0] or math.isnan(
+                        expected[0]
+                    )
+                    for margin in (0.0, 10e3):
+                        held = planner.holds(mode, system, force, velocity, margin)
+                        assert bound.holds(mode, force, velocity, margin) is held
+                for direction in (1, -1):
+                    cheapest = ModeSupervisor().cheapest(
+                        direction, system, planner, force, velocity
+                    )
+                    assert (
+                        ModeSupervisor().cheapest_of(direction, bound, force, velocity) == cheapest
+                    )
+    with pytest.raises(ParameterError, match="metering mode"):
+        planner.bound(SYSTEM).interval("sideways", 0.0, 0.03)
+
+
 def test_valve_lines_of_each_mode() -> None:
     assert valve_box("extension", 1.0) == ((0.0, 1.0), (0.0, 1.0))
     assert valve_box("retraction", 1.0) == ((-1.0, 0.0), (-1.0, 0.0))

@@ -54,13 +54,16 @@ __all__ = [
     "MODES",
     "Connection",
     "ModeMap",
+    "Ranges",
     "admissible",
     "float_velocity",
     "force_range",
+    "forces_within",
     "mode_map",
     "pressure_ranges",
     "pump_flow",
     "rod_pressure_range",
+    "rod_pressures_within",
 ]
 
 CAVITATION_MARGIN = 1.0 * BAR
@@ -68,6 +71,8 @@ CAVITATION_MARGIN = 1.0 * BAR
 OVER_PRESSURE = 0.1
 """How far above the supply a chamber may go, as a fraction of the supply pressure [-]
 (the simulator's over-pressure margin, :data:`smismo.simulate.setup.PRESSURE_MARGIN`)."""
+Ranges = tuple[tuple[float, float], tuple[float, float]]
+"""The piston and rod chambers' admissible pressures [Pa, gauge] (:func:`pressure_ranges`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,7 +159,7 @@ def pressure_ranges(
     margin: float = CAVITATION_MARGIN,
     opening: float = 1.0,
     least_drop: float = 0.0,
-) -> tuple[tuple[float, float], tuple[float, float]]:
+) -> Ranges:
     """The piston and rod chambers' admissible pressures [Pa, gauge] at ``velocity`` [m/s].
 
     Each an interval ``(low, high)``; empty where ``low > high``. ``opening`` [-] in
@@ -209,9 +214,14 @@ def force_range(
     ``(nan, nan)`` where the chambers have no admissible pressures at all; ``opening``
     and ``least_drop`` as for :func:`pressure_ranges`.
     """
-    (p_low, p_high), (r_low, r_high) = pressure_ranges(
-        mode, system, velocity, margin, opening, least_drop
+    return forces_within(
+        pressure_ranges(mode, system, velocity, margin, opening, least_drop), system, velocity
     )
+
+
+def forces_within(ranges: Ranges, system: SystemParameters, velocity: float) -> tuple[float, float]:
+    """:func:`force_range` of the chambers' ``ranges`` at ``velocity`` [m/s]."""
+    (p_low, p_high), (r_low, r_high) = ranges
     if p_low > p_high or r_low > r_high:
         return math.nan, math.nan
     cylinder = system.cylinder
@@ -237,9 +247,17 @@ def rod_pressure_range(
     where there are none (the mode does not hold the point). ``margin``, ``opening``
     and ``least_drop`` as for :func:`pressure_ranges`.
     """
-    (p_low, p_high), (r_low, r_high) = pressure_ranges(
-        mode, system, velocity, margin, opening, least_drop
-    )
+    return rod_pressures_within(
+        pressure_ranges(mode, system, velocity, margin, opening, least_drop),
+        system, force, velocity,
+    )  # fmt: skip
+
+
+def rod_pressures_within(
+    ranges: Ranges, system: SystemParameters, force: float, velocity: float
+) -> tuple[float, float]:
+    """:func:`rod_pressure_range` of the chambers' ``ranges``, against ``force`` [N]."""
+    (p_low, p_high), (r_low, r_high) = ranges
     cylinder = system.cylinder
     net = force + _load_free_force(system, velocity)
     low = max(r_low, (cylinder.piston_area * p_low - net) / cylinder.rod_area)

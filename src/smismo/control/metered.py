@@ -212,6 +212,7 @@ class MeteredSession(ControllerSession):
     def __init__(self, controller: MeteredController, limit: float) -> None:
         super().__init__(controller, limit)
         self._metered = controller
+        self._planner = controller.planner.bound(controller.system)
         self._constants = c = plant.plant_constants(controller.system)
         # the plant's compiled functions without numba's dispatch at every sample
         self._piston_force = bound_entry(plant.piston_force, 0.0, 0.0, 0.0, 0.0, 0.0, c)
@@ -354,8 +355,8 @@ class MeteredSession(ControllerSession):
     ) -> NDArray[np.float64]:
         """Steps 1 to 3 of the sample (module notes): the mode, its law's state, the reference."""
         metered = self._metered
-        supervisor, planner = metered.supervisor, metered.planner
-        system, t = metered.system, self._sample_time
+        supervisor, planner = metered.supervisor, self._planner
+        t = self._sample_time
         filtered = self._filter(measurement)
         force = self._load(filtered, position)
         v_ref = float(reference[0])
@@ -376,8 +377,8 @@ class MeteredSession(ControllerSession):
                 z = self._switch(powered(direction), z, measurement, planned, filtered, position)
         wanted = powered(direction)
         if moving and steady:
-            wanted = supervisor.cheapest(direction, system, planner, force, v_ref, self._mode)
-        elif moving and planner.holds(self._mode, system, force, v_ref, supervisor.exit_margin):
+            wanted = supervisor.cheapest_of(direction, planner, force, v_ref, self._mode)
+        elif moving and planner.holds(self._mode, force, v_ref, supervisor.exit_margin):
             wanted = self._mode  # not steady: no new mode, but one in use is kept
         if wanted != self._mode and self._approach is None:
             if self._mode not in ("extension", "retraction"):  # leave regeneration at once
@@ -386,7 +387,7 @@ class MeteredSession(ControllerSession):
                 self._approach, self._approach_since = wanted, 0
         if self._approach is not None:
             self._approach_since += 1
-            target = planner.target(self._approach, system, force, v_ref)
+            target = planner.target(self._approach, force, v_ref)
             if wanted != self._approach or math.isnan(target):
                 self._approach = None
             elif (
@@ -398,13 +399,13 @@ class MeteredSession(ControllerSession):
                 self._approach, self._since = None, 0
         if self._since == 0:  # a switch this sample: the new law holds the pressure it met
             return z
-        present = planner.interval(self._mode, system, force, v_ref)
+        present = planner.interval(self._mode, force, v_ref)
         target = (
             present[0] if self._approach is None
-            else planner.target(self._approach, system, force, v_ref)
+            else planner.target(self._approach, force, v_ref)
         )  # fmt: skip
         passive = self._passive(filtered, position, v_ref)
-        self._reference = planner.step(self._reference, target, present, t, passive)
+        self._reference = metered.planner.step(self._reference, target, present, t, passive)
         return z
 
     def step(

@@ -34,12 +34,27 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smismo.analysis.metering import MODES, Connection, force_range, rod_pressure_range
+from smismo.analysis.metering import (
+    MODES,
+    Connection,
+    Ranges,
+    forces_within,
+    pressure_ranges,
+    rod_pressures_within,
+)
 from smismo.errors import ParameterError
 from smismo.params import NON_NEGATIVE, Bound, SystemParameters, Validated, quantity
 from smismo.units import BAR, KILONEWTON
 
-__all__ = ["ECONOMY", "MODE_NAMES", "ModeSupervisor", "PressurePlanner", "powered", "valve_box"]
+__all__ = [
+    "ECONOMY",
+    "MODE_NAMES",
+    "BoundPlanner",
+    "ModeSupervisor",
+    "PressurePlanner",
+    "powered",
+    "valve_box",
+]
 
 MODE_NAMES: tuple[str, ...] = tuple(MODES)
 """The metering modes in the order of their codes (a result's ``mode`` indexes it)."""
@@ -124,6 +139,10 @@ class PressurePlanner(Validated):
         optional=True,
     )  # fmt: skip
 
+    def bound(self, system: SystemParameters) -> BoundPlanner:
+        """The planner for ``system``, keeping what a run asks again (:class:`BoundPlanner`)."""
+        return BoundPlanner(self, system)
+
     def interval(
         self, mode: str, system: SystemParameters, force: float, velocity: float
     ) -> tuple[float, float]:
@@ -133,14 +152,7 @@ class PressurePlanner(Validated):
         against the mode's direction counts as rest (the axis holding between motions).
         With a fixed ``level`` the powered modes' interval is that level alone.
         """
-        direction = _known(mode).direction
-        velocity = direction * max(0.0, direction * velocity)
-        if self.level is not None and mode in ("extension", "retraction"):
-            return self.level, self.level
-        low, high = rod_pressure_range(
-            mode, system, force, velocity, self.cavitation_margin, self.opening, self.least_drop
-        )
-        return (low, high) if low <= high else (math.nan, math.nan)
+        return self.bound(system).interval(mode, force, velocity)
 
     def target(self, mode: str, system: SystemParameters, force: float, velocity: float) -> float:
         """The lowest rod pressure [Pa] of :meth:`interval` (NaN where it is empty)."""
@@ -154,12 +166,7 @@ class PressurePlanner(Validated):
         At ``velocity`` [m/s] against every force within ``margin`` [N] of ``force`` [N],
         at this planner's margins (never against the mode's direction).
         """
-        if velocity * _known(mode).direction < 0.0:
-            return False
-        low, high = force_range(
-            mode, system, velocity, self.cavitation_margin, self.opening, self.least_drop
-        )
-        return bool(low + margin <= force <= high - margin)
+        return self.bound(system).holds(mode, force, velocity, margin)
 
     def step(
         self,
@@ -189,6 +196,58 @@ class PressurePlanner(Validated):
             most = rate * sample_time
             moved = reference + min(most, max(-most, change))
         return moved if math.isnan(high) else min(high, moved)
+
+
+class BoundPlanner:
+    """A :class:`PressurePlanner` for one system, as a metered run asks it every sample.
+
+    Its :meth:`interval`, :meth:`target` and :meth:`holds`, without the system. The
+    chambers' admissible pressures (:func:`~smismo.analysis.metering.pressure_ranges`,
+    which the load does not enter) are kept per mode at the last velocity asked: a
+    reference velocity that stays put asks for them once. The load's share is computed
+    at every call; the numbers are the planner's own.
+    """
+
+    __slots__ = ("_last", "planner", "system")
+
+    def __init__(self, planner: PressurePlanner, system: SystemParameters) -> None:
+        self.planner = planner
+        self.system = system
+        self._last: dict[str, tuple[float, Ranges]] = {}
+
+    def ranges(self, mode: str, velocity: float) -> Ranges:
+        """The chambers' pressures [Pa] in ``mode`` at ``velocity`` [m/s], the planner's margins."""
+        last = self._last.get(mode)
+        if last is not None and last[0] == velocity:
+            return last[1]
+        planner = self.planner
+        found = pressure_ranges(
+            mode, self.system, velocity, planner.cavitation_margin, planner.opening,
+            planner.least_drop,
+        )  # fmt: skip
+        self._last[mode] = (velocity, found)
+        return found
+
+    def interval(self, mode: str, force: float, velocity: float) -> tuple[float, float]:
+        """:meth:`PressurePlanner.interval` on this system."""
+        direction = _known(mode).direction
+        velocity = direction * max(0.0, direction * velocity)
+        level = self.planner.level
+        if level is not None and mode in ("extension", "retraction"):
+            return level, level
+        low, high = rod_pressures_within(self.ranges(mode, velocity), self.system, force, velocity)
+        return (low, high) if low <= high else (math.nan, math.nan)
+
+    def target(self, mode: str, force: float, velocity: float) -> float:
+        """:meth:`PressurePlanner.target` on this system."""
+        return self.interval(mode, force, velocity)[0]
+
+    def holds(self, mode: str, force: float, velocity: float, margin: float) -> bool:
+        """:meth:`PressurePlanner.holds` on this system."""
+        if velocity * _known(mode).direction < 0.0:
+            return False
+        low, high = forces_within(self.ranges(mode, velocity), self.system, velocity)
+        return bool(low + margin <= force <= high - margin)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -283,12 +342,23 @@ class ModeSupervisor(Validated):
         At ``velocity`` [m/s] against ``force`` [N]: ``current`` within ``exit_margin`` of
         its range, any other within ``force_hysteresis``.
         """
+        return self.cheapest_of(direction, planner.bound(system), force, velocity, current)
+
+    def cheapest_of(
+        self,
+        direction: int,
+        planner: BoundPlanner,
+        force: float,
+        velocity: float,
+        current: str | None = None,
+    ) -> str:
+        """:meth:`cheapest` with a planner bound to the system (:meth:`PressurePlanner.bound`)."""
         if direction not in ECONOMY:
             raise ParameterError(f"direction = {direction!r}: allowed +1 (extending), -1")
         for mode in ECONOMY[direction]:
             if mode not in self.modes:
                 continue
             margin = self.exit_margin if mode == current else self.force_hysteresis
-            if planner.holds(mode, system, force, velocity, margin):
+            if planner.holds(mode, force, velocity, margin):
                 return mode
         return powered(direction)
