@@ -27,7 +27,13 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulate import SimulationResult, simulate
 from smismo.study.engines import worker_pool
-from smismo.study.metering import build_metered, mode_summary, saving, saving_study
+from smismo.study.metering import (
+    QueuedSavings,
+    build_metered,
+    mode_summary,
+    saving,
+    saving_study,
+)
 from smismo.trim import find_operating_point
 from smismo.units import BAR
 
@@ -337,9 +343,16 @@ def test_the_saving_study_on_worker_processes_is_the_one_run_here() -> None:
     here = saving_study(SYSTEM, BASE, scenario, 2, 11)
     with worker_pool(2) as pool:
         there = saving_study(SYSTEM, BASE, scenario, 2, 11, executor=pool)
+        # queued on the pool, the draws wait there while this process goes on
+        queued = QueuedSavings(SYSTEM, BASE, scenario, 2, 11, executor=pool)
+        withdrawn = QueuedSavings(SYSTEM, BASE, scenario, 2, 12, executor=pool)
+        withdrawn.close()  # its draws no worker had taken are withdrawn
+        waiting = queued.finish()
+        assert pool.submit(sum, (1, 2)).result() == 3  # the pool still works
     lost = saving_study(SYSTEM, BASE, scenario, 2, 11, executor=_BrokenPool())  # run here
     for field in ("saving", "rmse_ratio", "lowest_absolute_pressure", "residual_share"):
         np.testing.assert_array_equal(getattr(there, field), getattr(here, field))
+        np.testing.assert_array_equal(getattr(waiting, field), getattr(here, field))
         np.testing.assert_array_equal(getattr(lost, field), getattr(here, field))
     assert here.saving.shape == (2,) and np.all(np.isfinite(here.saving))
     assert here.saving[0] != here.saving[1]  # two draws, two plants

@@ -20,11 +20,12 @@ from pathlib import Path
 
 import pytest
 
-from smismo.errors import ConfigError
+from smismo.errors import ConfigError, ParameterError
 from smismo.scenario import preset, save_scenario
 from smismo.study import engines
 from smismo.study.engines import StudyError, run_study
-from smismo.study.robustness import StudyDefinition
+from smismo.study.robustness import StudyDefinition, evaluate_runs
+from smismo.study.stopping import RunsStoppedError, stop_requested
 from smismo.study.store import DamagedRowsWarning, ResultStore
 from smismo.study.uncertainty import default_uncertainty
 
@@ -173,6 +174,31 @@ def test_studies_in_turn_on_one_pool_give_their_own_tables(
     assert lost.results.read_bytes() == (undisturbed / "results.csv").read_bytes()
 
 
+def test_studies_queued_together_on_one_pool_give_their_own_tables(
+    undisturbed: Path, tmp_path: Path
+) -> None:
+    expected = (undisturbed / "results.csv").read_bytes()
+    with engines.worker_pool(2) as pool:
+        queued = [
+            engines.QueuedStudy(_definition(), tmp_path / name, pool, batch=2)
+            for name in ("first", "second", "left")
+        ]
+        queued[2].close()  # given up: its batches withdrawn, its table released
+        for study in reversed(queued[:2]):  # finished in either order
+            run = study.finish()
+            assert run.computed == 8 and run.results.read_bytes() == expected
+        assert pool.submit(sum, (1, 2)).result() == 3
+    # the one given up resumes from what its workers had finished, here
+    again = engines.QueuedStudy(_definition(), tmp_path / "left", None, serial=True)
+    assert again.finish().results.read_bytes() == expected
+    # queued on a pool lost already: computed on pools of its own when finished
+    lost = engines.QueuedStudy(_definition(), tmp_path / "lost", _BrokenPool(), workers=2)
+    assert lost.finish().results.read_bytes() == expected
+    with pytest.raises(ParameterError, match="batch"):
+        engines.QueuedStudy(_definition(), tmp_path / "bad", None, batch=0)
+    assert not (tmp_path / "bad").exists() or not any((tmp_path / "bad").iterdir())
+
+
 def test_a_pool_shared_by_studies_is_started_again_once_it_broke() -> None:
     with engines.WorkerPools(2) as pools:
         first = pools.current()
@@ -182,6 +208,47 @@ def test_a_pool_shared_by_studies_is_started_again_once_it_broke() -> None:
         second = pools.current()
         assert second is not first
         assert second.submit(sum, (1, 2)).result() == 3
+
+
+def _work_then_mark(marker: str) -> None:
+    """A task of many runs, as a study's: it asks between runs whether to stop."""
+    for _ in range(400):
+        if stop_requested():
+            raise RunsStoppedError("stopped")
+        time.sleep(0.05)
+    Path(marker).touch()
+
+
+def test_a_shared_pool_left_by_an_error_stops_its_workers_tasks(tmp_path: Path) -> None:
+    markers = [tmp_path / f"done-{i}" for i in range(3)]
+    futures: list[Future[None]] = []
+
+    def interrupted() -> None:
+        with engines.WorkerPools(2) as pools:
+            pool = pools.current()
+            assert pool.submit(sum, (1, 2)).result() == 3  # the workers are up
+            futures.extend(pool.submit(_work_then_mark, str(m)) for m in markers)
+            time.sleep(0.5)  # both workers within their tasks, the third waiting
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        interrupted()
+    # not waited for: every task gave up (or, not handed to a worker yet, was withdrawn)
+    assert not any(m.exists() for m in markers)
+    assert all(f.cancelled() or isinstance(f.exception(), RunsStoppedError) for f in futures)
+    assert _busy(os.getpid()) == []
+
+
+def test_runs_asked_to_stop_stop_between_runs() -> None:
+    asked: list[int] = []
+
+    def stop() -> bool:
+        asked.append(1)
+        return len(asked) > 1  # the first controller's runs, then stop
+
+    with pytest.raises(RunsStoppedError, match="stopped with 4 of 8 runs"):
+        evaluate_runs(_definition(), range(8), stop=stop)
+    assert len(evaluate_runs(_definition(), range(8), stop=lambda: False)) == 8
 
 
 def _children(pid: int) -> list[int]:

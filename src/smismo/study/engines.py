@@ -18,6 +18,7 @@ import os
 import pickle
 import threading
 import time
+import weakref
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -31,16 +32,19 @@ from smismo._atomic import check_folder
 from smismo.errors import ConfigError, ParameterError, SmismoError
 from smismo.simulate.batch_kernel import LANES
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
+from smismo.study.stopping import keep_stop_event, stop_requested
 from smismo.study.store import ResultStore
 
 __all__ = [
     "ENGINES",
     "MAX_WORKERS",
+    "QueuedStudy",
     "StudyError",
     "StudyRun",
     "WorkerPools",
     "default_batch",
     "run_study",
+    "stop_workers",
     "worker_pool",
 ]
 
@@ -87,9 +91,24 @@ class StudyError(SmismoError, RuntimeError):
 def evaluate_single_threaded(
     definition: StudyDefinition, indices: Sequence[int]
 ) -> list[list[Any]]:
-    """:func:`evaluate_runs` on one thread (for worker processes sharing the cores)."""
+    """:func:`evaluate_runs` on one thread (for worker processes sharing the cores).
+
+    In a worker of :func:`worker_pool`, it stops between runs once the pool is stopped.
+    """
     numba.set_num_threads(1)
-    return evaluate_runs(definition, indices)
+    return evaluate_runs(definition, indices, stop=stop_requested)
+
+
+_STOP_EVENTS: weakref.WeakKeyDictionary[concurrent.futures.Executor, Any] = (
+    weakref.WeakKeyDictionary()
+)
+"""The stop event of each pool :func:`worker_pool` started, by pool."""
+
+
+def _start_worker(parent: int, stop: Any) -> None:
+    """A worker process's start: its pool's stop event kept, its parent watched."""
+    keep_stop_event(stop)
+    _watch_parent(parent)
 
 
 def _evaluate_packed(packed: bytes, indices: Sequence[int]) -> list[list[Any]]:
@@ -126,12 +145,16 @@ def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExe
         workers = len(affinity(0)) if affinity is not None else os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
         raise ParameterError(f"workers = {workers!r} is out of range: allowed 1 to {MAX_WORKERS}")
-    return concurrent.futures.ProcessPoolExecutor(
+    context = multiprocessing.get_context("spawn")
+    stop = context.Event()
+    pool = concurrent.futures.ProcessPoolExecutor(
         max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_watch_parent,
-        initargs=(os.getpid(),),
+        mp_context=context,
+        initializer=_start_worker,
+        initargs=(os.getpid(), stop),
     )
+    _STOP_EVENTS[pool] = stop
+    return pool
 
 
 class WorkerPools:
@@ -139,7 +162,9 @@ class WorkerPools:
 
     :meth:`current` gives the pool, started on first use and started again should it
     have lost a worker (a broken pool refuses work), so that each study starts on a
-    working pool. Use as a context manager: the pool is shut down at its end.
+    working pool. Use as a context manager: the pool is shut down at its end, once its
+    workers have finished their tasks; left by an exception (a Ctrl-C, say), its tasks
+    are stopped first (:func:`stop_workers`).
     """
 
     def __init__(self, workers: int | None = None) -> None:
@@ -161,10 +186,35 @@ class WorkerPools:
     def __enter__(self) -> WorkerPools:
         return self
 
-    def __exit__(self, *_: object) -> None:
+    def __exit__(self, kind: type[BaseException] | None, *_: object) -> None:
         if self._pool is not None:
+            if kind is not None:  # an error or a Ctrl-C: the work still queued is not wanted
+                stop_workers(self._pool)
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+
+def stop_workers(pool: concurrent.futures.Executor) -> None:
+    """Ask the tasks ``pool``'s workers are running to stop (a pool of :func:`worker_pool`).
+
+    A pool shut down otherwise waits for every task its workers have taken (a whole
+    batch of runs each): stopped, each gives up at its next run with an error no one
+    reads. A pool of another kind is left as it is.
+    """
+    stop = _STOP_EVENTS.get(pool)
+    if stop is not None:
+        stop.set()
+
+
+@contextmanager
+def _own_pool(workers: int) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
+    """A study's own :func:`worker_pool`, its tasks stopped if left by an exception."""
+    with worker_pool(workers) as pool:
+        try:
+            yield pool
+        except BaseException:
+            stop_workers(pool)  # the batches they have taken are not wanted now
+            raise
 
 
 def default_batch(definition: StudyDefinition, workers: int) -> int:
@@ -255,80 +305,241 @@ def run_study(
         raise ParameterError(f"engine {engine!r}: allowed {', '.join(ENGINES)}")
     if scheduler is not None and engine != "dask":
         raise ParameterError("--scheduler needs --engine dask")
+    if engine != "dask":
+        shared = executor if engine == "local" else None
+        queued = QueuedStudy(
+            definition, folder, shared, workers=workers, batch=batch, serial=engine == "serial"
+        )
+        return queued.finish(progress)
+    count = _worker_count(workers)
+    batch = _batch_size(definition, count, batch)
+    check_folder(folder)
+    _build_all(definition)
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(_dask_client(scheduler, count))
+        store = stack.enter_context(ResultStore(folder, definition))
+        todo = [i for i in range(definition.size) if i not in store.done]
+        finished = _Progress(store, definition.size - len(todo), definition.size, engine, progress)
+        finished.start(len(todo))
+        if todo:
+            _run_dask(client, definition, _batches(todo, batch), finished)
+        return StudyRun(results=store.finalise(), computed=len(todo), total=definition.size)
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _worker_count(workers: int | None) -> int:
+    """``workers``, all cores by default, checked."""
     count = workers or os.cpu_count() or 1
     if not 1 <= count <= MAX_WORKERS:
         raise ParameterError(f"workers = {count} is out of range: allowed 1 to {MAX_WORKERS}")
-    if batch is None:
-        batch = default_batch(definition, 1 if engine == "serial" else count)
-    if batch < 1:
-        raise ParameterError(f"batch = {batch} is out of range: allowed [1, inf)")
-    check_folder(folder)
-    for name in definition.controllers:  # a controller that cannot be built fails here
+    return count
+
+
+def _batch_size(definition: StudyDefinition, count: int, batch: int | None) -> int:
+    """``batch``, :func:`default_batch` for ``count`` workers by default, checked."""
+    size = default_batch(definition, count) if batch is None else batch
+    if size < 1:
+        raise ParameterError(f"batch = {size} is out of range: allowed [1, inf)")
+    return size
+
+
+def _build_all(definition: StudyDefinition) -> None:
+    """Every controller of the study designed: one that cannot be built fails here."""
+    for name in definition.controllers:
         _controller(definition, name)
-    with contextlib.ExitStack() as stack:
-        client = stack.enter_context(_dask_client(scheduler, count)) if engine == "dask" else None
-        store = stack.enter_context(ResultStore(folder, definition))
-        todo = [i for i in range(definition.size) if i not in store.done]
-        total, done = definition.size, definition.size - len(todo)
-        batches = _batches(todo, batch)
 
-        def finished(rows: list[list[Any]]) -> None:
-            nonlocal done
-            store.append(rows)
-            done += len(rows)
-            if progress is not None:
-                progress(done, total, f"{engine}: {done} of {total} runs")
 
-        if progress is not None:
-            progress(done, total, f"{engine}: {len(todo)} runs to go")
-        if engine == "serial":
-            threads = numba.get_num_threads()
-            numba.set_num_threads(1)
-            try:
-                for indices in batches:
-                    finished(evaluate_runs(definition, indices))
-            finally:
-                numba.set_num_threads(threads)
-        elif engine == "local" and batches:
-            _run_local(definition, batches, count, finished, executor)
-        elif engine == "dask" and batches:
-            _run_dask(client, definition, batches, finished)
-        return StudyRun(results=store.finalise(), computed=len(todo), total=total)
-    raise AssertionError("unreachable")  # pragma: no cover
+class _Progress:
+    """A study's finished rows into its store, counted and shown as they come."""
+
+    def __init__(
+        self,
+        store: ResultStore,
+        done: int,
+        total: int,
+        engine: str,
+        progress: Callable[[int, int, str], None] | None,
+    ) -> None:
+        self._store, self.done, self._total = store, done, total
+        self._engine, self._progress = engine, progress
+
+    def start(self, todo: int) -> None:
+        if self._progress is not None:
+            self._progress(self.done, self._total, f"{self._engine}: {todo} runs to go")
+
+    def __call__(self, rows: list[list[Any]]) -> None:
+        self._store.append(rows)
+        self.done += len(rows)
+        if self._progress is not None:
+            label = f"{self._engine}: {self.done} of {self._total} runs"
+            self._progress(self.done, self._total, label)
+
+
+class QueuedStudy:
+    """A study whose runs wait on a caller's pool of workers while the caller goes on.
+
+    The constructor checks the study as :func:`run_study` does (every controller
+    designed, the folder and its table opened), then hands every batch not yet in the
+    table to ``executor`` (:func:`worker_pool`) at once; :meth:`finish` collects their
+    rows into the table as they come and finishes it. Several studies queued on one pool
+    keep its workers busy while this process computes something else. Without an
+    executor (or with ``serial``) the runs are computed in :meth:`finish`, here, on
+    one thread. The table is the same either way.
+
+    Should the pool have lost a worker, the batches it did not finish run on pools of
+    the study's own (``workers`` of them), as with :func:`run_study`. :meth:`close`
+    (called by :meth:`finish`, and on leaving a ``with`` block) withdraws the batches
+    no worker has taken and releases the table.
+
+    Parameters
+    ----------
+    definition : StudyDefinition
+    folder : path-like
+        The study's folder (see :class:`~smismo.study.store.ResultStore`).
+    executor : concurrent.futures.ProcessPoolExecutor or None
+    workers : int, optional
+        Worker processes of the study's own pools, should it need them; all cores by
+        default.
+    batch : int, optional
+        Runs per batch; :func:`default_batch` by default.
+    serial : bool
+        The local engine's runs (with an ``executor`` or pools of its own) or the serial
+        engine's (here, in :meth:`finish`).
+    """
+
+    def __init__(
+        self,
+        definition: StudyDefinition,
+        folder: str | os.PathLike[str],
+        executor: concurrent.futures.ProcessPoolExecutor | None,
+        *,
+        workers: int | None = None,
+        batch: int | None = None,
+        serial: bool = False,
+    ) -> None:
+        self._definition = definition
+        self._count = _worker_count(workers)
+        size = _batch_size(definition, 1 if serial else self._count, batch)
+        check_folder(folder)
+        _build_all(definition)
+        self._serial = serial
+        self._executor = None if serial else executor
+        self._submitted: dict[concurrent.futures.Future[list[list[Any]]], int] | None = None
+        self._stack = contextlib.ExitStack()
+        with self._stack:
+            self._store = self._stack.enter_context(ResultStore(folder, definition))
+            todo = [i for i in range(definition.size) if i not in self._store.done]
+            self._todo = len(todo)
+            self._pending = dict(enumerate(_batches(todo, size)))
+            if self._executor is not None and self._pending:
+                try:
+                    self._submitted = _submit(self._executor, definition, self._pending)
+                except BrokenProcessPool:
+                    self._executor = None  # the pool is lost already: pools of our own
+            self._stack = self._stack.pop_all()  # kept open for finish
+
+    def finish(self, progress: Callable[[int, int, str], None] | None = None) -> StudyRun:
+        """Wait for the study's runs (computing them here where serial), then finish it.
+
+        ``progress`` is called as ``progress(done, total, label)`` as batches finish.
+        """
+        definition = self._definition
+        try:
+            engine = "serial" if self._serial else "local"
+            total = definition.size
+            finished = _Progress(self._store, total - self._todo, total, engine, progress)
+            finished.start(self._todo)
+            if self._serial:
+                threads = numba.get_num_threads()
+                numba.set_num_threads(1)
+                try:
+                    for indices in self._pending.values():
+                        finished(evaluate_runs(definition, indices))
+                finally:
+                    numba.set_num_threads(threads)
+            elif self._pending:
+                _run_local(
+                    definition, self._pending, self._count, finished, self._executor,
+                    self._submitted,
+                )  # fmt: skip
+            return StudyRun(results=self._store.finalise(), computed=self._todo, total=total)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Withdraw the batches no worker has taken yet and release the table."""
+        for future in self._submitted or ():
+            future.cancel()
+        self._stack.close()
+
+    def __enter__(self) -> QueuedStudy:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+_Batches = dict[int, list[int]]
+"""A study's batches still to compute, by their number."""
+
+
+def _submit(
+    pool: concurrent.futures.Executor, definition: StudyDefinition, pending: _Batches
+) -> dict[concurrent.futures.Future[list[list[Any]]], int]:
+    """Each batch of ``pending`` handed to ``pool``: its future and the batch's number."""
+    return {
+        pool.submit(evaluate_single_threaded, definition, indices): key
+        for key, indices in pending.items()
+    }
+
+
+def _collect(
+    futures: dict[concurrent.futures.Future[list[list[Any]]], int],
+    pending: _Batches,
+    finished: Callable[[list[list[Any]]], None],
+) -> bool:
+    """Each batch's rows to ``finished`` as it comes; whether a worker was lost.
+
+    A finished batch leaves ``pending``; a lost worker's stay in it. A pool goes on to
+    other work: on the way out, this study's batches that no worker has taken yet are
+    withdrawn.
+    """
+    lost = False
+    try:
+        for future in concurrent.futures.as_completed(futures):
+            if isinstance(future.exception(), BrokenProcessPool):
+                lost = True  # its worker died; the others' results are still here
+                continue
+            finished(future.result())
+            del pending[futures[future]]
+    finally:
+        for future in futures:
+            future.cancel()
+    return lost
 
 
 def _run_local(
     definition: StudyDefinition,
-    batches: list[list[int]],
+    pending: _Batches,
     count: int,
     finished: Callable[[list[list[Any]]], None],
     executor: concurrent.futures.ProcessPoolExecutor | None = None,
+    submitted: dict[concurrent.futures.Future[list[list[Any]]], int] | None = None,
 ) -> None:
     """The batches on worker processes; a pool that loses a worker is started again.
 
-    The first pool is ``executor`` where given. Batches the lost pool finished are kept;
-    the rest go to the new pool.
+    The first pool is ``executor`` where given (``submitted``: the batches handed to it
+    already); else one of ``count`` workers of the study's own. Batches the lost pool
+    finished are kept; the rest go to the new pool.
     """
-    pending = dict(enumerate(batches))
     for attempt in range(MAX_LOSSES + 1):
-        lost = False
         shared = executor if attempt == 0 else None
         try:
-            with contextlib.nullcontext(shared) if shared else worker_pool(count) as pool:
-                futures = {
-                    pool.submit(evaluate_single_threaded, definition, indices): key
-                    for key, indices in pending.items()
-                }
-                try:
-                    for future in concurrent.futures.as_completed(futures):
-                        if isinstance(future.exception(), BrokenProcessPool):
-                            lost = True  # its worker died; the others' results are still here
-                            continue
-                        finished(future.result())
-                        del pending[futures[future]]
-                finally:  # a shared pool goes on to other work: this study's batches that
-                    for future in futures:  # no worker has taken yet are withdrawn
-                        future.cancel()
+            if shared is not None and submitted is not None:
+                lost = _collect(submitted, pending, finished)
+            else:
+                with contextlib.nullcontext(shared) if shared else _own_pool(count) as pool:
+                    lost = _collect(_submit(pool, definition, pending), pending, finished)
         except BrokenProcessPool:
             lost = True  # the pool broke while batches were being submitted
         if not lost:

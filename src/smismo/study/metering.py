@@ -43,11 +43,13 @@ from smismo.metrics import (
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulate import SimulationResult, simulate
+from smismo.study.stopping import RunsStoppedError, stop_requested
 from smismo.study.uncertainty import UncertainParameters, apply, default_uncertainty
 
 __all__ = [
     "MODE_CHOICES",
     "ModeSummary",
+    "QueuedSavings",
     "SavingStudy",
     "build_metered",
     "mode_summary",
@@ -234,7 +236,11 @@ def _saving_draw(
     Returns the saving [-], the RMSE ratio [-], the lowest absolute pressure [Pa] and
     the residual share [-].
     """
-    runs = [simulate(plant, c, drawn, seed=seed) for c in (normal, metered)]
+    runs = []
+    for controller in (normal, metered):
+        if stop_requested():  # a worker of a pool that was stopped
+            raise RunsStoppedError(f"draw {seed[1]} stopped")
+        runs.append(simulate(plant, controller, drawn, seed=seed))
     summary = mode_summary(runs[1])
     errors = [math.nan if r.diverged else rmse(r.velocity, r.velocity_reference) for r in runs]
     return (
@@ -290,31 +296,75 @@ def saving_study(
     where one is given, else here; a draw whose worker was lost runs here. The result is
     the same.
     """
-    if draws < 1:
-        raise ParameterError(f"draws = {draws} is out of range: allowed 1 or more")
-    space = default_uncertainty() if space is None else space
-    normal = catalogue.build(
-        name, system.with_mounting(vertical=scenario.vertical), condition,
-        sample_time=scenario.sample_time, anti_windup=anti_windup,
-        tracking_time=scenario.tracking_time,
-    )  # fmt: skip
-    metered = build_metered(name, system, condition, scenario, "auto", anti_windup=anti_windup)
-    generator = np.random.default_rng(seed)
-    drawn = [apply(space.sample(generator), system, scenario) for _ in range(draws)]
-    tasks: list[_Draw] = [
-        (normal, metered, plant, run, (seed, draw)) for draw, (plant, run) in enumerate(drawn)
-    ]
-    if executor is None:
-        rows = [_saving_draw(*task) for task in tasks]
-    else:
-        futures = [_submitted(executor, task) for task in tasks]
+    return QueuedSavings(
+        system, condition, scenario, draws, seed, name=name, anti_windup=anti_windup,
+        space=space, executor=executor,
+    ).finish()  # fmt: skip
+
+
+class QueuedSavings:
+    """A :func:`saving_study` whose draws wait on a pool while the caller goes on.
+
+    The constructor designs the two controllers, draws the plants and hands every draw
+    to ``executor`` at once (the arguments are :func:`saving_study`'s); :meth:`finish`
+    collects them (a draw whose worker was lost, or every draw without an executor, is
+    run here) and :meth:`close` withdraws the draws no worker has taken yet.
+    """
+
+    def __init__(
+        self,
+        system: SystemParameters,
+        condition: OperatingCondition,
+        scenario: Scenario,
+        draws: int,
+        seed: int,
+        *,
+        name: str = "lqi",
+        anti_windup: bool = True,
+        space: UncertainParameters | None = None,
+        executor: Executor | None = None,
+    ) -> None:
+        if draws < 1:
+            raise ParameterError(f"draws = {draws} is out of range: allowed 1 or more")
+        space = default_uncertainty() if space is None else space
+        normal = catalogue.build(
+            name, system.with_mounting(vertical=scenario.vertical), condition,
+            sample_time=scenario.sample_time, anti_windup=anti_windup,
+            tracking_time=scenario.tracking_time,
+        )  # fmt: skip
+        metered = build_metered(name, system, condition, scenario, "auto", anti_windup=anti_windup)
+        generator = np.random.default_rng(seed)
+        drawn = [apply(space.sample(generator), system, scenario) for _ in range(draws)]
+        self._label = metered.label
+        self._tasks: list[_Draw] = [
+            (normal, metered, plant, run, (seed, draw)) for draw, (plant, run) in enumerate(drawn)
+        ]
+        self._futures = (
+            [None] * len(self._tasks)
+            if executor is None
+            else [_submitted(executor, task) for task in self._tasks]
+        )
+
+    def finish(self) -> SavingStudy:
+        """Every draw's result (computed here where it has no worker)."""
         try:
             rows = [
-                _result_or_here(future, task) for future, task in zip(futures, tasks, strict=True)
+                _result_or_here(future, task)
+                for future, task in zip(self._futures, self._tasks, strict=True)
             ]
         finally:  # on an error, the draws no worker has taken yet are withdrawn
-            for future in futures:
-                if future is not None:
-                    future.cancel()
-    columns = zip(*rows, strict=True)
-    return SavingStudy(metered.label, *(np.array(column) for column in columns))
+            self.close()
+        columns = zip(*rows, strict=True)
+        return SavingStudy(self._label, *(np.array(column) for column in columns))
+
+    def close(self) -> None:
+        """Withdraw the draws no worker has taken yet."""
+        for future in self._futures:
+            if future is not None:
+                future.cancel()
+
+    def __enter__(self) -> QueuedSavings:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()

@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Literal
@@ -41,6 +41,7 @@ from smismo.simulate import simulate, simulate_batch
 from smismo.simulate.batch import BatchResult
 from smismo.simulate.setup import STATUSES
 from smismo.study.comparison import build_controller, summarise
+from smismo.study.stopping import RunsStoppedError
 from smismo.study.uncertainty import (
     AXIS_PARAMETERS,
     PARAMETERS,
@@ -281,7 +282,11 @@ def _row(spec: RunSpec, status: str, metrics: dict[str, float], names: Sequence[
     ]
 
 
-def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[list[Any]]:
+def evaluate_runs(
+    definition: StudyDefinition,
+    indices: Sequence[int],
+    stop: Callable[[], bool] | None = None,
+) -> list[list[Any]]:
     """Simulate the runs ``indices`` and return their table rows.
 
     Linear controllers run in the batch kernel (:func:`smismo.simulate.simulate_batch`),
@@ -290,20 +295,30 @@ def evaluate_runs(definition: StudyDefinition, indices: Sequence[int]) -> list[l
     :meth:`StudyDefinition.columns`; the status is ``ok``, ``diverged`` (the state stopped
     being finite; its metrics are NaN) or ``unreachable`` (the run's plant cannot hold the
     scenario's starting point).
+
+    ``stop``, where given, is asked before each controller's batch and each run
+    simulated alone: once it is true, :class:`~smismo.study.stopping.RunsStoppedError` is raised.
     """
     specs = [definition.run(int(i)) for i in indices]
     names = definition.uncertainty.names
     rows: dict[int, list[Any]] = {}
+
+    def go_on() -> None:
+        if stop is not None and stop():
+            raise RunsStoppedError(f"stopped with {len(rows)} of {len(specs)} runs computed")
+
     for controller_name in definition.controllers:
         group = [spec for spec in specs if spec.controller == controller_name]
         if not group:
             continue
+        go_on()
         controller = _controller(definition, controller_name)
         if isinstance(controller, Realisation):
             for spec, status, metrics in run_plants(definition, controller, group):
                 rows[spec.index] = _row(spec, status, metrics, names)
         else:
             for spec in group:
+                go_on()
                 status, metrics = _simulate_one(definition, controller, spec)
                 rows[spec.index] = _row(spec, status, metrics, names)
     return [rows[spec.index] for spec in specs]

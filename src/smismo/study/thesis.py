@@ -50,11 +50,11 @@ from smismo.linear import linearise, modes
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
-from smismo.study.engines import WorkerPools, run_study
-from smismo.study.metering import MODE_CHOICES, saving_study
+from smismo.study.engines import QueuedStudy, WorkerPools
+from smismo.study.metering import MODE_CHOICES, QueuedSavings
 from smismo.study.real_axis import axis_ranking_definition, on_a_real_axis
 from smismo.study.robustness import StudyDefinition
-from smismo.study.summary import StudyTable, load_table
+from smismo.study.summary import load_table
 from smismo.study.uncertainty import default_uncertainty
 from smismo.thesis import THESIS
 from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
@@ -178,7 +178,8 @@ class ThesisStudy:
     scenarios : dict of str to Scenario
         The scenarios of the comparisons.
     timings : dict of str to float
-        Wall time of each section [s].
+        Wall time of each section in this process [s]; ``Monte Carlos queued``: setting
+        the Monte Carlos up on the workers, before the first section.
     savings : dict of str to Outcome
         Per scenario of :data:`METERING_SCENARIOS`, the
         :class:`~smismo.study.metering.SavingStudy` of the LQI with metering modes over
@@ -265,6 +266,11 @@ def run_thesis_study(
         Coarser sweeps (fewer positions and frequencies) and 10 s scenarios.
     progress : callable, optional
         Called as ``progress(done, total, label)`` before each section.
+
+    Without ``quick``, the Monte Carlos (the rankings and the metering draws) are queued
+    first on one pool of worker processes, which computes them while this process
+    computes the other sections; each section's timing (``timings``) is this process'
+    time in it, and a Monte Carlo's section is what is left to wait for.
     identified : Identification, optional
         Where ``system``'s fitted values come from (the report names them).
 
@@ -302,154 +308,162 @@ def run_thesis_study(
     positions = chosen_positions(system)
     analysis_system = _constant_bulk_modulus(system)
 
-    section(0)
-    cases = [
-        (row, _attempt(functools.partial(_operating_point_case, system, row)))
-        for row in THESIS["operating_points"]["rows"]
-    ]
-    table_4_1 = _attempt(
-        lambda: steady_state(system.without_friction(), openings=(1.0, 1.0), external_force=0.0)
-    )
-    unreachable = Outcome(value=_unreachable_message(system))
-
-    section(1)
-
-    def validation() -> StepComparison:
-        op = steady_state(system, openings=(0.5, 0.25), external_force=100e3)
-        return step_comparison(op, step=0.05, stages=3, stage_duration=1.0 if quick else 2.0)
-
-    validated = _attempt(validation)
-
-    section(2)
-    stroke_modes = _attempt(
-        lambda: [
-            modes_along_stroke(
-                analysis_system, dataclasses.replace(condition, velocity=v), count=count
-            )
-            for v in VELOCITIES
-        ]
-    )
-    chosen_modes = _attempt(lambda: modes_along_stroke(analysis_system, condition, positions))
-    design_modes = _attempt(lambda: modes(linearise(operating_point_for(system, condition))))
-    pole_zero = _attempt(
-        lambda: [
-            pole_zero_map(
-                operating_point_for(analysis_system, dataclasses.replace(condition, position=x))
-            )
-            for x in positions
-        ]
-    )
-
-    section(3)
-
-    def couplings_at_chosen() -> dict[str, CouplingMap]:
-        scale_point = operating_point_for(analysis_system, condition)
-        return {
-            pairing: coupling_along_stroke(
-                analysis_system,
-                condition,
-                positions,
-                omega,
-                outputs=pairing,
-                output_scale=characteristic_scale(scale_point, PAIRINGS[pairing]),
-            )
-            for pairing in PAIRINGS
-        }
-
-    couplings = _attempt(couplings_at_chosen)
-    coupling_map = _attempt(
-        lambda: coupling_along_stroke(
-            analysis_system, condition, np.linspace(0.0, system.cylinder.stroke, count), omega
+    scenarios = _scenarios(quick)
+    extra = _monte_carlo_scenarios(scenarios, quick)
+    samples = QUICK_RANKING_SAMPLES if quick else RANKING_SAMPLES
+    # a quick study leaves the predictive controllers (a programme per sample) out of the
+    # real axis' comparisons and rankings
+    on_axis = tuple(n for n in AXIS_CONTROLLERS if not (quick and catalogue.entry(n).predictive))
+    with contextlib.ExitStack() as stack:
+        # the Monte Carlos (rankings, metering draws) queued first on one pool of workers,
+        # which computes them while this process computes every other section (a quick
+        # study's few runs take less time than starting the workers: computed here, in
+        # turn, as their sections come)
+        pools = None if quick else stack.enter_context(WorkerPools())
+        queued = _queue_monte_carlos(
+            system, condition, {**scenarios, **extra}, samples, quick, pools, stack
         )
-    )
-
-    def structure() -> list[tuple[tuple[str, ...], StructuralProperties]]:
-        op = operating_point_for(system, condition)
-        return [
-            (measured, structural_properties(op, measured))
-            for measured in (("v", "p_p", "p_r"), ("v", "p_r"))
+        timings["Monte Carlos queued"] = time.perf_counter() - clock
+        section(0)
+        cases = [
+            (row, _attempt(functools.partial(_operating_point_case, system, row)))
+            for row in THESIS["operating_points"]["rows"]
         ]
-
-    structural = _attempt(structure)
-
-    scenarios = {name: preset(f"thesis-{name}") for name in ("linear", "horizontal", "vertical")}
-    if quick:
-        scenarios = {name: dataclasses.replace(s, duration=10.0) for name, s in scenarios.items()}
-    comparisons: dict[str, Outcome] = {}
-    section(4)
-    comparisons["linear"] = _attempt(
-        lambda: compare_controllers(
-            system, condition, THESIS_CONTROLLERS, scenarios["linear"], plant="linear"
+        table_4_1 = _attempt(
+            lambda: steady_state(system.without_friction(), openings=(1.0, 1.0), external_force=0.0)
         )
-    )
-    for index, name in ((5, "horizontal"), (6, "vertical")):
-        section(index)
-        comparisons[name] = _attempt(
+        unreachable = Outcome(value=_unreachable_message(system))
+
+        section(1)
+
+        def validation() -> StepComparison:
+            op = steady_state(system, openings=(0.5, 0.25), external_force=100e3)
+            return step_comparison(op, step=0.05, stages=3, stage_duration=1.0 if quick else 2.0)
+
+        validated = _attempt(validation)
+
+        section(2)
+        stroke_modes = _attempt(
+            lambda: [
+                modes_along_stroke(
+                    analysis_system, dataclasses.replace(condition, velocity=v), count=count
+                )
+                for v in VELOCITIES
+            ]
+        )
+        chosen_modes = _attempt(lambda: modes_along_stroke(analysis_system, condition, positions))
+        design_modes = _attempt(lambda: modes(linearise(operating_point_for(system, condition))))
+        pole_zero = _attempt(
+            lambda: [
+                pole_zero_map(
+                    operating_point_for(analysis_system, dataclasses.replace(condition, position=x))
+                )
+                for x in positions
+            ]
+        )
+
+        section(3)
+
+        def couplings_at_chosen() -> dict[str, CouplingMap]:
+            scale_point = operating_point_for(analysis_system, condition)
+            return {
+                pairing: coupling_along_stroke(
+                    analysis_system,
+                    condition,
+                    positions,
+                    omega,
+                    outputs=pairing,
+                    output_scale=characteristic_scale(scale_point, PAIRINGS[pairing]),
+                )
+                for pairing in PAIRINGS
+            }
+
+        couplings = _attempt(couplings_at_chosen)
+        coupling_map = _attempt(
+            lambda: coupling_along_stroke(
+                analysis_system, condition, np.linspace(0.0, system.cylinder.stroke, count), omega
+            )
+        )
+
+        def structure() -> list[tuple[tuple[str, ...], StructuralProperties]]:
+            op = operating_point_for(system, condition)
+            return [
+                (measured, structural_properties(op, measured))
+                for measured in (("v", "p_p", "p_r"), ("v", "p_r"))
+            ]
+
+        structural = _attempt(structure)
+
+        comparisons: dict[str, Outcome] = {}
+        section(4)
+        comparisons["linear"] = _attempt(
+            lambda: compare_controllers(
+                system, condition, THESIS_CONTROLLERS, scenarios["linear"], plant="linear"
+            )
+        )
+        for index, name in ((5, "horizontal"), (6, "vertical")):
+            section(index)
+            comparisons[name] = _attempt(
+                functools.partial(
+                    compare_controllers,
+                    system,
+                    condition,
+                    NONLINEAR_CONTROLLERS,
+                    scenarios[name],
+                    anti_windup=(False, True),
+                )
+            )
+        section(7)
+        stroke = preset("full-stroke")
+        scenarios["full-stroke"] = stroke
+        comparisons["full-stroke"] = _attempt(
+            functools.partial(compare_controllers, system, condition, SCHEDULING_COMPARISON, stroke)
+        )
+        section(8)
+        for name in ("linear", "horizontal", "vertical"):
+            comparisons[f"beyond-{name}"] = _attempt(
+                functools.partial(
+                    compare_controllers, system, condition, BEYOND_CONTROLLERS, scenarios[name],
+                    plant="linear" if name == "linear" else "nonlinear",
+                    anti_windup=(name != "linear",),
+                )
+            )  # fmt: skip
+        scenarios["valve-capacity"] = preset("valve-capacity")
+        comparisons["valve-capacity"] = _attempt(
             functools.partial(
-                compare_controllers,
-                system,
-                condition,
-                NONLINEAR_CONTROLLERS,
-                scenarios[name],
-                anti_windup=(False, True),
-            )
-        )
-    section(7)
-    stroke = preset("full-stroke")
-    scenarios["full-stroke"] = stroke
-    comparisons["full-stroke"] = _attempt(
-        functools.partial(compare_controllers, system, condition, SCHEDULING_COMPARISON, stroke)
-    )
-    section(8)
-    for name in ("linear", "horizontal", "vertical"):
-        comparisons[f"beyond-{name}"] = _attempt(
-            functools.partial(
-                compare_controllers, system, condition, BEYOND_CONTROLLERS, scenarios[name],
-                plant="linear" if name == "linear" else "nonlinear",
-                anti_windup=(name != "linear",),
+                compare_controllers, system, condition, CAPACITY_COMPARISON,
+                scenarios["valve-capacity"], anti_windup=(True,),
             )
         )  # fmt: skip
-    scenarios["valve-capacity"] = preset("valve-capacity")
-    comparisons["valve-capacity"] = _attempt(
-        functools.partial(
-            compare_controllers, system, condition, CAPACITY_COMPARISON,
-            scenarios["valve-capacity"], anti_windup=(True,),
-        )
-    )  # fmt: skip
-    section(9)
-    samples = QUICK_RANKING_SAMPLES if quick else RANKING_SAMPLES
-    # one pool of workers for the rankings and the metering draws (a quick study's few
-    # runs take less time than starting them)
-    with contextlib.ExitStack() as stack:
-        pools = None if quick else stack.enter_context(WorkerPools())
+        section(9)
         rankings = {
-            name: _attempt(
-                functools.partial(_ranking, system, condition, scenarios[name], samples, pools)
-            )
+            name: _finished(queued[name], lambda q: load_table(q.finish().results))
             for name in ("horizontal", "vertical")
         }
         section(10)
-        # a quick study leaves the predictive controllers (a programme per sample) out
-        on_axis = tuple(
-            n for n in AXIS_CONTROLLERS if not (quick and catalogue.entry(n).predictive)
-        )
-        ranked = tuple(
-            n for n in catalogue.names() if not (quick and catalogue.entry(n).predictive)
-        )
         for name in ("horizontal", "vertical"):
-            scenarios[f"axis-{name}"] = on_a_real_axis(scenarios[name])
+            scenarios[f"axis-{name}"] = extra[f"axis-{name}"]
             comparisons[f"axis-{name}"] = _attempt(
                 functools.partial(
                     compare_controllers, system, condition, on_axis, scenarios[f"axis-{name}"],
                     anti_windup=(True,),
                 )
             )  # fmt: skip
-            definition = axis_ranking_definition(
-                system, condition, scenarios[name], samples, ranked
+        for name in ("horizontal", "vertical"):
+            rankings[f"axis-{name}"] = _finished(
+                queued[f"axis-{name}"], lambda q: load_table(q.finish().results)
             )
-            rankings[f"axis-{name}"] = _attempt(functools.partial(_run_ranking, definition, pools))
         section(11)
-        savings = _metering(system, condition, scenarios, comparisons, quick, pools)
+        savings = {}
+        for name in _metering_names(quick):
+            scenarios[f"metering-{name}"] = extra[f"metering-{name}"]
+            comparisons[f"metering-{name}"] = _attempt(
+                functools.partial(
+                    compare_controllers, system, condition, ("lqi",), scenarios[f"metering-{name}"],
+                    anti_windup=(True,), modes=MODE_CHOICES,
+                )
+            )  # fmt: skip
+            savings[name] = _finished(queued[f"metering-{name}"], lambda q: q.finish())
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -477,39 +491,6 @@ def run_thesis_study(
     )
 
 
-def _metering(
-    system: SystemParameters,
-    condition: OperatingCondition,
-    scenarios: dict[str, Scenario],
-    comparisons: dict[str, Outcome],
-    quick: bool,
-    pools: WorkerPools | None,
-) -> dict[str, Outcome]:
-    """The metering modes' comparisons (into ``comparisons``) and their Monte Carlos.
-
-    The Monte Carlos' draws run on the workers of ``pools`` (here, without).
-    """
-    savings = {}
-    for name in METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS:
-        scenario = scenarios[name] if name in scenarios else preset(name)
-        if quick:
-            scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
-        scenarios[f"metering-{name}"] = scenario
-        comparisons[f"metering-{name}"] = _attempt(
-            functools.partial(
-                compare_controllers, system, condition, ("lqi",), scenario,
-                anti_windup=(True,), modes=MODE_CHOICES,
-            )
-        )  # fmt: skip
-        savings[name] = _attempt(
-            functools.partial(
-                saving_study, system, condition, scenario, 1 if quick else METERING_DRAWS,
-                METERING_SEED, executor=None if pools is None else pools.current(),
-            )
-        )  # fmt: skip
-    return savings
-
-
 def ranking_definition(
     system: SystemParameters, condition: OperatingCondition, scenario: Scenario, samples: int
 ) -> StudyDefinition:
@@ -527,27 +508,102 @@ def ranking_definition(
     )
 
 
-def _ranking(
+def _scenarios(quick: bool) -> dict[str, Scenario]:
+    """The thesis' three scenarios (10 s long with ``quick``)."""
+    scenarios = {name: preset(f"thesis-{name}") for name in ("linear", "horizontal", "vertical")}
+    if quick:
+        scenarios = {name: dataclasses.replace(s, duration=10.0) for name, s in scenarios.items()}
+    return scenarios
+
+
+def _metering_names(quick: bool) -> tuple[str, ...]:
+    """The metering modes' scenarios: the press cycle alone with ``quick``."""
+    return METERING_SCENARIOS[-1:] if quick else METERING_SCENARIOS
+
+
+def _monte_carlo_scenarios(scenarios: dict[str, Scenario], quick: bool) -> dict[str, Scenario]:
+    """The real axis' scenarios (``axis-<name>``) and the metering modes' (``metering-<name>``).
+
+    The thesis' ``scenarios`` on a real axis, and :data:`METERING_SCENARIOS` (at most
+    10 s long with ``quick``).
+    """
+    extra = {f"axis-{name}": on_a_real_axis(scenarios[name]) for name in ("horizontal", "vertical")}
+    for name in _metering_names(quick):
+        scenario = scenarios[name] if name in scenarios else preset(name)
+        if quick:
+            scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 10.0))
+        extra[f"metering-{name}"] = scenario
+    return extra
+
+
+def _queue_monte_carlos(
     system: SystemParameters,
     condition: OperatingCondition,
-    scenario: Scenario,
+    scenarios: dict[str, Scenario],
     samples: int,
+    quick: bool,
     pools: WorkerPools | None,
-) -> StudyTable:
-    """The ranking study's table (:func:`ranking_definition`, :func:`_run_ranking`)."""
-    return _run_ranking(ranking_definition(system, condition, scenario, samples), pools)
+    stack: contextlib.ExitStack,
+) -> dict[str, Outcome]:
+    """The study's Monte Carlos queued on ``pools`` (computed when finished, without).
 
+    On ``scenarios`` (the thesis' and :func:`_monte_carlo_scenarios`'): the rankings of
+    the ideal axis (``horizontal``, ``vertical``: every controller) and of the real axis
+    (``axis-<name>``: a quick study's without the predictive ones) as
+    :class:`~smismo.study.engines.QueuedStudy` in temporary folders, and the metering
+    modes' saving studies (``metering-<name>``) as
+    :class:`~smismo.study.metering.QueuedSavings`; each an :class:`Outcome` (the reason
+    where one could not be set up), closed (its folder removed) with ``stack``.
+    """
+    ranked = tuple(n for n in catalogue.names() if not (quick and catalogue.entry(n).predictive))
 
-def _run_ranking(definition: StudyDefinition, pools: WorkerPools | None) -> StudyTable:
-    """A ranking study's table, on the workers of ``pools`` (serially without)."""
-    with tempfile.TemporaryDirectory(prefix="smismo-ranking-") as folder:
-        run = run_study(
-            definition,
-            folder,
-            engine="serial" if pools is None else "local",
-            executor=None if pools is None else pools.current(),
+    def ranking(define: Callable[[], StudyDefinition]) -> QueuedStudy:
+        folder = stack.enter_context(tempfile.TemporaryDirectory(prefix="smismo-ranking-"))
+        executor = None if pools is None else pools.current()
+        queued = QueuedStudy(define(), folder, executor, serial=pools is None)
+        stack.callback(queued.close)
+        return queued
+
+    def savings(scenario: Scenario) -> QueuedSavings:
+        executor = None if pools is None else pools.current()
+        queued = QueuedSavings(
+            system, condition, scenario, 1 if quick else METERING_DRAWS, METERING_SEED,
+            executor=executor,
+        )  # fmt: skip
+        stack.callback(queued.close)
+        return queued
+
+    queued = {
+        name: _attempt(
+            functools.partial(
+                ranking,
+                functools.partial(ranking_definition, system, condition, scenarios[name], samples),
+            )
         )
-        return load_table(run.results)
+        for name in ("horizontal", "vertical")
+    }
+    for name in ("horizontal", "vertical"):
+        queued[f"axis-{name}"] = _attempt(
+            functools.partial(
+                ranking,
+                functools.partial(
+                    axis_ranking_definition, system, condition, scenarios[name], samples,
+                    ranked,
+                ),
+            )
+        )  # fmt: skip
+    for name in _metering_names(quick):
+        queued[f"metering-{name}"] = _attempt(
+            functools.partial(savings, scenarios[f"metering-{name}"])
+        )
+    return queued
+
+
+def _finished(queued: Outcome, finish: Callable[[Any], Any]) -> Outcome:
+    """``finish(queued.value)`` of a queued Monte Carlo, or why it could not be set up."""
+    if not queued.ok:
+        return queued
+    return _attempt(functools.partial(finish, queued.value))
 
 
 def comparison_runs(study: ThesisStudy, name: str) -> list[ComparisonRun]:
