@@ -238,6 +238,48 @@ def test_a_ctrl_c_a_solver_s_own_handler_would_lose_reaches_python() -> None:
     assert done.returncode == 130, done.stderr.decode()[-2000:]
 
 
+_LOOP_CTRL_C = """
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # also where the tests ignore it
+import smismo
+from smismo.control.mpc import PredictiveSession
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import preset
+from smismo.simulate import simulate
+from smismo.study.comparison import build_controller
+
+scenario = preset("thesis-vertical")
+controller = build_controller("mpc", SystemParameters(), OperatingCondition(), scenario)
+solves = []
+real = PredictiveSession.solve
+
+def solve(self, **options):  # a Ctrl-C at the first solve, while OSQP's handler is in place
+    if not solves:
+        previous = signal.signal(signal.SIGINT, lambda *_: None)
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+    solves.append(1)
+    return real(self, **options)
+
+PredictiveSession.solve = solve
+try:
+    simulate(SystemParameters(), controller, scenario)
+except KeyboardInterrupt:
+    # raised at the end of the piece (1 000 samples) the Ctrl-C came in, not later
+    sys.exit(130 if 0 < len(solves) <= 1000 else 4)
+sys.exit(0 if solves else 3)
+"""
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks here")
+def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
+    """The compiled loop holds a Ctrl-C back over a piece and its solves, then raises it."""
+    done = subprocess.run([sys.executable, "-c", _LOOP_CTRL_C], capture_output=True, timeout=300)
+    assert done.returncode == 130, done.stderr.decode()[-2000:]
+
+
 def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
     """Every thread smismo's import starts blocks SIGINT (the kernel picks the main one)."""
     script = (

@@ -52,6 +52,7 @@ import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo._jit import bound_entry
 from smismo._signals import interrupts_held
 from smismo.control.controller import (
     COMMAND_LIMIT,
@@ -176,7 +177,8 @@ class PredictiveSession(ControllerSession):
         # the compiled functions loaded (or compiled) now, not within a timed step
         plan_sample(self._arrays, np.zeros(controller.order), np.zeros(5), 1.0, self._work)
         planned_command(self._arrays, self._work, False)
-        snap_move(self._work, np.zeros(moves), SNAP)
+        # without numba's dispatch at every solve (smismo._jit.bound_entry)
+        self._snap = bound_entry(snap_move, self._work, np.zeros(moves), SNAP)
         self.step_times: list[float] = []
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
@@ -193,16 +195,21 @@ class PredictiveSession(ControllerSession):
         """The present sample's plan (:func:`~smismo.control.plan.plan_sample` fills it)."""
         return self._work
 
-    def solve(self) -> bool:
+    def solve(self, *, held: bool = False) -> bool:
         """Solve the programme of :attr:`work`; whether OSQP converged.
 
         If it did, ``work.move`` holds the first move (from ``u_0 + u_s``), set onto a
         limit it meets to within :data:`SNAP`; if not, the step counts in
-        :attr:`fallbacks`.
+        :attr:`fallbacks`. A Ctrl-C during the solve is held back until it has returned
+        (:func:`smismo._signals.interrupts_held`); ``held``: the caller holds it back
+        already, over many solves (the compiled loop, over each of its pieces).
         """
         work, programme = self._work, self._programme
-        with interrupts_held():  # a Ctrl-C during the solve is not lost (smismo._signals)
+        if held:
             result = programme.solve(work.gradient, work.low, work.high)
+        else:
+            with interrupts_held():  # a Ctrl-C during the solve is not lost
+                result = programme.solve(work.gradient, work.low, work.high)
         if result.status == programme.interrupted:  # OSQP caught a Ctrl-C: pass it on
             raise KeyboardInterrupt
         self.solve_times.append(result.solve_time)
@@ -210,7 +217,12 @@ class PredictiveSession(ControllerSession):
         if result.status != programme.solved:
             self.fallbacks += 1
             return False
-        self.excess = max(self.excess, snap_move(work, result.x, SNAP))
+        x = result.x
+        if not (
+            x.dtype == np.float64 and x.ndim == 1 and x.flags.c_contiguous and x.flags.writeable
+        ):
+            x = np.array(x, dtype=np.float64)  # the type the compiled call is bound to
+        self.excess = max(self.excess, self._snap(work, x, SNAP))
         return True
 
     def command(

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit, jit_entry
+from smismo._signals import interrupts_held
 from smismo.control.mpc import PredictiveSession
 from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
 from smismo.errors import ParameterError
@@ -42,7 +43,7 @@ _REACHED, _SOLVE, _ENDED = 0, 1, 2
 or a sample whose state or commands stopped being finite."""
 _PIECE = 1000
 """Samples per compiled call at most (between them the run reports its progress, and a
-Ctrl-C is seen)."""
+Ctrl-C is seen: it is held back within a piece and its solves)."""
 
 
 class _Loop(NamedTuple):
@@ -343,17 +344,21 @@ def run_predictive(
     shown = wall
     stop = min(samples, _PIECE)  # in pieces: a Ctrl-C is seen between them
     while True:
-        first, began = k, time.perf_counter()
-        k, status = run(loop, k, resume, solved, stop, *arguments)
-        last = k + (status != _REACHED)  # the sample a solve or a stop is at, begun
-        if not CYCLE_COUNTER and last > first:  # each stretch's time shared by its samples
-            spent[first:last] += (time.perf_counter() - began) / (last - first)
-        resume = status == _SOLVE
-        if resume:
-            began = time.perf_counter()
-            solved = session.solve()
-            solve_times[k] = time.perf_counter() - began
-            continue
+        # a Ctrl-C is held back over the piece and its solves (not lost to OSQP's handler)
+        # and raised at its end
+        with interrupts_held():
+            while True:
+                first, began = k, time.perf_counter()
+                k, status = run(loop, k, resume, solved, stop, *arguments)
+                last = k + (status != _REACHED)  # the sample a solve or a stop is at, begun
+                if not CYCLE_COUNTER and last > first:  # the stretch's time, shared
+                    spent[first:last] += (time.perf_counter() - began) / (last - first)
+                resume = status == _SOLVE
+                if not resume:
+                    break
+                began = time.perf_counter()
+                solved = session.solve(held=True)
+                solve_times[k] = time.perf_counter() - began
         if status == _ENDED or k >= samples:
             break
         if progress is not None and time.perf_counter() - shown > PROGRESS_PERIOD:
