@@ -220,6 +220,9 @@ class MeteredSession(ControllerSession):
         self._bulk_modulus = bound_entry(plant.bulk_modulus, 0.0, c)
         self._valve_flows = bound_entry(plant.valve_flows, 0.0, 0.0, 0.0, 0.0, c)
         self._sample_time = controller.sample_time
+        # the load filter's gain per sample [-]
+        self._gain = 1.0 - math.exp(-self._sample_time / controller.supervisor.load_filter)
+        self._boxes: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         self._filtered: NDArray[np.float64] | None = None
         self._mode = "extension"
         self._since = 0
@@ -257,8 +260,11 @@ class MeteredSession(ControllerSession):
         """
         if self._holding:
             return -self.limit, self.limit
-        (p_low, p_high), (r_low, r_high) = valve_box(self._mode, self.limit)
-        return np.array([p_low, r_low]), np.array([p_high, r_high])
+        box = self._boxes.get(self._mode)
+        if box is None:  # each mode's, made once
+            (p_low, p_high), (r_low, r_high) = valve_box(self._mode, self.limit)
+            box = self._boxes[self._mode] = (np.array([p_low, r_low]), np.array([p_high, r_high]))
+        return box
 
     def record(self) -> dict[str, NDArray[np.float64]]:
         """The run so far, per sample.
@@ -277,12 +283,11 @@ class MeteredSession(ControllerSession):
         if self._filtered is None:
             self._filtered = measurement.astype(np.float64).copy()
         else:
-            gain = 1.0 - math.exp(-self._sample_time / self._metered.supervisor.load_filter)
-            self._filtered += gain * (measurement - self._filtered)
+            self._filtered += self._gain * (measurement - self._filtered)
         return self._filtered
 
     def _load(self, filtered: NDArray[np.float64], position: float) -> float:
-        v, p_p, p_r = (float(x) for x in filtered)
+        v, p_p, p_r = filtered.tolist()
         return self._piston_force(float(position), v, p_p, p_r, 0.0, self._constants)
 
     def _passive(

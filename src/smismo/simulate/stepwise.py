@@ -117,7 +117,7 @@ def run_stepwise(
                 ]
             )
             x = model.transition @ x + model.inputs @ deviation
-        elif not math.isfinite(float(log.commands[k].sum())):
+        elif not math.isfinite(log.commands[k, 0] + log.commands[k, 1]):  # as their sum
             return k
         elif axis is not None and on:
             now = axis.first + k + float(axis.offsets[k])
