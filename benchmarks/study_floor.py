@@ -33,13 +33,13 @@ from smismo.study.thesis import RANKING_SAMPLES, ranking_definition
 _SOLVES: dict[str, float] = {"own": 0.0, "wall": 0.0, "count": 0.0}
 
 
-def _timed_solve(solve: Callable[[PredictiveSession], bool]) -> Callable[..., bool]:
+def _timed_solve(solve: Callable[..., bool]) -> Callable[..., bool]:
     """``PredictiveSession.solve``, adding its wall time and OSQP's own to :data:`_SOLVES`."""
 
-    def timed(session: PredictiveSession) -> bool:
+    def timed(session: PredictiveSession, **options: bool) -> bool:
         start = time.perf_counter()
         try:
-            return solve(session)
+            return solve(session, **options)
         finally:
             _SOLVES["wall"] += time.perf_counter() - start
             _SOLVES["own"] += session.solve_times[-1] if session.solve_times else 0.0

@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import json
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -25,9 +27,9 @@ from smismo.scenario import preset, save_scenario
 from smismo.study import engines
 from smismo.study.engines import StudyError, run_study
 from smismo.study.robustness import StudyDefinition, evaluate_runs
-from smismo.study.stopping import RunsStoppedError, stop_requested
 from smismo.study.store import DamagedRowsWarning, ResultStore
 from smismo.study.uncertainty import default_uncertainty
+from smismo.study.workers import RunsStoppedError, completed, stop_requested
 
 SHORT = dataclasses.replace(preset("thesis-horizontal"), duration=2.5, metrics_step=2.0)
 
@@ -128,7 +130,9 @@ class _LosingPool:
 
     def submit(self, function: Callable[..., object], *arguments: object) -> Future[object]:
         future: Future[object] = Future()
-        if self.first:
+        if function is int:  # the pool's first, trivial task (worker_pool): not a batch
+            future.set_result(0)
+        elif self.first:
             self.first = False
             future.set_result(function(*arguments))
         else:
@@ -239,6 +243,34 @@ def test_a_shared_pool_left_by_an_error_stops_its_workers_tasks(tmp_path: Path) 
     assert _busy(os.getpid()) == []
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
+def test_a_wait_on_a_pool_broken_in_silence_ends(tmp_path: Path) -> None:
+    """A worker lost while withdrawn tasks wait: Python 3.11's pool leaves the others
+    waiting for ever; the wait sees the pool broken and ends all the same."""
+    outcome: list[str] = []
+    with engines.worker_pool(1) as pool:
+        assert pool.submit(sum, (1, 2)).result() == 3
+        first = pool.submit(_work_then_mark, str(tmp_path / "first"))
+        later = [pool.submit(sum, (i, 1)) for i in range(8)]
+        time.sleep(0.5)  # the first in its worker, the next ones in the pool's call queue
+        assert all(future.cancel() for future in later[4:7])  # withdrawn while they wait
+        (worker,) = _busy(os.getpid())
+        os.kill(worker, signal.SIGKILL)
+
+        def wait() -> None:
+            try:
+                for future in completed([first, *later[:4], later[7]], pool):
+                    assert isinstance(future.exception(), BrokenProcessPool)
+                outcome.append("failed")  # the pool failed them (Python 3.12 on)
+            except BrokenProcessPool:
+                outcome.append("seen broken")
+
+        waiting = threading.Thread(target=wait, daemon=True)
+        waiting.start()
+        waiting.join(60.0)
+    assert outcome and outcome[0] in ("failed", "seen broken")
+
+
 def test_runs_asked_to_stop_stop_between_runs() -> None:
     asked: list[int] = []
 
@@ -249,6 +281,32 @@ def test_runs_asked_to_stop_stop_between_runs() -> None:
     with pytest.raises(RunsStoppedError, match="stopped with 4 of 8 runs"):
         evaluate_runs(_definition(), range(8), stop=stop)
     assert len(evaluate_runs(_definition(), range(8), stop=lambda: False)) == 8
+
+
+_POOL_MASKS = """
+import json, os, signal
+from smismo.study.engines import worker_pool
+signal.signal(signal.SIGINT, signal.default_int_handler)
+with worker_pool(2) as pool:
+    assert pool.submit(sum, (1, 2)).result() == 3
+    threads = {}
+    for task in os.listdir("/proc/self/task"):
+        status = open(f"/proc/self/task/{task}/status").read().splitlines()
+        mask = int(next(l for l in status if l.startswith("SigBlk")).split()[1], 16)
+        threads[task] = (mask >> (signal.SIGINT - 1)) & 1
+    print(json.dumps({"main": threads.pop(str(os.getpid())), "others": list(threads.values())}))
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="no /proc here")
+def test_a_pool_s_threads_leave_ctrl_c_to_the_main_thread() -> None:
+    """The threads a pool of workers starts in this process block SIGINT (OSQP's handler
+    could otherwise take a Ctrl-C the main thread holds back during a solve)."""
+    done = subprocess.run([sys.executable, "-c", _POOL_MASKS], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    masks = json.loads(done.stdout)
+    assert masks["main"] == 0  # the main thread lets SIGINT in
+    assert len(masks["others"]) >= 2 and all(masks["others"])  # the pool's threads do not
 
 
 def _children(pid: int) -> list[int]:

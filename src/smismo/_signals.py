@@ -6,12 +6,15 @@ ends the solve with the status OSQP_SIGINT, but one that arrives after the solve
 check of its flag is lost, and the run goes on. Two pieces keep every Ctrl-C:
 
 - :func:`threads_without_interrupts`: the threads libraries start while smismo is
-  imported (numpy's BLAS, numba's pool) block SIGINT, so the kernel delivers it to the
-  main thread;
-- :func:`interrupts_held`: the main thread blocks SIGINT while OSQP solves; the signal
-  stays pending and reaches Python's handler once the solve has returned.
+  imported (numpy's BLAS, numba's pool) and those of a pool of worker processes
+  (:func:`smismo.study.engines.worker_pool`) block SIGINT, so the kernel delivers it to
+  the main thread;
+- :func:`interrupts_held`: the main thread blocks SIGINT while OSQP solves (the compiled
+  predictive loop: over a piece of its samples and their solves, which ends early once
+  :func:`interrupt_pending`); the signal stays pending and reaches Python's handler once
+  the solve has returned.
 
-Where signal masks do not exist (Windows) both do nothing and OSQP's status is the only
+Where signal masks do not exist (Windows) they do nothing and OSQP's status is the only
 way through.
 """
 
@@ -22,7 +25,7 @@ import signal
 import threading
 from collections.abc import Iterator
 
-__all__ = ["interrupts_held", "threads_without_interrupts"]
+__all__ = ["interrupt_pending", "interrupts_held", "threads_without_interrupts"]
 
 
 def _maskable() -> bool:
@@ -46,3 +49,8 @@ def interrupts_held() -> Iterator[None]:
 
 threads_without_interrupts = interrupts_held
 """Threads started inside inherit the block of SIGINT (the main thread's ends with it)."""
+
+
+def interrupt_pending() -> bool:
+    """Whether a SIGINT waits (held back by :func:`interrupts_held`); false without masks."""
+    return _maskable() and signal.SIGINT in signal.sigpending()

@@ -263,7 +263,10 @@ class MeteredSession(ControllerSession):
         box = self._boxes.get(self._mode)
         if box is None:  # each mode's, made once
             (p_low, p_high), (r_low, r_high) = valve_box(self._mode, self.limit)
-            box = self._boxes[self._mode] = (np.array([p_low, r_low]), np.array([p_high, r_high]))
+            box = (np.array([p_low, r_low]), np.array([p_high, r_high]))
+            for bound in box:
+                bound.flags.writeable = False  # the same arrays at every sample
+            self._boxes[self._mode] = box
         return box
 
     def record(self) -> dict[str, NDArray[np.float64]]:

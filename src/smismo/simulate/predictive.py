@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit, jit_entry
-from smismo._signals import interrupts_held
+from smismo._signals import interrupt_pending, interrupts_held
 from smismo.control.mpc import PredictiveSession
 from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
 from smismo.errors import ParameterError
@@ -44,6 +44,8 @@ or a sample whose state or commands stopped being finite."""
 _PIECE = 1000
 """Samples per compiled call at most (between them the run reports its progress, and a
 Ctrl-C is seen: it is held back within a piece and its solves)."""
+_PROMPT = 0.05
+"""How often a piece's solves look whether a Ctrl-C waits [s], ending the piece if so."""
 
 
 class _Loop(NamedTuple):
@@ -345,8 +347,9 @@ def run_predictive(
     stop = min(samples, _PIECE)  # in pieces: a Ctrl-C is seen between them
     while True:
         # a Ctrl-C is held back over the piece and its solves (not lost to OSQP's handler)
-        # and raised at its end
+        # and raised at its end, or once it has waited _PROMPT
         with interrupts_held():
+            piece = time.perf_counter()
             while True:
                 first, began = k, time.perf_counter()
                 k, status = run(loop, k, resume, solved, stop, *arguments)
@@ -359,6 +362,10 @@ def run_predictive(
                 began = time.perf_counter()
                 solved = session.solve(held=True)
                 solve_times[k] = time.perf_counter() - began
+                if began - piece > _PROMPT:  # the piece has taken a while: a Ctrl-C waits?
+                    if interrupt_pending():
+                        break  # raised as the hold ends (the run resumes no more)
+                    piece = began
         if status == _ENDED or k >= samples:
             break
         if progress is not None and time.perf_counter() - shown > PROGRESS_PERIOD:

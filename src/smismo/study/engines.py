@@ -16,6 +16,7 @@ import math
 import multiprocessing
 import os
 import pickle
+import signal
 import threading
 import time
 import weakref
@@ -29,11 +30,12 @@ from typing import Any, Literal
 import numba
 
 from smismo._atomic import check_folder
+from smismo._signals import threads_without_interrupts
 from smismo.errors import ConfigError, ParameterError, SmismoError
 from smismo.simulate.batch_kernel import LANES
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
-from smismo.study.stopping import keep_stop_event, stop_requested
 from smismo.study.store import ResultStore
+from smismo.study.workers import completed, keep_stop_event, stop_requested
 
 __all__ = [
     "ENGINES",
@@ -106,7 +108,13 @@ _STOP_EVENTS: weakref.WeakKeyDictionary[concurrent.futures.Executor, Any] = (
 
 
 def _start_worker(parent: int, stop: Any) -> None:
-    """A worker process's start: its pool's stop event kept, its parent watched."""
+    """A worker process's start: its pool's stop event kept, its parent watched.
+
+    SIGINT is let through (a process started while its parent held it back inherits the
+    block), as in any process: a Ctrl-C at the terminal reaches every worker.
+    """
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     keep_stop_event(stop)
     _watch_parent(parent)
 
@@ -154,6 +162,8 @@ def worker_pool(workers: int | None = None) -> concurrent.futures.ProcessPoolExe
         initargs=(os.getpid(), stop),
     )
     _STOP_EVENTS[pool] = stop
+    with threads_without_interrupts():  # the pool's own threads, started by its first task,
+        pool.submit(int)  # leave a Ctrl-C to the main thread (smismo._signals)
     return pool
 
 
@@ -162,9 +172,9 @@ class WorkerPools:
 
     :meth:`current` gives the pool, started on first use and started again should it
     have lost a worker (a broken pool refuses work), so that each study starts on a
-    working pool. Use as a context manager: the pool is shut down at its end, once its
-    workers have finished their tasks; left by an exception (a Ctrl-C, say), its tasks
-    are stopped first (:func:`stop_workers`).
+    working pool. Use as a context manager: the pool is shut down at its end, the tasks
+    no worker has taken withdrawn and those taken finished; left by an exception (a
+    Ctrl-C, say), those are stopped first (:func:`stop_workers`).
     """
 
     def __init__(self, workers: int | None = None) -> None:
@@ -382,9 +392,10 @@ class QueuedStudy:
     designed, the folder and its table opened), then hands every batch not yet in the
     table to ``executor`` (:func:`worker_pool`) at once; :meth:`finish` collects their
     rows into the table as they come and finishes it. Several studies queued on one pool
-    keep its workers busy while this process computes something else. Without an
-    executor (or with ``serial``) the runs are computed in :meth:`finish`, here, on
-    one thread. The table is the same either way.
+    keep its workers busy while this process computes something else. With ``serial``
+    the runs are computed in :meth:`finish`, here, on one thread; without an executor,
+    :meth:`finish` runs them on a pool of the study's own. The table is the same
+    either way.
 
     Should the pool have lost a worker, the batches it did not finish run on pools of
     the study's own (``workers`` of them), as with :func:`run_study`. :meth:`close`
@@ -497,6 +508,7 @@ def _collect(
     futures: dict[concurrent.futures.Future[list[list[Any]]], int],
     pending: _Batches,
     finished: Callable[[list[list[Any]]], None],
+    pool: concurrent.futures.Executor,
 ) -> bool:
     """Each batch's rows to ``finished`` as it comes; whether a worker was lost.
 
@@ -506,7 +518,7 @@ def _collect(
     """
     lost = False
     try:
-        for future in concurrent.futures.as_completed(futures):
+        for future in completed(futures, pool):
             if isinstance(future.exception(), BrokenProcessPool):
                 lost = True  # its worker died; the others' results are still here
                 continue
@@ -528,20 +540,19 @@ def _run_local(
 ) -> None:
     """The batches on worker processes; a pool that loses a worker is started again.
 
-    The first pool is ``executor`` where given (``submitted``: the batches handed to it
-    already); else one of ``count`` workers of the study's own. Batches the lost pool
-    finished are kept; the rest go to the new pool.
+    The first pool is ``executor`` where given, with ``submitted``, the batches handed to
+    it already; else (and after a loss) one of ``count`` workers of the study's own.
+    Batches the lost pool finished are kept; the rest go to the new pool.
     """
     for attempt in range(MAX_LOSSES + 1):
-        shared = executor if attempt == 0 else None
         try:
-            if shared is not None and submitted is not None:
-                lost = _collect(submitted, pending, finished)
+            if attempt == 0 and executor is not None and submitted is not None:
+                lost = _collect(submitted, pending, finished, executor)
             else:
-                with contextlib.nullcontext(shared) if shared else _own_pool(count) as pool:
-                    lost = _collect(_submit(pool, definition, pending), pending, finished)
+                with _own_pool(count) as pool:
+                    lost = _collect(_submit(pool, definition, pending), pending, finished, pool)
         except BrokenProcessPool:
-            lost = True  # the pool broke while batches were being submitted
+            lost = True  # the pool broke while batches were being submitted or run
         if not lost:
             return
     raise StudyError(

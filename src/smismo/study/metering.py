@@ -43,8 +43,8 @@ from smismo.metrics import (
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulate import SimulationResult, simulate
-from smismo.study.stopping import RunsStoppedError, stop_requested
 from smismo.study.uncertainty import UncertainParameters, apply, default_uncertainty
+from smismo.study.workers import RunsStoppedError, completed, stop_requested
 
 __all__ = [
     "MODE_CHOICES",
@@ -264,12 +264,15 @@ def _submitted(executor: Executor, task: _Draw) -> Future[tuple[float, float, fl
 
 
 def _result_or_here(
-    future: Future[tuple[float, float, float, float]] | None, task: _Draw
+    future: Future[tuple[float, float, float, float]] | None,
+    task: _Draw,
+    executor: Executor | None,
 ) -> tuple[float, float, float, float]:
-    """A draw's row from its worker, or computed here if the worker was lost."""
+    """A draw's row from its worker on ``executor``, or computed here if it was lost."""
     try:
-        if future is not None:
-            return future.result()
+        if future is not None and executor is not None:
+            for _ in completed([future], executor):  # sees a pool broken in silence too
+                return future.result()
     except BrokenProcessPool:
         pass
     return _saving_draw(*task)
@@ -339,6 +342,7 @@ class QueuedSavings:
         self._tasks: list[_Draw] = [
             (normal, metered, plant, run, (seed, draw)) for draw, (plant, run) in enumerate(drawn)
         ]
+        self._executor = executor
         self._futures = (
             [None] * len(self._tasks)
             if executor is None
@@ -349,7 +353,7 @@ class QueuedSavings:
         """Every draw's result (computed here where it has no worker)."""
         try:
             rows = [
-                _result_or_here(future, task)
+                _result_or_here(future, task, self._executor)
                 for future, task in zip(self._futures, self._tasks, strict=True)
             ]
         finally:  # on an error, the draws no worker has taken yet are withdrawn

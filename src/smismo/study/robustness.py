@@ -41,7 +41,6 @@ from smismo.simulate import simulate, simulate_batch
 from smismo.simulate.batch import BatchResult
 from smismo.simulate.setup import STATUSES
 from smismo.study.comparison import build_controller, summarise
-from smismo.study.stopping import RunsStoppedError
 from smismo.study.uncertainty import (
     AXIS_PARAMETERS,
     PARAMETERS,
@@ -52,6 +51,7 @@ from smismo.study.uncertainty import (
     check_axis_draws,
     uncertainty_to_document,
 )
+from smismo.study.workers import RunsStoppedError
 
 __all__ = [
     "ENERGIES",
@@ -297,7 +297,7 @@ def evaluate_runs(
     scenario's starting point).
 
     ``stop``, where given, is asked before each controller's batch and each run
-    simulated alone: once it is true, :class:`~smismo.study.stopping.RunsStoppedError` is raised.
+    simulated alone: once it is true, :class:`~smismo.study.workers.RunsStoppedError` is raised.
     """
     specs = [definition.run(int(i)) for i in indices]
     names = definition.uncertainty.names

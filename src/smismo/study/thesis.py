@@ -266,17 +266,19 @@ def run_thesis_study(
         Coarser sweeps (fewer positions and frequencies) and 10 s scenarios.
     progress : callable, optional
         Called as ``progress(done, total, label)`` before each section.
-
-    Without ``quick``, the Monte Carlos (the rankings and the metering draws) are queued
-    first on one pool of worker processes, which computes them while this process
-    computes the other sections; each section's timing (``timings``) is this process'
-    time in it, and a Monte Carlo's section is what is left to wait for.
     identified : Identification, optional
         Where ``system``'s fitted values come from (the report names them).
 
     Returns
     -------
     ThesisStudy
+
+    Notes
+    -----
+    Without ``quick``, the Monte Carlos (the rankings and the metering draws) are queued
+    first on one pool of worker processes, which computes them while this process
+    computes the other sections; each section's timing (``timings``) is this process'
+    time in it, and a Monte Carlo's section is what is left to wait for.
     """
     steps = [
         "operating points",
@@ -319,6 +321,8 @@ def run_thesis_study(
         # which computes them while this process computes every other section (a quick
         # study's few runs take less time than starting the workers: computed here, in
         # turn, as their sections come)
+        if progress is not None:
+            progress(0, len(steps), "setting the Monte Carlos up")
         pools = None if quick else stack.enter_context(WorkerPools())
         queued = _queue_monte_carlos(
             system, condition, {**scenarios, **extra}, samples, quick, pools, stack
