@@ -51,10 +51,10 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import ComparisonRun, compare_controllers, design_point
 from smismo.study.engines import QueuedStudy, WorkerPools
-from smismo.study.metering import MODE_CHOICES, QueuedSavings
+from smismo.study.metering import MODE_CHOICES, QueuedSavings, SavingStudy, saving_study
 from smismo.study.real_axis import axis_ranking_definition, on_a_real_axis
 from smismo.study.robustness import StudyDefinition
-from smismo.study.summary import load_table
+from smismo.study.summary import StudyTable, load_table
 from smismo.study.uncertainty import default_uncertainty
 from smismo.thesis import THESIS
 from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
@@ -440,10 +440,7 @@ def run_thesis_study(
             )
         )  # fmt: skip
         section(9)
-        rankings = {
-            name: _finished(queued[name], lambda q: load_table(q.finish().results))
-            for name in ("horizontal", "vertical")
-        }
+        rankings = {name: _finished(queued[name]) for name in ("horizontal", "vertical")}
         section(10)
         for name in ("horizontal", "vertical"):
             scenarios[f"axis-{name}"] = extra[f"axis-{name}"]
@@ -454,9 +451,7 @@ def run_thesis_study(
                 )
             )  # fmt: skip
         for name in ("horizontal", "vertical"):
-            rankings[f"axis-{name}"] = _finished(
-                queued[f"axis-{name}"], lambda q: load_table(q.finish().results)
-            )
+            rankings[f"axis-{name}"] = _finished(queued[f"axis-{name}"])
         section(11)
         savings = {}
         for name in _metering_names(quick):
@@ -467,7 +462,7 @@ def run_thesis_study(
                     anti_windup=(True,), modes=MODE_CHOICES,
                 )
             )  # fmt: skip
-            savings[name] = _finished(queued[f"metering-{name}"], lambda q: q.finish())
+            savings[name] = _finished(queued[f"metering-{name}"])
     section(len(steps))
     return ThesisStudy(
         system=system,
@@ -549,33 +544,39 @@ def _queue_monte_carlos(
     pools: WorkerPools | None,
     stack: contextlib.ExitStack,
 ) -> dict[str, Outcome]:
-    """The study's Monte Carlos queued on ``pools`` (computed when finished, without).
+    """The study's Monte Carlos queued on ``pools``; each an :class:`Outcome` of its result.
 
     On ``scenarios`` (the thesis' and :func:`_monte_carlo_scenarios`'): the rankings of
     the ideal axis (``horizontal``, ``vertical``: every controller) and of the real axis
-    (``axis-<name>``: a quick study's without the predictive ones) as
-    :class:`~smismo.study.engines.QueuedStudy` in temporary folders, and the metering
-    modes' saving studies (``metering-<name>``) as
-    :class:`~smismo.study.metering.QueuedSavings`; each an :class:`Outcome` (the reason
-    where one could not be set up), closed (its folder removed) with ``stack``.
+    (``axis-<name>``: a quick study's without the predictive ones), and the metering
+    modes' saving studies (``metering-<name>``). Each value is a function giving the
+    result (:func:`_finished` calls it): with ``pools``, the
+    :class:`~smismo.study.engines.QueuedStudy` (in a temporary folder) or
+    :class:`~smismo.study.metering.QueuedSavings` set up now, closed (its folder
+    removed) with ``stack``, or the reason one could not be set up; without, the
+    Monte Carlo computed here when it is called, as a quick study did before.
     """
     ranked = tuple(n for n in catalogue.names() if not (quick and catalogue.entry(n).predictive))
+    draws = 1 if quick else METERING_DRAWS
 
-    def ranking(define: Callable[[], StudyDefinition]) -> QueuedStudy:
+    def ranking(define: Callable[[], StudyDefinition]) -> Callable[[], StudyTable]:
+        if pools is None:
+            return functools.partial(_ranking_here, define)
         folder = stack.enter_context(tempfile.TemporaryDirectory(prefix="smismo-ranking-"))
-        executor = None if pools is None else pools.current()
-        queued = QueuedStudy(define(), folder, executor, serial=pools is None)
+        queued = QueuedStudy(define(), folder, pools.current())
         stack.callback(queued.close)
-        return queued
+        return lambda: load_table(queued.finish().results)
 
-    def savings(scenario: Scenario) -> QueuedSavings:
-        executor = None if pools is None else pools.current()
+    def savings(scenario: Scenario) -> Callable[[], SavingStudy]:
+        if pools is None:
+            return functools.partial(
+                saving_study, system, condition, scenario, draws, METERING_SEED
+            )
         queued = QueuedSavings(
-            system, condition, scenario, 1 if quick else METERING_DRAWS, METERING_SEED,
-            executor=executor,
-        )  # fmt: skip
+            system, condition, scenario, draws, METERING_SEED, executor=pools.current()
+        )
         stack.callback(queued.close)
-        return queued
+        return queued.finish
 
     queued = {
         name: _attempt(
@@ -603,11 +604,17 @@ def _queue_monte_carlos(
     return queued
 
 
-def _finished(queued: Outcome, finish: Callable[[Any], Any]) -> Outcome:
-    """``finish(queued.value)`` of a queued Monte Carlo, or why it could not be set up."""
+def _ranking_here(define: Callable[[], StudyDefinition]) -> StudyTable:
+    """A ranking study's table, computed here (serially) in a temporary folder."""
+    with tempfile.TemporaryDirectory(prefix="smismo-ranking-") as folder:
+        return load_table(QueuedStudy(define(), folder, None, serial=True).finish().results)
+
+
+def _finished(queued: Outcome) -> Outcome:
+    """A queued Monte Carlo's result (:func:`_queue_monte_carlos`), or why there is none."""
     if not queued.ok:
         return queued
-    return _attempt(functools.partial(finish, queued.value))
+    return _attempt(queued.value)
 
 
 def comparison_runs(study: ThesisStudy, name: str) -> list[ComparisonRun]:
