@@ -19,6 +19,7 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -257,9 +258,11 @@ def test_a_wait_on_a_pool_broken_in_silence_ends(tmp_path: Path) -> None:
         (worker,) = _busy(os.getpid())
         os.kill(worker, signal.SIGKILL)
 
+        waited: list[Future[Any]] = [first, *later[:4], later[7]]
+
         def wait() -> None:
             try:
-                for future in completed([first, *later[:4], later[7]], pool):
+                for future in completed(waited, pool):
                     assert isinstance(future.exception(), BrokenProcessPool)
                 outcome.append("failed")  # the pool failed them (Python 3.12 on)
             except BrokenProcessPool:

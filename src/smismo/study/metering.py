@@ -271,8 +271,7 @@ def _result_or_here(
     """A draw's row from its worker on ``executor``, or computed here if it was lost."""
     try:
         if future is not None and executor is not None:
-            for _ in completed([future], executor):  # sees a pool broken in silence too
-                return future.result()
+            return next(completed([future], executor)).result()  # sees a silent break too
     except BrokenProcessPool:
         pass
     return _saving_draw(*task)

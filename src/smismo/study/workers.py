@@ -13,7 +13,7 @@ from __future__ import annotations
 import concurrent.futures
 from collections.abc import Iterable, Iterator
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import Any, TypeVar
 
 from smismo.errors import SmismoError
 
@@ -21,6 +21,7 @@ __all__ = ["RunsStoppedError", "completed", "keep_stop_event", "stop_requested"]
 
 BROKEN_CHECK = 1.0
 """How often a wait for a pool's tasks looks whether the pool broke (:func:`completed`) [s]."""
+_T = TypeVar("_T")
 _STOP: Any = None
 """In a worker process: its pool's stop event (a ``multiprocessing`` event)."""
 
@@ -41,8 +42,8 @@ def stop_requested() -> bool:
 
 
 def completed(
-    futures: Iterable[concurrent.futures.Future[Any]], pool: concurrent.futures.Executor
-) -> Iterator[concurrent.futures.Future[Any]]:
+    futures: Iterable[concurrent.futures.Future[_T]], pool: concurrent.futures.Executor
+) -> Iterator[concurrent.futures.Future[_T]]:
     """:func:`concurrent.futures.as_completed`, ending where ``pool`` broke regardless.
 
     Where ``pool`` broke without failing ``futures``, it raises
