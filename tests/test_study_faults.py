@@ -8,6 +8,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import json
+import operator
 import os
 import shutil
 import signal
@@ -252,7 +253,7 @@ def test_a_wait_on_a_pool_broken_in_silence_ends(tmp_path: Path) -> None:
     with engines.worker_pool(1) as pool:
         assert pool.submit(sum, (1, 2)).result() == 3
         first = pool.submit(_work_then_mark, str(tmp_path / "first"))
-        later = [pool.submit(sum, (i, 1)) for i in range(8)]
+        later = [pool.submit(operator.add, i, 1) for i in range(8)]
         time.sleep(0.5)  # the first in its worker, the next ones in the pool's call queue
         assert all(future.cancel() for future in later[4:7])  # withdrawn while they wait
         (worker,) = _busy(os.getpid())

@@ -54,7 +54,7 @@ CHOSEN_FRACTIONS = (0.1, 0.5, 0.9)
 
 def chosen_positions(system: SystemParameters) -> NDArray[np.float64]:
     """The thesis' chosen positions of ``system``: 10, 50 and 90 % of its stroke [m]."""
-    return np.array(CHOSEN_FRACTIONS) * system.cylinder.stroke
+    return np.array(CHOSEN_FRACTIONS, dtype=np.float64) * system.cylinder.stroke
 
 
 def default_positions(
@@ -254,5 +254,5 @@ def _invariant_zeros(
     mass = np.zeros_like(pencil)
     mass[:n, :n] = np.eye(n)
     with np.errstate(divide="ignore", invalid="ignore"):
-        values = eigvals(pencil, mass)
+        values: NDArray[np.complex128] = eigvals(pencil, mass)
     return np.sort_complex(values[np.isfinite(values)])

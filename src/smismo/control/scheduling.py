@@ -51,7 +51,7 @@ SCHEDULE_GRID = (0.01, 0.03, 0.06, 0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 0.94, 0.
 
 def schedule_positions(system: SystemParameters) -> NDArray[np.float64]:
     """The default grid of positions [m] for ``system``'s stroke."""
-    return np.array(SCHEDULE_GRID) * system.cylinder.stroke
+    return np.array(SCHEDULE_GRID, dtype=np.float64) * system.cylinder.stroke
 
 
 def scheduled_controller(

@@ -187,7 +187,7 @@ def _place(
     overshoot: object,
 ) -> np.ndarray:
     """Pole placement choosing among the eigenvector structures of two state scalings."""
-    candidates = []
+    candidates: list[tuple[float, float, np.ndarray]] = []
     for factor in (np.ones_like(scale), scale):
         t = np.diag(factor)
         t_inv = np.diag(1.0 / factor)

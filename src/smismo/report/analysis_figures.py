@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from smismo.analysis.coupling import CouplingMap
 from smismo.analysis.steps import StepComparison
@@ -49,7 +50,7 @@ __all__ = [
 _OUTPUT_LABELS = {"v": "v", "p_p": "p_p", "p_r": "p_r"}
 
 
-def _percent(positions: np.ndarray, stroke: float) -> np.ndarray:
+def _percent(positions: NDArray[np.float64], stroke: float) -> NDArray[np.float64]:
     return 100.0 * positions / stroke
 
 

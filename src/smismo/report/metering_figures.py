@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from smismo.analysis.metering import ModeMap
 from smismo.control.modes import MODE_NAMES
@@ -54,7 +55,7 @@ _MEAN_TIME = 0.1
 valves pass the noise: sample by sample the power swings over its whole range)."""
 
 
-def _mean(values: np.ndarray, width: int) -> np.ndarray:
+def _mean(values: NDArray[np.float64], width: int) -> NDArray[np.float64]:
     """The centred moving mean of ``values`` over ``width`` samples (shorter at the ends)."""
     kernel = np.ones(width)
     return np.convolve(values, kernel, "same") / np.convolve(np.ones_like(values), kernel, "same")
