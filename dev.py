@@ -1,11 +1,17 @@
 #!/usr/bin/env python3
 """Set up and run smismo from a fresh checkout, with nothing but Python 3.11+.
 
-    python3 dev.py run     # the main job: the thesis study, into report/ (``smismo reproduce``)
-    python3 dev.py test    # the checks: ruff, mypy and the test suite
+    python3 dev.py run            # the main job: the thesis study, into report/ (smismo reproduce)
+    python3 dev.py test           # the checks: ruff, mypy and the whole test suite (what CI runs)
+    python3 dev.py test --fast    # the same without the long end-to-end tests, for the edit loop
+    python3 dev.py test --latest  # the same checks on the newest releases, in .venv-latest/
+    python3 dev.py lock           # resolve the newest releases into the lock file again
 
-Each command first makes the virtual environment ``.venv`` and installs smismo into it
-(with its test extras), re-installing only when ``pyproject.toml`` changed.
+``run`` and ``test`` make the virtual environment ``.venv`` and install into it exactly the
+versions of ``requirements-dev.lock`` (hash-checked), then smismo itself in editable mode;
+they reinstall only when the lock or ``pyproject.toml`` changed. Users who ``pip install
+smismo`` get the version ranges of ``pyproject.toml``; the lock is for development and CI.
+Other arguments of ``test`` go to pytest.
 """
 
 from __future__ import annotations
@@ -15,40 +21,105 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import venv
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-VENV = ROOT / ".venv"
-BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
-STAMP = VENV / ".smismo-installed"
+LOCK = ROOT / "requirements-dev.lock"
 MAIN_JOB = ["smismo", "reproduce"]
+TOOLS = ["pip", "setuptools>=77", "uv"]
+"""Locked beside the test extras: the installer, the build backend and the locking tool."""
+WORKERS = 2
+"""pytest-xdist workers: one per core of the 2-core machines smismo is tested on."""
 
 
-def _run(command: list[str]) -> None:
+class Environment:
+    """A virtual environment of this checkout: ``.venv`` (locked) or ``.venv-latest``."""
+
+    def __init__(self, name: str) -> None:
+        self.root = ROOT / name
+        self.bin = self.root / ("Scripts" if os.name == "nt" else "bin")
+        self.stamp = self.root / ".smismo-installed"
+
+    def tool(self, name: str) -> str:
+        return str(self.bin / name)
+
+
+def _run(command: list[str], **options: object) -> None:
     print("+", " ".join(command), flush=True)
-    completed = subprocess.run(command, cwd=ROOT, check=False)
+    completed = subprocess.run(command, cwd=ROOT, check=False, **options)  # type: ignore[call-overload]
     if completed.returncode != 0:
         raise SystemExit(completed.returncode)
 
 
-def ensure_environment() -> None:
+def _create(environment: Environment) -> None:
     if sys.version_info < (3, 11):  # noqa: UP036 - dev.py runs on whatever python3 is
         raise SystemExit(f"smismo needs Python 3.11 or newer; this is {sys.version.split()[0]}")
-    if not (BIN / "python").exists():
-        print(f"creating the virtual environment {VENV}", flush=True)
-        venv.create(VENV, with_pip=True)
-    digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
-    if STAMP.exists() and STAMP.read_text() == digest:
+    if not (environment.bin / "python").exists():
+        print(f"creating the virtual environment {environment.root}", flush=True)
+        venv.create(environment.root, with_pip=True)
+
+
+def ensure_environment(environment: Environment) -> None:
+    """``.venv`` with the lock's versions, hash-checked, and smismo in editable mode."""
+    _create(environment)
+    if not LOCK.exists():
+        raise SystemExit(f"{LOCK.name} is missing: python3 dev.py lock writes it")
+    sources = (LOCK.read_bytes(), (ROOT / "pyproject.toml").read_bytes())
+    digest = hashlib.sha256(b"\0".join(sources)).hexdigest()
+    if environment.stamp.exists() and environment.stamp.read_text() == digest:
         return
-    python = str(BIN / "python")
-    _run([python, "-m", "pip", "install", "--quiet", "--upgrade", "pip"])
-    _run([python, "-m", "pip", "install", "--quiet", "-e", f"{ROOT}[test]"])
-    STAMP.write_text(digest)
+    environment.stamp.unlink(missing_ok=True)
+    python = environment.tool("python")
+    pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    _run([*pip, "--require-hashes", "--no-deps", "-r", str(LOCK)])
+    _run([*pip, "--no-deps", "--no-build-isolation", "-e", str(ROOT)])
+    _run([python, "-m", "pip", "check"])
+    environment.stamp.write_text(digest)
+
+
+def ensure_latest(environment: Environment) -> None:
+    """``.venv-latest`` with the newest releases that ``pyproject.toml`` allows, every time."""
+    _create(environment)
+    python = environment.tool("python")
+    pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    _run([*pip, "--upgrade", "pip"])
+    _run([*pip, "--upgrade", "--upgrade-strategy", "eager", "-e", f"{ROOT}[test]"])
+    _run([python, "-m", "pip", "list", "--format=freeze"], stdout=subprocess.DEVNULL)
+
+
+def lock(extra: list[str]) -> None:
+    """Resolve the test extras and the tools into ``requirements-dev.lock`` with hashes.
+
+    One version of each package for every Python smismo supports and every platform
+    (``--universal``, fewest versions): the versions the suite is run with here.
+    """
+    environment = Environment(".venv")
+    _create(environment)
+    uv = environment.tool("uv")
+    if not Path(uv).exists():
+        _run([environment.tool("python"), "-m", "pip", "install", "--quiet", "uv"])
+    with tempfile.TemporaryDirectory() as folder:
+        tools = Path(folder) / "tools.in"
+        tools.write_text("\n".join(TOOLS) + "\n")
+        staged = LOCK.with_name(LOCK.name + ".new")
+        command = [uv, "pip", "compile", "pyproject.toml", str(tools), "--extra", "test"]
+        command += ["--universal", "--fork-strategy", "fewest", "--generate-hashes"]
+        command += ["--upgrade", "--no-header", "--quiet", "-o", str(staged), *extra]
+        _run(command)
+    text = staged.read_text().replace(str(tools), "dev.py (TOOLS)")
+    staged.write_text(
+        "# The development and CI environment: python3 dev.py lock refreshes it.\n" + text
+    )
+    staged.replace(LOCK)
+    print(f"wrote {LOCK.name}; python3 dev.py test installs and checks it", flush=True)
 
 
 def run(extra: list[str]) -> None:
-    _run([str(BIN / MAIN_JOB[0]), *MAIN_JOB[1:], *extra])
+    environment = Environment(".venv")
+    ensure_environment(environment)
+    _run([environment.tool(MAIN_JOB[0]), *MAIN_JOB[1:], *extra])
 
 
 def _apt(*arguments: str) -> bool:
@@ -90,20 +161,28 @@ def ensure_compiler() -> None:
 
 
 def test(extra: list[str]) -> None:
+    """Ruff, mypy and pytest on both cores; ``--fast`` leaves out the ``slow`` tests."""
+    latest = "--latest" in extra
+    fast = "--fast" in extra
+    extra = [word for word in extra if word not in ("--latest", "--fast")]
+    environment = Environment(".venv-latest" if latest else ".venv")
+    (ensure_latest if latest else ensure_environment)(environment)
     ensure_compiler()
     ensure_browser()
     checked = ["src", "tests", "benchmarks", "examples", "tools", "dev.py"]
-    _run([str(BIN / "ruff"), "check", *checked])
-    _run([str(BIN / "ruff"), "format", "--check", *checked])
-    _run([str(BIN / "mypy")])
-    _run([str(BIN / "python"), "-m", "pytest", "-q", *extra])
+    _run([environment.tool("ruff"), "check", *checked])
+    _run([environment.tool("ruff"), "format", "--check", *checked])
+    _run([environment.tool("mypy"), "--cache-dir", str(environment.root / "mypy-cache")])
+    selection = ["-m", "not slow"] if fast else []
+    _run([environment.tool("python"), "-m", "pytest", "-q", "-n", str(WORKERS), *selection, *extra])
 
 
 def main() -> None:
-    commands = {"run": run, "test": test}
+    commands = {"run": run, "test": test, "lock": lock}
     if len(sys.argv) < 2 or sys.argv[1] not in commands:
-        raise SystemExit(f"usage: python3 {Path(__file__).name} {{run|test}} [arguments...]")
-    ensure_environment()
+        raise SystemExit(
+            f"usage: python3 {Path(__file__).name} {{run|test [--fast] [--latest]|lock}} [...]"
+        )
     commands[sys.argv[1]](sys.argv[2:])
 
 
