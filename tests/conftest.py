@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from smismo.cli import main
 from smismo.params import SystemParameters
@@ -29,8 +31,31 @@ def linearisation_point(thesis: SystemParameters) -> OperatingPoint:
 
 
 @pytest.fixture(scope="session")
-def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The one end-to-end ``smismo reproduce --quick`` of the suite (about 20 s)."""
-    folder = tmp_path_factory.mktemp("reproduce") / "report"
-    assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
+def shared_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder of this test run that all its pytest-xdist workers share.
+
+    What is made there once for all of them is made under a :class:`filelock.FileLock`.
+    """
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@pytest.fixture(scope="session")
+def quick_report(shared_folder: Path) -> Path:
+    """The one end-to-end ``smismo reproduce --quick`` of the test run (about 20 s).
+
+    Made by the first worker that asks for it; the others wait for it and read the same
+    folder (the report appears in one move when it is complete). Tests copy it to change it.
+    """
+    shared = shared_folder
+    folder = shared / "quick-reproduce" / "report"
+    with FileLock(shared / "quick-reproduce.lock"):
+        if not folder.exists():
+            folder.parent.mkdir(exist_ok=True)
+            assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
     return folder
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The long end-to-end tests first, so that both workers end together on short ones."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import pickle
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Any
 
 import lark
 import numpy as np
 import pytest
+from filelock import FileLock
 from numpy.typing import NDArray
 
 import st_machine
@@ -30,9 +33,42 @@ TESTED = ["lqi", "lqg-i", "lqi-gs", "lqg-i-gs"]  # integral, observer, both sche
 OUTPUTS = ("x_vp", "x_vr", "x_vp_raw", "x_vr_raw")
 
 
-@pytest.fixture(scope="module")
-def grammar() -> lark.Lark:
-    return st_machine.parser()
+class Blocks:
+    """Function blocks parsed once per test run, whichever worker runs the test.
+
+    blark's Earley parser takes seconds a block: the first worker to need one parses it and
+    leaves it pickled in the run's shared folder, where the others read it.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.folder.mkdir(exist_ok=True)
+        self._blocks: Blocks | None = None
+        self._parsed: dict[str, Any] = {}
+
+    def __call__(self, text: str, *, blark_own: bool = False) -> Any:
+        """``text``'s one function block: by our grammar, or by blark's own (``blark_own``)."""
+        key = hashlib.sha256(f"{blark_own}\0{text}".encode()).hexdigest()[:24]
+        if key not in self._parsed:
+            path = self.folder / f"{key}.pickle"
+            with FileLock(self.folder / f"{key}.lock"):
+                if not path.exists():
+                    grammar = None if blark_own else self.grammar
+                    staged = path.with_suffix(".partial")
+                    staged.write_bytes(pickle.dumps(st_machine.parse_function_block(text, grammar)))
+                    staged.replace(path)
+            self._parsed[key] = pickle.loads(path.read_bytes())
+        return self._parsed[key]
+
+    @cached_property
+    def grammar(self) -> lark.Lark:
+        """Our grammar (blark's without its bare array initialisers), built once."""
+        return st_machine.parser()
+
+
+@pytest.fixture(scope="session")
+def blocks(shared_folder: Path) -> Blocks:
+    return Blocks(shared_folder / "structured-text")
 
 
 @cache
@@ -45,14 +81,8 @@ def _controller(name: str, scenario: str = "thesis-horizontal") -> Realisation:
     return controller
 
 
-_BLOCKS: dict[str, Any] = {}
-
-
-def _block(description: ControllerDescription, grammar: lark.Lark) -> Any:
-    text = generate_structured_text(description)
-    if text not in _BLOCKS:
-        _BLOCKS[text] = st_machine.parse_function_block(text, grammar)
-    return _BLOCKS[text]
+def _block(description: ControllerDescription, blocks: Blocks) -> Any:
+    return blocks(generate_structured_text(description))
 
 
 def _inputs(description: ControllerDescription, y: Any, r: Any, **more: Any) -> dict[str, Any]:
@@ -60,20 +90,20 @@ def _inputs(description: ControllerDescription, y: Any, r: Any, **more: Any) -> 
     return {**dict(zip(names, [float(value) for value in (*y, *r)], strict=True)), **more}
 
 
-def test_blark_s_own_grammar_reads_the_block_as_ours_does(grammar: lark.Lark) -> None:
+def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> None:
     """The faster grammar is blark's without one alternative: same block, same machine."""
     description = describe(_controller("fsf"))
     text = generate_structured_text(description)
-    ours = st_machine.Machine(st_machine.parse_function_block(text, grammar))
-    theirs = st_machine.Machine(st_machine.parse_function_block(text))  # blark, unmodified
+    ours = st_machine.Machine(blocks(text))
+    theirs = st_machine.Machine(blocks(text, blark_own=True))  # blark, unmodified
     assert ours.source == theirs.source
     assert ours.memory == theirs.memory
     assert ours.name == theirs.name == "SmismoController"
 
 
-def test_the_block_is_plain_iec_with_the_interface_of_the_c(grammar: lark.Lark) -> None:
+def test_the_block_is_plain_iec_with_the_interface_of_the_c(blocks: Blocks) -> None:
     description = describe(_controller("lqi-gs"))
-    machine = st_machine.Machine(_block(description, grammar))
+    machine = st_machine.Machine(_block(description, blocks))
     kinds = {name: (v.section, v.kind) for name, v in machine.variables.items()}
     for signal in description.inputs:
         assert kinds[signal.name] == ("input", "LREAL")
@@ -101,11 +131,11 @@ def _close(ours: float, theirs: float) -> bool:
 
 
 @pytest.mark.parametrize("name", TESTED)
-def test_the_parsed_statements_compute_the_c_s_numbers(name: str, grammar: lark.Lark) -> None:
+def test_the_parsed_statements_compute_the_c_s_numbers(name: str, blocks: Blocks) -> None:
     """1 000 random samples after a bumpless start: commands, raw commands, state, fault."""
     controller = _controller(name)
     description = describe(controller)
-    machine = st_machine.Machine(_block(description, grammar))
+    machine = st_machine.Machine(_block(description, blocks))
     compiled = compile_controller(description)
     c = _Instance(compiled)
     generator = np.random.default_rng(61131)
@@ -128,10 +158,10 @@ def test_the_parsed_statements_compute_the_c_s_numbers(name: str, grammar: lark.
         assert all(_close(a, b) for a, b in zip(machine.memory["z"], state, strict=False))
 
 
-def test_an_implausible_input_gives_the_safe_output_until_init(grammar: lark.Lark) -> None:
+def test_an_implausible_input_gives_the_safe_output_until_init(blocks: Blocks) -> None:
     controller = _controller("lqi")
     description = describe(controller)
-    machine = st_machine.Machine(_block(description, grammar))
+    machine = st_machine.Machine(_block(description, blocks))
     y, r = controller.measurement_offset, controller.reference_offset
     start = _inputs(description, y, r, init=True, hold_x_vp=0.3, hold_x_vr=0.5)
     assert machine(**start)["fault"] is False
@@ -153,10 +183,10 @@ def test_an_implausible_input_gives_the_safe_output_until_init(grammar: lark.Lar
         assert (out["x_vp_raw"], out["x_vr_raw"]) == description.safe_command
 
 
-def test_an_overflowed_state_gives_the_safe_output(grammar: lark.Lark) -> None:
+def test_an_overflowed_state_gives_the_safe_output(blocks: Blocks) -> None:
     controller = _controller("lqi")
     description = describe(controller)
-    machine = st_machine.Machine(_block(description, grammar))
+    machine = st_machine.Machine(_block(description, blocks))
     y, r = controller.measurement_offset, controller.reference_offset
     machine(**_inputs(description, y, r, init=True, hold_x_vp=0.3, hold_x_vr=0.5))
     machine.memory["z"][:] = [1e308, -1e308]
@@ -227,13 +257,13 @@ class _STController(Controller):
     ("name", "scenario"), [("lqg-i", "thesis-vertical"), ("lqi-gs", "full-stroke")]
 )
 def test_the_block_in_the_loop_runs_the_c_s_trajectory(
-    name: str, scenario: str, grammar: lark.Lark
+    name: str, scenario: str, blocks: Blocks
 ) -> None:
     """A whole scenario with the parsed block as the controller, against the C."""
     controller = _controller(name, scenario)
     description = describe(controller)
     fields = {f.name: getattr(controller, f.name) for f in dataclasses.fields(Controller)}
-    block = _STController(**fields, description=description, block=_block(description, grammar))
+    block = _STController(**fields, description=description, block=_block(description, blocks))
     compiled = compile_controller(description)
     assert isinstance(compiled, CompiledController)
     chosen = preset(scenario)
