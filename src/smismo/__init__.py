@@ -15,15 +15,18 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 from importlib.metadata import PackageNotFoundError, version
 
 from smismo._signals import threads_without_interrupts
 
 with threads_without_interrupts():  # the threads the libraries start leave Ctrl-C to main
-    import control  # noqa: F401  (scipy's BLAS, slycot's)
     import numba
     import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401  (scipy's BLAS)
 
+    with contextlib.suppress(ImportError):  # python-control, imported where it is used
+        import slycot  # noqa: F401  (slycot's BLAS)
     numba.get_num_threads()  # starts numba's pool of the parallel kernels
 
 from smismo.config import Configuration, load_config, save_config

@@ -27,14 +27,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant
 from smismo.errors import ParameterError
 from smismo.trim import OperatingPoint
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = [
     "Modes",
@@ -145,6 +148,8 @@ def linearise(
         inputs ``x_vp, x_vr[, F_ext]``, outputs equal to the states (C = I, D = 0); all
         signals are deviations from the operating point.
     """
+    import control as ct
+
     a, b, e = state_matrices(operating_point, include_position=include_position)
     inputs = list(plant.INPUT_NAMES)
     if include_load:
@@ -178,6 +183,8 @@ def modes(model: ct.StateSpace | NDArray[np.float64]) -> Modes:
         Arrays of shape (..., n), each row sorted by natural frequency and then by
         decreasing imaginary part.
     """
+    import control as ct
+
     matrix = np.asarray(model.A if isinstance(model, ct.StateSpace) else model, dtype=float)
     poles = np.linalg.eigvals(matrix)
     # Round off the imaginary parts of real poles so conjugates sort as pairs.

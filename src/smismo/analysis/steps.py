@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -111,6 +110,8 @@ def step_comparison(
         If the valve is unknown, the final command leaves [-1, 1], or a duration is not
         positive.
     """
+    import control as ct
+
     if valve not in INPUT_NAMES:
         raise ParameterError(f"unknown valve {valve!r}: allowed {', '.join(INPUT_NAMES)}")
     if stages < 1:

@@ -22,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import solve_continuous_lyapunov
@@ -106,6 +105,8 @@ def structural_properties(
     -------
     StructuralProperties
     """
+    import control as ct
+
     a, b, _ = state_matrices(operating_point)
     names = state_names(operating_point)
     c = output_matrix(names, measured)

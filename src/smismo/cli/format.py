@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
 
 from smismo.linear import modes
 from smismo.report.describe import describe_mounting
 from smismo.trim import OperatingPoint
 from smismo.units import BAR, KILONEWTON, LITRE_PER_MINUTE
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = ["format_linear_model", "format_operating_point", "table"]
 

@@ -50,8 +50,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -59,6 +59,9 @@ from smismo.control.model import DesignModel
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, ControllerDesign
 from smismo.errors import ParameterError, SmismoError
 from smismo.units import BAR
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = ["MixedSensitivityWeights", "design_hinf"]
 
@@ -116,6 +119,8 @@ class MixedSensitivityWeights:
 
     def performance(self) -> ct.StateSpace:
         """``W_1``, diagonal, on the scaled tracking errors."""
+        import control as ct
+
         m, a = self.sensitivity_peak, self.steady_state_error
         channels = [ct.ss(ct.tf([1.0 / m, w], [1.0, w * a])) for w in self.bandwidth]
         return ct.append(*channels)
@@ -138,6 +143,8 @@ def _generalised_plant(
     weights: MixedSensitivityWeights,
 ) -> ct.StateSpace:
     """States ``[x, x_W1]``; inputs ``[r, d, u]``; outputs ``[z_1, z_2, e]``."""
+    import control as ct
+
     w1 = weights.performance()
     n_w = w1.nstates
     a_w, b_w, c_w, d_w = (np.asarray(m) for m in (w1.A, w1.B, w1.C, w1.D))
@@ -184,6 +191,8 @@ def design_hinf(
     ParameterError
         If no stabilising controller meets the weights.
     """
+    import control as ct
+
     if not sample_time > 0.0:
         raise ParameterError(f"sample_time = {sample_time:g} s is out of range: allowed (0, inf)")
     chosen = MixedSensitivityWeights() if weights is None else weights

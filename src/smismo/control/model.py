@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -61,6 +60,8 @@ class DesignModel:
 
     def discrete(self, sample_time: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Zero-order-hold discretisation ``(A_d, B_d)`` at ``sample_time`` [s]."""
+        import control as ct
+
         if not sample_time > 0.0:
             raise ParameterError(
                 f"sample_time = {sample_time:g} s is out of range: allowed (0, inf)"

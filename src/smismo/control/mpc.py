@@ -48,7 +48,6 @@ import time
 from dataclasses import dataclass, field
 from typing import final
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -291,6 +290,8 @@ def predictive_controller(
     -------
     PredictiveController
     """
+    import control as ct
+
     if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
         raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
     osqp_module()

@@ -25,9 +25,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import final
+from typing import TYPE_CHECKING, final
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -41,6 +40,9 @@ from smismo.control.controller import (
 )
 from smismo.control.synthesis import ControllerDesign
 from smismo.errors import ParameterError
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = [
     "COMMAND_LIMIT",
@@ -296,6 +298,8 @@ def _error_feedback(
     consistent with what the valves do. ``E`` places the poles of ``A - E C`` at
     ``-(1, 1.2, 1.4, 1.6, 1.8, ...) / T_t`` rad/s (python-control ``place``).
     """
+    import control as ct
+
     sampled = feedback if feedback.isdtime(strict=True) else ct.c2d(feedback, t, method="bilinear")
     a, b, c, d = (np.asarray(m, dtype=float) for m in (sampled.A, sampled.B, sampled.C, sampled.D))
     errors = np.hstack([-tracked, np.eye(2)])  # (2, 5): w -> e
@@ -316,6 +320,8 @@ def _error_feedback(
 
 def _observer(design: ControllerDesign, tracked: np.ndarray) -> dict[str, np.ndarray]:
     """z = [x_hat; x_i]; the filter runs on the applied command, the integrators on y."""
+    import control as ct
+
     assert design.observer_gain is not None
     assert design.integral_gain is not None
     t = design.sample_time

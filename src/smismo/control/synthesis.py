@@ -24,14 +24,16 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import control as ct
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smismo.control.model import DesignModel
 from smismo.errors import ParameterError
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = [
     "RICCATI_SOLVER",
@@ -165,6 +167,8 @@ def _velocity_overshoot(
     a_closed: np.ndarray, b_reference: np.ndarray, c: np.ndarray, domain: Domain, sample_time: float
 ) -> float:
     """Overshoot [-] of the velocity after a unit velocity-reference step."""
+    import control as ct
+
     dt = 0 if domain == "continuous" else sample_time
     loop = ct.ss(a_closed, b_reference[:, [0]], c[[0], :], 0, dt)
     slowest = (
@@ -187,6 +191,8 @@ def _place(
     overshoot: object,
 ) -> np.ndarray:
     """Pole placement choosing among the eigenvector structures of two state scalings."""
+    import control as ct
+
     candidates: list[tuple[float, float, np.ndarray]] = []
     for factor in (np.ones_like(scale), scale):
         t = np.diag(factor)
@@ -309,6 +315,8 @@ def design_fsf_i(
 def _lq(
     a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, domain: Domain
 ) -> tuple[np.ndarray, np.ndarray]:
+    import control as ct
+
     gain, _, poles = (
         ct.lqr(a, b, q, r, method=RICCATI_SOLVER)
         if domain == "continuous"
@@ -435,6 +443,8 @@ def design_lqg_i(
     sample_time : float
         Controller sample time [s].
     """
+    import control as ct
+
     base = design_lqi(model, q, r, domain=domain, sample_time=sample_time)
     unknown = [name for name in measured if name not in model.states]
     if unknown or not measured:

@@ -34,7 +34,6 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-import control as ct
 import numpy as np
 
 from smismo._atomic import write_text_atomic
@@ -411,6 +410,8 @@ def _read_law(reader: Reader, common: dict[str, Any], member_of: str = "") -> Re
 
 
 def _read_design(reader: Reader, sample_time: float) -> ControllerDesign:
+    import control as ct
+
     point = reader.child("operating_point")
     try:
         system = loads_config(

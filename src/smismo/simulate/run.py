@@ -17,7 +17,6 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
-import control as ct
 import numpy as np
 from numpy.typing import NDArray
 
@@ -103,6 +102,8 @@ def _linear_plant(
     controller: Controller, system: SystemParameters
 ) -> tuple[OperatingPoint, LinearPlant]:
     """The 4-state linear model at the controller's operating point, ZOH-discretised."""
+    import control as ct
+
     op = dataclasses.replace(controller.design.model.operating_point, system=system)
     a, b, e = state_matrices(op, include_position=True)
     sampled = ct.c2d(
