@@ -45,10 +45,29 @@ class Environment:
     def tool(self, name: str) -> str:
         return str(self.bin / name)
 
+    def variables(self) -> dict[str, str]:
+        """The environment of its commands: numba's compiled kernels kept in the venv.
 
-def _run(command: list[str], **options: object) -> None:
+        Every process of a run (pytest's workers, the commands and study workers they
+        start) reads and writes that one cache, so a kernel compiles once for all of them,
+        and a clean checkout beside the venv finds its kernels compiled (numba recompiles
+        what a changed source file holds).
+        """
+        return {"NUMBA_CACHE_DIR": str(self.root / "numba-cache"), **os.environ}
+
+    def test_variables(self) -> dict[str, str]:
+        """:meth:`variables`, and one thread for BLAS and OpenMP in each process.
+
+        The suite runs one pytest worker per core, and the commands and study workers the
+        tests start run beside them: threads of their own would only spin against each
+        other (a third more CPU time for the same tests).
+        """
+        return {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **self.variables()}
+
+
+def _run(command: list[str], variables: dict[str, str] | None = None) -> None:
     print("+", " ".join(command), flush=True)
-    completed = subprocess.run(command, cwd=ROOT, check=False, **options)  # type: ignore[call-overload]
+    completed = subprocess.run(command, cwd=ROOT, env=variables, check=False)
     if completed.returncode != 0:
         raise SystemExit(completed.returncode)
 
@@ -86,7 +105,6 @@ def ensure_latest(environment: Environment) -> None:
     pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
     _run([*pip, "--upgrade", "pip"])
     _run([*pip, "--upgrade", "--upgrade-strategy", "eager", "-e", f"{ROOT}[test]"])
-    _run([python, "-m", "pip", "list", "--format=freeze"], stdout=subprocess.DEVNULL)
 
 
 def lock(extra: list[str]) -> None:
@@ -119,7 +137,7 @@ def lock(extra: list[str]) -> None:
 def run(extra: list[str]) -> None:
     environment = Environment(".venv")
     ensure_environment(environment)
-    _run([environment.tool(MAIN_JOB[0]), *MAIN_JOB[1:], *extra])
+    _run([environment.tool(MAIN_JOB[0]), *MAIN_JOB[1:], *extra], environment.variables())
 
 
 def _apt(*arguments: str) -> bool:
@@ -174,7 +192,9 @@ def test(extra: list[str]) -> None:
     _run([environment.tool("ruff"), "format", "--check", *checked])
     _run([environment.tool("mypy"), "--cache-dir", str(environment.root / "mypy-cache")])
     selection = ["-m", "not slow"] if fast else []
-    _run([environment.tool("python"), "-m", "pytest", "-q", "-n", str(WORKERS), *selection, *extra])
+    pytest = [environment.tool("python"), "-m", "pytest", "-q", "-n", str(WORKERS)]
+    pytest += ["--maxschedchunk", "1"]  # the longest tests come first: hand them out one by one
+    _run([*pytest, *selection, *extra], environment.test_variables())
 
 
 def main() -> None:
