@@ -56,6 +56,16 @@ def quick_report(shared_folder: Path) -> Path:
     return folder
 
 
+def _order(item: pytest.Item) -> int:
+    if item.get_closest_marker("slow") is None:
+        return 3
+    if item.name == "test_command_examples_succeed":  # the longest: the README's commands
+        return 0
+    return 1 if "quick_report" in getattr(item, "fixturenames", ()) else 2
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The long end-to-end tests first, so that both workers end together on short ones."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    """The long end-to-end tests first, the longest of all before them, so that the workers
+    (handed a test at a time: ``--maxschedchunk 1``) end together on short ones; the quick
+    report's tests one after the other, so that one worker makes it while another works."""
+    items.sort(key=_order)

@@ -168,6 +168,7 @@ def test_broken_config_file(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
     assert status == 2 and "not valid TOML" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_installed_console_script_exits_2_without_traceback() -> None:
     script = Path(sys.executable).with_name("smismo")
     completed = subprocess.run(
@@ -185,6 +186,7 @@ def test_installed_console_script_exits_2_without_traceback() -> None:
     assert completed.returncode == 0 and completed.stdout.startswith("smismo ")
 
 
+@pytest.mark.slow
 def test_a_reader_that_stops_early_gets_no_traceback(tmp_path: Path) -> None:
     """``smismo ... | head`` closes the pipe: the command stops quietly with 141."""
     script = Path(sys.executable).with_name("smismo")

@@ -82,6 +82,7 @@ def test_modes_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert len(numbers["natural_frequency"][0]) == 5
 
 
+@pytest.mark.slow
 def test_rga(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     status, out, err = _run(
         capsys,
@@ -185,6 +186,7 @@ def test_bad_input_writes_nothing(capsys: pytest.CaptureFixture[str], tmp_path: 
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_margins_gives_every_controller_s_delay_and_dead_band_margin(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:

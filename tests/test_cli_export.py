@@ -99,6 +99,7 @@ def _rows(folder: Path) -> dict[str, list[dict[str, str]]]:
     return by
 
 
+@pytest.mark.slow
 def test_a_study_runs_a_file_as_the_built_in_and_knows_when_it_changed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -72,6 +72,7 @@ def _estimates(document: dict[str, object]) -> tuple[np.ndarray, np.ndarray]:
     return values, std
 
 
+@pytest.mark.slow
 def test_every_form_of_a_record_gives_the_same_estimates(
     records: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -94,6 +95,7 @@ def test_every_form_of_a_record_gives_the_same_estimates(
     assert "load.viscous_friction" in printed and "validation:" in printed
 
 
+@pytest.mark.slow
 def test_the_fitted_configuration_serves_every_command(
     records: dict[str, Path], tmp_path: Path
 ) -> None:

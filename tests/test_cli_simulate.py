@@ -62,6 +62,7 @@ def test_simulate_writes_figure_series_and_table(
     assert "| metric |" in (tmp_path / "metrics.md").read_text()
 
 
+@pytest.mark.slow
 def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     status, out, err = _run(
         capsys, "compare", "--plant", "linear", "--out", str(tmp_path / "linear")
@@ -87,6 +88,7 @@ def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_pa
     assert [m["controller"] for m in json.loads(out)] == ["lqi", "lqi+aw", "lqg-i", "lqg-i+aw"]
 
 
+@pytest.mark.slow
 def test_compare_with_metering_modes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     status, out, err = _run(
         capsys, "compare", "--controllers", "lqi", "--anti-windup", "on", "--scenario",

@@ -149,6 +149,7 @@ def _run_through_fmpy(path: Path, name: str, scenario: Scenario, preset_name: st
     return velocity
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "scenario"),
     [("lqg-i", "thesis-horizontal"), ("lqi", "thesis-vertical"), ("lqi-gs", "full-stroke")],

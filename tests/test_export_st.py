@@ -90,6 +90,7 @@ def _inputs(description: ControllerDescription, y: Any, r: Any, **more: Any) -> 
     return {**dict(zip(names, [float(value) for value in (*y, *r)], strict=True)), **more}
 
 
+@pytest.mark.slow
 def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> None:
     """The faster grammar is blark's without one alternative: same block, same machine."""
     description = describe(_controller("fsf"))
@@ -101,6 +102,7 @@ def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> Non
     assert ours.name == theirs.name == "SmismoController"
 
 
+@pytest.mark.slow
 def test_the_block_is_plain_iec_with_the_interface_of_the_c(blocks: Blocks) -> None:
     description = describe(_controller("lqi-gs"))
     machine = st_machine.Machine(_block(description, blocks))
@@ -130,6 +132,7 @@ def _close(ours: float, theirs: float) -> bool:
     return abs(ours - theirs) <= 1e-12 * max(1.0, abs(ours))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", TESTED)
 def test_the_parsed_statements_compute_the_c_s_numbers(name: str, blocks: Blocks) -> None:
     """1 000 random samples after a bumpless start: commands, raw commands, state, fault."""
@@ -253,6 +256,7 @@ class _STController(Controller):
         return np.array(machine.memory["z"][: self.order])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "scenario"), [("lqg-i", "thesis-vertical"), ("lqi-gs", "full-stroke")]
 )

@@ -50,6 +50,7 @@ def _record(system: SystemParameters, seed: int, duration: float, force: float =
     return record_from_columns({**columns, **dict(zip(names, measured.T, strict=True))})
 
 
+@pytest.mark.slow
 def test_the_parameters_of_a_perturbed_system_are_recovered_within_their_errors() -> None:
     truth = with_values(SYSTEM, PARAMETERS, TRUTH)
     result = fit_record(SYSTEM, _record(truth, seed=1, duration=10.0))

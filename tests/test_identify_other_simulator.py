@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import other_simulator
 from smismo.identify import read_record
@@ -17,6 +18,7 @@ from smismo.params import SystemParameters
 SYSTEM = SystemParameters()
 
 
+@pytest.mark.slow
 def test_the_fitted_model_predicts_the_other_simulator_s_validation_record(
     tmp_path: Path,
 ) -> None:

@@ -338,6 +338,7 @@ class _BrokenPool(concurrent.futures.Executor):
         raise BrokenProcessPool("the pool's workers were lost")
 
 
+@pytest.mark.slow
 def test_the_saving_study_on_worker_processes_is_the_one_run_here() -> None:
     scenario = dataclasses.replace(preset("press-cycle"), duration=6.0)
     here = saving_study(SYSTEM, BASE, scenario, 2, 11)

@@ -231,6 +231,7 @@ sys.exit(0 if session.solve_times else 3)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks here")
 def test_a_ctrl_c_a_solver_s_own_handler_would_lose_reaches_python() -> None:
     """A Ctrl-C while OSQP's handler is in place, after its last check, is not lost."""
@@ -273,6 +274,7 @@ sys.exit(0 if solves else 3)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks here")
 def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
     """The compiled loop holds a Ctrl-C back over a piece and its solves, then raises it."""
@@ -280,6 +282,7 @@ def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
     assert done.returncode == 130, done.stderr.decode()[-2000:]
 
 
+@pytest.mark.slow
 def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
     """Every thread smismo's import starts blocks SIGINT (the kernel picks the main one)."""
     script = (

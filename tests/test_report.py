@@ -176,6 +176,7 @@ def test_coupling_series_keeps_the_columns_asked_for() -> None:
     assert "sigma_max [SI per unit opening]" in full and len(full) == 8
 
 
+@pytest.mark.slow
 def test_report_prose_has_no_number_it_did_not_compute(quick_report: Path) -> None:
     """The prose of the thesis' system states the numbers of this run: spot checks."""
     text = (quick_report / "report.md").read_text()
@@ -199,6 +200,7 @@ def _render_forever(folder: str) -> None:
     render_figures(builders, Path(folder))  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_figure_processes_stop_when_their_report_is_killed(tmp_path: Path) -> None:
     context = multiprocessing.get_context("fork")
     report = context.Process(target=_render_forever, args=(str(tmp_path),))
@@ -278,6 +280,7 @@ def test_a_figure_saved_twice_keeps_its_first_layout(tmp_path: Path) -> None:
     assert (tmp_path / "twice.svg").read_text().count("<svg") == 1
 
 
+@pytest.mark.slow
 def test_the_real_axis_section_states_its_own_runs(quick_report: Path) -> None:
     """Section 9: the realistic axis' table, and the verdict names its best run."""
     text = (quick_report / "report.md").read_text()
@@ -290,6 +293,7 @@ def test_the_real_axis_section_states_its_own_runs(quick_report: Path) -> None:
     assert "Ranking over delay and dead band, vertical mounting" in section
 
 
+@pytest.mark.slow
 def test_the_metering_section_states_its_own_runs(quick_report: Path) -> None:
     """Section 10: the three ways on the press cycle, the modes' table and the Monte Carlo."""
     text = (quick_report / "report.md").read_text()

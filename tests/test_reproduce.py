@@ -29,6 +29,7 @@ def _named_files(report: str) -> set[str]:
     return set(re.findall(r"\((?:data|figures)/[^)]+\)", report))
 
 
+@pytest.mark.slow
 def test_every_named_table_and_figure_exists(quick_report: Path) -> None:
     text = (quick_report / "report.md").read_text()
     named = {name.strip("()") for name in _named_files(text)}
@@ -57,6 +58,7 @@ def test_every_named_table_and_figure_exists(quick_report: Path) -> None:
         assert (quick_report / extra).is_file(), extra
 
 
+@pytest.mark.slow
 def test_tables_hold_finite_numbers(quick_report: Path) -> None:
     tables = list((quick_report / "data").glob("*.csv"))
     assert len(tables) > 20
@@ -71,6 +73,7 @@ def test_tables_hold_finite_numbers(quick_report: Path) -> None:
                     assert math.isfinite(float(number))
 
 
+@pytest.mark.slow
 def test_every_nonlinear_energy_balance_closes(quick_report: Path) -> None:
     """Pump energy against everything it went to: within 0.5 % on every nonlinear run."""
     closed = 0
@@ -86,6 +89,7 @@ def test_every_nonlinear_energy_balance_closes(quick_report: Path) -> None:
     assert closed >= 30  # horizontal, vertical, full stroke, the controllers beyond
 
 
+@pytest.mark.slow
 def test_mat_file_holds_the_series(quick_report: Path) -> None:
     content = loadmat(quick_report / "data" / "smismo_thesis.mat")
     series = content["series_horizontal_lqi"]
@@ -94,6 +98,7 @@ def test_mat_file_holds_the_series(quick_report: Path) -> None:
     assert "comparison_vertical" in content
 
 
+@pytest.mark.slow
 def test_html_is_self_contained(quick_report: Path) -> None:
     html = (quick_report / "report.html").read_text()
     figures = len(re.findall(r"\(figures/[^)]+\.png\)", (quick_report / "report.md").read_text()))
@@ -105,6 +110,7 @@ def _browser() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
+@pytest.mark.slow
 def test_html_report_in_a_real_browser(quick_report: Path) -> None:
     executable = _browser()
     if executable is None:

@@ -258,6 +258,7 @@ def test_study_cli_errors(
     assert len(err.strip().splitlines()) == 1 and message in err, err
 
 
+@pytest.mark.slow
 def test_study_cli_writes_table_summary_and_figures(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:

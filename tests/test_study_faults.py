@@ -166,6 +166,7 @@ class _BrokenPool(concurrent.futures.ProcessPoolExecutor):
         raise BrokenProcessPool("the pool's workers were lost")
 
 
+@pytest.mark.slow
 def test_studies_in_turn_on_one_pool_give_their_own_tables(
     undisturbed: Path, tmp_path: Path
 ) -> None:
@@ -180,6 +181,7 @@ def test_studies_in_turn_on_one_pool_give_their_own_tables(
     assert lost.results.read_bytes() == (undisturbed / "results.csv").read_bytes()
 
 
+@pytest.mark.slow
 def test_studies_queued_together_on_one_pool_give_their_own_tables(
     undisturbed: Path, tmp_path: Path
 ) -> None:
@@ -205,6 +207,7 @@ def test_studies_queued_together_on_one_pool_give_their_own_tables(
     assert not (tmp_path / "bad").exists() or not any((tmp_path / "bad").iterdir())
 
 
+@pytest.mark.slow
 def test_a_pool_shared_by_studies_is_started_again_once_it_broke() -> None:
     with engines.WorkerPools(2) as pools:
         first = pools.current()
@@ -225,6 +228,7 @@ def _work_then_mark(marker: str) -> None:
     Path(marker).touch()
 
 
+@pytest.mark.slow
 def test_a_shared_pool_left_by_an_error_stops_its_workers_tasks(tmp_path: Path) -> None:
     markers = [tmp_path / f"done-{i}" for i in range(3)]
     futures: list[Future[None]] = []
@@ -245,6 +249,7 @@ def test_a_shared_pool_left_by_an_error_stops_its_workers_tasks(tmp_path: Path) 
     assert _busy(os.getpid()) == []
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
 def test_a_wait_on_a_pool_broken_in_silence_ends(tmp_path: Path) -> None:
     """A worker lost while withdrawn tasks wait: Python 3.11's pool leaves the others
@@ -302,6 +307,7 @@ with worker_pool(2) as pool:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="no /proc here")
 def test_a_pool_s_threads_leave_ctrl_c_to_the_main_thread() -> None:
     """The threads a pool of workers starts in this process block SIGINT (OSQP's handler
