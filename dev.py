@@ -60,7 +60,7 @@ class Environment:
 
         The suite runs one pytest worker per core, and the commands and study workers the
         tests start run beside them: threads of their own would only spin against each
-        other (a third more CPU time for the same tests).
+        other.
         """
         return {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **self.variables()}
 
