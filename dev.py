@@ -45,6 +45,17 @@ class Environment:
     def tool(self, name: str) -> str:
         return str(self.bin / name)
 
+    def pip_install(self) -> list[str]:
+        """The start of a quiet ``pip install`` into this environment."""
+        return [
+            self.tool("python"),
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ]
+
     def variables(self) -> dict[str, str]:
         """The environment of its commands: numba's compiled kernels kept in the venv.
 
@@ -90,19 +101,17 @@ def ensure_environment(environment: Environment) -> None:
     if environment.stamp.exists() and environment.stamp.read_text() == digest:
         return
     environment.stamp.unlink(missing_ok=True)
-    python = environment.tool("python")
-    pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    pip = environment.pip_install()
     _run([*pip, "--require-hashes", "--no-deps", "-r", str(LOCK)])
     _run([*pip, "--no-deps", "--no-build-isolation", "-e", str(ROOT)])
-    _run([python, "-m", "pip", "check"])
+    _run([environment.tool("python"), "-m", "pip", "check"])
     environment.stamp.write_text(digest)
 
 
 def ensure_latest(environment: Environment) -> None:
     """``.venv-latest`` with the newest releases that ``pyproject.toml`` allows, every time."""
     _create(environment)
-    python = environment.tool("python")
-    pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    pip = environment.pip_install()
     _run([*pip, "--upgrade", "pip"])
     _run([*pip, "--upgrade", "--upgrade-strategy", "eager", "-e", f"{ROOT}[test]"])
 
@@ -117,7 +126,7 @@ def lock(extra: list[str]) -> None:
     _create(environment)
     uv = environment.tool("uv")
     if not Path(uv).exists():
-        _run([environment.tool("python"), "-m", "pip", "install", "--quiet", "uv"])
+        _run([*environment.pip_install(), "uv"])
     with tempfile.TemporaryDirectory() as folder:
         tools = Path(folder) / "tools.in"
         tools.write_text("\n".join(TOOLS) + "\n")

@@ -47,9 +47,8 @@ def quick_report(shared_folder: Path) -> Path:
     Made by the first worker that asks for it; the others wait for it and read the same
     folder (the report appears in one move when it is complete). Tests copy it to change it.
     """
-    shared = shared_folder
-    folder = shared / "quick-reproduce" / "report"
-    with FileLock(shared / "quick-reproduce.lock"):
+    folder = shared_folder / "quick-reproduce" / "report"
+    with FileLock(shared_folder / "quick-reproduce.lock"):
         if not folder.exists():
             folder.parent.mkdir(exist_ok=True)
             assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0

@@ -43,7 +43,6 @@ class Blocks:
     def __init__(self, folder: Path) -> None:
         self.folder = folder
         self.folder.mkdir(exist_ok=True)
-        self._blocks: Blocks | None = None
         self._parsed: dict[str, Any] = {}
 
     def __call__(self, text: str, *, blark_own: bool = False) -> Any:
