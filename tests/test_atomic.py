@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import os
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from smismo import _atomic
 from smismo._atomic import atomic_folder, prepare_folder, write_bytes_atomic, write_text_atomic
 from smismo._csv import cell, series_text
 from smismo.errors import OutputError, SmismoError
+from smismo.report.output import write_csv
 
 
 def test_interrupted_write_leaves_no_partial_file(
@@ -111,3 +113,22 @@ def test_csv_cells() -> None:
     assert cell(np.float64(2.5)) == "2.5" and cell(np.int64(3)) == "3"
     text = series_text(["t [s]", "v [m/s]"], [np.array([0.0, 0.001]), np.array([1 / 3, 2e-9])])
     assert text == "t [s],v [m/s]\n0,0.333333333\n0.001,2e-09\n"
+
+
+def test_a_table_holds_each_value_as_its_cell(tmp_path: Path) -> None:
+    """write_csv formats float columns at once: the cells are still :func:`cell`'s."""
+    floats = np.array([0.1, -0.0, np.nan, -np.inf, 1e16, 1e-5, 123456789012345.6, 1 / 3])
+    columns = [
+        floats,
+        floats.astype(np.float32),
+        np.arange(8),
+        np.arange(8) % 2 == 0,
+        np.array(["a,b", 'say "x"', "", "c"] * 2),
+        np.array([1.5, "x", 2, np.float32(0.1)] * 2, dtype=object),
+    ]
+    header = ["f [m]", "f32 [m]", "i [-]", "b [-]", "s [-]", "o [-]"]
+    path = write_csv(tmp_path / "t.csv", header, columns)
+    with path.open(newline="") as stream:
+        rows = list(csv.reader(stream))
+    assert rows[0] == header
+    assert rows[1:] == [[cell(value) for value in row] for row in zip(*columns, strict=True)]

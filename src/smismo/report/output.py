@@ -53,9 +53,15 @@ def write_csv(
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
-    for row in zip(*arrays, strict=True):
-        writer.writerow([cell(value) for value in row])
+    writer.writerows(zip(*(_cells(array) for array in arrays), strict=True))
     return write_text_atomic(path, buffer.getvalue())
+
+
+def _cells(column: np.ndarray) -> list[str]:
+    """A column's cells as :func:`~smismo._csv.cell` writes them, a float column at once."""
+    if column.dtype.kind == "f":  # repr is cell's form of every float, NaN's included
+        return list(map(repr, column.astype(np.float64).tolist()))
+    return [cell(value) for value in column]
 
 
 def new_figure(
