@@ -29,7 +29,18 @@ from smismo.simulate import simulate
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()
-TESTED = ["lqi", "lqg-i", "lqi-gs", "lqg-i-gs"]  # integral, observer, both scheduled
+TESTED = [
+    ("lqi", "thesis-horizontal"),
+    ("lqg-i", "thesis-vertical"),
+    ("lqi-gs", "full-stroke"),
+    ("lqg-i-gs", "thesis-horizontal"),
+]
+"""The designs tested, with their scenarios: integral, observer, and both gain-scheduled.
+
+blark takes seconds to parse a block, so the tests share these blocks: the loop tests run
+the second and third in their scenarios, and the grammar and interface tests read the first
+and the third.
+"""
 OUTPUTS = ("x_vp", "x_vr", "x_vp_raw", "x_vr_raw")
 
 
@@ -92,7 +103,7 @@ def _inputs(description: ControllerDescription, y: Any, r: Any, **more: Any) -> 
 @pytest.mark.slow
 def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> None:
     """The faster grammar is blark's without one alternative: same block, same machine."""
-    description = describe(_controller("fsf"))
+    description = describe(_controller("lqi"))
     text = generate_structured_text(description)
     ours = st_machine.Machine(blocks(text))
     theirs = st_machine.Machine(blocks(text, blark_own=True))  # blark, unmodified
@@ -103,7 +114,7 @@ def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> Non
 
 @pytest.mark.slow
 def test_the_block_is_plain_iec_with_the_interface_of_the_c(blocks: Blocks) -> None:
-    description = describe(_controller("lqi-gs"))
+    description = describe(_controller("lqi-gs", "full-stroke"))
     machine = st_machine.Machine(_block(description, blocks))
     kinds = {name: (v.section, v.kind) for name, v in machine.variables.items()}
     for signal in description.inputs:
@@ -132,10 +143,12 @@ def _close(ours: float, theirs: float) -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", TESTED)
-def test_the_parsed_statements_compute_the_c_s_numbers(name: str, blocks: Blocks) -> None:
+@pytest.mark.parametrize(("name", "scenario"), TESTED)
+def test_the_parsed_statements_compute_the_c_s_numbers(
+    name: str, scenario: str, blocks: Blocks
+) -> None:
     """1 000 random samples after a bumpless start: commands, raw commands, state, fault."""
-    controller = _controller(name)
+    controller = _controller(name, scenario)
     description = describe(controller)
     machine = st_machine.Machine(_block(description, blocks))
     compiled = compile_controller(description)
@@ -256,9 +269,7 @@ class _STController(Controller):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("name", "scenario"), [("lqg-i", "thesis-vertical"), ("lqi-gs", "full-stroke")]
-)
+@pytest.mark.parametrize(("name", "scenario"), TESTED[1:3])  # vertical; scheduled, full stroke
 def test_the_block_in_the_loop_runs_the_c_s_trajectory(
     name: str, scenario: str, blocks: Blocks
 ) -> None:
