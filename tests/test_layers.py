@@ -13,7 +13,8 @@ import pytest
 
 SOURCE = Path(__file__).parents[1] / "src" / "smismo"
 LAYERS = (
-    ("errors", "_jit", "_vecmath", "_noise", "_atomic", "_csv", "_signals", "units", "thesis"),
+    ("errors", "_numerics", "_jit", "_vecmath", "_noise", "_atomic", "_csv", "_signals"),
+    ("units", "thesis"),
     ("params",),
     ("config",),
     ("plant",),
@@ -66,3 +67,38 @@ def test_imports_flow_down_the_layers(path: Path) -> None:
     for module in _imports(path):
         target = _top(module)
         assert RANK[target] <= RANK[own], f"{own} (layer {RANK[own]}) imports {module}"
+
+
+_COMPILED = ("numba", "scipy", "control", "slycot", "osqp", "llvmlite")
+"""Libraries whose threads (or whose dependencies' BLAS threads) must leave Ctrl-C alone."""
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(SOURCE)))
+def test_compiled_libraries_are_loaded_through_smismo_numerics(path: Path) -> None:
+    """A module that uses them imports :mod:`smismo._numerics` first, at its top."""
+    if path.name == "_numerics.py":
+        return
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    uses = [
+        node.lineno
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Import | ast.ImportFrom)
+        for name in _imported(node)
+        if name.split(".")[0] in _COMPILED
+    ]
+    if not uses:
+        return
+    first = [
+        node.lineno
+        for node in tree.body
+        if isinstance(node, ast.Import) and [a.name for a in node.names] == ["smismo._numerics"]
+    ]
+    assert first and first[0] < min(uses), f"import smismo._numerics before line {min(uses)}"
+
+
+def _imported(node: ast.Import | ast.ImportFrom) -> list[str]:
+    if isinstance(node, ast.Import):
+        return [alias.name for alias in node.names]
+    if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        return [node.module]
+    return []

@@ -284,9 +284,13 @@ def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
 
 @pytest.mark.slow
 def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
-    """Every thread smismo's import starts blocks SIGINT (the kernel picks the main one)."""
+    """Every thread smismo's modules start blocks SIGINT (the kernel picks the main one)."""
     script = (
-        "import os, smismo.cli\n"
+        "import os, pkgutil, importlib, smismo\n"
+        "for m in pkgutil.walk_packages(smismo.__path__, 'smismo.'):\n"
+        "    if not m.name.endswith('__main__'):\n"
+        "        importlib.import_module(m.name)\n"
+        "import control, osqp  # imported where they are used\n"
         "ts = os.listdir('/proc/self/task')\n"
         "masks = [int(next(l for l in open(f'/proc/self/task/{t}/status') if"
         " l.startswith('SigBlk')).split()[1], 16) for t in sorted(ts, key=int)]\n"

@@ -1,8 +1,7 @@
 """smismo: separate meter-in separate meter-out hydraulic actuators, modelled and controlled.
 
-The layers, each importing only from those before it::
-
-    units -> params -> config -> plant -> trim -> linear -> cli
+The names below are smismo's public API; each loads its module when it is first used, so
+that ``import smismo`` (and the command line's ``--help``) stays quick.
 
 Examples
 --------
@@ -15,45 +14,67 @@ Examples
 
 from __future__ import annotations
 
-import contextlib
-from importlib.metadata import PackageNotFoundError, version
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from smismo._signals import threads_without_interrupts
 
-with threads_without_interrupts():  # the threads the libraries start leave Ctrl-C to main
-    import numba
-    import numpy  # noqa: F401
-    import scipy.linalg  # noqa: F401  (scipy's BLAS)
+with threads_without_interrupts():  # numpy's BLAS threads leave Ctrl-C to the main thread
+    import numpy  # noqa: F401  (scipy's and numba's: smismo._numerics)
 
-    with contextlib.suppress(ImportError):  # python-control, imported where it is used
-        import slycot  # noqa: F401  (slycot's BLAS)
-    numba.get_num_threads()  # starts numba's pool of the parallel kernels
+if TYPE_CHECKING:
+    from smismo.config import Configuration, load_config, save_config
+    from smismo.errors import (
+        ConfigError,
+        ParameterError,
+        SmismoError,
+        UnitError,
+        UnreachableOperatingPoint,
+    )
+    from smismo.linear import Modes, linearise, modes
+    from smismo.params import (
+        Cylinder,
+        Fluid,
+        Load,
+        ModelOptions,
+        OperatingCondition,
+        Supply,
+        SystemParameters,
+        Valve,
+    )
+    from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
 
-from smismo.config import Configuration, load_config, save_config
-from smismo.errors import (
-    ConfigError,
-    ParameterError,
-    SmismoError,
-    UnitError,
-    UnreachableOperatingPoint,
-)
-from smismo.linear import Modes, linearise, modes
-from smismo.params import (
-    Cylinder,
-    Fluid,
-    Load,
-    ModelOptions,
-    OperatingCondition,
-    Supply,
-    SystemParameters,
-    Valve,
-)
-from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
+    __version__: str
 
-try:
-    __version__ = version("smismo")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0+unknown"
+_HOMES = {
+    "smismo.config": ("Configuration", "load_config", "save_config"),
+    "smismo.errors": (
+        "ConfigError",
+        "ParameterError",
+        "SmismoError",
+        "UnitError",
+        "UnreachableOperatingPoint",
+    ),
+    "smismo.linear": ("Modes", "linearise", "modes"),
+    "smismo.params": (
+        "Cylinder",
+        "Fluid",
+        "Load",
+        "ModelOptions",
+        "OperatingCondition",
+        "Supply",
+        "SystemParameters",
+        "Valve",
+    ),
+    "smismo.trim": (
+        "OperatingPoint",
+        "find_operating_point",
+        "operating_point_for",
+        "steady_state",
+    ),
+}
+"""Where each public name is defined."""
+_HOME = {name: module for module, names in _HOMES.items() for name in names}
 
 __all__ = [
     "ConfigError",
@@ -81,3 +102,28 @@ __all__ = [
     "save_config",
     "steady_state",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, from its module (imported at first use), or the version."""
+    if name == "__version__":
+        value: Any = _version()
+    elif name in _HOME:
+        value = getattr(importlib.import_module(_HOME[name]), name)
+    else:
+        raise AttributeError(f"module 'smismo' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("smismo")
+    except PackageNotFoundError:  # running from a source tree without installation
+        return "0+unknown"
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -19,6 +19,8 @@ import time
 from collections.abc import Callable
 from typing import Any, Final, TypeVar, cast
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numba
 from llvmlite import ir
 from numba import types

@@ -24,6 +24,8 @@ import struct
 from fractions import Fraction
 from typing import Any, Final
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numba
 import numpy as np
 from numba import types

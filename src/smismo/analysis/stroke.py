@@ -18,6 +18,8 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import eigvals

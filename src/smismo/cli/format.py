@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 
 from smismo.linear import modes

@@ -52,6 +52,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from numpy.typing import NDArray
 

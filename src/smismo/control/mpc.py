@@ -48,6 +48,8 @@ import time
 from dataclasses import dataclass, field
 from typing import final
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from numpy.typing import NDArray
 

@@ -27,6 +27,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, final
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from numpy.typing import NDArray
 

@@ -34,6 +34,8 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 
 from smismo._atomic import write_text_atomic

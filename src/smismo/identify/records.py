@@ -37,6 +37,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from numpy.typing import NDArray
 

@@ -33,6 +33,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numba
 import numpy as np
 from numpy.typing import NDArray

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numba
 
 from smismo._atomic import check_folder

@@ -27,6 +27,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from scipy import stats
 

@@ -23,6 +23,8 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from scipy.io import savemat
 
