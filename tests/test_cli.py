@@ -225,3 +225,38 @@ def test_progress_pads_every_line_to_one_width() -> None:
     quiet = Terminal()
     Progress(quiet=True, stream=quiet)(1, 3, "x")
     assert quiet.getvalue() == ""
+
+
+_IMPORTED_BY = """
+import sys
+from smismo.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+heavy = ("numba", "scipy", "matplotlib", "control", "smismo.cli.", "smismo.trim")
+print(" ".join(sorted(m for m in sys.modules if m.startswith(heavy))))
+"""
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--help"], {"smismo.cli._commands", "smismo.cli._parser"}),
+        (["--version"], {"smismo.cli._commands", "smismo.cli._parser"}),
+        (["scenario", "--help"], None),
+        (["trim"], None),
+    ],
+)
+def test_a_command_imports_only_what_it_needs(argv: list[str], expected: set[str] | None) -> None:
+    done = subprocess.run(
+        [sys.executable, "-c", _IMPORTED_BY, *argv], capture_output=True, text=True, check=True
+    )
+    loaded = set(done.stdout.split("\n")[-2].split())
+    if expected is not None:
+        assert loaded == expected
+    elif argv[0] == "trim":  # the operating point, not the simulation, study or report
+        assert "smismo.cli.system" in loaded and "smismo.trim" in loaded
+        assert not {"smismo.cli.simulate", "smismo.cli.analyse", "matplotlib"} & loaded
+    else:  # its own module, not the others'
+        assert "smismo.cli.simulate" in loaded and "smismo.cli.system" not in loaded

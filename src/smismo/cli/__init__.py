@@ -10,26 +10,17 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
+import importlib
 import os
 import sys
 import warnings
 from collections.abc import Iterator, Sequence
 from typing import TextIO
 
-from smismo import __version__
-from smismo.cli._parser import Parser, show_or_write
-from smismo.cli.analyse import add_analyse_command
-from smismo.cli.export import add_export_command
-from smismo.cli.format import format_linear_model, format_operating_point
-from smismo.cli.identify import add_identify_command
-from smismo.cli.operating import add_operating_point_arguments, configuration, operating_point
-from smismo.cli.reproduce import add_reproduce_command
-from smismo.cli.simulate import add_simulation_commands
-from smismo.cli.study import add_study_command
-from smismo.config import dumps_config, save_config
+import smismo
+from smismo.cli._commands import BY_NAME, COMMANDS
+from smismo.cli._parser import Parser
 from smismo.errors import SmismoError
-from smismo.linear import linearise, modes
 
 __all__ = ["main"]
 
@@ -52,7 +43,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         Exit status: 0 on success, 2 on bad input.
     """
-    parser = _parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = _parser(argv)
     with _one_line_warnings():
         try:
             args = parser.parse_args(argv)
@@ -114,79 +106,27 @@ def _silence_stdout() -> None:
         os.dup2(devnull, sys.stdout.fileno())
 
 
-def _parser() -> Parser:
+class _Version(argparse.Action):
+    """``--version``: looked up only when asked for (reading the metadata takes a while)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        print(f"smismo {smismo.__version__}")
+        parser.exit()
+
+
+def _parser(argv: Sequence[str]) -> Parser:
+    """The parser: the full one of the command in ``argv``, the others by name and help."""
     parser = Parser(
         prog="smismo",
         description="Model, analyse and control separate meter-in separate meter-out "
         "hydraulic actuators.",
     )
-    parser.add_argument("--version", action="version", version=f"smismo {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-
-    config = commands.add_parser("config", help="write or show a system configuration")
-    config.add_argument("--write", metavar="FILE", help="write the configuration (TOML) here")
-    config.add_argument("--force", action="store_true", help="overwrite an existing FILE")
-    config.add_argument("--config", metavar="FILE", help="start from this configuration")
-    config.set_defaults(run=_run_config)
-
-    trim = commands.add_parser("trim", help="find an operating point (steady state)")
-    add_operating_point_arguments(trim)
-    trim.add_argument("--json", action="store_true", help="print JSON in SI units")
-    trim.set_defaults(run=_run_trim)
-
-    lin = commands.add_parser(
-        "linearise", aliases=["linearize"], help="linear model at an operating point"
-    )
-    add_operating_point_arguments(lin)
-    lin.add_argument("--with-position", action="store_true", help="4 states: keep x_p")
-    lin.add_argument("--with-load-input", action="store_true", help="add F_ext as a third input")
-    lin.add_argument("--json", action="store_true", help="print JSON in SI units")
-    lin.set_defaults(run=_run_linearise)
-
-    add_analyse_command(commands)
-    add_simulation_commands(commands)
-    add_reproduce_command(commands)
-    add_study_command(commands)
-    add_export_command(commands)
-    add_identify_command(commands)
+    chosen = BY_NAME.get(next((a for a in argv if not a.startswith("-")), ""))
+    for command in COMMANDS:
+        if chosen is None or command.module != chosen.module:
+            commands.add_parser(command.name, help=command.help, aliases=list(command.aliases))
+        elif command is next(c for c in COMMANDS if c.module == chosen.module):
+            importlib.import_module(command.module).add_commands(commands)
     return parser
-
-
-def _run_config(args: argparse.Namespace) -> int:
-    config = configuration(args)
-    return show_or_write(
-        dumps_config(config), args.write, args.force, lambda target: save_config(config, target)
-    )
-
-
-def _run_trim(args: argparse.Namespace) -> int:
-    op = operating_point(args)
-    if args.json:
-        print(json.dumps(op.as_dict(), indent=2))
-    else:
-        print(format_operating_point(op))
-    return 0
-
-
-def _run_linearise(args: argparse.Namespace) -> int:
-    op = operating_point(args)
-    model = linearise(op, include_position=args.with_position, include_load=args.with_load_input)
-    if args.json:
-        found = modes(model)
-        document = {
-            "A": model.A.tolist(),
-            "B": model.B.tolist(),
-            "C": model.C.tolist(),
-            "D": model.D.tolist(),
-            "states": list(model.state_labels),
-            "inputs": list(model.input_labels),
-            "poles": [[pole.real, pole.imag] for pole in found.poles],
-            "damping": found.damping.tolist(),
-            "natural_frequency": found.natural_frequency.tolist(),
-        }
-        print(json.dumps(document, indent=2))
-    else:
-        print(format_operating_point(op))
-        print()
-        print(format_linear_model(model))
-    return 0

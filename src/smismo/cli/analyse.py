@@ -39,6 +39,7 @@ from smismo.analysis.stroke import (
     chosen_positions,
 )
 from smismo.analysis.structure import characteristic_scale
+from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.format import table
 from smismo.cli.margins import margins, margins_options
@@ -70,7 +71,7 @@ from smismo.report.describe import describe_condition, describe_operating_point
 from smismo.trim import operating_point_for
 from smismo.units import BAR, parse_quantity
 
-__all__ = ["add_analyse_command"]
+__all__ = ["add_commands"]
 
 Writer = Callable[[Path], object]
 """Writes one output into the folder."""
@@ -84,9 +85,9 @@ _SVD = ("sigma_max", "sigma_min", "condition number")
 """The columns of ``svd_*.csv`` besides position and frequency."""
 
 
-def add_analyse_command(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     """Register ``analyse`` and its analyses on the sub-command parser."""
-    parser = commands.add_parser("analyse", aliases=["analyze"], help="system analysis (ch. 6)")
+    parser = add_command_parser(commands, "analyse")
     kinds = parser.add_subparsers(dest="analysis", metavar="ANALYSIS", required=True)
     for name, run, summary in (
         ("modes", _modes, "poles, damping and natural frequency along the stroke"),

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from smismo._atomic import check_folder, prepare_folder, write_files_atomic
+from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.simulate import controller_name
@@ -20,19 +21,19 @@ from smismo.export.files import DESCRIPTION
 from smismo.export.fmu import build_fmu, model_identifier
 from smismo.export.structured_text import FILE, generate_structured_text
 
-__all__ = ["FORMATS", "add_export_command"]
+__all__ = ["FORMATS", "add_commands"]
 
 FORMATS = ("json", "c", "st", "fmu")
 MIN_SAMPLE_TIME, MAX_SAMPLE_TIME = 1e-6, 1.0
 """The sample times an export accepts [s] (within what a description may hold)."""
 
 
-def add_export_command(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     """Register ``export``."""
     linear = ", ".join(n for n in catalogue.names() if not catalogue.entry(n).predictive)
-    parser = commands.add_parser(
+    parser = add_command_parser(
+        commands,
         "export",
-        help="export a controller: JSON description, C, Structured Text or FMU",
         description=(
             "Design a controller at the operating point and write it for a target: "
             f"{DESCRIPTION} always, and the format's files beside it."

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from smismo._atomic import atomic_folder, check_folder
+from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
@@ -25,17 +26,17 @@ from smismo.report.identification import Identified, write_identification
 from smismo.report.identify_figures import experiment_figure
 from smismo.report.output import save_figure, write_csv
 
-__all__ = ["add_identify_command"]
+__all__ = ["add_commands"]
 
 MIN_SEGMENT = 0.01
 """The shortest shooting segment [s]."""
 
 
-def add_identify_command(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     """Register ``identify`` and ``experiment``."""
-    experiment = commands.add_parser(
+    experiment = add_command_parser(
+        commands,
         "experiment",
-        help="design an identification experiment: valve steps to play on the rig",
         description=(
             "Both valves stepping together to new levels, in and out in turn, tried on the "
             "configured system so that the piston keeps off the stroke's ends and the "
@@ -59,9 +60,9 @@ def add_identify_command(commands: Any) -> None:
     )  # fmt: skip
     experiment.set_defaults(run=_experiment)
 
-    parser = commands.add_parser(
+    parser = add_command_parser(
+        commands,
         "identify",
-        help="fit a system's parameters to a test-bench record",
         description=(
             "Output-error fit of configuration parameters to a record (CSV with a header "
             "row, units in brackets, or .mat in SI): columns time, x_vp, x_vr, x_p, p_p, p_r "

@@ -8,19 +8,18 @@ import time
 from typing import Any
 
 from smismo._atomic import atomic_folder
+from smismo.cli._commands import add_command_parser
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
 from smismo.report.thesis import write_report
 from smismo.study.thesis import run_thesis_study
 
-__all__ = ["add_reproduce_command"]
+__all__ = ["add_commands"]
 
 
-def add_reproduce_command(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     """Register ``reproduce``."""
-    parser = commands.add_parser(
-        "reproduce", help="run the whole thesis study and write a report folder"
-    )
+    parser = add_command_parser(commands, "reproduce")
     parser.add_argument("--config", metavar="FILE", help="your system (smismo config --write)")
     parser.add_argument("--out", metavar="DIR", default="report", help="report folder (report)")
     parser.add_argument(

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from smismo._atomic import check_folder, prepare_folder
+from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.axis import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
@@ -42,7 +43,7 @@ from smismo.study.metering import MODE_CHOICES
 
 __all__ = [
     "RunStatusWarning",
-    "add_simulation_commands",
+    "add_commands",
     "controller_files",
     "controller_name",
     "controller_names",
@@ -56,10 +57,10 @@ class RunStatusWarning(UserWarning):
     """
 
 
-def add_simulation_commands(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     """Register ``simulate``, ``compare`` and ``scenario``."""
     everything = ", ".join(catalogue.names())
-    single = commands.add_parser("simulate", help="run one controller through a scenario")
+    single = add_command_parser(commands, "simulate")
     which = single.add_mutually_exclusive_group(required=True)
     which.add_argument(
         "--controller",
@@ -76,7 +77,7 @@ def add_simulation_commands(commands: Any) -> None:
     _common(single)
     single.set_defaults(run=_simulate)
 
-    several = commands.add_parser("compare", help="compare controllers on a scenario")
+    several = add_command_parser(commands, "compare")
     several.add_argument(
         "--controllers",
         metavar="LIST",
@@ -93,7 +94,7 @@ def add_simulation_commands(commands: Any) -> None:
     _common(several)
     several.set_defaults(run=_compare)
 
-    scenario = commands.add_parser("scenario", help="write or show a scenario (TOML)")
+    scenario = add_command_parser(commands, "scenario")
     scenario.add_argument("--preset", choices=list(PRESETS), default="thesis-horizontal")
     scenario.add_argument("--write", metavar="FILE", help="write it here (else print it)")
     scenario.add_argument("--force", action="store_true", help="overwrite an existing FILE")

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from smismo._atomic import write_text_atomic
+from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.axis import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
@@ -34,12 +35,12 @@ from smismo.study.uncertainty import (
     uncertainty_to_document,
 )
 
-__all__ = ["add_study_command"]
+__all__ = ["add_commands"]
 
 
-def add_study_command(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     """Register ``study`` and its kinds."""
-    parser = commands.add_parser("study", help="robustness: Monte Carlo and sensitivity studies")
+    parser = add_command_parser(commands, "study")
     kinds = parser.add_subparsers(dest="study", metavar="KIND", required=True)
     for kind, summary in (
         ("montecarlo", "N draws of the uncertain parameters, every controller on each"),
