@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from filelock import FileLock
 from scipy.io import savemat
 
 from smismo.cli import main
@@ -40,7 +41,7 @@ def _write(path: Path, record: Record, *, units: bool, velocity: bool = True) ->
     return path
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def records(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     folder = tmp_path_factory.mktemp("records")
     fit, validation = _record(TRUE_SYSTEM, 11, 8.0), _record(TRUE_SYSTEM, 12, 5.0)
@@ -55,6 +56,21 @@ def records(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "mat": folder / "fit.mat",
         "validation": _write(folder / "validation.csv", validation, units=True),
     }
+
+
+@pytest.fixture(scope="session")
+def fitted_units(records: dict[str, Path], shared_folder: Path) -> Path:
+    """The one identification of the record in units of the test run: its output folder.
+
+    The records are the same on every worker (their noise is seeded), so the first worker
+    to ask fits it and the others read its folder.
+    """
+    out = shared_folder / "identified-units" / "fitted"
+    with FileLock(shared_folder / "identified-units.lock"):
+        if not out.exists():
+            out.parent.mkdir(exist_ok=True)
+            _identify(records, "units", out)
+    return out
 
 
 def _identify(records: dict[str, Path], name: str, out: Path, *extra: str) -> dict[str, object]:
@@ -74,13 +90,17 @@ def _estimates(document: dict[str, object]) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.mark.slow
 def test_every_form_of_a_record_gives_the_same_estimates(
-    records: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    records: dict[str, Path],
+    fitted_units: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     si = _identify(records, "si", tmp_path / "si", "--validate", str(records["validation"]))
     values, std = _estimates(si)
     assert np.all(np.abs(values - TRUTH) < 3.0 * std), (values - TRUTH) / std
-    for name in ("units", "mat"):
-        other, _ = _estimates(_identify(records, name, tmp_path / name))
+    in_units = json.loads((fitted_units / "fit.json").read_text())
+    for other_fit in (in_units, _identify(records, "mat", tmp_path / "mat")):
+        other, _ = _estimates(other_fit)
         # the same data in other units: the same estimates, to the solver's tolerance
         assert np.all(np.abs(other - values) < 0.05 * std), (other - values) / std
     no_velocity = _identify(records, "no-v", tmp_path / "no-v")
@@ -96,11 +116,9 @@ def test_every_form_of_a_record_gives_the_same_estimates(
 
 
 @pytest.mark.slow
-def test_the_fitted_configuration_serves_every_command(
-    records: dict[str, Path], tmp_path: Path
-) -> None:
-    out = tmp_path / "fitted"
-    document = _identify(records, "units", out)
+def test_the_fitted_configuration_serves_every_command(fitted_units: Path) -> None:
+    out = fitted_units
+    document = json.loads((out / "fit.json").read_text())
     fitted = load_config(out / "fitted.toml")
     parameters = document["parameters"]
     assert isinstance(parameters, dict)
