@@ -4,8 +4,10 @@
     python3 dev.py run            # the main job: the thesis study, into report/ (smismo reproduce)
     python3 dev.py test           # the checks: ruff, mypy and the whole test suite (what CI runs)
     python3 dev.py test --fast    # the same without the long end-to-end tests, for the edit loop
+    python3 dev.py docs           # the documentation site, into site/ (its examples run)
     python3 dev.py test --latest  # the same checks on the newest releases, in .venv-latest/
     python3 dev.py lock           # resolve the newest releases into the lock file again
+    python3 dev.py lock --keep    # the same, keeping the locked versions that still fit
 
 ``run`` and ``test`` make the virtual environment ``.venv`` and install into it exactly the
 versions of ``requirements-dev.lock`` (hash-checked), then smismo itself in editable mode;
@@ -120,8 +122,12 @@ def lock(extra: list[str]) -> None:
     """Resolve the test extras and the tools into ``requirements-dev.lock`` with hashes.
 
     One version of each package for every Python smismo supports and every platform
-    (``--universal``, fewest versions): the versions the suite is run with here.
+    (``--universal``, fewest versions): the versions the suite is run with here. The
+    newest releases, or with ``--keep`` the lock's own versions wherever they still fit
+    (for a dependency added to ``pyproject.toml``).
     """
+    keep = "--keep" in extra
+    extra = [argument for argument in extra if argument != "--keep"]
     environment = Environment(".venv")
     _create(environment)
     uv = environment.tool("uv")
@@ -131,9 +137,12 @@ def lock(extra: list[str]) -> None:
         tools = Path(folder) / "tools.in"
         tools.write_text("\n".join(TOOLS) + "\n")
         staged = LOCK.with_name(LOCK.name + ".new")
+        if keep:  # uv prefers the versions of the file it writes
+            shutil.copyfile(LOCK, staged)
         command = [uv, "pip", "compile", "pyproject.toml", str(tools), "--extra", "test"]
         command += ["--universal", "--fork-strategy", "fewest", "--generate-hashes"]
-        command += ["--upgrade", "--no-header", "--quiet", "-o", str(staged), *extra]
+        command += [] if keep else ["--upgrade"]
+        command += ["--no-header", "--quiet", "-o", str(staged), *extra]
         _run(command)
     text = staged.read_text().replace(str(tools), "dev.py (TOOLS)")
     staged.write_text(
@@ -147,6 +156,14 @@ def run(extra: list[str]) -> None:
     environment = Environment(".venv")
     ensure_environment(environment)
     _run([environment.tool(MAIN_JOB[0]), *MAIN_JOB[1:], *extra], environment.variables())
+
+
+def docs(extra: list[str]) -> None:
+    """Build the documentation site into ``site/``, warnings as errors (``dev.py test`` too)."""
+    environment = Environment(".venv")
+    ensure_environment(environment)
+    command = [environment.tool("python"), "-m", "mkdocs", "build", "--strict", *extra]
+    _run(command, {"NO_MKDOCS_2_WARNING": "1", **environment.variables()})
 
 
 def _apt(*arguments: str) -> bool:
@@ -196,7 +213,7 @@ def test(extra: list[str]) -> None:
     (ensure_latest if latest else ensure_environment)(environment)
     ensure_compiler()
     ensure_browser()
-    checked = ["src", "tests", "benchmarks", "examples", "tools", "dev.py"]
+    checked = ["src", "tests", "benchmarks", "examples", "tools", "docs", "dev.py"]
     _run([environment.tool("ruff"), "check", *checked])
     _run([environment.tool("ruff"), "format", "--check", *checked])
     _run([environment.tool("mypy"), "--cache-dir", str(environment.root / "mypy-cache")])
@@ -207,11 +224,10 @@ def test(extra: list[str]) -> None:
 
 
 def main() -> None:
-    commands = {"run": run, "test": test, "lock": lock}
+    commands = {"run": run, "test": test, "docs": docs, "lock": lock}
     if len(sys.argv) < 2 or sys.argv[1] not in commands:
-        raise SystemExit(
-            f"usage: python3 {Path(__file__).name} {{run|test [--fast] [--latest]|lock}} [...]"
-        )
+        usage = "{run|test [--fast] [--latest]|docs|lock [--keep]}"
+        raise SystemExit(f"usage: python3 {Path(__file__).name} {usage} [...]")
     commands[sys.argv[1]](sys.argv[2:])
 
 

@@ -55,10 +55,14 @@ def quick_report(shared_folder: Path) -> Path:
     return folder
 
 
+_LONGEST = ("test_command_examples_succeed", "test_the_site_builds_strictly_with_its_examples_run")
+"""The README's commands, and the documentation's build with its examples."""
+
+
 def _order(item: pytest.Item) -> int:
     if item.get_closest_marker("slow") is None:
         return 3
-    if item.name == "test_command_examples_succeed":  # the longest: the README's commands
+    if item.name in _LONGEST:
         return 0
     return 1 if "quick_report" in getattr(item, "fixturenames", ()) else 2
 
