@@ -42,5 +42,8 @@ nav:
   - Getting started: getting-started.md
   - User guide:
       - Operating points and linear models: guide/operating-points.md
+      - Analysis: guide/analysis.md
+      - Export: guide/export.md
+      - Identification: guide/identification.md
   - API reference: api.md
   - Changelog: changelog.md

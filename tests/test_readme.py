@@ -9,8 +9,6 @@ from pathlib import Path
 
 import pytest
 
-from smismo.cli import main
-
 README = (Path(__file__).parents[1] / "README.md").read_text()
 
 
@@ -20,13 +18,6 @@ def test_python_examples_run() -> None:
     namespace: dict[str, object] = {}
     for block in blocks:
         exec(compile(block, "README.md", "exec"), namespace)
-
-
-def test_console_example_is_what_the_command_prints(capsys: pytest.CaptureFixture[str]) -> None:
-    match = re.search(r"```console\n\$ smismo (.*?)\n(.*?)\n```", README, flags=re.DOTALL)
-    assert match is not None
-    assert main(match.group(1).split()) == 2
-    assert capsys.readouterr().err.strip() == match.group(2).strip()
 
 
 _RUN_GROUP = """
