@@ -41,6 +41,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - User guide:
+      - The model: guide/model.md
       - Operating points and linear models: guide/operating-points.md
       - Analysis: guide/analysis.md
       - Export: guide/export.md

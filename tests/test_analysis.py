@@ -36,7 +36,7 @@ INWARDS = OperatingCondition(velocity=-0.03, rod_pressure=None, piston_pressure=
 
 
 def _system(air: float = 0.0, **load: float) -> SystemParameters:
-    """The thesis system; chapter 6 used the constant bulk modulus (SPEC 3)."""
+    """The thesis system; chapter 6 used the constant bulk modulus."""
     system = SystemParameters()
     return dataclasses.replace(
         system,

@@ -1,12 +1,13 @@
 """Imports flow one way: each module imports only from its own layer or the ones below.
 
-The layers of shared/DESIGN.md, bottom first; a module of a layer may import modules of
+smismo's layers, bottom first; a module of a layer may import modules of
 the layers before it (and of its own package), never of the layers after it.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -102,3 +103,15 @@ def _imported(node: ast.Import | ast.ImportFrom) -> list[str]:
     if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
         return [node.module]
     return []
+
+
+def test_the_code_cites_only_documents_its_users_have() -> None:
+    """Sources cite smismo's own documentation, never the specification it was built to."""
+    cited = [
+        f"{path.relative_to(SOURCE)}:{number}"
+        for path in sorted(SOURCE.rglob("*"))
+        if path.suffix in {".py", ".json", ".toml", ".c", ".h", ".st"}
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+        if re.search(r"\bSPEC\b|DESIGN\.md", line)
+    ]
+    assert not cited, cited

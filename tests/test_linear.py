@@ -1,4 +1,4 @@
-"""The linear model: thesis poles, SPEC 3's closed form, and the numerical Jacobian."""
+"""The linear model: thesis poles, the docs' closed form, and the numerical Jacobian."""
 
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ from smismo.params import SystemParameters
 
 SYSTEM = SystemParameters()
 BAR = 1e5
-# The thesis' cylinder and valves by hand (SPEC 1.1): D = 140 mm, d = 90 mm, Q_n = 40 l/min
+# The thesis' cylinder and valves by hand (docs: *The model*): D = 140 mm, d = 90 mm, Q_n = 40 l/min
 # at 35 bar; p_s = 210 bar, p_t = 3 bar; B_v = 45 kN s/m, F_c = 200 N; cavitation at 0.1 bar
 # absolute, 1 bar atmosphere; the margin 1 bar.
 A_P = math.pi * 0.07**2

@@ -1,4 +1,4 @@
-"""Operating points against the thesis (SPEC section 2)."""
+"""Operating points against the thesis (its Tables 4.1, 6.1-6.11, A.2-A.6)."""
 
 from __future__ import annotations
 
@@ -36,7 +36,8 @@ def test_operating_points_reproduce_the_thesis(
     thesis: SystemParameters, row: dict[str, Any]
 ) -> None:
     op = _solve(thesis, row)
-    pressure_tolerance = 1.0 if row["vertical"] else 0.3  # bar (SPEC 2: weight force note)
+    # bar; the thesis' vertical numbers imply a weight of about 118.5 kN, not 117.7 kN
+    pressure_tolerance = 1.0 if row["vertical"] else 0.3
     assert op.piston_pressure / BAR == pytest.approx(row["p_p"], abs=pressure_tolerance)
     assert op.rod_pressure / BAR == pytest.approx(row["p_r"], abs=pressure_tolerance)
     assert op.piston_opening == pytest.approx(row["x_vp"], abs=0.006)

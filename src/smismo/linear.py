@@ -1,4 +1,4 @@
-"""The linear model: the plant's analytic Jacobian at an operating point (SPEC section 3).
+"""The linear model: the plant's analytic Jacobian at an operating point (docs: *The model*).
 
 :func:`linearise` takes an :class:`~smismo.trim.OperatingPoint` (as python-control's
 ``linearize`` takes its ``OperatingPoint``) and returns a python-control ``StateSpace``

@@ -1,6 +1,6 @@
 """Parameters of a SMISMO system: frozen, validated, SI units inside.
 
-The defaults of every class are the thesis system (SPEC section 1.1), so
+The defaults of every class are the thesis system (the docs' *The model*), so
 ``SystemParameters()`` *is* the thesis preset. Each field carries its unit and allowed
 range as metadata; the same metadata drives validation, the TOML writer's comments and
 the error messages.
@@ -391,7 +391,7 @@ class ModelOptions(Validated):
     end_stop_damping : float
         Contact damping of the end stops [N s/m] (acts only while pressing).
     spool_dynamics : bool
-        Model each valve spool as the second-order system of SPEC 1.1; otherwise the
+        Model each valve spool as its second-order response (the docs' *The model*); otherwise the
         opening follows the command at once (the thesis' assumption).
     """
 
@@ -408,7 +408,7 @@ class ModelOptions(Validated):
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class SystemParameters:
-    """A complete SMISMO system; the defaults are the thesis system (SPEC 1.1).
+    """A complete SMISMO system; the defaults are the thesis system (the docs' *The model*).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""The thesis' printed numbers (SPEC sections 2-6), to compare smismo's results with.
+"""The thesis' printed numbers (its chapters 4-7, typos corrected), to compare results with.
 
 Loaded from the package data file ``smismo/data/thesis.json``; the tests and the report
 read the same file.

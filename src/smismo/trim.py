@@ -1,4 +1,4 @@
-"""Operating points: the steady states a SMISMO system can hold (SPEC section 2).
+"""Operating points: the steady states a SMISMO system can hold (docs: *The model*).
 
 A steady state has constant velocity and constant pressures, hence ``Q_p = A_p v`` and
 ``Q_r = A_r v`` and a force balance. Two ways to fix one:

@@ -1,4 +1,4 @@
-"""The thesis' controller tunings (SPEC 5, thesis Tables 7.1-7.3) and the designs they make.
+"""The thesis' controller tunings (its Tables 7.1-7.3) and the designs they make.
 
 Each ``thesis_*`` function designs one of the thesis' controllers with its printed tuning;
 the LQG-I noise weights, which the thesis does not print, are chosen here and documented

@@ -1,4 +1,4 @@
-"""The nonlinear SMISMO plant: the one source of truth for the physics (SPEC 1.2).
+"""The nonlinear SMISMO plant: the one source of truth for the physics (docs: *The model*).
 
 State ``x = [x_p, v, p_p, p_r]`` (position [m], velocity [m/s], piston- and rod-side gauge
 pressures [Pa]); with spool dynamics four more states follow,
@@ -31,7 +31,7 @@ What the thesis leaves out, and how it is modelled here (widths in
 - **End stops.** At ``x_p < 0`` and ``x_p > L`` a stiff spring-damper contact pushes the
   piston back (it only pushes, never pulls); chamber volumes use the position clipped to
   the stroke, so they never fall below the dead volumes.
-- **Valve spools.** Optionally the second-order spool model of SPEC 1.1; the spool position
+- **Valve spools.** Optionally the valves' second-order spool response; the spool position
   is clipped to [-1, 1] where it sets the flow. Commands are always clipped to [-1, 1].
 - **Valve effects.** Both valves' spool overlap (dead band) and flow gain asymmetry
   between the two directions (:func:`~smismo.plant.laws.overlap`,

@@ -110,7 +110,7 @@ def valve_flows(
     Parameters
     ----------
     x_vp, x_vr : float
-        Valve openings [-] in [-1, 1]; the sign chooses the line (SPEC 1.2).
+        Valve openings [-] in [-1, 1]; the sign chooses the line (docs: *The model*, Valves).
     p_p, p_r : float
         Chamber gauge pressures [Pa].
     c : PlantConstants
@@ -200,7 +200,7 @@ def end_stop_slopes(x_p: float, v: float, c: PlantConstants) -> tuple[float, flo
 def piston_force(
     x_p: float, v: float, p_p: float, p_r: float, f_ext: float, c: PlantConstants
 ) -> float:
-    """Net force on the moving mass, m dv/dt [N] (SPEC 1.2 plus end stops).
+    """Net force on the moving mass, m dv/dt [N] (docs: *The model*, Motion).
 
     ``A_p p_p - A_r p_r - B_v v - F_c sign(v) - F_ext - m g sin(inclination) + F_stop``.
     """

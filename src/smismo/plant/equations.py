@@ -1,4 +1,4 @@
-"""The state equations of the plant (SPEC 1.2 with end stops and spools) and their Jacobian."""
+"""The plant's state equations (docs: *The model*), end stops and spools included, and Jacobian."""
 
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def state_rates(
 ) -> tuple[float, float, float, float]:
     """Time derivatives of ``[x_p, v, p_p, p_r]`` at valve openings ``x_vp, x_vr``.
 
-    The state equations of SPEC 1.2 (with end stops): ``dx_p/dt = v``, ``m dv/dt``
+    The state equations of the docs' *The model* (with end stops): ``dx_p/dt = v``, ``m dv/dt``
     from :func:`piston_force`, ``dp/dt = beta_e / V (Q - A v)`` per chamber. Every path
     evaluates the plant through this function (:func:`derivatives` for one state
     vector, the batch kernel for many scenarios side by side).
@@ -164,7 +164,7 @@ def jacobian(
     Notes
     -----
     At a steady state the terms proportional to ``Q - A v`` (bulk-modulus slope and
-    volume change) vanish, and this reduces to the A and B of SPEC section 3.
+    volume change) vanish, and this reduces to the A and B of the docs' *The linear model*.
     """
     a[:, :] = 0.0
     b[:, :] = 0.0

@@ -2,7 +2,7 @@
 
 :func:`run_thesis_study` computes, for a system and its linearisation point:
 
-1. operating points (SPEC 2, thesis Tables 6.1-6.11, A.2-A.6, 4.1) and the unreachable case;
+1. operating points (thesis Tables 6.1-6.11, A.2-A.6, 4.1) and the unreachable case;
 2. the linear-model validation (thesis 5.3);
 3. modes along the stroke (thesis 6.1) and the design model's poles (7.3);
 4. the coupling analysis: RGA, RGA number, singular values, controllability (6.2);

@@ -37,7 +37,7 @@ def implied_weight_force(row: dict[str, Any], op: OperatingPoint) -> float:
 
 def operating_points(report: Report, study: ThesisStudy) -> None:
     """Append section 1: every case of the thesis' tables, and Table 4.1."""
-    report.add(Heading("1 Operating points (thesis chapters 4, 6 and appendix A; SPEC 2)"))
+    report.add(Heading("1 Operating points (thesis chapters 4, 6 and appendix A)"))
     rows: list[tuple[str, ...]] = []
     worst_pressure, worst_relative, worst_opening, unreachable = 0.0, 0.0, 0.0, 0
     vertical: list[tuple[dict[str, Any], OperatingPoint]] = []
