@@ -44,7 +44,13 @@ nav:
       - The model: guide/model.md
       - Operating points and linear models: guide/operating-points.md
       - Analysis: guide/analysis.md
+      - Controllers and simulation: guide/controllers.md
+      - Scenarios and the real axis: guide/real-axis.md
+      - Independent metering: guide/metering.md
+      - Studies and Dask: guide/studies.md
       - Export: guide/export.md
       - Identification: guide/identification.md
+  - Reproducing the thesis: thesis.md
   - API reference: api.md
+  - Development: development.md
   - Changelog: changelog.md

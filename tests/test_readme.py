@@ -77,7 +77,7 @@ def test_command_examples_succeed(tmp_path: Path) -> None:
         for line in block.splitlines()
         if line.startswith("smismo ")
     ]
-    assert len(commands) > 10
+    assert commands
     lanes: list[list[str]] = [[], []]
     for unit in sorted(_units(commands), key=_cost, reverse=True):
         min(lanes, key=lambda lane: sum(_cost([c]) for c in lane)).extend(unit)

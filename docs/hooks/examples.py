@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import contextlib
 import io
+import logging
 import os
 import re
 import shlex
 import tempfile
+import time
 import traceback
 from pathlib import Path
 from typing import Any
@@ -30,6 +32,7 @@ from mkdocs.exceptions import PluginError
 
 _BLOCK = re.compile(r"^```(python|console)([^\n]*)\n(.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
 _FOLDER: Path | None = None
+_LOG = logging.getLogger("mkdocs.hooks.examples")
 
 
 def on_config(config: Any) -> Any:
@@ -101,8 +104,10 @@ def _console(body: str, where: str) -> str:
         if words[0] != "smismo":
             raise PluginError(f"{where}: only smismo commands run here: {command!r}")
         out, err = io.StringIO(), io.StringIO()
+        start = time.perf_counter()
         with _in_folder(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             status = main(words[1:])
+        _LOG.debug("%s: %s took %.1f s", where, command, time.perf_counter() - start)
         printed = (out.getvalue() + (err.getvalue() if status else "")).rstrip()
         if expected and printed != "\n".join(expected).rstrip():
             raise PluginError(
