@@ -284,13 +284,22 @@ def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
 
 @pytest.mark.slow
 def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
-    """Every thread smismo's modules start blocks SIGINT (the kernel picks the main one)."""
+    """Every thread smismo's modules and its parallel kernel start blocks SIGINT."""
     script = (
         "import os, pkgutil, importlib, smismo\n"
         "for m in pkgutil.walk_packages(smismo.__path__, 'smismo.'):\n"
         "    if not m.name.endswith('__main__'):\n"
         "        importlib.import_module(m.name)\n"
         "import control, osqp  # imported where they are used\n"
+        "from smismo.simulate.batch import simulate_batch\n"
+        "from smismo.control import build\n"
+        "from smismo.scenario import preset\n"
+        "import dataclasses\n"
+        "scenario = dataclasses.replace(\n"
+        "    preset('thesis-horizontal'), duration=2.5, metrics_step=2.0)\n"
+        "system = smismo.SystemParameters()\n"
+        "lqi = build('lqi', system, smismo.OperatingCondition())\n"
+        "simulate_batch([system, system], lqi, scenario, [1, 2])  # starts the OpenMP team\n"
         "ts = os.listdir('/proc/self/task')\n"
         "masks = [int(next(l for l in open(f'/proc/self/task/{t}/status') if"
         " l.startswith('SigBlk')).split()[1], 16) for t in sorted(ts, key=int)]\n"

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant
+from smismo._signals import threads_without_interrupts
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError, SmismoError
 from smismo.params import SystemParameters
@@ -189,8 +190,9 @@ class PreparedBatch:
             step_limit=self.step_limit, max_substeps=self.max_substeps, window_start=start,
             window_end=end, axis=self.axis, ring=self.ring,
         )  # fmt: skip
-        if self.simulated.size:
-            run_batch(self.runs, self.controller.arrays(), shared, outputs)
+        if self.simulated.size:  # its OpenMP team, started by the first call, leaves Ctrl-C
+            with threads_without_interrupts():  # to the main thread (it waits for the kernel)
+                run_batch(self.runs, self.controller.arrays(), shared, outputs)
         sums = np.full((count, len(SUMS)), np.nan)
         window = np.full((count, outputs.window.shape[1]), np.nan)
         sums[self.simulated] = outputs.sums
