@@ -1,10 +1,9 @@
 """The one place that compiles plant physics with numba.
 
 Small functions are inlined into their callers at numba's IR level (``inline="always"``):
-the physics is written as small functions, and calling them costs about as much as
-evaluating them (measured: 84 against 55 ns per state derivative). The larger ones
-(:func:`jit_entry`) stay calls of their own: inlining them as well took the kernel's first
-compilation from 2.8 to 9.8 s for a few per cent of speed.
+the physics is written as small functions, whose calls would cost about as much as their
+work. The larger ones (:func:`jit_entry`) stay calls of their own, which keeps the
+kernel's first compilation short for little speed (``benchmarks/`` measures both).
 
 Every function of :mod:`smismo.plant` is compiled once (and cached on disk), then
 serves the scipy reference solver, the trim and linearisation code and the compiled

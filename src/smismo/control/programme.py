@@ -5,9 +5,9 @@ new at each solve, warm-started from the solve before. :class:`BoxProgramme` set
 through OSQP's Python interface (:class:`osqp.OSQP`) and solves it through the solver
 object that interface wraps: the interface's ``update`` and ``solve`` clamp the bounds,
 fetch the dual solution and the certificates and gather every info field into a
-namespace at each call, 60-90 us a solve beyond OSQP's own solve time on this model's
-programmes (``benchmarks/bench_predictive.py``); the solver object's calls are the same
-computation (the same data reach the same C solver) without them. A 1.x release whose
+namespace at each call, which on programmes this small costs more than the solve
+(``benchmarks/bench_predictive.py``); the solver object's calls are the same computation
+(the same data reach the same C solver) without them. A 1.x release whose
 interface has no such object is solved through the interface's own calls.
 
 OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``.

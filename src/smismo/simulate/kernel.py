@@ -315,8 +315,8 @@ def run_closed_loop(
     Notes
     -----
     The plant step is :func:`plant_step` written out: calling it here made the kernel
-    15-25 % slower (benchmarks/bench_closed_loop.py), past its budget of 1.5 times a plain
-    C loop. The step-by-step path (:mod:`smismo.simulate.stepwise`) calls it.
+    slower than its budget against a plain C loop (benchmarks/bench_closed_loop.py). The
+    step-by-step path (:mod:`smismo.simulate.stepwise`) calls it.
     """
     n = initial_state.shape[0]
     order = initial_controller.shape[0]

@@ -1,4 +1,4 @@
-"""Studies: controller comparisons on the thesis scenarios (and, later, batches)."""
+"""Studies: controller comparisons, robustness and metering studies, the thesis study."""
 
 from __future__ import annotations
 
