@@ -7,6 +7,8 @@ of those threads blocks SIGINT, so the kernel delivers a Ctrl-C to the main thre
 
 Every smismo module that uses scipy, numba or python-control imports this module first,
 before any of them (``import smismo._numerics``, its own import section; a test checks it).
+Signal masks are the main thread's to set: a program that first uses smismo from another
+thread imports ``smismo._numerics`` in its main thread first to keep that guarantee.
 """
 
 from __future__ import annotations

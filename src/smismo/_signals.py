@@ -5,10 +5,11 @@ process's, for every thread) and restores Python's after it. A Ctrl-C its handle
 ends the solve with the status OSQP_SIGINT, but one that arrives after the solver's last
 check of its flag is lost, and the run goes on. Two pieces keep every Ctrl-C:
 
-- :func:`threads_without_interrupts`: the threads libraries start while smismo is
-  imported (numpy's BLAS, numba's pool) and those of a pool of worker processes
-  (:func:`smismo.study.engines.worker_pool`) block SIGINT, so the kernel delivers it to
-  the main thread;
+- :func:`threads_without_interrupts`: the threads the libraries start when smismo loads
+  them (numpy's BLAS with the package, scipy's and slycot's BLAS and numba's pool with
+  :mod:`smismo._numerics`), the OpenMP team of the batch kernel's first call, and those of
+  a pool of worker processes (:func:`smismo.study.engines.worker_pool`) block SIGINT, so
+  the kernel delivers it to the main thread;
 - :func:`interrupts_held`: the main thread blocks SIGINT while OSQP solves (the compiled
   predictive loop: over a piece of its samples and their solves, which ends early once
   :func:`interrupt_pending`); the signal stays pending and reaches Python's handler once

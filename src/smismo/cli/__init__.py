@@ -44,9 +44,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         Exit status: 0 on success, 2 on bad input.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = _parser(argv)
     with _one_line_warnings():
         try:
+            parser = _parser(argv)  # imports the command's modules: a Ctrl-C may come here
             args = parser.parse_args(argv)
             if args.command is None:
                 parser.print_help()
@@ -121,7 +121,13 @@ def _parser(argv: Sequence[str]) -> Parser:
         description="Model, analyse and control separate meter-in separate meter-out "
         "hydraulic actuators.",
     )
-    parser.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
+    parser.add_argument(
+        "--version",
+        action=_Version,
+        nargs=0,
+        default=argparse.SUPPRESS,
+        help="print the version and exit",
+    )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     chosen = BY_NAME.get(next((a for a in argv if not a.startswith("-")), ""))
     for command in COMMANDS:

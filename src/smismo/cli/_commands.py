@@ -55,7 +55,22 @@ BY_NAME = {name: command for command in COMMANDS for name in (command.name, *com
 
 
 def add_command_parser(commands: Any, name: str, **options: Any) -> argparse.ArgumentParser:
-    """Add command ``name``'s parser to ``commands`` with its help and aliases from the list."""
+    """Add command ``name``'s parser to ``commands`` with its help and aliases from the list.
+
+    Parameters
+    ----------
+    commands : argparse subparsers action
+        The ``smismo`` parser's commands.
+    name : str
+        A name of :data:`COMMANDS`.
+    **options
+        More keyword arguments of ``add_parser`` (a description, say).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The command's parser, for its arguments.
+    """
     command = BY_NAME[name]
     parser: argparse.ArgumentParser = commands.add_parser(
         command.name, help=command.help, aliases=list(command.aliases), **options
