@@ -37,7 +37,7 @@ TESTED = [
 ]
 """The designs tested, with their scenarios: integral, observer, and both gain-scheduled.
 
-blark takes seconds to parse a block, so the tests share these blocks: the loop tests run
+blark parses a block slowly, so the tests share these blocks: the loop tests run
 the second and third in their scenarios, and the grammar and interface tests read the first
 and the third.
 """

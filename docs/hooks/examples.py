@@ -22,9 +22,11 @@ import logging
 import os
 import re
 import shlex
+import shutil
 import tempfile
 import time
 import traceback
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +43,12 @@ def on_config(config: Any) -> Any:
     _FOLDER = Path(tempfile.mkdtemp(prefix="smismo-docs-"))
     (_FOLDER / "out").mkdir()
     return config
+
+
+def on_post_build(config: Any) -> None:
+    """Remove the build's folder."""
+    if _FOLDER is not None:
+        shutil.rmtree(_FOLDER, ignore_errors=True)
 
 
 def on_page_markdown(markdown: str, page: Any, **_: Any) -> str:
@@ -60,7 +68,7 @@ def on_page_markdown(markdown: str, page: Any, **_: Any) -> str:
 
 
 @contextlib.contextmanager
-def _in_folder() -> Any:
+def _in_folder() -> Iterator[None]:
     assert _FOLDER is not None
     previous = Path.cwd()
     os.chdir(_FOLDER)
@@ -106,7 +114,10 @@ def _console(body: str, where: str) -> str:
         out, err = io.StringIO(), io.StringIO()
         start = time.perf_counter()
         with _in_folder(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            status = main(words[1:])
+            try:
+                status = main(words[1:])
+            except SystemExit as done:  # --help and --version end through argparse
+                status = done.code if isinstance(done.code, int) else 1
         _LOG.debug("%s: %s took %.1f s", where, command, time.perf_counter() - start)
         printed = (out.getvalue() + (err.getvalue() if status else "")).rstrip()
         if expected and printed != "\n".join(expected).rstrip():

@@ -25,7 +25,7 @@ def add_commands(commands: Any) -> None:
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="coarser sweeps, 10 s scenarios, 2 Monte Carlo draws (about 30 s once compiled)",
+        help="coarser sweeps, 10 s scenarios, 2 Monte Carlo draws",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress display")
     parser.set_defaults(run=_reproduce)
