@@ -50,6 +50,7 @@ nav:
       - Studies and Dask: guide/studies.md
       - Export: guide/export.md
       - Identification: guide/identification.md
+  - Tutorial: tutorial.md
   - Reproducing the thesis: thesis.md
   - API reference: api.md
   - Development: development.md

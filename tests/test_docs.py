@@ -30,3 +30,5 @@ def test_the_site_builds_strictly_with_its_examples_run(tmp_path: Path) -> None:
     api = (site / "api" / "index.html").read_text()
     assert 'id="smismo.find_operating_point"' in api and "__getattr__" not in api
     assert not (site / "hooks").exists()
+    tutorial = (site / "tutorial" / "index.html").read_text()  # config to PLC block, run
+    assert "smismo_controller.st" in tutorial and "file:" in tutorial
