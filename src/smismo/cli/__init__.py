@@ -130,9 +130,11 @@ def _parser(argv: Sequence[str]) -> Parser:
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     chosen = BY_NAME.get(next((a for a in argv if not a.startswith("-")), ""))
+    built = False  # the chosen command's module adds its commands where its first one stands
     for command in COMMANDS:
         if chosen is None or command.module != chosen.module:
             commands.add_parser(command.name, help=command.help, aliases=list(command.aliases))
-        elif command is next(c for c in COMMANDS if c.module == chosen.module):
+        elif not built:
             importlib.import_module(command.module).add_commands(commands)
+            built = True
     return parser
