@@ -6,8 +6,8 @@ import os
 from pathlib import Path
 
 import pytest
-from filelock import FileLock
 
+from shared_run import made_once
 from smismo.cli import main
 from smismo.params import SystemParameters
 from smismo.plant import PlantConstants, plant_constants
@@ -44,15 +44,13 @@ def shared_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def quick_report(shared_folder: Path) -> Path:
     """The one end-to-end ``smismo reproduce --quick`` of the test run (about 20 s).
 
-    Made by the first worker that asks for it; the others wait for it and read the same
-    folder (the report appears in one move when it is complete). Tests copy it to change it.
+    Tests copy it to change it.
     """
-    folder = shared_folder / "quick-reproduce" / "report"
-    with FileLock(shared_folder / "quick-reproduce.lock"):
-        if not folder.exists():
-            folder.parent.mkdir(exist_ok=True)
-            assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
-    return folder
+
+    def reproduce(folder: Path) -> None:
+        assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
+
+    return made_once(shared_folder, "quick-reproduce", reproduce)
 
 
 _LONGEST = ("test_command_examples_succeed", "test_the_site_builds_strictly_with_its_examples_run")

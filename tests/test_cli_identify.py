@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from filelock import FileLock
 from scipy.io import savemat
 
+from shared_run import made_once
 from smismo.cli import main
 from smismo.config import load_config
 from smismo.identify import Record, read_record
@@ -65,12 +65,9 @@ def fitted_units(records: dict[str, Path], shared_folder: Path) -> Path:
     The records are the same on every worker (their noise is seeded), so the first worker
     to ask fits it and the others read its folder.
     """
-    out = shared_folder / "identified-units" / "fitted"
-    with FileLock(shared_folder / "identified-units.lock"):
-        if not out.exists():
-            out.parent.mkdir(exist_ok=True)
-            _identify(records, "units", out)
-    return out
+    return made_once(
+        shared_folder, "identified-units", lambda out: _identify(records, "units", out)
+    )
 
 
 def _identify(records: dict[str, Path], name: str, out: Path, *extra: str) -> dict[str, object]:
