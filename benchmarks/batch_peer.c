@@ -1,6 +1,6 @@
 /* Structure-of-arrays C peer of smismo's batch kernel, for benchmarks/bench_batch.py.
  *
- * The same work per scenario as smismo.simulate.batch_kernel without axis effects and
+ * The same work per scenario as smismo.simulation.batch_kernel without axis effects and
  * spool dynamics: groups of LANES scenarios, every quantity an array over the lanes and
  * every loop over the lanes innermost (vectorised by the compiler), the plant in the
  * forms of smismo.plant (eq. 4.9 with air through a polynomial power function, one

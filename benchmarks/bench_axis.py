@@ -27,7 +27,7 @@ import numba
 from smismo.control import Realisation, catalogue
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import AxisEffects, Sensors, ValveEffects, preset
-from smismo.simulate import prepare_batch
+from smismo.simulation import prepare_batch
 from smismo.study.real_axis import REALISTIC
 
 WAYS = {

@@ -39,9 +39,9 @@ from bench_closed_loop import _c_library, _pointer
 from smismo._noise import fill_noise
 from smismo.control import Realisation
 from smismo.scenario import preset
-from smismo.simulate import prepare_batch, simulate
-from smismo.simulate.batch import PreparedBatch
-from smismo.simulate.batch_kernel import LANES, SUMS
+from smismo.simulation import prepare_batch, simulate
+from smismo.simulation.batch import PreparedBatch
+from smismo.simulation.batch_kernel import LANES, SUMS
 from smismo.study.comparison import summarise
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.uncertainty import apply, default_uncertainty

@@ -5,7 +5,7 @@ horizontal scenario (its references and load profile, noise off so that a contin
 peer can run it too), LQI at 1 kHz, the nonlinear plant, RK4 steps sized by the plant's
 local rate (one per sample on this scenario).
 
-- smismo: ``smismo.simulate.simulate`` (set-up included) and the bare kernel call.
+- smismo: ``smismo.simulation.simulate`` (set-up included) and the bare kernel call.
 - C: ``closed_loop_peer.c``, the same loop written in plain C, compiled here with the
   system's C compiler (``cc -O2``) and called through ctypes on the same arrays. Its
   trajectory is checked against smismo's before it is timed.
@@ -39,9 +39,9 @@ from smismo import plant
 from smismo.control import design, design_model, realise
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import STEP_LIMIT, simulate, substep_bound
-from smismo.simulate.kernel import LinearPlant, RunLog, run_closed_loop
-from smismo.simulate.run import _setup
+from smismo.simulation import STEP_LIMIT, simulate, substep_bound
+from smismo.simulation.kernel import LinearPlant, RunLog, run_closed_loop
+from smismo.simulation.run import _setup
 from smismo.study import design_point
 
 SYSTEM = SystemParameters()

@@ -10,7 +10,7 @@ where the catalogue gives it), in one process:
   so every step is a real call as from a caller's own code). The harness initialises the
   controller once per repeat (bumpless, at the operating point), then times N calls of
   ``smismo_controller_step`` with ``clock_gettime(CLOCK_MONOTONIC)``.
-- numba: the per-sample controller code of ``smismo.simulate.kernel.run_closed_loop``
+- numba: the per-sample controller code of ``smismo.simulation.kernel.run_closed_loop``
   (``controller_input``, ``schedule_law`` when scheduled, ``controller_sample`` on one
   lane, its state on the stack), called N times from a compiled loop here, so that no
   Python call is counted; timed around the one call.
@@ -56,8 +56,8 @@ from smismo.export.c_code import HEADER, SOURCE, CCode, generate_c
 from smismo.export.compiler import FLAGS, find_compiler
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate.kernel import MAX_ORDER
-from smismo.simulate.loop import controller_input, controller_sample, lane_law, schedule_law
+from smismo.simulation.kernel import MAX_ORDER
+from smismo.simulation.loop import controller_input, controller_sample, lane_law, schedule_law
 from smismo.study.comparison import build_controller
 
 CONTROLLERS = ("lqi", "lqg-i", "lqi-gs")

@@ -25,9 +25,9 @@ from smismo.control import Sample, design, design_model, realise
 from smismo.control.mpc import predictive_controller
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import STEP_LIMIT, substep_bound
-from smismo.simulate.kernel import plant_step
-from smismo.simulate.run import _setup
+from smismo.simulation import STEP_LIMIT, substep_bound
+from smismo.simulation.kernel import plant_step
+from smismo.simulation.run import _setup
 from smismo.study import design_point
 
 SYSTEM = SystemParameters()

@@ -4,7 +4,7 @@ Run by hand: ``python benchmarks/bench_predictive.py [--rounds R]``. Per thesis 
 (horizontal, vertical: 20 000 samples, noise, anti-windup), in interleaved rounds:
 
 - ``simulate`` of mpc+aw, which runs the compiled predictive loop
-  (:mod:`smismo.simulate.predictive`, OSQP called where the limits bind);
+  (:mod:`smismo.simulation.predictive`, OSQP called where the limits bind);
 - the same compiled loop with each solve through OSQP's Python interface (``update``,
   ``solve``) instead of its solver object (:mod:`smismo.control.programme`);
 - its peer, the same session on the step-by-step loop (:func:`run_stepwise`, the
@@ -33,11 +33,11 @@ from smismo.control.mpc import PredictiveSession
 from smismo.control.programme import BoxProgramme
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
-from smismo.simulate import simulate
-from smismo.simulate.kernel import RunLog
-from smismo.simulate.run import _NO_LINEAR_PLANT, _setup
-from smismo.simulate.setup import STEP_LIMIT, substep_bound
-from smismo.simulate.stepwise import run_stepwise
+from smismo.simulation import simulate
+from smismo.simulation.kernel import RunLog
+from smismo.simulation.run import _NO_LINEAR_PLANT, _setup
+from smismo.simulation.setup import STEP_LIMIT, substep_bound
+from smismo.simulation.stepwise import run_stepwise
 from smismo.study.comparison import build_controller
 
 SYSTEM, CONDITION = SystemParameters(), OperatingCondition()

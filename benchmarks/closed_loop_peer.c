@@ -1,6 +1,6 @@
 /* Minimal C peer of smismo's compiled closed-loop kernel, for benchmarks/bench_closed_loop.py.
  *
- * The same loop as smismo.simulate.kernel.run_closed_loop for the nonlinear plant: at each
+ * The same loop as smismo.simulation.kernel.run_closed_loop for the nonlinear plant: at each
  * sample the controller realisation (z, A, B, C, D, E), clipping at the valve limits, then
  * RK4 steps (as many as the plant's local rate asks for) of the plant equations of
  * smismo.plant (regularised orifice law,

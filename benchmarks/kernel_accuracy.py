@@ -27,9 +27,9 @@ import numpy as np
 from smismo._vecmath import power
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
-from smismo.simulate.result import SimulationResult
-from smismo.simulate.setup import run_start
+from smismo.simulation import simulate
+from smismo.simulation.result import SimulationResult
+from smismo.simulation.setup import run_start
 from smismo.study.comparison import build_controller, summarise
 from smismo.study.thesis import THESIS_CONTROLLERS
 
@@ -41,7 +41,7 @@ import numpy as np
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.scenario import model
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import build_controller, summarise
 folder, name, controller = sys.argv[1], sys.argv[2], sys.argv[3]
 noise = np.load(f"{folder}/{name}-{controller}.npy")

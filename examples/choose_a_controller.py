@@ -14,7 +14,7 @@ from smismo.control.margins import loop_margins
 from smismo.control.mpc import predictive_controller
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import design_point, summarise
 
 system = SystemParameters()  # the thesis system; put your cylinder, valves and load here

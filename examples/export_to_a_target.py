@@ -22,7 +22,7 @@ from smismo.export.in_the_loop import compile_controller
 from smismo.export.structured_text import generate_structured_text, write_structured_text
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import build_controller, summarise
 
 

@@ -27,12 +27,12 @@ from smismo.scenario import (
     preset,
     save_scenario,
 )
-from smismo.simulate import axis as real_axis
-from smismo.simulate import simulate, simulate_batch, simulate_reference
-from smismo.simulate.kernel import RunLog
-from smismo.simulate.run import _NO_LINEAR_PLANT, axis_run
-from smismo.simulate.setup import run_start, substep_bound
-from smismo.simulate.stepwise import run_stepwise
+from smismo.simulation import axis as real_axis
+from smismo.simulation import simulate, simulate_batch, simulate_reference
+from smismo.simulation.kernel import RunLog
+from smismo.simulation.run import _NO_LINEAR_PLANT, axis_run
+from smismo.simulation.setup import run_start, substep_bound
+from smismo.simulation.stepwise import run_stepwise
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()

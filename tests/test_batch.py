@@ -13,9 +13,9 @@ from smismo.control import Realisation
 from smismo.errors import ParameterError
 from smismo.params import ModelOptions, SystemParameters
 from smismo.scenario import LoadProfile, preset
-from smismo.simulate import prepare_batch, simulate, simulate_batch
-from smismo.simulate.batch import PreparedBatch
-from smismo.simulate.batch_kernel import LANES, SUMS
+from smismo.simulation import prepare_batch, simulate, simulate_batch
+from smismo.simulation.batch import PreparedBatch
+from smismo.simulation.batch_kernel import LANES, SUMS
 from smismo.study.comparison import summarise
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.uncertainty import apply, default_uncertainty

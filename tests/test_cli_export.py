@@ -15,7 +15,7 @@ from smismo.control import catalogue
 from smismo.export.files import load_controller_file, read_controller_file
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()

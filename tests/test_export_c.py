@@ -18,8 +18,8 @@ from smismo.export.c_code import HEADER, SOURCE, generate_c, write_c
 from smismo.export.in_the_loop import CompiledController, SafeOutputWarning, compile_controller
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
-from smismo.simulate.setup import run_start
+from smismo.simulation import simulate
+from smismo.simulation.setup import run_start
 from smismo.study.comparison import build_controller, summarise
 
 SYSTEM = SystemParameters()

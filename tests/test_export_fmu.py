@@ -22,9 +22,9 @@ from smismo.export import describe
 from smismo.export.fmu import WRAPPER, build_fmu, write_fmu
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
-from smismo.simulate import simulate
-from smismo.simulate.kernel import plant_step
-from smismo.simulate.setup import STEP_LIMIT, run_start, substep_bound
+from smismo.simulation import simulate
+from smismo.simulation.kernel import plant_step
+from smismo.simulation.setup import STEP_LIMIT, run_start, substep_bound
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()

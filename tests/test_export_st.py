@@ -25,7 +25,7 @@ from smismo.export.in_the_loop import CompiledController, _Instance, compile_con
 from smismo.export.structured_text import FILE, generate_structured_text, write_structured_text
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()

@@ -12,7 +12,7 @@ from smismo.control.model import DesignModel
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import design_point, summarise
 from smismo.trim import OperatingPoint
 

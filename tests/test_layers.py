@@ -24,7 +24,7 @@ LAYERS = (
     ("analysis", "control"),
     ("export",),
     ("scenario",),
-    ("simulate",),
+    ("simulation",),
     ("metrics",),
     ("study",),
     ("identify",),

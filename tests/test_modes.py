@@ -25,7 +25,7 @@ from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.metrics import energy_balance, energy_by_mode, line_volumes, switching, valve_flows
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import SimulationResult, simulate
+from smismo.simulation import SimulationResult, simulate
 from smismo.study.engines import worker_pool
 from smismo.study.metering import (
     QueuedSavings,

@@ -22,12 +22,12 @@ from smismo.control.programme import BoxProgramme, Solution
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import AxisEffects, Scenario, preset
-from smismo.simulate import simulate, simulate_reference
-from smismo.simulate.kernel import AxisRun, RunLog
-from smismo.simulate.predictive import run_predictive
-from smismo.simulate.run import _NO_LINEAR_PLANT, _linear_plant, _linear_start, axis_run
-from smismo.simulate.setup import run_start, substep_bound
-from smismo.simulate.stepwise import run_stepwise
+from smismo.simulation import simulate, simulate_reference
+from smismo.simulation.kernel import AxisRun, RunLog
+from smismo.simulation.predictive import run_predictive
+from smismo.simulation.run import _NO_LINEAR_PLANT, _linear_plant, _linear_start, axis_run
+from smismo.simulation.setup import run_start, substep_bound
+from smismo.simulation.stepwise import run_stepwise
 from smismo.study.comparison import design_point
 from smismo.study.real_axis import REALISTIC
 from smismo.trim import OperatingPoint
@@ -246,7 +246,7 @@ import smismo
 from smismo.control.mpc import PredictiveSession
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study.comparison import build_controller
 
 scenario = preset("thesis-vertical")
@@ -291,7 +291,7 @@ def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
         "    if not m.name.endswith('__main__'):\n"
         "        importlib.import_module(m.name)\n"
         "import control, osqp  # imported where they are used\n"
-        "from smismo.simulate.batch import simulate_batch\n"
+        "from smismo.simulation.batch import simulate_batch\n"
         "from smismo.control import build\n"
         "from smismo.scenario import preset\n"
         "import dataclasses\n"
@@ -467,7 +467,7 @@ def test_the_compiled_loop_runs_the_linear_model() -> None:
 def test_a_run_in_pieces_is_the_whole_run_to_the_last_bit(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    monkeypatch.setattr("smismo.simulate.predictive.PROGRESS_PERIOD", 0.0)  # report each piece
+    monkeypatch.setattr("smismo.simulation.predictive.PROGRESS_PERIOD", 0.0)  # report each piece
     system = SystemParameters()
     scenario = dataclasses.replace(preset("thesis-horizontal"), duration=3.0, metrics_step=None)
     controller = predictive_controller(design_model(_design_point(system, scenario)))

@@ -12,8 +12,8 @@ from smismo.control import Realisation, design, design_model, names, realise
 from smismo.control.synthesis import Domain
 from smismo.params import ModelOptions, OperatingCondition, SystemParameters
 from smismo.scenario import LoadProfile, ReferenceSegment, Scenario, preset
-from smismo.simulate import simulate, simulate_reference
-from smismo.simulate.setup import run_start
+from smismo.simulation import simulate, simulate_reference
+from smismo.simulation.setup import run_start
 from smismo.study import compare_controllers, design_point
 from smismo.study.comparison import build_controller
 from smismo.thesis import THESIS
@@ -254,7 +254,7 @@ def test_runs_say_when_their_start_cannot_be_held_or_their_pressures_leave_the_r
 
 
 def test_run_status_names_cavitation() -> None:
-    from smismo.simulate.setup import run_status
+    from smismo.simulation.setup import run_status
 
     status, why = run_status(SYSTEM, "", False, -0.95e5, 50e5)
     assert status == "cavitation" and "0.05 bar absolute" in why

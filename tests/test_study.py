@@ -16,7 +16,7 @@ import pytest
 from smismo.cli import main
 from smismo.errors import ConfigError, ParameterError
 from smismo.scenario import preset
-from smismo.simulate import simulate
+from smismo.simulation import simulate
 from smismo.study import engines
 from smismo.study.comparison import summarise
 from smismo.study.engines import run_study

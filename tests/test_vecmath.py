@@ -12,7 +12,7 @@ from scipy import stats
 from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count
 from smismo._noise import CHANNELS, fill_noise, noise_key, sample_noise
 from smismo._vecmath import larger, log_parts, log_short, power, smaller
-from smismo.simulate.kernel import all_finite
+from smismo.simulation.kernel import all_finite
 
 
 @numba.njit(error_model="numpy")

@@ -70,7 +70,7 @@ CAVITATION_MARGIN = 1.0 * BAR
 """Default distance of every chamber pressure above the cavitation pressure [Pa]."""
 OVER_PRESSURE = 0.1
 """How far above the supply a chamber may go, as a fraction of the supply pressure [-]
-(the simulator's over-pressure margin, :data:`smismo.simulate.setup.PRESSURE_MARGIN`)."""
+(the simulator's over-pressure margin, :data:`smismo.simulation.setup.PRESSURE_MARGIN`)."""
 Ranges = tuple[tuple[float, float], tuple[float, float]]
 """The piston and rod chambers' admissible pressures [Pa, gauge] (:func:`pressure_ranges`)."""
 

@@ -37,7 +37,7 @@ from smismo.scenario import (
     preset,
     save_scenario,
 )
-from smismo.simulate import SIGNALS, SimulationResult
+from smismo.simulation import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
 from smismo.study.metering import MODE_CHOICES
 

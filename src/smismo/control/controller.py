@@ -22,8 +22,8 @@ kinds, each a final class on the abstract :class:`Controller` (which holds the l
   the step-by-step path (its session keeps each valve on its mode's line).
 
 :meth:`ControllerSession.step` is the closed-loop sample in plain numpy, for every kind:
-the reference the compiled kernels (:mod:`smismo.simulate.loop`, and the predictive loop of
-:mod:`smismo.simulate.predictive`) are tested against, and the sample of the step-by-step
+the reference the compiled kernels (:mod:`smismo.simulation.loop`, and the predictive loop of
+:mod:`smismo.simulation.predictive`) are tested against, and the sample of the step-by-step
 path.
 """
 

@@ -155,7 +155,7 @@ def _sampled_loop(parts: _Parts, delay: float, gain: float = 1.0) -> NDArray[np.
     State ``[x_k, y_(k-1), ..., y_(k-d-1), z_k]`` of the design model ``x`` (``y = x``),
     the delay line and the controller (:func:`_parts`). A delay ``d + f`` reads
     ``(1 - f) y_(k-d) + f y_(k-d-1)``: the linear interpolation between instants of
-    :func:`smismo.simulate.axis.sense`. ``gain`` multiplies both valves' commands.
+    :func:`smismo.simulation.axis.sense`. ``gain`` multiplies both valves' commands.
     """
     a_d, b_d, a_c, b_y, c_c, d_y = parts
     whole = math.floor(delay)

@@ -20,7 +20,7 @@ back to the clipped LQI command.
 An MPC is not a linear realisation: it is another final kind of
 :class:`~smismo.control.controller.Controller`. Its sample around the programme is
 compiled (:mod:`smismo.control.plan`); the simulator runs it in a compiled loop that calls
-OSQP where the limits bind (:mod:`smismo.simulate.predictive`) and records each step's
+OSQP where the limits bind (:mod:`smismo.simulation.predictive`) and records each step's
 time. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent, which gives
 the state update, the bumpless start and the small-signal margins.
 
@@ -155,7 +155,7 @@ class PredictiveSession(ControllerSession):
     ----------
     step_times : list of float
         Wall time of each :meth:`step` [s] (programme update, solve, integrator update);
-        the simulator's compiled loop (:mod:`smismo.simulate.predictive`) does not call
+        the simulator's compiled loop (:mod:`smismo.simulation.predictive`) does not call
         :meth:`step` and records its own times.
     solve_times : list of float
         OSQP's own solve time [s] of each step that needed it: where the free optimum

@@ -12,7 +12,7 @@ augmented state and ``dr = r - r_0`` the reference deviation (:mod:`smismo.contr
   move, or the clipped LQI where the solver failed).
 
 The numpy session (:class:`~smismo.control.mpc.PredictiveSession`) and the simulator's
-compiled predictive loop (:mod:`smismo.simulate.predictive`) both call them: the law is
+compiled predictive loop (:mod:`smismo.simulation.predictive`) both call them: the law is
 written once.
 """
 

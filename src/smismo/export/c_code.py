@@ -10,7 +10,7 @@ scheduled, ``SMISMO_NR`` references, ``SMISMO_NU`` commands)::
 
 (``float`` in single precision). The step is the realisation's closed-loop sample
 (:mod:`smismo.control.controller`) with its operations in the order of the compiled
-kernel (:mod:`smismo.simulate.loop`), so that in double precision the C computes the
+kernel (:mod:`smismo.simulation.loop`), so that in double precision the C computes the
 kernel's numbers. The initialisation solves the bumpless-start equations as
 :mod:`smismo.control.bumpless` does (the same pivots, Gram-Schmidt without normalisation
 for the least-squares part, which needs no square roots): the code calls no library

@@ -4,7 +4,7 @@
 its linear law is the description's (for margins, estimates and reports), but every sample
 and its bumpless start are computed by the generated C, compiled with the system's compiler
 and called through :mod:`ctypes`. It runs on the step-by-step path of the simulator
-(:mod:`smismo.simulate.stepwise`) against the same plant kernel, so that an exported
+(:mod:`smismo.simulation.stepwise`) against the same plant kernel, so that an exported
 controller is simulated, compared and studied like a built-in one and its numbers can be
 held against the realisation's.
 

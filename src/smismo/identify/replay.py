@@ -3,7 +3,7 @@
 Output-error identification simulates what the record commanded: between two samples the
 commands and the external force are held (zero-order hold at the record's own, possibly
 uneven, time stamps) and the nonlinear plant advances by the simulation kernel's own
-:func:`~smismo.simulate.kernel.plant_step` (the one source of the physics). The record is
+:func:`~smismo.simulation.kernel.plant_step` (the one source of the physics). The record is
 cut into shooting segments; each starts from the measured state at its first sample, so
 that a model error cannot drift over the whole record, and a segment that diverges (the
 state stops being finite) leaves NaN to its end without touching the others.
@@ -20,8 +20,8 @@ from smismo._jit import jit_entry
 from smismo.identify.records import Record
 from smismo.params import SystemParameters
 from smismo.plant import PlantConstants, plant_constants, state_size
-from smismo.simulate.kernel import plant_step
-from smismo.simulate.setup import STEP_LIMIT, substep_bound
+from smismo.simulation.kernel import plant_step
+from smismo.simulation.setup import STEP_LIMIT, substep_bound
 
 __all__ = ["DEFAULT_SEGMENT", "Replay", "replay", "shooting_segments", "start_states"]
 

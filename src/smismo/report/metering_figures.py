@@ -11,7 +11,7 @@ from smismo.analysis.metering import ModeMap
 from smismo.control.modes import MODE_NAMES
 from smismo.metrics import power_flows
 from smismo.report.output import new_figure
-from smismo.simulate import SimulationResult
+from smismo.simulation import SimulationResult
 from smismo.units import BAR, KILONEWTON, KILOWATT
 
 if TYPE_CHECKING:

@@ -6,7 +6,7 @@ import math
 from collections.abc import Sequence
 
 from smismo.control.modes import MODE_NAMES
-from smismo.simulate import SimulationResult
+from smismo.simulation import SimulationResult
 from smismo.study.metering import mode_summary, saving
 from smismo.units import BAR, KILOJOULE, LITRE_PER_MINUTE
 

@@ -6,7 +6,7 @@ from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
 from smismo.report.output import new_figure
-from smismo.simulate import SimulationResult
+from smismo.simulation import SimulationResult
 from smismo.units import BAR, KILONEWTON
 
 if TYPE_CHECKING:

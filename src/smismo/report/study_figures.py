@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from smismo.report.output import new_figure
-from smismo.simulate.setup import COMPLETED
+from smismo.simulation.setup import COMPLETED
 from smismo.study.summary import SUMMARISED, StudyTable
 
 if TYPE_CHECKING:

@@ -15,7 +15,7 @@ from smismo.control.controller import Controller
 from smismo.control.margins import LoopMargins, loop_margins
 from smismo.control.mpc import PredictiveController
 from smismo.report.output import write_csv
-from smismo.simulate import SimulationResult
+from smismo.simulation import SimulationResult
 from smismo.study.comparison import RunSummary
 from smismo.units import BAR, KILOJOULE
 

@@ -32,7 +32,7 @@ from smismo.metrics import (
 )
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
-from smismo.simulate import PlantKind, SimulationResult, simulate
+from smismo.simulation import PlantKind, SimulationResult, simulate
 from smismo.study.metering import MODE_CHOICES, build_metered
 from smismo.trim import OperatingPoint, operating_point_for
 
@@ -83,7 +83,7 @@ class RunSummary:
     diverged : bool
         The run stopped because its state stopped being finite.
     status : str
-        One of :data:`smismo.simulate.setup.STATUSES`.
+        One of :data:`smismo.simulation.setup.STATUSES`.
     status_reason : str
         Why it is not ``ok`` (``""`` if it is).
     lowest_pressure, highest_pressure : float

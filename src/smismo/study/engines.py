@@ -34,7 +34,7 @@ import numba
 from smismo._atomic import check_folder
 from smismo._signals import threads_without_interrupts
 from smismo.errors import ConfigError, ParameterError, SmismoError
-from smismo.simulate.batch_kernel import LANES
+from smismo.simulation.batch_kernel import LANES
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
 from smismo.study.store import ResultStore
 from smismo.study.workers import completed, keep_stop_event, stop_requested
@@ -230,7 +230,7 @@ def _own_pool(workers: int) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
 
 
 def default_batch(definition: StudyDefinition, workers: int) -> int:
-    """Runs per batch: up to :data:`~smismo.simulate.batch_kernel.LANES` of each controller.
+    """Runs per batch: up to :data:`~smismo.simulation.batch_kernel.LANES` of each controller.
 
     A batch fills the batch kernel's groups (its runs are grouped by controller) while
     there are runs enough for every worker; small batches also lose little work to an

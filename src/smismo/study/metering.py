@@ -42,7 +42,7 @@ from smismo.metrics import (
 )
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
-from smismo.simulate import SimulationResult, simulate
+from smismo.simulation import SimulationResult, simulate
 from smismo.study.uncertainty import UncertainParameters, apply, default_uncertainty
 from smismo.study.workers import RunsStoppedError, completed, stop_requested
 

@@ -3,7 +3,7 @@
 Every controller of a Monte Carlo study runs every draw of the uncertain parameters with
 the same noise, so controllers are compared draw by draw (paired). The ranking puts the
 controllers whose every draw ran to its end first (held its start and did not diverge:
-:data:`smismo.simulate.setup.COMPLETED`), then orders by the mean velocity RMSE; for
+:data:`smismo.simulation.setup.COMPLETED`), then orders by the mean velocity RMSE; for
 each it gives the paired difference to the first-ranked with its 95 % confidence interval
 (Student's t over the draws both ran to the end), which says whether two places in the ranking
 are told apart by the draws at all.
@@ -33,7 +33,7 @@ import numpy as np
 from scipy import stats
 
 from smismo.errors import ParameterError
-from smismo.simulate.setup import COMPLETED, STATUSES
+from smismo.simulation.setup import COMPLETED, STATUSES
 from smismo.study.summary import StudyTable
 from smismo.units import BAR, KILOJOULE
 
@@ -53,7 +53,7 @@ class Ranked:
         From 1.
     controller : str
     runs, finished : int
-        Draws run, and draws that ran to their end (:data:`~smismo.simulate.setup.COMPLETED`).
+        Draws run, and draws that ran to their end (:data:`~smismo.simulation.setup.COMPLETED`).
     others : tuple of (str, int)
         Its draws' statuses other than ``ok`` and how many had each (those that occur): a
         draw outside the pressure range is finished but counted here.

@@ -37,9 +37,9 @@ from smismo.metrics import EnergyBalance, StepMetrics, step_metrics
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.plant import POWER_FLOWS
 from smismo.scenario import AxisEffects, Scenario, dumps_scenario
-from smismo.simulate import simulate, simulate_batch
-from smismo.simulate.batch import BatchResult
-from smismo.simulate.setup import STATUSES
+from smismo.simulation import simulate, simulate_batch
+from smismo.simulation.batch import BatchResult
+from smismo.simulation.setup import STATUSES
 from smismo.study.comparison import build_controller, summarise
 from smismo.study.uncertainty import (
     AXIS_PARAMETERS,
@@ -289,8 +289,8 @@ def evaluate_runs(
 ) -> list[list[Any]]:
     """Simulate the runs ``indices`` and return their table rows.
 
-    Linear controllers run in the batch kernel (:func:`smismo.simulate.simulate_batch`),
-    the others one by one (:func:`smismo.simulate.simulate`: predictive ones in the
+    Linear controllers run in the batch kernel (:func:`smismo.simulation.simulate_batch`),
+    the others one by one (:func:`smismo.simulation.simulate`: predictive ones in the
     compiled predictive loop, compiled C step by step). Rows follow
     :meth:`StudyDefinition.columns`; the status is ``ok``, ``diverged`` (the state stopped
     being finite; its metrics are NaN) or ``unreachable`` (the run's plant cannot hold the

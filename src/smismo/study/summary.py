@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo.simulate.setup import COMPLETED, STATUSES
+from smismo.simulation.setup import COMPLETED, STATUSES
 
 __all__ = ["StudyTable", "load_table", "summarise_table"]
 
@@ -77,8 +77,8 @@ def summarise_table(table: StudyTable) -> tuple[list[str], list[list[str]]]:
     """Per controller: runs by status, then mean, standard deviation and 5/50/95 % points.
 
     Statistics are over the runs that ran to their end
-    (:data:`smismo.simulate.setup.COMPLETED`: ``ok`` or outside the pressure range); every
-    status (:data:`smismo.simulate.setup.STATUSES`) is counted, none dropped silently.
+    (:data:`smismo.simulation.setup.COMPLETED`: ``ok`` or outside the pressure range); every
+    status (:data:`smismo.simulation.setup.STATUSES`) is counted, none dropped silently.
     """
     header = [
         "controller",

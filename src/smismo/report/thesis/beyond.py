@@ -29,7 +29,7 @@ from smismo.report.tables import (
     step_time_table,
 )
 from smismo.report.thesis.introduction import shortened
-from smismo.simulate.setup import PRESSURE_MARGIN
+from smismo.simulation.setup import PRESSURE_MARGIN
 from smismo.study.comparison import END_FRACTION, ComparisonRun
 from smismo.study.ranking import CONFIDENCE, Ranked, rank_controllers, ranking_table
 from smismo.study.thesis import BASELINES, RANKING_SEED, ThesisStudy, comparison_runs

@@ -20,7 +20,7 @@ from smismo.report.simulation_figures import COMPARISON_FIGURES
 from smismo.report.tables import comparison_table
 from smismo.report.thesis.introduction import listed
 from smismo.scenario import Scenario
-from smismo.simulate import SIGNALS, SimulationResult
+from smismo.simulation import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun
 from smismo.study.thesis import ThesisStudy, comparison_runs, design_operating_point
 from smismo.thesis import THESIS

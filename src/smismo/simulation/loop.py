@@ -1,6 +1,6 @@
 """The closed-loop sample and the step rule, compiled once for every kernel (numba).
 
-Both kernels (:mod:`smismo.simulate.kernel` for one run, :mod:`smismo.simulate.batch_kernel`
+Both kernels (:mod:`smismo.simulation.kernel` for one run, :mod:`smismo.simulation.batch_kernel`
 for many side by side) hold a run's controller quantities as arrays with one column per
 run (lane): the single-run kernel has one lane. Per sample they call, in this order,
 

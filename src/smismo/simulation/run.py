@@ -2,9 +2,9 @@
 
 :func:`simulate` prepares the arrays and calls the compiled kernel (a predictive
 controller, which solves a programme where the limits bind, runs on the compiled
-predictive loop of :mod:`smismo.simulate.predictive`; the other kinds, a metered
+predictive loop of :mod:`smismo.simulation.predictive`; the other kinds, a metered
 controller and an exported controller's C, on the step-by-step loop of
-:mod:`smismo.simulate.stepwise`);
+:mod:`smismo.simulation.stepwise`);
 :func:`simulate_reference` runs the same loop in plain Python with scipy's ``solve_ivp``
 between samples: slow, and the trusted reference the kernel is tested against.
 """
@@ -31,12 +31,12 @@ from smismo.linear import state_matrices
 from smismo.openloop import integrate_interval
 from smismo.params import SystemParameters
 from smismo.scenario import Scenario
-from smismo.simulate import axis as real_axis
-from smismo.simulate.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, run_closed_loop
-from smismo.simulate.predictive import run_predictive
-from smismo.simulate.result import SimulationResult
-from smismo.simulate.setup import STEP_LIMIT, RunStart, run_start, substep_bound
-from smismo.simulate.stepwise import PROGRESS_PERIOD, run_stepwise
+from smismo.simulation import axis as real_axis
+from smismo.simulation.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, run_closed_loop
+from smismo.simulation.predictive import run_predictive
+from smismo.simulation.result import SimulationResult
+from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
+from smismo.simulation.stepwise import PROGRESS_PERIOD, run_stepwise
 from smismo.trim import OperatingPoint
 
 __all__ = ["PlantKind", "axis_run", "simulate", "simulate_reference"]
@@ -187,7 +187,7 @@ def simulate(
         more near the cap end or in an end stop).
     progress : callable, optional
         Called as ``progress(done, total)`` [samples] about every
-        :data:`~smismo.simulate.stepwise.PROGRESS_PERIOD` seconds; the run is then
+        :data:`~smismo.simulation.stepwise.PROGRESS_PERIOD` seconds; the run is then
         computed in pieces, with the same result to the last bit.
 
     Returns
@@ -285,7 +285,7 @@ def _pieces(total: int, progress: Callable[[int, int], None] | None) -> Iterator
     """Where the pieces of a run end.
 
     One piece without ``progress``; with it, pieces sized to last about
-    :data:`~smismo.simulate.stepwise.PROGRESS_PERIOD` each.
+    :data:`~smismo.simulation.stepwise.PROGRESS_PERIOD` each.
     """
     if progress is None:
         yield total

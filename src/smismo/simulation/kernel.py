@@ -1,12 +1,12 @@
 """The compiled fixed-step closed-loop kernel of one run (numba).
 
 Per controller sample ``k`` (period T): measure ``y = [v, p_p, p_r] + noise`` (with a
-scenario's axis effects, the readings of :func:`smismo.simulate.axis.sense`), run the
-closed-loop sample of the controller (:mod:`smismo.simulate.loop`, shared with the batch
+scenario's axis effects, the readings of :func:`smismo.simulation.axis.sense`), run the
+closed-loop sample of the controller (:mod:`smismo.simulation.loop`, shared with the batch
 kernel), then advance the plant over T with the commands and the external force held
 (with axis effects, over the segments between the delayed commands' due times):
 the nonlinear plant (:func:`smismo.plant.derivatives`, the one source of the physics) by
-:func:`~smismo.simulate.loop.substeps` classical Runge-Kutta steps, or the linear model by
+:func:`~smismo.simulation.loop.substeps` classical Runge-Kutta steps, or the linear model by
 its exact zero-order-hold transition. Everything is preallocated; the loop allocates
 nothing.
 """
@@ -22,8 +22,8 @@ from numpy.typing import NDArray
 from smismo._jit import carray, jit, jit_entry, stack_buffer
 from smismo.control.controller import ControllerArrays
 from smismo.plant import PlantConstants, derivatives, local_rate
-from smismo.simulate.axis import AxisState, segment_end, send, sense
-from smismo.simulate.loop import (
+from smismo.simulation.axis import AxisState, segment_end, send, sense
+from smismo.simulation.loop import (
     controller_input,
     controller_sample,
     lane_law,
@@ -109,7 +109,7 @@ class RunLog(NamedTuple):
 
 
 class AxisRun(NamedTuple):
-    """A run's axis effects (:mod:`smismo.simulate.axis`), in one lane.
+    """A run's axis effects (:mod:`smismo.simulation.axis`), in one lane.
 
     Attributes
     ----------
@@ -117,7 +117,7 @@ class AxisRun(NamedTuple):
         Whether the run has any; without, the kernel reads the plant state plus noise and
         holds each command over its sample (the other fields are then unused).
     sensors : ndarray, shape (1, 4, 7)
-        :func:`smismo.simulate.axis.sensor_table`.
+        :func:`smismo.simulation.axis.sensor_table`.
     command_delay : float
         [samples].
     offsets : ndarray, shape (N + 1,)
@@ -296,14 +296,14 @@ def run_closed_loop(
         [s].
     step_limit : float
         Largest ``|lambda| h`` of a Runge-Kutta step (nonlinear plant): each sample is
-        split into :func:`~smismo.simulate.loop.substeps` steps, from the plant's
+        split into :func:`~smismo.simulation.loop.substeps` steps, from the plant's
         :func:`~smismo.plant.local_rate` at the sample's start.
     max_substeps : int
         Upper bound of the steps per sample.
     log : RunLog
         Receives the run, sample by sample.
     axis : AxisRun
-        The axis effects: with them on, the controller reads :func:`~smismo.simulate.axis.sense`
+        The axis effects: with them on, the controller reads :func:`~smismo.simulation.axis.sense`
         (and is scheduled on the read position), and the plant is advanced over the
         segments of each sample the queued commands fall due in.
 
@@ -316,7 +316,7 @@ def run_closed_loop(
     -----
     The plant step is :func:`plant_step` written out: calling it here made the kernel
     slower than its budget against a plain C loop (benchmarks/bench_closed_loop.py). The
-    step-by-step path (:mod:`smismo.simulate.stepwise`) calls it.
+    step-by-step path (:mod:`smismo.simulation.stepwise`) calls it.
     """
     n = initial_state.shape[0]
     order = initial_controller.shape[0]

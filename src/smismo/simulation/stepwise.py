@@ -3,13 +3,13 @@
 A metered controller switches its laws in Python (:mod:`smismo.control.metered`); an
 exported controller runs its compiled C (:mod:`smismo.export.in_the_loop`); a predictive
 controller's session runs here too when called directly (:func:`simulate` runs it on the
-compiled loop of :mod:`smismo.simulate.predictive`, the same samples). This loop
+compiled loop of :mod:`smismo.simulation.predictive`, the same samples). This loop
 runs the session's closed-loop sample
 (:meth:`~smismo.control.controller.ControllerSession.step`) once per sample and advances the
-plant with the compiled kernel's own :func:`~smismo.simulate.kernel.plant_step` (the same
+plant with the compiled kernel's own :func:`~smismo.simulation.kernel.plant_step` (the same
 physics, the same Runge-Kutta steps) or the linear model's zero-order-hold transition. It
-takes the arguments of :func:`~smismo.simulate.kernel.run_closed_loop` with a session in
-place of the controller's arrays, fills the same :class:`~smismo.simulate.kernel.RunLog`,
+takes the arguments of :func:`~smismo.simulation.kernel.run_closed_loop` with a session in
+place of the controller's arrays, fills the same :class:`~smismo.simulation.kernel.RunLog`,
 and records each controller step's wall time (a predictive session's own measure of its
 solve, else the whole call).
 """
@@ -26,8 +26,8 @@ from numpy.typing import NDArray
 from smismo._jit import bound_entry
 from smismo.control.controller import ControllerSession
 from smismo.plant import PlantConstants
-from smismo.simulate.axis import sense
-from smismo.simulate.kernel import (
+from smismo.simulation.axis import sense
+from smismo.simulation.kernel import (
     AxisRun,
     LinearPlant,
     RunLog,

@@ -12,7 +12,7 @@ from smismo.control.controller import label
 from smismo.params import SystemParameters
 from smismo.plant import VALVE_LIMIT, PlantConstants, openings_of
 from smismo.scenario import Scenario
-from smismo.simulate.setup import run_constants, run_status
+from smismo.simulation.setup import run_constants, run_status
 
 __all__ = ["SIGNALS", "SimulationResult"]
 
@@ -79,7 +79,7 @@ class SimulationResult(plant.StateSignals):
     step_time : ndarray, shape (N,), or None
         Time of each controller step [s] where the controller is not a realisation
         (predictive control: its compiled sample by the time-stamp counter plus its
-        solve, :mod:`smismo.simulate.predictive`; else the wall time of each session
+        solve, :mod:`smismo.simulation.predictive`; else the wall time of each session
         step); None for a realisation run by the compiled kernel.
     unreachable : str
         Why the scenario's start could not be held, so that the run started from the
@@ -138,7 +138,7 @@ class SimulationResult(plant.StateSignals):
 
     @property
     def status(self) -> tuple[str, str]:
-        """:func:`smismo.simulate.setup.run_status` of the run: its status and why."""
+        """:func:`smismo.simulation.setup.run_status` of the run: its status and why."""
         return run_status(
             self.system, self.unreachable, self.diverged, self.lowest_pressure,
             self.highest_pressure,

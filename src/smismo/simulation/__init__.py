@@ -14,10 +14,10 @@
 
 from __future__ import annotations
 
-from smismo.simulate.batch import BatchResult, prepare_batch, simulate_batch
-from smismo.simulate.result import SIGNALS, SimulationResult
-from smismo.simulate.run import PlantKind, simulate, simulate_reference
-from smismo.simulate.setup import STEP_LIMIT, run_start, substep_bound
+from smismo.simulation.batch import BatchResult, prepare_batch, simulate_batch
+from smismo.simulation.result import SIGNALS, SimulationResult
+from smismo.simulation.run import PlantKind, simulate, simulate_reference
+from smismo.simulation.setup import STEP_LIMIT, run_start, substep_bound
 
 __all__ = [
     "SIGNALS",

@@ -2,8 +2,8 @@
 
 :func:`simulate_batch` runs one linear controller through one scenario on many plants, each
 with its own noise seed, load level and noise level, in the batch kernel
-(:mod:`smismo.simulate.batch_kernel`), parallel over the cores. Each run starts as a single
-run does (:func:`smismo.simulate.setup.run_start`); its result is the single run's up to
+(:mod:`smismo.simulation.batch_kernel`), parallel over the cores. Each run starts as a single
+run does (:func:`smismo.simulation.setup.run_start`); its result is the single run's up to
 what the kernel keeps: the velocity around the measured step and running sums (squared
 tracking errors, saturated samples, energies), bit for bit the same in any batch.
 
@@ -38,9 +38,9 @@ from smismo.errors import ParameterError, SmismoError
 from smismo.params import SystemParameters
 from smismo.plant import POWER_FLOWS
 from smismo.scenario import AxisEffects, Scenario
-from smismo.simulate import axis as real_axis
-from smismo.simulate.batch_kernel import SUMS, BatchOutputs, BatchRuns, BatchShared, run_batch
-from smismo.simulate.setup import (
+from smismo.simulation import axis as real_axis
+from smismo.simulation.batch_kernel import SUMS, BatchOutputs, BatchRuns, BatchShared, run_batch
+from smismo.simulation.setup import (
     STEP_LIMIT,
     RunStart,
     check_sample_time,
@@ -85,12 +85,12 @@ class BatchResult:
     scenario : Scenario
         The shared scenario.
     status : tuple of str
-        Per run, one of :data:`smismo.simulate.setup.STATUSES`: ``"unreachable"`` runs
+        Per run, one of :data:`smismo.simulation.setup.STATUSES`: ``"unreachable"`` runs
         (their set-up failed or their start cannot be held) are not simulated.
     errors : tuple of str
         Per run: why it is not ``ok``, or ``""``.
     sums : ndarray, shape (B, len(SUMS))
-        The kernel's running sums (:data:`~smismo.simulate.batch_kernel.SUMS`); NaN for
+        The kernel's running sums (:data:`~smismo.simulation.batch_kernel.SUMS`); NaN for
         runs that were not simulated.
     window : ndarray, shape (B, W)
         The velocity in :attr:`window_samples` [m/s].
@@ -371,7 +371,7 @@ def simulate_batch(
     noise_levels : sequence of float, optional
         Each run's noise level [-] (the scenario's by default).
     step_limit : float
-        As for :func:`smismo.simulate.simulate`.
+        As for :func:`smismo.simulation.simulate`.
     axes : sequence of AxisEffects, optional
         Each run's axis effects (the scenario's by default).
 

@@ -1,7 +1,7 @@
 """The predictive controller's closed loop, compiled, with OSQP called between its pieces.
 
 A :class:`~smismo.control.mpc.PredictiveSession`'s samples run here instead of on the
-step-by-step loop of :mod:`smismo.simulate.stepwise`: the sample (the compiled law of
+step-by-step loop of :mod:`smismo.simulation.stepwise`: the sample (the compiled law of
 :mod:`smismo.control.plan`, the clipping, the state update) and the plant's advance (the
 compiled kernel's own functions, with a scenario's axis effects) run in a compiled loop,
 which returns to Python only at a sample whose free plan leaves the limits. There the
@@ -32,9 +32,9 @@ from smismo.control.mpc import PredictiveSession
 from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
 from smismo.errors import ParameterError
 from smismo.plant import PlantConstants
-from smismo.simulate.axis import sense
-from smismo.simulate.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
-from smismo.simulate.stepwise import PROGRESS_PERIOD
+from smismo.simulation.axis import sense
+from smismo.simulation.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
+from smismo.simulation.stepwise import PROGRESS_PERIOD
 
 __all__ = ["run_predictive"]
 
@@ -301,8 +301,8 @@ def run_predictive(
 ) -> int:
     """Run a predictive session's closed loop.
 
-    The arguments of :func:`~smismo.simulate.stepwise.run_stepwise`, but for ``axis``, the
-    run's axis effects (:func:`smismo.simulate.run.axis_run`; ``on`` false for none),
+    The arguments of :func:`~smismo.simulation.stepwise.run_stepwise`, but for ``axis``, the
+    run's axis effects (:func:`smismo.simulation.run.axis_run`; ``on`` false for none),
     which comes before ``progress`` and is required. ``step_times_out`` (N,) receives each
     sample's controller time [s] (module notes). Returns the number of samples completed
     (fewer than N if the state or the commands stopped being finite).

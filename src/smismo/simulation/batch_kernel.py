@@ -11,15 +11,15 @@ vector instructions. The plant's functions (:func:`smismo.plant.state_rates`, th
 source of the physics) are straight-line code for that: each choice a selection between
 values, the power function of eq. 4.9 in plain arithmetic (:mod:`smismo._vecmath`), no
 library calls. Each scenario keeps its own Runge-Kutta steps, sized by its own local rate
-by the rule of the single-run kernel (:func:`smismo.simulate.loop.substeps`); a scenario
+by the rule of the single-run kernel (:func:`smismo.simulation.loop.substeps`); a scenario
 that needs fewer steps than its group's slowest sits the extra ones out. The closed-loop
-sample is the single-run kernel's (:mod:`smismo.simulate.loop`), with one lane per
+sample is the single-run kernel's (:mod:`smismo.simulation.loop`), with one lane per
 scenario. Each scenario's noise is drawn in the loop from its key
 (:func:`smismo._noise.sample_noise`): the numbers a single run of the same seed draws.
 
 Nothing is logged per sample: the kernel keeps what the metrics need, the velocity around
 the measured step and running sums (squared tracking errors, saturated samples, the
-trapezoidal integrals of the power flows). :func:`smismo.simulate.batch.simulate_batch`
+trapezoidal integrals of the power flows). :func:`smismo.simulation.batch.simulate_batch`
 is its front door.
 
 Scenarios are independent: a scenario's result does not depend on the batch or the group
@@ -52,8 +52,8 @@ from smismo.plant import (
     spool_rates,
     state_rates,
 )
-from smismo.simulate.axis import axis_state_lanes, segment_end, send, sense
-from smismo.simulate.loop import (
+from smismo.simulation.axis import axis_state_lanes, segment_end, send, sense
+from smismo.simulation.loop import (
     controller_input,
     controller_sample,
     lane_law,
@@ -255,7 +255,7 @@ def _plant_step(
 ) -> None:  # fmt: skip
     """Advance every lane over its duration [s]: classical RK4, steps sized per lane.
 
-    Lane ``l`` takes :func:`~smismo.simulate.loop.substeps` steps over ``durations[l]``
+    Lane ``l`` takes :func:`~smismo.simulation.loop.substeps` steps over ``durations[l]``
     (shape (LANES,)), from its local rate (none where the duration is zero, as in the
     lanes that only pad the group).
     """
@@ -307,7 +307,7 @@ class BatchRuns(NamedTuple):
     initial_commands : ndarray, shape (B, 2)
         The commands the valves hold at the start [-].
     sensors : ndarray, shape (B, 4, 7)
-        Each scenario's :func:`smismo.simulate.axis.sensor_table` (axis effects).
+        Each scenario's :func:`smismo.simulation.axis.sensor_table` (axis effects).
     command_delays : ndarray, shape (B,)
         Each scenario's command delay [samples] (axis effects).
     offsets : ndarray, shape (B, N + 1) or (B, 1)
@@ -339,15 +339,15 @@ class BatchShared(NamedTuple):
     command_limit : float
         Valve limit [-].
     sample_time, step_limit, max_substeps
-        As in :func:`smismo.simulate.kernel.run_closed_loop`.
+        As in :func:`smismo.simulation.kernel.run_closed_loop`.
     window_start, window_end : int
         Samples whose velocity is kept (the measured step).
     axis : bool
-        Whether any scenario has axis effects (:mod:`smismo.simulate.axis`): then every
+        Whether any scenario has axis effects (:mod:`smismo.simulation.axis`): then every
         scenario reads its sensors and runs its command path (an ideal one exactly as
         without).
     ring : int
-        Ring length of the axis histories (:func:`smismo.simulate.axis.ring_size`).
+        Ring length of the axis histories (:func:`smismo.simulation.axis.ring_size`).
     """
 
     references: NDArray[np.float64]
@@ -444,7 +444,7 @@ def _fixed_sample(
     controller: ControllerArrays, limit: float, z: NDArray[np.float64], w: NDArray[np.float64],
     u: NDArray[np.float64], raw: NDArray[np.float64], z_next: NDArray[np.float64], lanes: int,
 ) -> None:  # fmt: skip
-    """:func:`~smismo.simulate.loop.controller_sample` of a controller without a schedule.
+    """:func:`~smismo.simulation.loop.controller_sample` of a controller without a schedule.
 
     The same operations in the same order, with each matrix entry read once for all
     lanes (the scheduled form reads each lane's own copy): the loops over lanes vectorise.
