@@ -14,42 +14,41 @@ from pathlib import Path
 
 import numpy as np
 
-from smismo.export import describe
-from smismo.export.c_code import generate_c, write_c
-from smismo.export.files import DESCRIPTION, load_controller_file
-from smismo.export.fmu import model_identifier, write_fmu
-from smismo.export.in_the_loop import compile_controller
-from smismo.export.structured_text import generate_structured_text, write_structured_text
-from smismo.params import OperatingCondition, SystemParameters
-from smismo.scenario import preset
-from smismo.simulation import simulate
-from smismo.study.comparison import build_controller, summarise
+import smismo
+
+DESCRIPTION = "controller.json"
 
 
 def main(folder: Path) -> None:
     """Export the controller into ``folder`` and check it in the loop."""
-    system = SystemParameters()  # your cylinder, valves and load here
-    scenario = preset("thesis-vertical")
-    controller = build_controller("lqi", system, OperatingCondition(), scenario, anti_windup=True)
-    description = describe(controller)
+    system = smismo.SystemParameters()  # your cylinder, valves and load here
+    scenario = smismo.preset("thesis-vertical")
+    controller = smismo.build_controller(
+        "lqi", system, smismo.OperatingCondition(), scenario, anti_windup=True
+    )
+    description = smismo.describe(controller)
     description.save(folder / DESCRIPTION)
-    code = generate_c(description, "double")
+    code = smismo.generate_c(description, "double")
     written = [
-        *write_c(code, folder),
-        write_structured_text(generate_structured_text(description), folder),
-        write_fmu(description, folder / f"{model_identifier(description)}.fmu"),
+        *smismo.write_c(code, folder),
+        smismo.write_structured_text(smismo.generate_structured_text(description), folder),
+        smismo.write_fmu(description, folder),
     ]
     print(f"{controller.label}: wrote {folder / DESCRIPTION}")
     for path in written:
         print(f"  {path} ({path.stat().st_size} bytes)")
 
-    own = simulate(system, controller, scenario)
-    again = simulate(system, load_controller_file(folder / DESCRIPTION), scenario)
-    in_the_loop = simulate(system, compile_controller(description, code=code), scenario)
-    print(f"velocity RMSE, smismo's controller: {1e3 * summarise(own).velocity_rmse:.4f} mm/s")
+    own = smismo.simulate(system, controller, scenario)
+    again = smismo.simulate(system, smismo.load_controller_file(folder / DESCRIPTION), scenario)
+    in_the_loop = smismo.simulate(
+        system, smismo.compile_controller(description, code=code), scenario
+    )
+    print(
+        f"velocity RMSE, smismo's controller: {1e3 * smismo.summarise(own).velocity_rmse:.4f} mm/s"
+    )
     for name, run in (("description read back", again), ("compiled C in the loop", in_the_loop)):
         difference = np.max(np.abs(run.velocity - own.velocity))
-        print(f"  {name}: {1e3 * summarise(run).velocity_rmse:.4f} mm/s, "
+        print(f"  {name}: {1e3 * smismo.summarise(run).velocity_rmse:.4f} mm/s, "
               f"max |dv| = {difference:.1e} m/s")  # fmt: skip
 
 

@@ -1,14 +1,41 @@
 """smismo: separate meter-in separate meter-out hydraulic actuators, modelled and controlled.
 
-The names below are smismo's public API; each loads its module when it is first used, so
-that ``import smismo`` (and the command line's ``--help``) stays quick.
+The names below are smismo's public API, by topic; the subpackages that define them are
+internal and may move. Each name loads its module when it is first used, so that
+``import smismo`` (and the command line's ``--help``) stays quick.
+
+- System and configuration: ``SystemParameters``, ``Cylinder``, ``Valve``, ``Fluid``,
+  ``Load``, ``Supply``, ``ModelOptions``, ``OperatingCondition``, ``Configuration``,
+  ``load_config``, ``save_config``.
+- Operating points and linear models: ``OperatingPoint``, ``find_operating_point``,
+  ``operating_point_for``, ``steady_state``, ``Modes``, ``linearise``, ``modes``.
+- Analysis: ``structural_properties``, ``modes_along_stroke``, ``coupling_along_stroke``,
+  ``frequency_response``, ``relative_gain_array``, ``step_comparison``, ``loop_margins``.
+- Controllers: ``CATALOGUE``, ``build_controller``, ``DesignModel``, ``design_model``,
+  ``Controller``, ``ControllerDesign``, ``design``, ``realise``,
+  ``MixedSensitivityWeights``, ``design_hinf``, ``predictive_controller``,
+  ``build_metered``.
+- Scenarios and the real axis: ``PRESETS``, ``Scenario``, ``preset``, ``load_scenario``,
+  ``save_scenario``, ``AxisEffects``, ``ValveEffects``, ``Sensors``, ``Timing``,
+  ``LoadProfile``, ``ReferenceSegment``.
+- Simulation: ``SimulationResult``, ``BatchResult``, ``simulate``, ``simulate_batch``.
+- Studies: ``RunSummary``, ``compare_controllers``, ``design_point``, ``summarise``,
+  ``StudyDefinition``, ``run_study``, ``UncertainParameters``, ``default_uncertainty``,
+  ``saving_study``.
+- Export: ``ControllerDescription``, ``describe``, ``load_description``, ``generate_c``,
+  ``write_c``, ``generate_structured_text``, ``write_structured_text``, ``build_fmu``,
+  ``write_fmu``, ``load_controller_file``, ``compile_controller``.
+- Identification: ``Experiment``, ``FitResult``, ``Record``, ``design_experiment``,
+  ``fit_record``, ``read_record``, ``record_from_columns``.
+- Errors: ``SmismoError``, ``ParameterError``, ``ConfigError``, ``UnitError``,
+  ``UnreachableOperatingPoint``, ``RecordError``.
 
 Examples
 --------
->>> from smismo import SystemParameters, find_operating_point, linearise
->>> op = find_operating_point(SystemParameters(), velocity=0.03, external_force=100e3,
-...                           rod_pressure=20e5)
->>> linearise(op).state_labels
+>>> import smismo
+>>> op = smismo.find_operating_point(smismo.SystemParameters(), velocity=0.03,
+...                                  external_force=100e3, rod_pressure=20e5)
+>>> smismo.linearise(op).state_labels
 ['v', 'p_p', 'p_r']
 """
 
@@ -23,7 +50,42 @@ with threads_without_interrupts():  # numpy's BLAS threads leave Ctrl-C to the m
     import numpy  # noqa: F401  (scipy's and numba's: smismo._numerics)
 
 if TYPE_CHECKING:
-    from smismo.config import Configuration, load_config, save_config
+    from smismo.analysis import (
+        coupling_along_stroke,
+        frequency_response,
+        modes_along_stroke,
+        relative_gain_array,
+        step_comparison,
+        structural_properties,
+    )
+    from smismo.config import (
+        Configuration,
+        load_config,
+        save_config,
+    )
+    from smismo.control import (
+        Controller,
+        ControllerDesign,
+        design,
+        realise,
+    )
+    from smismo.control.catalogue import (
+        CATALOGUE,
+    )
+    from smismo.control.hinf import (
+        MixedSensitivityWeights,
+        design_hinf,
+    )
+    from smismo.control.margins import (
+        loop_margins,
+    )
+    from smismo.control.model import (
+        DesignModel,
+        design_model,
+    )
+    from smismo.control.mpc import (
+        predictive_controller,
+    )
     from smismo.errors import (
         ConfigError,
         ParameterError,
@@ -31,7 +93,44 @@ if TYPE_CHECKING:
         UnitError,
         UnreachableOperatingPoint,
     )
-    from smismo.linear import Modes, linearise, modes
+    from smismo.export import (
+        ControllerDescription,
+        describe,
+        load_description,
+    )
+    from smismo.export.c_code import (
+        generate_c,
+        write_c,
+    )
+    from smismo.export.files import (
+        load_controller_file,
+    )
+    from smismo.export.fmu import (
+        build_fmu,
+        write_fmu,
+    )
+    from smismo.export.in_the_loop import (
+        compile_controller,
+    )
+    from smismo.export.structured_text import (
+        generate_structured_text,
+        write_structured_text,
+    )
+    from smismo.identify import (
+        Experiment,
+        FitResult,
+        Record,
+        RecordError,
+        design_experiment,
+        fit_record,
+        read_record,
+        record_from_columns,
+    )
+    from smismo.linear import (
+        Modes,
+        linearise,
+        modes,
+    )
     from smismo.params import (
         Cylinder,
         Fluid,
@@ -42,29 +141,70 @@ if TYPE_CHECKING:
         SystemParameters,
         Valve,
     )
-    from smismo.trim import OperatingPoint, find_operating_point, operating_point_for, steady_state
+    from smismo.scenario import (
+        PRESETS,
+        AxisEffects,
+        LoadProfile,
+        ReferenceSegment,
+        Scenario,
+        Sensors,
+        Timing,
+        ValveEffects,
+        load_scenario,
+        preset,
+        save_scenario,
+    )
+    from smismo.simulation import (
+        BatchResult,
+        SimulationResult,
+        simulate,
+        simulate_batch,
+    )
+    from smismo.study.comparison import (
+        RunSummary,
+        build_controller,
+        compare_controllers,
+        design_point,
+        summarise,
+    )
+    from smismo.study.engines import (
+        run_study,
+    )
+    from smismo.study.metering import (
+        build_metered,
+        saving_study,
+    )
+    from smismo.study.robustness import (
+        StudyDefinition,
+    )
+    from smismo.study.uncertainty import (
+        UncertainParameters,
+        default_uncertainty,
+    )
+    from smismo.trim import (
+        OperatingPoint,
+        find_operating_point,
+        operating_point_for,
+        steady_state,
+    )
 
     __version__: str
 
 _HOMES = {
-    "smismo.config": ("Configuration", "load_config", "save_config"),
-    "smismo.errors": (
-        "ConfigError",
-        "ParameterError",
-        "SmismoError",
-        "UnitError",
-        "UnreachableOperatingPoint",
-    ),
-    "smismo.linear": ("Modes", "linearise", "modes"),
     "smismo.params": (
+        "SystemParameters",
         "Cylinder",
+        "Valve",
         "Fluid",
         "Load",
+        "Supply",
         "ModelOptions",
         "OperatingCondition",
-        "Supply",
-        "SystemParameters",
-        "Valve",
+    ),
+    "smismo.config": (
+        "Configuration",
+        "load_config",
+        "save_config",
     ),
     "smismo.trim": (
         "OperatingPoint",
@@ -72,35 +212,199 @@ _HOMES = {
         "operating_point_for",
         "steady_state",
     ),
+    "smismo.linear": (
+        "Modes",
+        "linearise",
+        "modes",
+    ),
+    "smismo.analysis": (
+        "structural_properties",
+        "modes_along_stroke",
+        "coupling_along_stroke",
+        "frequency_response",
+        "relative_gain_array",
+        "step_comparison",
+    ),
+    "smismo.control.margins": ("loop_margins",),
+    "smismo.control.catalogue": ("CATALOGUE",),
+    "smismo.study.comparison": (
+        "build_controller",
+        "RunSummary",
+        "compare_controllers",
+        "design_point",
+        "summarise",
+    ),
+    "smismo.control.model": (
+        "DesignModel",
+        "design_model",
+    ),
+    "smismo.control": (
+        "Controller",
+        "ControllerDesign",
+        "design",
+        "realise",
+    ),
+    "smismo.control.hinf": (
+        "MixedSensitivityWeights",
+        "design_hinf",
+    ),
+    "smismo.control.mpc": ("predictive_controller",),
+    "smismo.study.metering": (
+        "build_metered",
+        "saving_study",
+    ),
+    "smismo.scenario": (
+        "PRESETS",
+        "Scenario",
+        "preset",
+        "load_scenario",
+        "save_scenario",
+        "AxisEffects",
+        "ValveEffects",
+        "Sensors",
+        "Timing",
+        "LoadProfile",
+        "ReferenceSegment",
+    ),
+    "smismo.simulation": (
+        "SimulationResult",
+        "BatchResult",
+        "simulate",
+        "simulate_batch",
+    ),
+    "smismo.study.robustness": ("StudyDefinition",),
+    "smismo.study.engines": ("run_study",),
+    "smismo.study.uncertainty": (
+        "UncertainParameters",
+        "default_uncertainty",
+    ),
+    "smismo.export": (
+        "ControllerDescription",
+        "describe",
+        "load_description",
+    ),
+    "smismo.export.c_code": (
+        "generate_c",
+        "write_c",
+    ),
+    "smismo.export.structured_text": (
+        "generate_structured_text",
+        "write_structured_text",
+    ),
+    "smismo.export.fmu": (
+        "build_fmu",
+        "write_fmu",
+    ),
+    "smismo.export.files": ("load_controller_file",),
+    "smismo.export.in_the_loop": ("compile_controller",),
+    "smismo.identify": (
+        "Experiment",
+        "FitResult",
+        "Record",
+        "design_experiment",
+        "fit_record",
+        "read_record",
+        "record_from_columns",
+        "RecordError",
+    ),
+    "smismo.errors": (
+        "SmismoError",
+        "ParameterError",
+        "ConfigError",
+        "UnitError",
+        "UnreachableOperatingPoint",
+    ),
 }
 """Where each public name is defined."""
 _HOME = {name: module for module, names in _HOMES.items() for name in names}
 
 __all__ = [
+    "CATALOGUE",
+    "PRESETS",
+    "AxisEffects",
+    "BatchResult",
     "ConfigError",
     "Configuration",
+    "Controller",
+    "ControllerDescription",
+    "ControllerDesign",
     "Cylinder",
+    "DesignModel",
+    "Experiment",
+    "FitResult",
     "Fluid",
     "Load",
+    "LoadProfile",
+    "MixedSensitivityWeights",
     "ModelOptions",
     "Modes",
     "OperatingCondition",
     "OperatingPoint",
     "ParameterError",
+    "Record",
+    "RecordError",
+    "ReferenceSegment",
+    "RunSummary",
+    "Scenario",
+    "Sensors",
+    "SimulationResult",
     "SmismoError",
+    "StudyDefinition",
     "Supply",
     "SystemParameters",
+    "Timing",
+    "UncertainParameters",
     "UnitError",
     "UnreachableOperatingPoint",
     "Valve",
+    "ValveEffects",
     "__version__",
+    "build_controller",
+    "build_fmu",
+    "build_metered",
+    "compare_controllers",
+    "compile_controller",
+    "coupling_along_stroke",
+    "default_uncertainty",
+    "describe",
+    "design",
+    "design_experiment",
+    "design_hinf",
+    "design_model",
+    "design_point",
     "find_operating_point",
+    "fit_record",
+    "frequency_response",
+    "generate_c",
+    "generate_structured_text",
     "linearise",
     "load_config",
+    "load_controller_file",
+    "load_description",
+    "load_scenario",
+    "loop_margins",
     "modes",
+    "modes_along_stroke",
     "operating_point_for",
+    "predictive_controller",
+    "preset",
+    "read_record",
+    "realise",
+    "record_from_columns",
+    "relative_gain_array",
+    "run_study",
     "save_config",
+    "save_scenario",
+    "saving_study",
+    "simulate",
+    "simulate_batch",
     "steady_state",
+    "step_comparison",
+    "structural_properties",
+    "summarise",
+    "write_c",
+    "write_fmu",
+    "write_structured_text",
 ]
 
 

@@ -736,5 +736,12 @@ def write_fmu(
     path: str | os.PathLike[str],
     precision: Precision = "double",
 ) -> Path:
-    """Build the FMU and write it to ``path`` (atomically: all of it or nothing)."""
-    return write_bytes_atomic(path, build_fmu(description, precision))
+    """Build the FMU and write it to ``path`` (atomically: all of it or nothing).
+
+    ``path`` is the FMU's file, or an existing folder to write ``<model identifier>.fmu``
+    into (as :func:`~smismo.export.c_code.write_c` writes into a folder).
+    """
+    target = Path(path)
+    if target.is_dir():
+        target = target / f"{model_identifier(description)}.fmu"
+    return write_bytes_atomic(target, build_fmu(description, precision))

@@ -204,16 +204,44 @@ def build_controller(
     name: str,
     system: SystemParameters,
     condition: OperatingCondition,
-    scenario: Scenario,
+    scenario: Scenario | None = None,
     *,
     domain: Domain = "discrete",
     anti_windup: bool = False,
 ) -> Controller:
-    """Design and realise controller ``name`` for ``scenario`` (its mounting, sample time).
+    """Design and realise controller ``name`` (a key of ``CATALOGUE``) at ``condition``.
 
-    :func:`smismo.control.catalogue.build` on the scenario's mounting of ``system``, with
-    the scenario's sample time and anti-windup tracking time.
+    Parameters
+    ----------
+    name : str
+        A catalogue name: ``fsf``, ``fsf-i``, ``lqr``, ``lqi``, ``lqg-i``, ``hinf``,
+        ``lqi-gs``, ``lqg-i-gs``, ``mpc`` or ``mpc-kf``.
+    system : SystemParameters
+    condition : OperatingCondition
+        The linearisation point.
+    scenario : Scenario, optional
+        Where the controller will run: its mounting of ``system``, its sample time [s]
+        and anti-windup tracking time [s]. Without it, ``system`` as mounted, 1 ms and
+        the default tracking time.
+    domain : {"discrete", "continuous"}
+        Where the gains are synthesised (the thesis designs in continuous time).
+    anti_windup : bool
+        Back-calculation anti-windup, where the controller has integrators.
+
+    Returns
+    -------
+    Controller
+
+    Examples
+    --------
+    >>> import smismo
+    >>> lqi = smismo.build_controller("lqi", smismo.SystemParameters(),
+    ...                               smismo.OperatingCondition(), anti_windup=True)
+    >>> lqi.label, lqi.sample_time
+    ('lqi+aw', 0.001)
     """
+    if scenario is None:
+        return catalogue.build(name, system, condition, domain=domain, anti_windup=anti_windup)
     return catalogue.build(
         name,
         system.with_mounting(vertical=scenario.vertical),
