@@ -31,7 +31,7 @@ from smismo.simulation import simulate
 from smismo.simulation.result import SimulationResult
 from smismo.simulation.setup import run_start
 from smismo.study.comparison import build_controller, summarise
-from smismo.study.thesis import THESIS_CONTROLLERS
+from smismo.thesis.outline import THESIS_CONTROLLERS
 
 SCENARIOS = ("thesis-horizontal", "thesis-vertical")
 

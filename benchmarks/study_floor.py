@@ -28,7 +28,8 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.study.real_axis import axis_ranking_definition
 from smismo.study.robustness import StudyDefinition, evaluate_runs
-from smismo.study.thesis import RANKING_SAMPLES, ranking_definition
+from smismo.thesis.monte_carlo import ranking_definition
+from smismo.thesis.outline import RANKING_SAMPLES
 
 _SOLVES: dict[str, float] = {"own": 0.0, "wall": 0.0, "count": 0.0}
 

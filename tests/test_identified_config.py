@@ -18,7 +18,7 @@ from smismo.config import (
 )
 from smismo.errors import ConfigError
 from smismo.report.document import Paragraph, Report, Table
-from smismo.report.thesis.introduction import identified
+from smismo.thesis.report.introduction import identified
 
 FOUND = Identification(
     data='bench "A" 2026-12.csv',
@@ -65,7 +65,7 @@ def test_the_report_names_the_fitted_parameters_and_their_uncertainty() -> None:
 def test_reproduce_hands_the_identification_to_the_study(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from smismo.cli import reproduce
+    from smismo.thesis import cli as reproduce
 
     seen: dict[str, Any] = {}
 

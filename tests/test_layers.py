@@ -15,7 +15,7 @@ import pytest
 SOURCE = Path(__file__).parents[1] / "src" / "smismo"
 LAYERS = (
     ("errors", "_numerics", "_jit", "_vecmath", "_noise", "_atomic", "_csv", "_signals"),
-    ("units", "thesis"),
+    ("units",),
     ("params",),
     ("config",),
     ("plant",),
@@ -30,8 +30,10 @@ LAYERS = (
     ("identify",),
     ("report",),
     ("cli", "__main__", "__init__"),
+    ("thesis",),
 )
-"""Each layer's top-level modules and packages of smismo."""
+"""Each layer's top-level modules and packages of smismo; the last, the thesis study, is an
+application on top of the library."""
 RANK = {name: rank for rank, layer in enumerate(LAYERS) for name in layer}
 
 
@@ -55,6 +57,36 @@ def _imports(path: Path) -> list[str]:
         elif isinstance(node, ast.Import):
             found += [alias.name for alias in node.names]
     return [name for name in found if name.startswith("smismo.")]
+
+
+def _thesis_imports(source: Path) -> list[str]:
+    """``path: module`` for each import of the thesis package outside it, under ``source``."""
+    return [
+        f"{path.relative_to(source)}: {module}"
+        for path in sorted(source.rglob("*.py"))
+        if path.relative_to(source).parts[0] != "thesis"
+        for module in _imports(path)
+        if _top(module) == "thesis"
+    ]
+
+
+def test_the_library_never_imports_the_thesis_study() -> None:
+    """The command line finds ``reproduce`` by its module's name, never by an import."""
+    assert _thesis_imports(SOURCE) == []
+
+
+def test_an_import_of_the_thesis_study_is_caught(tmp_path: Path) -> None:
+    for folder, text in (
+        ("study", "from smismo.thesis.numbers import THESIS\n"),
+        ("cli", "from smismo import thesis\n"),
+        ("thesis", "from smismo.thesis.study import run_thesis_study\n"),  # its own: allowed
+    ):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "module.py").write_text(text)
+    assert _thesis_imports(tmp_path) == [
+        "cli/module.py: smismo.thesis",
+        "study/module.py: smismo.thesis.numbers",
+    ]
 
 
 def test_every_module_has_a_layer() -> None:

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from smismo import plant
 from smismo.linear import linearise, modes
 from smismo.params import ModelOptions, SystemParameters
-from smismo.thesis import THESIS as _THESIS
+from smismo.thesis.numbers import THESIS as _THESIS
 from smismo.trim import OperatingPoint, find_operating_point, steady_state
 
 THESIS = _THESIS["poles"]

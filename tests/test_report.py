@@ -19,13 +19,13 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.report.analysis_tables import coupling_series, modes_table, number
 from smismo.report.document import Figure, Heading, Paragraph, Report, Table, to_html, to_markdown
 from smismo.report.tables import comparison_table, markdown_table, write_table
-from smismo.report.thesis.comparisons import linear_text, nonlinear_text
-from smismo.report.thesis.introduction import listed
-from smismo.report.thesis.operating_points import implied_weight_force
-from smismo.report.thesis.writer import render_figures
 from smismo.scenario import preset
 from smismo.study.comparison import ComparisonRun, compare_controllers
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.report.comparisons import linear_text, nonlinear_text
+from smismo.thesis.report.introduction import listed
+from smismo.thesis.report.operating_points import implied_weight_force
+from smismo.thesis.report.writer import render_figures
 from smismo.trim import find_operating_point
 
 SYSTEM = SystemParameters()

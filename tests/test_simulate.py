@@ -16,7 +16,7 @@ from smismo.simulation import simulate, simulate_reference
 from smismo.simulation.setup import run_start
 from smismo.study import compare_controllers, design_point
 from smismo.study.comparison import build_controller
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
 
 SYSTEM = SystemParameters()
 TABLE_7_4 = THESIS["controllers"]["table_7_4"]

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from smismo import plant
 from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.params import SystemParameters
-from smismo.thesis import THESIS as _THESIS
+from smismo.thesis.numbers import THESIS as _THESIS
 from smismo.trim import find_operating_point, steady_state
 
 BAR = 1e5

@@ -34,7 +34,7 @@ COMMANDS = (
     Command("compare", "compare controllers on a scenario", "smismo.cli.simulate"),
     Command("scenario", "write or show a scenario (TOML)", "smismo.cli.simulate"),
     Command(
-        "reproduce", "run the whole thesis study and write a report folder", "smismo.cli.reproduce"
+        "reproduce", "run the whole thesis study and write a report folder", "smismo.thesis.cli"
     ),
     Command("study", "robustness: Monte Carlo and sensitivity studies", "smismo.cli.study"),
     Command(

@@ -8,7 +8,8 @@ from importlib.metadata import version
 from smismo.config import Identification, IdentifiedParameter
 from smismo.report.describe import describe_condition
 from smismo.report.document import Heading, Paragraph, Report, Table
-from smismo.study.thesis import THESIS_CONTROLLERS, ThesisStudy
+from smismo.thesis.outline import THESIS_CONTROLLERS
+from smismo.thesis.study import ThesisStudy
 from smismo.units import BAR, LITRE_PER_MINUTE
 
 __all__ = ["THESIS_SCENARIOS", "introduction", "listed", "rerunning", "shortened"]

@@ -6,8 +6,8 @@ from smismo.report.analysis_figures import step_figure
 from smismo.report.analysis_tables import step_table
 from smismo.report.describe import describe_operating_point
 from smismo.report.document import Heading, Paragraph, Report, Table
-from smismo.study.thesis import ThesisStudy
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.study import ThesisStudy
 from smismo.units import BAR, KILONEWTON
 
 __all__ = ["validation"]

@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from smismo.report.document import Heading, Paragraph, Report, Table
-from smismo.study.thesis import ThesisStudy
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.study import ThesisStudy
 from smismo.trim import OperatingPoint
 from smismo.units import BAR, KILONEWTON
 

@@ -18,12 +18,12 @@ from smismo.control.controller import label
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.simulation_figures import COMPARISON_FIGURES
 from smismo.report.tables import comparison_table
-from smismo.report.thesis.introduction import listed
 from smismo.scenario import Scenario
 from smismo.simulation import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun
-from smismo.study.thesis import ThesisStudy, comparison_runs, design_operating_point
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.report.introduction import listed
+from smismo.thesis.study import ThesisStudy, comparison_runs, design_operating_point
 from smismo.units import BAR
 
 __all__ = ["comparison", "linear_text", "nonlinear_text"]

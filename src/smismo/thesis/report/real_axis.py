@@ -20,8 +20,8 @@ from smismo.report.simulation_figures import COMPARISON_FIGURES
 from smismo.study.comparison import ComparisonRun
 from smismo.study.ranking import Ranked, rank_controllers, ranking_table
 from smismo.study.real_axis import AXIS_DEAD_BAND, AXIS_DELAY, AXIS_SEED, REALISTIC, SOURCES
-from smismo.study.thesis import ThesisStudy, comparison_runs
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.study import ThesisStudy, comparison_runs
 from smismo.units import BAR
 
 __all__ = ["on_a_real_axis"]

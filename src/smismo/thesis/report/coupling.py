@@ -7,8 +7,8 @@ from smismo.analysis.stroke import CHOSEN_FRACTIONS
 from smismo.report.analysis_figures import rga_figure, rga_map_figure, svd_figure
 from smismo.report.analysis_tables import coupling_series, coupling_table, structure_table
 from smismo.report.document import Heading, Paragraph, Report, Table
-from smismo.study.thesis import ThesisStudy
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.study import ThesisStudy
 
 __all__ = ["coupling", "thesis_statements"]
 

@@ -28,13 +28,14 @@ from smismo.report.tables import (
     margins_table,
     step_time_table,
 )
-from smismo.report.thesis.introduction import shortened
 from smismo.simulation.setup import PRESSURE_MARGIN
 from smismo.study.comparison import END_FRACTION, ComparisonRun
 from smismo.study.ranking import CONFIDENCE, Ranked, rank_controllers, ranking_table
-from smismo.study.thesis import BASELINES, RANKING_SEED, ThesisStudy, comparison_runs
 from smismo.study.uncertainty import PARAMETERS, default_uncertainty, uncertainty_to_document
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.outline import BASELINES, RANKING_SEED
+from smismo.thesis.report.introduction import shortened
+from smismo.thesis.study import ThesisStudy, comparison_runs
 from smismo.trim import operating_point_for
 from smismo.units import BAR, KILONEWTON
 

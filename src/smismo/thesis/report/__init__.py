@@ -1,9 +1,9 @@
 """The report of the thesis study: our numbers beside the thesis', figures, data, provenance.
 
-:func:`build_report` turns a :class:`~smismo.study.thesis.ThesisStudy` into the blocks of
+:func:`build_report` turns a :class:`~smismo.thesis.study.ThesisStudy` into the blocks of
 the report, one module per section (headings, paragraphs, tables, figures) and the data
 behind them; :func:`write_report` writes it into a folder
-(:mod:`smismo.report.thesis.writer`). Every number in the report's prose is computed from
+(:mod:`smismo.thesis.report.writer`). Every number in the report's prose is computed from
 the results it describes.
 """
 
@@ -13,17 +13,17 @@ from collections.abc import Callable
 from pathlib import Path
 
 from smismo.report.document import Report
-from smismo.report.thesis.beyond import beyond_the_thesis
-from smismo.report.thesis.comparisons import comparison
-from smismo.report.thesis.coupling import coupling
-from smismo.report.thesis.introduction import introduction, rerunning
-from smismo.report.thesis.metering import metering_modes
-from smismo.report.thesis.modes import modes
-from smismo.report.thesis.operating_points import operating_points
-from smismo.report.thesis.real_axis import on_a_real_axis
-from smismo.report.thesis.validation import validation
-from smismo.report.thesis.writer import write_report_files
-from smismo.study.thesis import ThesisStudy
+from smismo.thesis.report.beyond import beyond_the_thesis
+from smismo.thesis.report.comparisons import comparison
+from smismo.thesis.report.coupling import coupling
+from smismo.thesis.report.introduction import introduction, rerunning
+from smismo.thesis.report.metering import metering_modes
+from smismo.thesis.report.modes import modes
+from smismo.thesis.report.operating_points import operating_points
+from smismo.thesis.report.real_axis import on_a_real_axis
+from smismo.thesis.report.validation import validation
+from smismo.thesis.report.writer import write_report_files
+from smismo.thesis.study import ThesisStudy
 
 __all__ = ["TITLE", "Report", "build_report", "write_report"]
 

@@ -11,8 +11,8 @@ from smismo._atomic import atomic_folder
 from smismo.cli._commands import add_command_parser
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress
-from smismo.report.thesis import write_report
-from smismo.study.thesis import run_thesis_study
+from smismo.thesis.report import write_report
+from smismo.thesis.study import run_thesis_study
 
 __all__ = ["add_commands"]
 

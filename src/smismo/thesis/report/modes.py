@@ -9,8 +9,8 @@ from smismo.report.analysis_figures import modes_figure, pole_zero_figure
 from smismo.report.analysis_tables import modes_series, modes_table, number
 from smismo.report.describe import describe_condition
 from smismo.report.document import Heading, Paragraph, Report, Table
-from smismo.study.thesis import ThesisStudy
-from smismo.thesis import THESIS
+from smismo.thesis.numbers import THESIS
+from smismo.thesis.study import ThesisStudy
 
 __all__ = ["modes"]
 

@@ -35,7 +35,7 @@ from smismo.errors import OutputError
 from smismo.report.document import Report, to_html, to_markdown
 from smismo.report.output import save_figure, write_csv
 from smismo.scenario import dumps_scenario
-from smismo.study.thesis import ThesisStudy
+from smismo.thesis.study import ThesisStudy
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection

@@ -20,8 +20,9 @@ from smismo.report.metering_figures import mode_timeline_figure
 from smismo.report.metering_tables import metering_baseline, metering_table
 from smismo.study.comparison import ComparisonRun
 from smismo.study.metering import SavingStudy, saving
-from smismo.study.thesis import METERING_SEED, ThesisStudy, comparison_runs
 from smismo.study.uncertainty import default_uncertainty
+from smismo.thesis.outline import METERING_SEED
+from smismo.thesis.study import ThesisStudy, comparison_runs
 from smismo.units import BAR, KILOJOULE
 
 __all__ = ["metering_modes"]
