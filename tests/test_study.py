@@ -17,7 +17,7 @@ from smismo.cli import main
 from smismo.errors import ConfigError, ParameterError
 from smismo.scenario import preset
 from smismo.simulation import simulate
-from smismo.study import engines
+from smismo.study import cluster
 from smismo.study.comparison import summarise
 from smismo.study.engines import run_study
 from smismo.study.robustness import StudyDefinition, _controller, evaluate_runs
@@ -251,7 +251,7 @@ def test_study_cli_errors(
     argv: list[str],
     message: str,
 ) -> None:
-    monkeypatch.setattr(engines, "_CONNECT_TIMEOUT", "1s")  # a closed port: no need to wait
+    monkeypatch.setattr(cluster, "_CONNECT_TIMEOUT", "1s")  # a closed port: no need to wait
     status = main([*argv, "--quiet", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert status == 2

@@ -26,7 +26,7 @@ import pytest
 
 from smismo.errors import ConfigError, ParameterError
 from smismo.scenario import preset, save_scenario
-from smismo.study import engines
+from smismo.study import engines, pools
 from smismo.study.engines import StudyError, run_study
 from smismo.study.robustness import StudyDefinition, evaluate_runs
 from smismo.study.store import DamagedRowsWarning, ResultStore
@@ -149,7 +149,7 @@ def test_workers_lost_again_and_again_stop_the_study_resumable(
     folder = tmp_path / "study"
     with pytest.raises(StudyError, match=r"lost 4 times \(3 batches left\).*run the same"):
         run_study(_definition(), folder, engine="local", workers=2, batch=2)
-    assert _LosingPool.pools == engines.MAX_LOSSES + 1
+    assert _LosingPool.pools == pools.MAX_LOSSES + 1
     assert not (folder / "results.csv").exists()
     monkeypatch.undo()
     assert run_study(_definition(), folder, engine="serial").computed == 8 - 2

@@ -8,7 +8,7 @@ check of its flag is lost, and the run goes on. Two pieces keep every Ctrl-C:
 - :func:`threads_without_interrupts`: the threads the libraries start when smismo loads
   them (numpy's BLAS with the package, scipy's and slycot's BLAS and numba's pool with
   :mod:`smismo._numerics`), the OpenMP team of the batch kernel's first call, and those of
-  a pool of worker processes (:func:`smismo.study.engines.worker_pool`) block SIGINT, so
+  a pool of worker processes (:func:`smismo.study.pools.worker_pool`) block SIGINT, so
   the kernel delivers it to the main thread;
 - :func:`interrupts_held`: the main thread blocks SIGINT while OSQP solves (the compiled
   predictive loop: over a piece of its samples and their solves, which ends early once

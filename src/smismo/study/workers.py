@@ -1,7 +1,7 @@
 """Worker processes and the process waiting for them: stopping their runs, and waiting.
 
-:func:`smismo.study.engines.worker_pool` gives each pool an event its workers keep
-(:func:`keep_stop_event`); :func:`smismo.study.engines.stop_workers` sets it. A task of
+:func:`smismo.study.pools.worker_pool` gives each pool an event its workers keep
+(:func:`keep_stop_event`); :func:`smismo.study.pools.stop_workers` sets it. A task of
 many runs asks :func:`stop_requested` between runs and raises :class:`RunsStoppedError`
 once it is set: a pool shut down after an error or a Ctrl-C then waits for no more than
 the run each worker is in. :func:`completed` waits for a pool's tasks and sees the pool

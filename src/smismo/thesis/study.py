@@ -34,7 +34,7 @@ from smismo.control import catalogue
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
 from smismo.study.comparison import ComparisonRun, design_point
-from smismo.study.engines import WorkerPools
+from smismo.study.pools import WorkerPools
 from smismo.thesis.monte_carlo import queue_monte_carlos
 from smismo.thesis.outline import (
     AXIS_CONTROLLERS,
