@@ -19,7 +19,15 @@ from smismo.control import catalogue
 from smismo.control.realisation import Realisation
 from smismo.errors import ToolError
 from smismo.export import describe
-from smismo.export.fmu import WRAPPER, build_fmu, write_fmu
+from smismo.export.c_code import HEADER, Precision, generate_c
+from smismo.export.fmu import (
+    CONFIGURATION,
+    FMI_HEADERS,
+    WRAPPER,
+    build_fmu,
+    fmu_configuration,
+    write_fmu,
+)
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.simulation import simulate
@@ -113,6 +121,31 @@ def test_fmpy_finds_no_problem_and_the_binary_is_warning_free(
     for unit in (WRAPPER, "smismo_controller.c"):
         subprocess.run([compiler, *WARNINGS, "-c", unit, "-o", unit + ".o"], cwd=sources,
                        check=True)  # fmt: skip
+
+
+TEMPLATES = Path(__file__).parents[1] / "src" / "smismo" / "export" / "templates"
+FMI2 = TEMPLATES.parent / "fmi2"
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("name", ["lqg-i", "lqi-gs"])
+def test_the_wrapper_template_compiles_as_it_is_with_warnings_as_errors(
+    name: str, precision: Precision, tmp_path: Path
+) -> None:
+    """The template file of the source tree, untouched, under the strictest warnings."""
+    description = describe(
+        _controller(name, "full-stroke" if name == "lqi-gs" else "thesis-horizontal")
+    )
+    (tmp_path / CONFIGURATION).write_text(fmu_configuration(description, "{guid}", precision))
+    (tmp_path / HEADER).write_text(generate_c(description, precision).header)
+    for header in FMI_HEADERS:
+        shutil.copyfile(FMI2 / header, tmp_path / header)
+    compiler = shutil.which("cc") or "gcc"
+    subprocess.run(
+        [compiler, *WARNINGS, f"-I{tmp_path}", "-c", str(TEMPLATES / WRAPPER), "-o",
+         str(tmp_path / "wrapper.o")],
+        check=True,
+    )  # fmt: skip
 
 
 def _run_through_fmpy(path: Path, name: str, scenario: Scenario, preset_name: str) -> np.ndarray:
