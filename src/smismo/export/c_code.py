@@ -23,21 +23,19 @@ from __future__ import annotations
 
 import hashlib
 import os
-import textwrap
-from collections.abc import Iterable
 from pathlib import Path
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from smismo._atomic import write_text_atomic
 from smismo.errors import ParameterError
+from smismo.export._literals import Precision, c_array, c_comment, c_literal, padded
 from smismo.export.description import ControllerDescription
 from smismo.export.provenance import design_lines, interface_lines
 
 __all__ = ["HEADER", "SOURCE", "CCode", "Precision", "description_digest", "generate_c", "write_c"]
 
-Precision = Literal["double", "single"]
 HEADER = "smismo_controller.h"
 SOURCE = "smismo_controller.c"
 RANK_TOLERANCE = 1e-24
@@ -85,48 +83,6 @@ def write_c(code: CCode, folder: str | os.PathLike[str]) -> list[Path]:
     ]
 
 
-# --- numbers --------------------------------------------------------------------------
-
-
-def literal(value: float, precision: Precision) -> str:
-    """A C literal that reads back as exactly ``value`` (rounded to ``float`` if single)."""
-    if precision == "single":
-        text = repr(float(np.float32(value)))
-        return text + "f" if ("." in text or "e" in text) else text + ".0f"
-    text = repr(float(value))
-    return text if ("." in text or "e" in text) else text + ".0"
-
-
-def _array(values: np.ndarray, precision: Precision, indent: str = "    ") -> str:
-    """A nested C initialiser of ``values`` (at least one element per dimension)."""
-    if values.ndim == 1:
-        items = [literal(v, precision) for v in values] or [literal(0.0, precision)]
-        return "{" + ", ".join(items) + "}"
-    inner = [_array(v, precision, indent + "    ") for v in values]
-    if not inner:
-        inner = [_array(np.zeros((1,) * (values.ndim - 1)), precision, indent + "    ")]
-    return "{\n" + ",\n".join(indent + "    " + item for item in inner) + "\n" + indent + "}"
-
-
-def _padded(values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """``values`` in an array of ``shape`` (zeros where it has no element: order 0)."""
-    out = np.zeros(shape)
-    out[tuple(slice(0, n) for n in values.shape)] = values
-    return out
-
-
-def _comment(lines: Iterable[str], indent: str = "", width: int = 88) -> str:
-    """A block comment, each line wrapped to ``width`` (continuations indented)."""
-    wrapped = []
-    for line in lines:
-        lead = " " * (len(line) - len(line.lstrip()))
-        wrapped += textwrap.wrap(line, width - len(indent) - 3, subsequent_indent=lead + "  ") or [
-            ""
-        ]
-    body = "\n".join(f"{indent} * {line}".rstrip() for line in wrapped)
-    return f"{indent}/*\n{body}\n{indent} */"
-
-
 # --- the header -----------------------------------------------------------------------
 
 
@@ -147,7 +103,7 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
         "",
         *interface_lines(description),
     ]
-    return f"""{_comment(lines)}
+    return f"""{c_comment(lines)}
 #ifndef SMISMO_CONTROLLER_H
 #define SMISMO_CONTROLLER_H
 
@@ -155,7 +111,7 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
 #define SMISMO_NR 2 /* references: v_ref [m/s], p_r_ref [Pa] */
 #define SMISMO_NU 2 /* valve commands x_vp, x_vr [-], clipped to [-1, 1] */
 #define SMISMO_NZ {order} /* controller states */
-#define SMISMO_SAMPLE_TIME {literal(description.controller.sample_time, "double")} /* [s] */
+#define SMISMO_SAMPLE_TIME {c_literal(description.controller.sample_time, "double")} /* [s] */
 /* SHA-256 of the controller.json this code was generated from */
 #define SMISMO_DESCRIPTION_SHA256 "{description_digest(description)}"
 
@@ -203,7 +159,7 @@ def _constants(description: ControllerDescription, real: str, precision: Precisi
         *(
             [
                 "/* Grid of the schedule: piston positions [m]. */",
-                f"static const {real} GRID[NG] = {_array(description.grid, precision)};",
+                f"static const {real} GRID[NG] = {c_array(description.grid, precision)};",
                 "",
             ]
             if description.scheduled
@@ -211,19 +167,19 @@ def _constants(description: ControllerDescription, real: str, precision: Precisi
         ),
         "/* Operating-point offsets: y_0 = [v, p_p, p_r] [m/s, Pa, Pa], r_0 = [v, p_r],",
         " * u_0 = [x_vp, x_vr] [-]. */",
-        f"static const {real} Y0[3] = {_array(controller.measurement_offset, precision)};",
-        f"static const {real} R0[2] = {_array(controller.reference_offset, precision)};",
-        f"static const {real} U0[2] = {_array(controller.command_offset, precision)};",
-        f"static const {real} LIMIT = {literal(1.0, precision)}; /* valve limit [-] */",
-        f"static const {real} SAFE[2] = {_array(np.array(description.safe_command), precision)};",
+        f"static const {real} Y0[3] = {c_array(controller.measurement_offset, precision)};",
+        f"static const {real} R0[2] = {c_array(controller.reference_offset, precision)};",
+        f"static const {real} U0[2] = {c_array(controller.command_offset, precision)};",
+        f"static const {real} LIMIT = {c_literal(1.0, precision)}; /* valve limit [-] */",
+        f"static const {real} SAFE[2] = {c_array(np.array(description.safe_command), precision)};",
         "",
         "/* Row weights of the fixed-point equations of the bumpless start (powers of two). */",
         f"static const {real} WEIGHT[NZ] = "
-        f"{_array(_padded(controller.start_weights(), (nz,)), precision)};",
+        f"{c_array(padded(controller.start_weights(), (nz,)), precision)};",
         "",
         "/* Plausible ranges of the inputs, in the order y then r (SI units). */",
-        f"static const {real} LOW[SMISMO_NY + SMISMO_NR] = {_array(low, precision)};",
-        f"static const {real} HIGH[SMISMO_NY + SMISMO_NR] = {_array(high, precision)};",
+        f"static const {real} LOW[SMISMO_NY + SMISMO_NR] = {c_array(low, precision)};",
+        f"static const {real} HIGH[SMISMO_NY + SMISMO_NR] = {c_array(high, precision)};",
         "",
         "/* The matrices of the law at one position:",
         " * u_raw = u_0 + C z + D w, z <- A z + B w + E (u - u_raw). */",
@@ -249,7 +205,7 @@ def _laws(description: ControllerDescription, nz: int, precision: Precision) -> 
         where = f"x_p = {position:.6g} m" if description.scheduled else "the only one"
         matrices = ",\n".join(
             f"        /* {name.upper()} */ "
-            + _array(_padded(getattr(law, name), shape), precision, "        ")
+            + c_array(padded(getattr(law, name), shape), precision, "        ")
             for name, shape in shapes.items()
         )
         items.append(f"    {{ /* {where} */\n{matrices}\n    }}")
@@ -266,7 +222,7 @@ static const law *law_at({real} x, law *scratch)
     (void)scratch;
     return &LAWS[0];
 }}"""
-    one = literal(1.0, precision)
+    one = c_literal(1.0, precision)
     return f"""/* The law at piston position x [m]: (1 - t) M[j] + t M[j + 1] between the grid
  * points around x, the end points' beyond the grid. */
 static const law *law_at({real} x, law *out)
@@ -297,11 +253,11 @@ static const law *law_at({real} x, law *out)
 
 def _source(description: ControllerDescription, real: str, precision: Precision) -> str:
     scheduled = description.scheduled
-    zero, one = literal(0.0, precision), literal(1.0, precision)
-    tolerance = literal(RANK_TOLERANCE, precision)
+    zero, one = c_literal(0.0, precision), c_literal(1.0, precision)
+    tolerance = c_literal(RANK_TOLERANCE, precision)
     lines = [*design_lines(description), "", "Generated code: edit the description, not this file."]
     position = "y[3]" if scheduled else zero
-    return f"""{_comment(lines)}
+    return f"""{c_comment(lines)}
 #include "{HEADER}"
 
 {_constants(description, real, precision)}

@@ -41,7 +41,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 from smismo._atomic import write_bytes_atomic
 from smismo.errors import ToolError
-from smismo.export.c_code import HEADER, SOURCE, CCode, Precision, generate_c, literal
+from smismo.export._literals import c_literal
+from smismo.export.c_code import HEADER, SOURCE, CCode, Precision, generate_c
 from smismo.export.compiler import compile_library
 from smismo.export.description import ControllerDescription, Signal
 from smismo.export.provenance import design_lines
@@ -243,8 +244,8 @@ def fmu_configuration(
     reals = [v for v in variables if v.kind == "Real"]
     ny = len(description.measurements)
     real = "double" if precision == "double" else "float"
-    safe = ", ".join(literal(value, "double") for value in description.safe_command)
-    starts = ", ".join(literal(0.0 if v.start is None else v.start, "double") for v in reals)
+    safe = ", ".join(c_literal(value, "double") for value in description.safe_command)
+    starts = ", ".join(c_literal(0.0 if v.start is None else v.start, "double") for v in reals)
     names = ", ".join(f'"{v.signal.name}"' for v in reals)
     first_output = next(v.reference for v in reals if v.causality == "output")
     first_hold = next(v.reference for v in reals if v.causality == "parameter")

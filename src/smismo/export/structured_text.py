@@ -12,13 +12,13 @@ computes the C's numbers.
 from __future__ import annotations
 
 import os
-import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from smismo._atomic import write_text_atomic
 from smismo.errors import ParameterError
+from smismo.export._literals import padded, st_array, st_comment, st_literal
 from smismo.export.c_code import RANK_TOLERANCE
 from smismo.export.description import ControllerDescription
 from smismo.export.provenance import design_lines, interface_lines
@@ -28,36 +28,6 @@ __all__ = ["BLOCK", "FILE", "generate_structured_text", "st_literal", "write_str
 BLOCK = "SmismoController"
 """The function block's name."""
 FILE = "smismo_controller.st"
-
-
-def st_literal(value: float) -> str:
-    """An ``LREAL`` literal that reads back as exactly ``value`` (``1.0E-05``, ``-2.5``)."""
-    text = repr(float(value))
-    mantissa, _, exponent = text.partition("e")
-    if "." not in mantissa:
-        mantissa += ".0"
-    return mantissa + (f"E{exponent}" if exponent else "")
-
-
-def _initial(values: np.ndarray) -> str:
-    """A flat IEC array initialiser (row-major, the last index fastest), eight per line."""
-    items = [st_literal(v) for v in np.asarray(values, dtype=float).ravel()]
-    lines = [", ".join(items[i : i + 8]) for i in range(0, len(items), 8)]
-    return "[\n        " + ",\n        ".join(lines) + "\n    ]"
-
-
-def _padded(values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    out = np.zeros(shape)
-    out[tuple(slice(0, n) for n in values.shape)] = values
-    return out
-
-
-def _comment(lines: list[str]) -> str:
-    wrapped: list[str] = []
-    for line in lines:
-        lead = " " * (len(line) - len(line.lstrip()))
-        wrapped += textwrap.wrap(line, 84, subsequent_indent=lead + "  ") or [""]
-    return "(*\n" + "\n".join(f" * {line}".rstrip() for line in wrapped) + "\n *)"
 
 
 def generate_structured_text(description: ControllerDescription) -> str:
@@ -79,14 +49,14 @@ def generate_structured_text(description: ControllerDescription) -> str:
     high = [bounds[1] for bounds in description.ranges.values()]
 
     def stacked(name: str, shape: tuple[int, int]) -> str:
-        return _initial(np.stack([_padded(getattr(law, name), shape) for law in laws]))
+        return st_array(np.stack([padded(getattr(law, name), shape) for law in laws]))
 
     signals = (*description.inputs, *description.commands)
     units = {s.name: ("-" if s.unit == "1" else s.unit) for s in signals}
     inputs = "\n".join(
         f"    {s.name} : LREAL; (* [{units[s.name]}] {s.description} *)" for s in description.inputs
     )
-    header = _comment(
+    header = st_comment(
         [
             *design_lines(description),
             "",
@@ -149,14 +119,14 @@ VAR
     plausible, solved : BOOL;
 END_VAR
 VAR CONSTANT
-    GRID : ARRAY[0..{ng - 1}] OF LREAL := {_initial(description.grid)};
-    Y0 : ARRAY[0..2] OF LREAL := {_initial(controller.measurement_offset)};
-    R0 : ARRAY[0..1] OF LREAL := {_initial(controller.reference_offset)};
-    U0 : ARRAY[0..1] OF LREAL := {_initial(controller.command_offset)};
-    SAFE : ARRAY[0..1] OF LREAL := {_initial(np.array(description.safe_command))};
-    LOW : ARRAY[0..{ny + 1}] OF LREAL := {_initial(np.array(low))};
-    HIGH : ARRAY[0..{ny + 1}] OF LREAL := {_initial(np.array(high))};
-    WEIGHT : ARRAY[0..{top}] OF LREAL := {_initial(_padded(controller.start_weights(), (nz,)))};
+    GRID : ARRAY[0..{ng - 1}] OF LREAL := {st_array(description.grid)};
+    Y0 : ARRAY[0..2] OF LREAL := {st_array(controller.measurement_offset)};
+    R0 : ARRAY[0..1] OF LREAL := {st_array(controller.reference_offset)};
+    U0 : ARRAY[0..1] OF LREAL := {st_array(controller.command_offset)};
+    SAFE : ARRAY[0..1] OF LREAL := {st_array(np.array(description.safe_command))};
+    LOW : ARRAY[0..{ny + 1}] OF LREAL := {st_array(np.array(low))};
+    HIGH : ARRAY[0..{ny + 1}] OF LREAL := {st_array(np.array(high))};
+    WEIGHT : ARRAY[0..{top}] OF LREAL := {st_array(padded(controller.start_weights(), (nz,)))};
     LAW_A : ARRAY[0..{ng - 1}, 0..{top}, 0..{top}] OF LREAL := {stacked("a", (nz, nz))};
     LAW_B : ARRAY[0..{ng - 1}, 0..{top}, 0..4] OF LREAL := {stacked("b", (nz, 5))};
     LAW_C : ARRAY[0..{ng - 1}, 0..1, 0..{top}] OF LREAL := {stacked("c", (2, nz))};
