@@ -31,21 +31,24 @@ from smismo.analysis import (
     step_comparison,
     structural_properties,
 )
-from smismo.analysis.coupling import DEFAULT_FREQUENCY_COUNT, MAX_FREQUENCIES
 from smismo.analysis.stroke import (
-    DEFAULT_POSITION_COUNT,
-    MAX_POSITIONS,
     checked_positions,
-    chosen_positions,
 )
 from smismo.analysis.structure import characteristic_scale
 from smismo.cli._commands import add_command_parser
-from smismo.cli._parser import CommandLineError, quantity
+from smismo.cli._parser import CommandLineError
+from smismo.cli.analysis_options import (
+    OPTIONS,
+    checked_count,
+    pairings,
+    parse_frequencies,
+    parse_list,
+    parse_positions,
+)
 from smismo.cli.format import table
-from smismo.cli.margins import margins, margins_options
-from smismo.cli.metering import metering, metering_options
+from smismo.cli.margins import margins
+from smismo.cli.metering import metering
 from smismo.cli.operating import add_operating_point_arguments, condition
-from smismo.errors import UnitError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.report import save_figure, write_csv
 from smismo.report.analysis_figures import (
@@ -69,16 +72,17 @@ from smismo.report.analysis_tables import (
 )
 from smismo.report.describe import describe_condition, describe_operating_point
 from smismo.trim import operating_point_for
-from smismo.units import BAR, parse_quantity
+from smismo.units import BAR
 
 __all__ = ["add_commands"]
 
 Writer = Callable[[Path], object]
 """Writes one output into the folder."""
-Outcome = tuple[str, dict[str, Any], list[Writer]]
+Findings = tuple[str, dict[str, Any], list[Writer]]
 """What an analysis gives: the text to print, the numbers for ``--json``, its outputs."""
-Analysis = Callable[[argparse.Namespace, SystemParameters, OperatingCondition, np.ndarray], Outcome]
-_DEFAULT_FREQUENCIES = f"0.1:1000:{DEFAULT_FREQUENCY_COUNT}"
+Analysis = Callable[
+    [argparse.Namespace, SystemParameters, OperatingCondition, np.ndarray], Findings
+]
 _RGA = ("|lambda_11|", "|lambda_12|", "RGA number")
 """The columns of ``rga_*.csv`` besides position and frequency."""
 _SVD = ("sigma_max", "sigma_min", "condition number")
@@ -108,86 +112,15 @@ def add_commands(commands: Any) -> None:
         )
         group.add_argument("--out", metavar="DIR", required=True, help="folder for figures and CSV")
         group.add_argument("--json", action="store_true", help="print the numbers as JSON")
-        _OPTIONS[name](group)
+        OPTIONS[name](group)
         sub.set_defaults(run=_runner(run))
-
-
-def _stroke_options(group: argparse._ArgumentGroup) -> None:
-    group.add_argument(
-        "--count", type=int, default=DEFAULT_POSITION_COUNT, metavar="N",
-        help=f"positions of the stroke sweep (default {DEFAULT_POSITION_COUNT})",
-    )  # fmt: skip
-
-
-def _frequency_options(group: argparse._ArgumentGroup) -> None:
-    group.add_argument(
-        "--frequencies",
-        default=_DEFAULT_FREQUENCIES,
-        metavar="LOW:HIGH[:N]",
-        help=f"log-spaced frequencies [rad/s] (default {_DEFAULT_FREQUENCIES})",
-    )
-    group.add_argument(
-        "--pairing",
-        choices=[*PAIRINGS, "both"],
-        default="both",
-        help="outputs: primary [v, p_r], secondary [v, p_p], or both (default)",
-    )
-
-
-def _modes_options(group: argparse._ArgumentGroup) -> None:
-    _stroke_options(group)
-    group.add_argument(
-        "--velocities",
-        metavar="LIST",
-        help="velocities to compare, comma separated [m/s] (default: the operating point's)",
-    )
-
-
-def _rga_options(group: argparse._ArgumentGroup) -> None:
-    _frequency_options(group)
-    _stroke_options(group)
-
-
-def _svd_options(group: argparse._ArgumentGroup) -> None:
-    _frequency_options(group)
-    group.add_argument(
-        "--unscaled",
-        action="store_true",
-        help="SVD of the plant in SI units, as the thesis (default: outputs scaled by |v| "
-        "and p_s, so the condition number does not just reflect m/s against Pa)",
-    )
-
-
-def _steps_options(group: argparse._ArgumentGroup) -> None:
-    group.add_argument("--valve", choices=["x_vp", "x_vr"], default="x_vp", help="stepped valve")
-    group.add_argument(
-        "--step", type=quantity("opening"), default=0.01, metavar="DX", help="total step [-]"
-    )
-    group.add_argument("--stages", type=int, default=1, metavar="K", help="equal steps to it")
-    group.add_argument(
-        "--stage-duration",
-        type=quantity("time"),
-        default=1.0,
-        metavar="T",
-        help="time each stage is held [s]",
-    )
-
-
-_OPTIONS: dict[str, Callable[[argparse._ArgumentGroup], None]] = {
-    "modes": _modes_options,
-    "steps": _steps_options,
-    "rga": _rga_options,
-    "svd": _svd_options,
-    "margins": margins_options,
-    "metering": metering_options,
-}
 
 
 def _runner(analysis: Analysis) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         check_folder(args.out)  # a bad --out before any computing
         plant, chosen = condition(args)
-        positions = checked_positions(plant, _positions(args.positions, plant))
+        positions = checked_positions(plant, parse_positions(args.positions, plant))
         text, numbers, outputs = analysis(args, plant, chosen, positions)
         folder = prepare_folder(args.out)
         for write in outputs:
@@ -196,67 +129,6 @@ def _runner(analysis: Analysis) -> Callable[[argparse.Namespace], int]:
         return 0
 
     return run
-
-
-def _positions(text: str | None, system: SystemParameters) -> np.ndarray:
-    stroke = system.cylinder.stroke
-    if text is None:
-        return chosen_positions(system)
-    values = []
-    try:
-        for token in filter(None, (part.strip() for part in text.split(","))):
-            if token.endswith("%"):
-                values.append(parse_quantity(token, "fraction") * stroke)
-            else:
-                values.append(parse_quantity(token, "length"))
-    except UnitError as error:
-        raise CommandLineError(f"--positions: {error}") from None
-    if not values:
-        raise CommandLineError("--positions: give at least one position")
-    return np.array(values)
-
-
-def _list(text: str, dimension: str, flag: str) -> list[float]:
-    try:
-        values = [parse_quantity(part, dimension) for part in text.split(",") if part.strip()]
-    except UnitError as error:
-        raise CommandLineError(f"{flag}: {error}") from None
-    if not values:
-        raise CommandLineError(f"{flag}: give at least one value")
-    return values
-
-
-def _frequencies(text: str) -> np.ndarray:
-    parts = text.split(":")
-    try:
-        low, high = parse_quantity(parts[0], "frequency"), parse_quantity(parts[1], "frequency")
-        count = int(parts[2]) if len(parts) > 2 else DEFAULT_FREQUENCY_COUNT
-    except (IndexError, ValueError):
-        raise CommandLineError(
-            f"--frequencies {text!r}: expected LOW:HIGH[:N] in rad/s, e.g. {_DEFAULT_FREQUENCIES}"
-        ) from None
-    if len(parts) > 3 or not 0.0 < low < high or count < 1:
-        raise CommandLineError(
-            f"--frequencies {text!r}: empty frequency range; need 0 < LOW < HIGH and N >= 1"
-        )
-    if count > MAX_FREQUENCIES:
-        raise CommandLineError(
-            f"--frequencies {text!r}: {count:,} frequencies are too many: allowed at most "
-            f"{MAX_FREQUENCIES:,}"
-        )
-    return np.logspace(np.log10(low), np.log10(high), count)
-
-
-def _pairings(choice: str) -> list[str]:
-    return list(PAIRINGS) if choice == "both" else [choice]
-
-
-def _count(args: argparse.Namespace) -> int:
-    if not 2 <= args.count <= MAX_POSITIONS:
-        raise CommandLineError(
-            f"--count {args.count}: out of range: allowed 2 to {MAX_POSITIONS:,} positions"
-        )
-    return int(args.count)
 
 
 def _printed(title: str, rows: Rows) -> str:
@@ -280,11 +152,13 @@ def _modes(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-) -> Outcome:
+) -> Findings:
     velocities = (
-        _list(args.velocities, "velocity", "--velocities") if args.velocities else [chosen.velocity]
+        parse_list(args.velocities, "velocity", "--velocities")
+        if args.velocities
+        else [chosen.velocity]
     )
-    count = _count(args)
+    count = checked_count(args)
     conditions = [dataclasses.replace(chosen, velocity=v) for v in velocities]
     results = [modes_along_stroke(plant, c, count=count) for c in conditions]
     maps = [
@@ -343,7 +217,7 @@ def _couplings(
     positions: np.ndarray,
     scale: Callable[[str], np.ndarray | None] | None = None,
 ) -> dict[str, CouplingMap]:
-    omega = _frequencies(args.frequencies)
+    omega = parse_frequencies(args.frequencies)
     return {
         pairing: coupling_along_stroke(
             plant,
@@ -353,7 +227,7 @@ def _couplings(
             outputs=pairing,
             output_scale=None if scale is None else scale(pairing),
         )
-        for pairing in _pairings(args.pairing)
+        for pairing in pairings(args.pairing)
     }
 
 
@@ -362,9 +236,9 @@ def _rga(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-) -> Outcome:
+) -> Findings:
     couplings = _couplings(args, plant, chosen, positions)
-    stroke = np.linspace(0.0, plant.cylinder.stroke, _count(args))
+    stroke = np.linspace(0.0, plant.cylinder.stroke, checked_count(args))
     sweeps = {
         pairing: coupling_along_stroke(plant, chosen, stroke, coupling.omega, outputs=pairing)
         for pairing, coupling in couplings.items()
@@ -395,7 +269,7 @@ def _svd(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-) -> Outcome:
+) -> Findings:
     points = [
         operating_point_for(plant, dataclasses.replace(chosen, position=float(x)))
         for x in positions
@@ -461,7 +335,7 @@ def _steps(
     plant: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
-) -> Outcome:
+) -> Findings:
     if args.stages < 1:
         raise CommandLineError(f"--stages {args.stages}: need at least 1")
     results = [
