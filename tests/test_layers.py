@@ -147,3 +147,16 @@ def test_the_code_cites_only_documents_its_users_have() -> None:
         if re.search(r"\bSPEC\b|DESIGN\.md", line)
     ]
     assert not cited, cited
+
+
+LONGEST_MODULE = 500
+"""Lines a module may have: one job each, so that a reader holds it in mind."""
+
+
+def test_no_module_is_over_500_lines() -> None:
+    long = {
+        str(path.relative_to(SOURCE)): count
+        for path in _modules()
+        if (count := len(path.read_text(encoding="utf-8").splitlines())) > LONGEST_MODULE
+    }
+    assert not long, long
