@@ -37,7 +37,7 @@ from smismo.simulation import simulate
 from smismo.simulation.kernel import RunLog
 from smismo.simulation.run import _NO_LINEAR_PLANT, _setup
 from smismo.simulation.setup import STEP_LIMIT, substep_bound
-from smismo.simulation.stepwise import run_stepwise
+from smismo.simulation.stepwise import LoopInputs, run_stepwise
 from smismo.study.comparison import build_controller
 
 SYSTEM, CONDITION = SystemParameters(), OperatingCondition()
@@ -54,9 +54,12 @@ def _stepwise(controller: Controller, scenario: Scenario) -> tuple[float, float,
     bound = substep_bound(begin.system, scenario.sample_time, STEP_LIMIT, begin.constants)
     start = time.perf_counter()
     run_stepwise(
-        session, begin.start.state(), begin.constants, False, _NO_LINEAR_PLANT,
-        begin.controller_state, setup.references, setup.forces, setup.noise,
-        scenario.sample_time, STEP_LIMIT, bound, log, np.empty(n), None, setup.axis,
+        session,
+        LoopInputs(
+            begin.start.state(), begin.constants, False, _NO_LINEAR_PLANT,
+            begin.controller_state, setup.references, setup.forces, setup.noise,
+            scenario.sample_time, STEP_LIMIT, bound, log, np.empty(n), setup.axis,
+        ),
     )  # fmt: skip
     return time.perf_counter() - start, float(sum(session.solve_times)), log.states[:, 1]
 

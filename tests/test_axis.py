@@ -32,7 +32,7 @@ from smismo.simulation import simulate, simulate_batch, simulate_reference
 from smismo.simulation.kernel import RunLog
 from smismo.simulation.run import _NO_LINEAR_PLANT, axis_run
 from smismo.simulation.setup import run_start, substep_bound
-from smismo.simulation.stepwise import run_stepwise
+from smismo.simulation.stepwise import LoopInputs, run_stepwise
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()
@@ -347,11 +347,14 @@ def test_the_step_by_step_path_runs_the_kernel_s_axis(name: str) -> None:
     n = scenario.samples
     run_log = RunLog.empty(n, begin.start.state().size, controller.order)
     done = run_stepwise(
-        controller.session(begin.limit), begin.start.state(), begin.constants, False,
-        _NO_LINEAR_PLANT, begin.controller_state, scenario.references(), scenario.forces(),
-        scenario.noise(begin.noise_scale), scenario.sample_time, 1.0,
-        substep_bound(begin.system, scenario.sample_time), run_log, np.empty(n), None,
-        axis_run(scenario, begin, scenario.seed),
+        controller.session(begin.limit),
+        LoopInputs(
+            begin.start.state(), begin.constants, False, _NO_LINEAR_PLANT,
+            begin.controller_state, scenario.references(), scenario.forces(),
+            scenario.noise(begin.noise_scale), scenario.sample_time, 1.0,
+            substep_bound(begin.system, scenario.sample_time), run_log, np.empty(n),
+            axis_run(scenario, begin, scenario.seed),
+        ),
     )  # fmt: skip
     assert done == n
     np.testing.assert_allclose(run_log.states, kernel.state, rtol=0, atol=1e-9 * 1e7)

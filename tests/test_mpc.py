@@ -27,7 +27,7 @@ from smismo.simulation.kernel import AxisRun, RunLog
 from smismo.simulation.predictive import run_predictive
 from smismo.simulation.run import _NO_LINEAR_PLANT, _linear_plant, _linear_start, axis_run
 from smismo.simulation.setup import run_start, substep_bound
-from smismo.simulation.stepwise import run_stepwise
+from smismo.simulation.stepwise import LoopInputs, run_stepwise
 from smismo.study.comparison import design_point
 from smismo.study.real_axis import REALISTIC
 from smismo.trim import OperatingPoint
@@ -344,16 +344,16 @@ def _both_loops(
         session = controller.session(begin.limit)
         assert isinstance(session, PredictiveSession)
         prepare(session)
-        arguments = (
-            session, initial, begin.constants, linear, model, begin.controller_state,
-            scenario.references(), scenario.forces(), noise, scenario.sample_time, 1.0, bound,
-            log,
-        )  # fmt: skip
         axis = axis_run(scenario, begin, scenario.seed)  # each loop advances its own
+        inputs = LoopInputs(
+            initial, begin.constants, linear, model, begin.controller_state,
+            scenario.references(), scenario.forces(), noise, scenario.sample_time, 1.0, bound,
+            log, times if compiled else np.empty(n), axis,
+        )  # fmt: skip
         if compiled:
-            done.append(run_predictive(*arguments, times, axis))
+            done.append(run_predictive(session, inputs))
         else:
-            done.append(run_stepwise(*arguments, np.empty(n), None, axis))
+            done.append(run_stepwise(session, inputs))
         logs.append(log)
         sessions.append(session)
         axes.append(axis)
@@ -448,10 +448,13 @@ def test_the_compiled_loop_refuses_arrays_of_another_run() -> None:
                    np.zeros(controller.order))  # fmt: skip
     with pytest.raises(ParameterError, match=r"log.states has shape \(499, 4\)"):
         run_predictive(
-            controller.session(), begin.start.state(), begin.constants, False,
-            _NO_LINEAR_PLANT, begin.controller_state, scenario.references(),
-            scenario.forces(), scenario.noise(begin.noise_scale), scenario.sample_time, 1.0,
-            4, short, np.empty(n), axis_run(scenario, begin, scenario.seed),
+            controller.session(),
+            LoopInputs(
+                begin.start.state(), begin.constants, False, _NO_LINEAR_PLANT,
+                begin.controller_state, scenario.references(), scenario.forces(),
+                scenario.noise(begin.noise_scale), scenario.sample_time, 1.0, 4, short,
+                np.empty(n), axis_run(scenario, begin, scenario.seed),
+            ),
         )  # fmt: skip
 
 

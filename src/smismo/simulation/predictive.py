@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -34,7 +33,7 @@ from smismo.errors import ParameterError
 from smismo.plant import PlantConstants
 from smismo.simulation.axis import sense
 from smismo.simulation.kernel import AxisRun, LinearPlant, RunLog, axis_step, plant_step
-from smismo.simulation.stepwise import PROGRESS_PERIOD
+from smismo.simulation.stepwise import PROGRESS_PERIOD, LoopInputs
 
 __all__ = ["run_predictive"]
 
@@ -281,37 +280,21 @@ def _check_shapes(
             raise ParameterError(f"{name} has shape {np.shape(array)}: allowed {shape}")
 
 
-def run_predictive(
-    session: PredictiveSession,
-    initial_state: NDArray[np.float64],
-    c: PlantConstants,
-    linear: bool,
-    model: LinearPlant,
-    initial_controller: NDArray[np.float64],
-    references: NDArray[np.float64],
-    forces: NDArray[np.float64],
-    noise: NDArray[np.float64],
-    sample_time: float,
-    step_limit: float,
-    max_substeps: int,
-    log: RunLog,
-    step_times_out: NDArray[np.float64],
-    axis: AxisRun,
-    progress: Callable[[int], None] | None = None,
-) -> int:
-    """Run a predictive session's closed loop.
+def run_predictive(session: PredictiveSession, inputs: LoopInputs) -> int:
+    """Run a predictive session's closed loop in the compiled loop (see :class:`LoopInputs`).
 
-    The arguments of :func:`~smismo.simulation.stepwise.run_stepwise`, but for ``axis``, the
-    run's axis effects (:func:`smismo.simulation.run.axis_run`; ``on`` false for none),
-    which comes before ``progress`` and is required. ``step_times_out`` (N,) receives each
-    sample's controller time [s] (module notes). Returns the number of samples completed
-    (fewer than N if the state or the commands stopped being finite).
+    ``run.step_times`` (N,) receives each sample's controller time [s] (module notes).
+    Returns the number of samples completed (fewer than N if the state or the commands
+    stopped being finite).
 
     Raises
     ------
     ParameterError
         If an array does not fit the run (N samples of the references).
     """
+    initial_state, c, linear, model, initial_controller = inputs[:5]
+    references, forces, noise, sample_time, step_limit, max_substeps = inputs[5:11]
+    log, step_times_out, axis, progress = inputs[11:]
     _check_shapes(session, initial_state, initial_controller, references, forces, noise, log,
                   step_times_out, axis)  # fmt: skip
     controller = session.controller

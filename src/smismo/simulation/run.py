@@ -36,7 +36,7 @@ from smismo.simulation.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, ru
 from smismo.simulation.predictive import run_predictive
 from smismo.simulation.result import SimulationResult
 from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
-from smismo.simulation.stepwise import PROGRESS_PERIOD, run_stepwise
+from smismo.simulation.stepwise import PROGRESS_PERIOD, LoopInputs, run_stepwise
 from smismo.trim import OperatingPoint
 
 __all__ = ["PlantKind", "axis_run", "simulate", "simulate_reference"]
@@ -222,20 +222,27 @@ def simulate(
         step_times = np.full(n_samples, np.nan)
         session = controller.session(begin.limit)
         shown = None if progress is None else lambda done: progress(done, n_samples)
+        inputs = LoopInputs(
+            initial_state=initial,
+            constants=begin.constants,
+            linear=plant == "linear",
+            model=model,
+            initial_controller=begin.controller_state,
+            references=setup.references,
+            forces=setup.forces,
+            noise=setup.noise,
+            sample_time=scenario.sample_time,
+            step_limit=float(step_limit),
+            max_substeps=max_substeps,
+            log=log,
+            step_times=step_times,
+            axis=setup.axis,
+            progress=shown,
+        )
         if isinstance(session, PredictiveSession):
-            completed = run_predictive(
-                session, initial, begin.constants, plant == "linear", _contiguous(model),
-                begin.controller_state, setup.references, setup.forces, setup.noise,
-                scenario.sample_time, float(step_limit), max_substeps, log, step_times,
-                setup.axis, shown,
-            )  # fmt: skip
+            completed = run_predictive(session, inputs._replace(model=_contiguous(model)))
         else:
-            completed = run_stepwise(
-                session, initial, begin.constants, plant == "linear",
-                model, begin.controller_state, setup.references, setup.forces, setup.noise,
-                scenario.sample_time, float(step_limit), max_substeps, log, step_times,
-                shown, setup.axis,
-            )  # fmt: skip
+            completed = run_stepwise(session, inputs)
         record = session.record() if isinstance(session, MeteredSession) else None
         return _result(setup, controller, scenario, plant, log, completed, step_times, record)
     if controller.order > MAX_ORDER:

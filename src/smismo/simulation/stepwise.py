@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,39 +37,68 @@ from smismo.simulation.kernel import (
     plant_step,
 )
 
-__all__ = ["PROGRESS_PERIOD", "run_stepwise"]
+__all__ = ["PROGRESS_PERIOD", "LoopInputs", "run_stepwise"]
 
 PROGRESS_PERIOD = 0.25
 """How often a long run reports its progress [s]."""
 
 
-def run_stepwise(
-    session: ControllerSession,
-    initial_state: NDArray[np.float64],
-    c: PlantConstants,
-    linear: bool,
-    model: LinearPlant,
-    initial_controller: NDArray[np.float64],
-    references: NDArray[np.float64],
-    forces: NDArray[np.float64],
-    noise: NDArray[np.float64],
-    sample_time: float,
-    step_limit: float,
-    max_substeps: int,
-    log: RunLog,
-    step_times_out: NDArray[np.float64],
-    progress: Callable[[int], None] | None = None,
-    axis: AxisRun | None = None,
-) -> int:
-    """Run the closed loop sample by sample; see ``run_closed_loop`` for the arguments.
+class LoopInputs(NamedTuple):
+    """What a closed loop run sample by sample is given (SI units), by name.
 
-    With ``axis`` on, the session reads the axis' sensors and the plant is advanced over
-    the segments the delayed commands fall due in, as in the compiled kernel.
-    ``step_times_out`` (N,) receives each controller step's wall time [s]; ``progress``,
-    if given, is called with the samples done every :data:`PROGRESS_PERIOD` seconds.
-    Returns the number of samples completed (fewer than N if the state stopped being
-    finite).
+    Attributes
+    ----------
+    initial_state : NDArray[np.float64]
+        The plant's state at t = 0 (the linear model's deviation with ``linear``).
+    constants : PlantConstants
+    linear : bool
+        The linear model (``model``) instead of the nonlinear plant.
+    model : LinearPlant
+    initial_controller : NDArray[np.float64]
+        The controller's state at t = 0.
+    references, forces, noise : NDArray[np.float64]
+        ``(N, 2)`` references, ``(N,)`` external force [N], ``(N, 3)`` measurement noise.
+    sample_time, step_limit : float
+        The controller's sample time [s]; the plant's step limit (local rate times step).
+    max_substeps : int
+        Plant steps per sample at most.
+    log : RunLog
+        Filled in with the run.
+    step_times : NDArray[np.float64]
+        ``(N,)``, receives each sample's controller time [s].
+    axis : AxisRun
+        The run's axis effects (``on`` false for none).
+    progress : callable, optional
+        Called with the samples done every :data:`PROGRESS_PERIOD` seconds.
     """
+
+    initial_state: NDArray[np.float64]
+    constants: PlantConstants
+    linear: bool
+    model: LinearPlant
+    initial_controller: NDArray[np.float64]
+    references: NDArray[np.float64]
+    forces: NDArray[np.float64]
+    noise: NDArray[np.float64]
+    sample_time: float
+    step_limit: float
+    max_substeps: int
+    log: RunLog
+    step_times: NDArray[np.float64]
+    axis: AxisRun
+    progress: Callable[[int], None] | None = None
+
+
+def run_stepwise(session: ControllerSession, inputs: LoopInputs) -> int:
+    """Run the closed loop sample by sample, in Python (see :class:`LoopInputs`).
+
+    With the axis on, the session reads the axis' sensors and the plant is advanced over
+    the segments the delayed commands fall due in, as in the compiled kernel. Returns the
+    number of samples completed (fewer than N if the state stopped being finite).
+    """
+    initial_state, c, linear, model, initial_controller = inputs[:5]
+    references, forces, noise, sample_time, step_limit, max_substeps = inputs[5:11]
+    log, step_times_out, axis, progress = inputs[11:]
     shown = time.perf_counter()
     own_times: list[float] | None = getattr(session, "step_times", None)
     x = np.array(initial_state, dtype=np.float64)  # the types the compiled calls are bound to
