@@ -13,6 +13,8 @@ theme:
     primary: indigo
 hooks:
   - docs/hooks/examples.py
+  - docs/hooks/report_tables.py
+  - docs/hooks/benchmarks.py
 plugins:
   - search
   - mkdocstrings:
@@ -52,6 +54,7 @@ nav:
       - Identification: guide/identification.md
   - Tutorial: tutorial.md
   - Reproducing the thesis: thesis.md
+  - Benchmarks: benchmarks.md
   - API reference: api.md
   - Development: development.md
   - Changelog: changelog.md

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+import html
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,15 +17,16 @@ ROOT = Path(__file__).parents[1]
 
 
 @pytest.mark.slow
-def test_the_site_builds_strictly_with_its_examples_run(tmp_path: Path) -> None:
+def test_the_site_builds_strictly_with_its_examples_run(tmp_path: Path, quick_report: Path) -> None:
     """mkdocs --strict: a broken link, a docstring griffe cannot read or an example that
-    fails or prints what its page does not say stops the build."""
+    fails or prints what its page does not say stops the build. The thesis page's tables
+    are the quick report's data files."""
     site = tmp_path / "site"
     done = subprocess.run(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site),
          "--config-file", str(ROOT / "mkdocs.yml")],
         capture_output=True, text=True, timeout=900,
-        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1", "SMISMO_REPORT": str(quick_report)},
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     page = (site / "guide" / "operating-points" / "index.html").read_text()
@@ -32,3 +37,27 @@ def test_the_site_builds_strictly_with_its_examples_run(tmp_path: Path) -> None:
     assert not (site / "hooks").exists()
     tutorial = (site / "tutorial" / "index.html").read_text()  # config to PLC block, run
     assert "smismo_controller.st" in tutorial and "file:" in tutorial
+    benchmarks = (site / "benchmarks" / "index.html").read_text()  # the recorded output
+    machine = json.loads((ROOT / "benchmarks" / "results" / "machine.json").read_text())
+    assert machine["cpu"] in benchmarks and "$ python benchmarks/bench_plant.py" in benchmarks
+    thesis = (site / "thesis" / "index.html").read_text()
+    for name in ("operating_points", "comparison_horizontal", "metering_saving"):
+        with (quick_report / "data" / f"{name}.csv").open(newline="") as stream:
+            rows = list(csv.reader(stream))
+        shown = _table_headed(thesis, rows[0])
+        assert shown == [[html.escape(cell) for cell in row] for row in rows], name
+
+
+def _table_headed(page: str, header: list[str]) -> list[list[str]]:
+    """The cells of the first table of ``page`` with the columns ``header``."""
+    for table in re.findall(r"<table>(.*?)</table>", page, re.DOTALL):
+        cells = [
+            [
+                re.sub(r"<[^>]+>", "", cell).strip()
+                for cell in re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", row, re.DOTALL)
+            ]
+            for row in re.findall(r"<tr>(.*?)</tr>", table, re.DOTALL)
+        ]
+        if cells and [html.unescape(c) for c in cells[0]] == header:
+            return cells
+    return []
