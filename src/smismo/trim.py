@@ -31,7 +31,6 @@ import smismo._numerics  # noqa: F401  (first: see its docstring)
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from smismo import plant
 from smismo.errors import ParameterError, UnreachableOperatingPoint
@@ -287,6 +286,8 @@ def steady_state(
 
 def _bracketed_root(function: Callable[[float], float]) -> float:
     """Root of a decreasing function of the velocity [m/s], bracketed by growing steps."""
+    from scipy.optimize import brentq  # here: the operating points by velocity need none
+
     low, high = -_BRACKET_START, _BRACKET_START
     for _ in range(_BRACKET_STEPS):
         if function(low) >= 0.0 >= function(high):
