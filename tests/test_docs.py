@@ -45,7 +45,7 @@ def test_the_site_builds_strictly_with_its_examples_run(tmp_path: Path, quick_re
         with (quick_report / "data" / f"{name}.csv").open(newline="") as stream:
             rows = list(csv.reader(stream))
         shown = _table_headed(thesis, rows[0])
-        assert shown == [[html.escape(cell) for cell in row] for row in rows], name
+        assert [[html.unescape(cell) for cell in row] for row in shown] == rows, name
 
 
 def _table_headed(page: str, header: list[str]) -> list[list[str]]:
