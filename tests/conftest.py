@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from shared_run import made_once
+from shared_run import QUICK_REPORT, made_once
 from smismo.cli import main
 from smismo.params import SystemParameters
 from smismo.plant import PlantConstants, plant_constants
@@ -50,7 +50,7 @@ def quick_report(shared_folder: Path) -> Path:
     def reproduce(folder: Path) -> None:
         assert main(["reproduce", "--quick", "--quiet", "--out", str(folder)]) == 0
 
-    return made_once(shared_folder, "quick-reproduce", reproduce)
+    return made_once(shared_folder, QUICK_REPORT, reproduce)
 
 
 _LONGEST = ("test_command_examples_succeed", "test_the_site_builds_strictly_with_its_examples_run")

@@ -13,22 +13,35 @@ from pathlib import Path
 
 import pytest
 
+from shared_run import QUICK_REPORT, made_folder
+
 ROOT = Path(__file__).parents[1]
 
 
 @pytest.mark.slow
-def test_the_site_builds_strictly_with_its_examples_run(tmp_path: Path, quick_report: Path) -> None:
+def test_the_site_builds_strictly_with_its_examples_run(
+    tmp_path: Path, shared_folder: Path, request: pytest.FixtureRequest
+) -> None:
     """mkdocs --strict: a broken link, a docstring griffe cannot read or an example that
     fails or prints what its page does not say stops the build. The thesis page's tables
-    are the quick report's data files."""
+    are the quick report's data files: the build starts at once and waits for the report
+    when it reaches the page, while this worker or another makes it."""
     site = tmp_path / "site"
-    done = subprocess.run(
+    report = made_folder(shared_folder, QUICK_REPORT)
+    build = subprocess.Popen(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site),
          "--config-file", str(ROOT / "mkdocs.yml")],
-        capture_output=True, text=True, timeout=900,
-        env={**os.environ, "NO_MKDOCS_2_WARNING": "1", "SMISMO_REPORT": str(quick_report)},
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1", "SMISMO_REPORT": str(report),
+             "SMISMO_REPORT_WAIT": "900"},
     )  # fmt: skip
-    assert done.returncode == 0, done.stderr[-3000:]
+    try:
+        quick_report = request.getfixturevalue("quick_report")
+        assert quick_report == report
+        _, stderr = build.communicate(timeout=900)
+    finally:
+        build.kill()
+    assert build.returncode == 0, stderr[-3000:]
     page = (site / "guide" / "operating-points" / "index.html").read_text()
     assert "smismo: error: operating point unreachable" in page  # the command's own output
     assert "natural_frequency" in page

@@ -5,6 +5,8 @@ and ``<!-- report-run -->`` a sentence naming the run the tables come from: no n
 a page is typed by hand. The report is, in this order, the folder ``$SMISMO_REPORT``
 names, the main job's ``report/`` of this checkout (``python3 dev.py run``), or a
 ``smismo reproduce --quick`` run here, into a temporary folder, when the build starts.
+With ``$SMISMO_REPORT_WAIT`` seconds, a named report that is not there yet is waited for
+until a page needs it (the test suite builds the site while its quick report is made).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import os
 import re
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -38,9 +41,9 @@ def on_config(config: Any) -> Any:
     global _REPORT, _MADE
     named = os.environ.get("SMISMO_REPORT")
     if named:
-        if not _complete(Path(named)):
-            raise PluginError(f"SMISMO_REPORT={named} is not a folder smismo reproduce wrote")
         _REPORT = Path(named)
+        if float(os.environ.get("SMISMO_REPORT_WAIT", "0")) <= 0:
+            _report()
     elif _complete(ROOT / "report"):
         _REPORT = ROOT / "report"
     else:
@@ -52,6 +55,17 @@ def on_config(config: Any) -> Any:
             if main(["reproduce", "--quick", "--quiet", "--out", str(_REPORT)]) != 0:
                 raise PluginError("smismo reproduce --quick failed")
     return config
+
+
+def _report() -> Path:
+    """The report, waited for as ``$SMISMO_REPORT_WAIT`` allows (it appears in one move)."""
+    assert _REPORT is not None
+    deadline = time.monotonic() + float(os.environ.get("SMISMO_REPORT_WAIT", "0"))
+    while not _complete(_REPORT):
+        if time.monotonic() >= deadline:
+            raise PluginError(f"{_REPORT} is not a folder smismo reproduce wrote")
+        time.sleep(0.2)
+    return _REPORT
 
 
 def on_post_build(config: Any) -> None:
@@ -93,7 +107,7 @@ def on_page_markdown(markdown: str, page: Any, **_: Any) -> str:
     """The page with each marked table filled in from the report's data."""
     if _REPORT is None or not (_TABLE.search(markdown) or _RUN.search(markdown)):
         return markdown
-    report = _REPORT
+    report = _report()
 
     def table(match: re.Match[str]) -> str:
         path = report / "data" / f"{match.group(1)}.csv"
