@@ -14,9 +14,19 @@ import os, sys
 from smismo.cli import main
 main(["trim", "--velocity", "0.03", "--load", "100kN", "--rod-pressure", "20bar"])
 late = [name for name in ("scipy.optimize", "control", "osqp") if name in sys.modules]
-import control, osqp, scipy.optimize, importlib.resources  # loaded now, after the command
-from smismo._numerics import _MaskedLoader
-assert isinstance(scipy.optimize.__spec__.loader, _MaskedLoader)
+import threading, importlib.machinery, importlib.resources, copy
+
+
+def late_imports():  # loaded now, after the command, in a thread of the program's
+    import control, osqp, scipy.optimize
+
+
+loading = threading.Thread(target=late_imports)
+loading.start()
+loading.join()
+fblas = sys.modules["scipy.linalg._fblas"].__loader__
+assert isinstance(fblas, importlib.machinery.ExtensionFileLoader) and fblas._smismo_masked
+copy.copy(fblas)
 assert importlib.resources.files("scipy").joinpath("__init__.py").is_file()  # its reader
 ts = os.listdir("/proc/self/task")
 masks = [int(next(l for l in open(f"/proc/self/task/{t}/status") if l.startswith("SigBlk"))
@@ -27,8 +37,8 @@ print(" ".join(late) or "-", len(ts), *[(m >> 1) & 1 for m in masks])
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="no /proc here")
 def test_libraries_imported_after_a_command_start_threads_that_block_ctrl_c() -> None:
-    """``smismo trim`` needs neither scipy.optimize nor python-control; loaded later, the
-    threads their BLAS starts still leave SIGINT to the main thread."""
+    """``smismo trim`` needs neither scipy.optimize nor python-control; loaded later, from
+    another thread, the threads their BLAS starts still leave SIGINT to the main thread."""
     limits = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
     env = {name: value for name, value in os.environ.items() if name not in limits}
     done = subprocess.run(

@@ -1,27 +1,25 @@
 """The compiled libraries smismo computes with, loaded so that their threads leave Ctrl-C.
 
 numba's pool is started here, and every later import of scipy, slycot, osqp or
-python-control (smismo imports them where they are used, to start quickly) runs inside
-:func:`~smismo._signals.threads_without_interrupts`: the threads their BLAS starts when
-it is loaded block SIGINT, so the kernel delivers a Ctrl-C to the main thread (see
+python-control (smismo imports them where they are used, to start quickly) runs with
+SIGINT blocked in the importing thread: the threads their BLAS starts when it is loaded
+inherit the block, so the kernel delivers a Ctrl-C to the main thread (see
 :mod:`smismo._signals`). numpy's BLAS is loaded the same way by ``import smismo``.
 
 Every smismo module that uses scipy, numba or python-control imports this module first,
 before any of them (``import smismo._numerics``, its own import section; a test checks it).
-Signal masks are the main thread's to set: a program that first uses smismo from another
-thread imports ``smismo._numerics`` in its main thread first to keep that guarantee.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.abc
 import importlib.machinery
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from types import ModuleType
 from typing import Any
-
-from smismo._signals import threads_without_interrupts
 
 __all__: list[str] = []
 
@@ -29,45 +27,71 @@ MASKED = ("scipy", "slycot", "osqp", "control")
 """The packages whose modules are loaded with SIGINT blocked (theirs and their BLAS's)."""
 
 
-class _MaskedLoader(importlib.abc.Loader):
-    """A module's own loader, with SIGINT blocked while it loads and runs its module.
+@contextlib.contextmanager
+def _sigint_blocked() -> Iterator[None]:
+    """SIGINT blocked in this thread, whichever it is, inside (the threads started inherit it)."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
-    An extension's library is loaded in ``create_module``; everything else is the loader's.
+
+def _masked(method: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    def run(argument: Any) -> Any:
+        with _sigint_blocked():
+            return method(argument)
+
+    return run
+
+
+def _mask_loader(loader: Any) -> None:
+    """Make ``loader`` (the spec's own instance) load with SIGINT blocked.
+
+    An extension's library is loaded in ``create_module``, a module runs in
+    ``exec_module``; a loader that is a class (the builtin and frozen importers) is left
+    as it is.
     """
-
-    def __init__(self, loader: Any) -> None:
-        self._loader = loader
-
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
-        with threads_without_interrupts():
-            return self._loader.create_module(spec)  # type: ignore[no-any-return]
-
-    def exec_module(self, module: ModuleType) -> None:
-        with threads_without_interrupts():
-            self._loader.exec_module(module)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._loader, name)  # resource readers, get_data, is_package, ...
+    if isinstance(loader, type) or getattr(loader, "_smismo_masked", False):
+        return
+    with contextlib.suppress(AttributeError):  # a loader without an instance dictionary
+        loader.create_module = _masked(loader.create_module)
+        loader.exec_module = _masked(loader.exec_module)
+        loader._smismo_masked = True
 
 
 class _MaskedFinder(importlib.abc.MetaPathFinder):
-    """Finds :data:`MASKED` packages' modules as the path does, with :class:`_MaskedLoader`."""
+    """Finds :data:`MASKED` packages' modules as the other finders do, their loaders masked."""
 
     def find_spec(
         self, name: str, path: Sequence[str] | None, target: ModuleType | None = None
     ) -> importlib.machinery.ModuleSpec | None:
         if name.partition(".")[0] not in MASKED:
             return None
-        spec = importlib.machinery.PathFinder.find_spec(name, path, target)
-        if spec is not None and spec.loader is not None:
-            spec.loader = _MaskedLoader(spec.loader)
-        return spec
+        for finder in sys.meta_path:
+            if _is_ours(finder) or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(name, path, target)
+            if spec is not None:
+                if spec.loader is not None:
+                    _mask_loader(spec.loader)
+                return spec
+        return None
 
 
-if not any(isinstance(finder, _MaskedFinder) for finder in sys.meta_path):
+def _is_ours(finder: object) -> bool:
+    """Whether ``finder`` is a :class:`_MaskedFinder` (also of this module loaded again)."""
+    kind = type(finder)
+    return kind.__module__ == __name__ and kind.__qualname__ == _MaskedFinder.__qualname__
+
+
+if not any(_is_ours(finder) for finder in sys.meta_path):
     sys.meta_path.insert(0, _MaskedFinder())
 
-with threads_without_interrupts():
+with _sigint_blocked():
     import numba
 
     numba.get_num_threads()  # starts numba's pool of the parallel kernels
