@@ -215,11 +215,13 @@ def run_thesis_study(
             queued=queued,
         )
         for index, (label, compute) in enumerate(SECTIONS):
+            if index > 0:
+                timings[steps[index - 1]] = time.perf_counter() - clock
             clock = time.perf_counter()
             if progress is not None:
                 progress(index, len(steps), label)
             compute(work)
-            timings[label] = time.perf_counter() - clock
+    timings[steps[-1]] = time.perf_counter() - clock  # with the workers' shutdown
     return ThesisStudy(
         system=system,
         condition=condition,
