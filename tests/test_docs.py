@@ -54,23 +54,25 @@ def test_the_site_builds_strictly_with_its_examples_run(
     machine = json.loads((ROOT / "benchmarks" / "results" / "machine.json").read_text())
     assert machine["cpu"] in benchmarks and "$ python benchmarks/bench_plant.py" in benchmarks
     thesis = (site / "thesis" / "index.html").read_text()
-    for name in ("operating_points", "comparison_horizontal", "metering_saving"):
+    marked = re.findall(
+        r"<!-- report-table: ([\w-]+) -->", (ROOT / "docs" / "thesis.md").read_text()
+    )
+    tables = _tables(thesis)
+    assert len(marked) == len(tables) >= 9  # the page's tables are the marked ones, in order
+    for name, shown in zip(marked, tables, strict=True):
         with (quick_report / "data" / f"{name}.csv").open(newline="") as stream:
-            rows = list(csv.reader(stream))
-        shown = _table_headed(thesis, rows[0])
-        assert [[html.unescape(cell) for cell in row] for row in shown] == rows, name
+            assert shown == list(csv.reader(stream)), name
 
 
-def _table_headed(page: str, header: list[str]) -> list[list[str]]:
-    """The cells of the first table of ``page`` with the columns ``header``."""
-    for table in re.findall(r"<table>(.*?)</table>", page, re.DOTALL):
-        cells = [
+def _tables(page: str) -> list[list[list[str]]]:
+    """The text of each cell of each table of ``page``, in order, unescaped."""
+    return [
+        [
             [
-                re.sub(r"<[^>]+>", "", cell).strip()
+                html.unescape(re.sub(r"<[^>]+>", "", cell)).strip()
                 for cell in re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", row, re.DOTALL)
             ]
             for row in re.findall(r"<tr>(.*?)</tr>", table, re.DOTALL)
         ]
-        if cells and [html.unescape(c) for c in cells[0]] == header:
-            return cells
-    return []
+        for table in re.findall(r"<table>(.*?)</table>", page, re.DOTALL)
+    ]

@@ -74,8 +74,16 @@ def on_post_build(config: Any) -> None:
         shutil.rmtree(_MADE, ignore_errors=True)
 
 
+_MARKDOWN = "\\`*_[]>|"
+"""Characters Markdown would read as markup in a table cell (``<`` goes as ``&lt;``)."""
+
+
 def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ") or " "
+    """``text`` as a table cell shows it, each character of :data:`_MARKDOWN` escaped."""
+    text = text.replace("&", "&amp;").replace("<", "&lt;")
+    for character in _MARKDOWN:
+        text = text.replace(character, "\\" + character)
+    return text.replace("\n", " ") or " "
 
 
 def markdown_table(path: Path) -> str:
