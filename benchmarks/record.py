@@ -3,9 +3,10 @@
 Run by hand: ``python benchmarks/record.py [NAME ...]`` (default: every benchmark of
 :data:`RECORDED`, with its arguments). Each benchmark runs in a fresh process; what it
 prints goes to ``benchmarks/results/NAME.txt`` (written whole or not at all) with the
-command that produced it, and ``benchmarks/results/machine.json`` says on which machine,
-when and at which commit. The site's benchmarks page is built from these files; a
-benchmark left out keeps its last recorded output.
+command that produced it and the commit and date it was recorded at; a run of every
+benchmark also writes ``benchmarks/results/machine.json``, the machine they ran on. The
+site's benchmarks page is built from these files; a benchmark left out keeps its last
+recorded output.
 """
 
 from __future__ import annotations
@@ -69,15 +70,23 @@ def _package(name: str) -> str:
         return "not installed"
 
 
+def _commit() -> str:
+    """The checkout's commit, with ``+changes`` if its files differ from it."""
+
+    def git(*arguments: str) -> str:
+        done = subprocess.run(["git", *arguments], cwd=HERE, capture_output=True, text=True,
+                              check=False)  # fmt: skip
+        return done.stdout.strip()
+
+    commit = git("rev-parse", "--short", "HEAD") or "unknown"
+    return commit + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
 def machine() -> dict[str, object]:
     """What the benchmarks ran on."""
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True, text=True,
-        check=False,
-    ).stdout.strip()  # fmt: skip
     return {
         "recorded": datetime.now(UTC).isoformat(timespec="seconds"),
-        "commit": commit or "unknown",
+        "commit": _commit(),
         "cpu": _cpu(),
         "cores": os.cpu_count(),
         "memory [GiB]": _memory_gib(),
@@ -104,9 +113,11 @@ def main(names: list[str]) -> int:
             print(f"{name} failed with status {done.returncode}; its results are kept",
                   file=sys.stderr)  # fmt: skip
             return 1
-        _write(RESULTS / f"{name}.txt", f"$ {shown}\n{done.stdout}")
+        when = datetime.now(UTC).isoformat(timespec="seconds")
+        _write(RESULTS / f"{name}.txt", f"$ {shown}\n# commit {_commit()}, {when}\n{done.stdout}")
         print(f"  {time.perf_counter() - start:.0f} s", flush=True)
-    _write(RESULTS / "machine.json", json.dumps(machine(), indent=1) + "\n")
+    if not names:
+        _write(RESULTS / "machine.json", json.dumps(machine(), indent=1) + "\n")
     return 0
 
 
