@@ -48,12 +48,13 @@ def energy_by_mode(
 
     Each interval between samples goes to the mode of its first sample, with the
     trapezoidal rule's both halves and its kinetic energy gained, so the modes' balances
-    add up to :func:`energy_balance` of the run (to rounding) and each closes on its own.
+    add up to :func:`~smismo.metrics.energy.energy_balance` of the run (to rounding) and
+    each closes on its own.
 
     Parameters
     ----------
     system, time, state, openings, external_force, constants
-        As for :func:`energy_balance`.
+        As for :func:`~smismo.metrics.energy.energy_balance`.
     mode : array_like of int, shape (N,)
         The mode code of each sample (an index into ``names``; negative: none).
     names : tuple of str

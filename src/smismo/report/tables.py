@@ -60,7 +60,7 @@ class Metric:
     Attributes
     ----------
     key : str
-        Its name in the thesis' tables (``smismo/data/thesis.json``), or ``""``.
+        Its name in the thesis' tables (``smismo/thesis/thesis.json``), or ``""``.
     label : str
         The row's label, unit in brackets.
     value : callable

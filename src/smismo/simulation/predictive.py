@@ -283,7 +283,7 @@ def _check_shapes(
 def run_predictive(session: PredictiveSession, inputs: LoopInputs) -> int:
     """Run a predictive session's closed loop in the compiled loop (see :class:`LoopInputs`).
 
-    ``run.step_times`` (N,) receives each sample's controller time [s] (module notes).
+    ``inputs.step_times`` (N,) receives each sample's controller time [s] (module notes).
     Returns the number of samples completed (fewer than N if the state or the commands
     stopped being finite).
 

@@ -39,7 +39,7 @@ __all__ = [
 
 @dataclass(frozen=True, slots=True)
 class StudyRun:
-    """What :func:`run_study` did.
+    """What :func:`~smismo.study.engines.run_study` did.
 
     Attributes
     ----------
@@ -133,19 +133,19 @@ class StoredProgress:
 class QueuedStudy:
     """A study whose runs wait on a caller's pool of workers while the caller goes on.
 
-    The constructor checks the study as :func:`run_study` does (every controller
-    designed, the folder and its table opened), then hands every batch not yet in the
-    table to ``executor`` (:func:`worker_pool`) at once; :meth:`finish` collects their
-    rows into the table as they come and finishes it. Several studies queued on one pool
-    keep its workers busy while this process computes something else. With ``serial``
-    the runs are computed in :meth:`finish`, here, on one thread; without an executor,
-    :meth:`finish` runs them on a pool of the study's own. The table is the same
-    either way.
+    The constructor checks the study as :func:`~smismo.study.engines.run_study` does (every
+    controller designed, the folder and its table opened), then hands every batch not yet in
+    the table to ``executor`` (:func:`~smismo.study.pools.worker_pool`) at once;
+    :meth:`finish` collects their rows into the table as they come and finishes it. Several
+    studies queued on one pool keep its workers busy while this process computes something
+    else. With ``serial`` the runs are computed in :meth:`finish`, here, on one thread;
+    without an executor, :meth:`finish` runs them on a pool of the study's own. The table is
+    the same either way.
 
-    Should the pool have lost a worker, the batches it did not finish run on pools of
-    the study's own (``workers`` of them), as with :func:`run_study`. :meth:`close`
-    (called by :meth:`finish`, and on leaving a ``with`` block) withdraws the batches
-    no worker has taken and releases the table.
+    Should the pool have lost a worker, the batches it did not finish run on pools of the
+    study's own (``workers`` of them), as with :func:`~smismo.study.engines.run_study`.
+    :meth:`close` (called by :meth:`finish`, and on leaving a ``with`` block) withdraws the
+    batches no worker has taken and releases the table.
 
     Parameters
     ----------
