@@ -6,12 +6,18 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from shared_run import QUICK_REPORT, made_once
 from smismo.cli import main
 from smismo.params import SystemParameters
 from smismo.plant import PlantConstants, plant_constants
 from smismo.trim import OperatingPoint, find_operating_point
+
+settings.register_profile("smismo", deadline=None)
+settings.load_profile("smismo")
+"""Property tests check values, never time: no deadline (a first call compiles, and a busy
+machine is slow)."""
 
 
 @pytest.fixture(scope="session")
