@@ -14,7 +14,7 @@ import os, sys
 from smismo.cli import main
 main(["trim", "--velocity", "0.03", "--load", "100kN", "--rod-pressure", "20bar"])
 late = [name for name in ("scipy.optimize", "control", "osqp") if name in sys.modules]
-import threading, importlib.machinery, importlib.resources, copy
+import threading, time, importlib.machinery, importlib.resources, copy
 
 
 def late_imports():  # loaded now, after the command, in a thread of the program's
@@ -24,6 +24,10 @@ def late_imports():  # loaded now, after the command, in a thread of the program
 loading = threading.Thread(target=late_imports)
 loading.start()
 loading.join()
+for _ in range(500):  # the thread's own task goes a moment after join
+    if not os.path.exists(f"/proc/self/task/{loading.native_id}"):
+        break
+    time.sleep(0.01)
 fblas = sys.modules["scipy.linalg._fblas"].__loader__
 assert isinstance(fblas, importlib.machinery.ExtensionFileLoader) and fblas._smismo_masked
 copy.copy(fblas)
