@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 
 from smismo.cli import main
-from smismo.control import build
+from smismo.control.catalogue import build
 from smismo.export import describe
 from smismo.export.c_code import generate_c
 from smismo.params import OperatingCondition, SystemParameters

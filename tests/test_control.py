@@ -15,9 +15,9 @@ from smismo.control import (
     design_lqi,
     design_lqr,
     design_model,
-    names,
     realise,
 )
+from smismo.control.catalogue import names
 from smismo.control.model import DesignModel
 from smismo.control.presets import FSF_I_POLES, FSF_POLES, LQI_WEIGHTS, LQR_WEIGHTS
 from smismo.errors import ParameterError

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from smismo.analysis.metering import (
+from smismo.analysis.mode_ranges import (
     MODES,
     admissible,
     float_velocity,

@@ -18,16 +18,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from smismo.control import build
+from smismo.control.catalogue import build
 from smismo.control.metered import MeteredController, metered_controller
-from smismo.control.modes import MODE_NAMES, ModeSupervisor, PressurePlanner, valve_box
+from smismo.control.metering_modes import MODE_NAMES, ModeSupervisor, PressurePlanner, valve_box
 from smismo.errors import ParameterError, UnreachableOperatingPoint
 from smismo.metrics import energy_balance, energy_by_mode, line_volumes, switching, valve_flows
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulation import SimulationResult, simulate
 from smismo.study.engines import worker_pool
-from smismo.study.metering import (
+from smismo.study.savings import (
     QueuedSavings,
     build_metered,
     mode_summary,

@@ -292,7 +292,7 @@ def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
         "        importlib.import_module(m.name)\n"
         "import control, osqp  # imported where they are used\n"
         "from smismo.simulation.batch import simulate_batch\n"
-        "from smismo.control import build\n"
+        "from smismo.control.catalogue import build\n"
         "from smismo.scenario import preset\n"
         "import dataclasses\n"
         "scenario = dataclasses.replace(\n"

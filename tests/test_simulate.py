@@ -8,7 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from smismo.control import Realisation, design, design_model, names, realise
+from smismo.control import Realisation, design, design_model, realise
+from smismo.control.catalogue import names
 from smismo.control.synthesis import Domain
 from smismo.params import ModelOptions, OperatingCondition, SystemParameters
 from smismo.scenario import LoadProfile, ReferenceSegment, Scenario, preset

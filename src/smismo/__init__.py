@@ -170,12 +170,12 @@ if TYPE_CHECKING:
     from smismo.study.engines import (
         run_study,
     )
-    from smismo.study.metering import (
-        build_metered,
-        saving_study,
-    )
     from smismo.study.robustness import (
         StudyDefinition,
+    )
+    from smismo.study.savings import (
+        build_metered,
+        saving_study,
     )
     from smismo.study.uncertainty import (
         UncertainParameters,
@@ -249,7 +249,7 @@ _HOMES = {
         "design_hinf",
     ),
     "smismo.control.mpc": ("predictive_controller",),
-    "smismo.study.metering": (
+    "smismo.study.savings": (
         "build_metered",
         "saving_study",
     ),

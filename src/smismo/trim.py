@@ -139,7 +139,7 @@ def find_operating_point(
         Exactly one: the given chamber gauge pressure [Pa].
     lines : (str or None, str or None)
         The line, ``"supply"`` or ``"tank"``, the piston and the rod valve connect their
-        chambers to (a metering mode, :mod:`smismo.analysis.metering`); None: the one that
+        chambers to (a metering mode, :mod:`smismo.analysis.mode_ranges`); None: the one that
         needs the smaller opening (the thesis' points).
     over_pressure : float
         How far above the supply pressure a chamber may be, as a fraction of it [-]: a

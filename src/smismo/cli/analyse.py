@@ -1,7 +1,7 @@
 """``smismo analyse modes|steps|rga|svd|margins|metering``: the system analysis (thesis ch. 6).
 
 ``margins`` analyses the controllers on the sampled loop (:mod:`smismo.cli.margins`),
-``metering`` the independent-metering modes (:mod:`smismo.cli.metering`).
+``metering`` the independent-metering modes (:mod:`smismo.cli.analyse_metering`).
 
 Each computes first, then writes PNG and SVG figures and CSV tables into ``--out DIR`` and
 prints a short table (or, with ``--json``, the numbers) on stdout; the tables are those of
@@ -37,6 +37,7 @@ from smismo.analysis.stroke import (
 from smismo.analysis.structure import characteristic_scale
 from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError
+from smismo.cli.analyse_metering import metering
 from smismo.cli.analysis_options import (
     OPTIONS,
     checked_count,
@@ -47,7 +48,6 @@ from smismo.cli.analysis_options import (
 )
 from smismo.cli.format import table
 from smismo.cli.margins import margins
-from smismo.cli.metering import metering
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.report import save_figure, write_csv

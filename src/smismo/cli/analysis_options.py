@@ -16,8 +16,8 @@ from smismo.analysis import PAIRINGS
 from smismo.analysis.coupling import DEFAULT_FREQUENCY_COUNT, MAX_FREQUENCIES
 from smismo.analysis.stroke import DEFAULT_POSITION_COUNT, MAX_POSITIONS, chosen_positions
 from smismo.cli._parser import CommandLineError, quantity
+from smismo.cli.analyse_metering import metering_options
 from smismo.cli.margins import margins_options
-from smismo.cli.metering import metering_options
 from smismo.errors import UnitError
 from smismo.params import SystemParameters
 from smismo.units import parse_quantity

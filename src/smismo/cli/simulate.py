@@ -14,7 +14,7 @@ from typing import Any
 from smismo._atomic import check_folder, prepare_folder
 from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
-from smismo.cli.axis import add_axis_arguments, with_axis_arguments
+from smismo.cli.axis_options import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.progress import Progress
@@ -39,7 +39,7 @@ from smismo.scenario import (
 )
 from smismo.simulation import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
-from smismo.study.metering import MODE_CHOICES
+from smismo.study.savings import MODE_CHOICES
 
 __all__ = [
     "RunStatusWarning",

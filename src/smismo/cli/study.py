@@ -12,7 +12,7 @@ from typing import Any
 from smismo._atomic import write_text_atomic
 from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
-from smismo.cli.axis import add_axis_arguments, with_axis_arguments
+from smismo.cli.axis_options import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.cli.progress import Progress

@@ -11,7 +11,7 @@
 
 from __future__ import annotations
 
-from smismo.control.catalogue import CATALOGUE, CatalogueEntry, build, design, entry, names
+from smismo.control.catalogue import CATALOGUE, CatalogueEntry, design
 from smismo.control.controller import (
     COMMAND_LIMIT,
     DEFAULT_TRACKING_TIME,
@@ -46,7 +46,6 @@ __all__ = [
     "PredictiveController",
     "Realisation",
     "Sample",
-    "build",
     "design",
     "design_fsf",
     "design_fsf_i",
@@ -54,7 +53,5 @@ __all__ = [
     "design_lqi",
     "design_lqr",
     "design_model",
-    "entry",
-    "names",
     "realise",
 ]

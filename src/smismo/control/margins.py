@@ -197,7 +197,7 @@ def delay_margin(controller: Controller, longest: float = 0.2) -> float:
 
     Examples
     --------
-    >>> from smismo.control import build
+    >>> from smismo.control.catalogue import build
     >>> from smismo.params import OperatingCondition, SystemParameters
     >>> margin = delay_margin(build("lqi", SystemParameters(), OperatingCondition()))
     >>> 0.001 < margin < 0.1

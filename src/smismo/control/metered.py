@@ -2,13 +2,13 @@
 
 :func:`metered_controller` designs the controller once per metering mode, each at its own
 operating point: the mode's valve lines, a velocity it holds, a load inside its range and
-the planned rod pressure (:class:`~smismo.control.modes.PressurePlanner`). Each sample the
+the planned rod pressure (:class:`~smismo.control.metering_modes.PressurePlanner`). Each sample the
 session
 
 1. filters the measurements (first order, the supervisor's ``load_filter``) and estimates
    the load from the quasi-static force balance,
    ``F = A_p p_p - A_r p_r - B_v v - F_c sign(v) - m g sin(inclination)``;
-2. lets the :class:`~smismo.control.modes.ModeSupervisor` pick the mode;
+2. lets the :class:`~smismo.control.metering_modes.ModeSupervisor` pick the mode;
 3. moves the rod-pressure reference towards the planner's target at its rate limit;
 4. runs the mode's law and keeps each valve on the mode's line (anti-windup, where on,
    takes that limit back into the integrators as any clipping).
@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from smismo import plant
 from smismo._jit import bound_entry
-from smismo.analysis.metering import MODES, OVER_PRESSURE, force_range
+from smismo.analysis.mode_ranges import MODES, OVER_PRESSURE, force_range
 from smismo.control.catalogue import design, designed_at_one_point, entry
 from smismo.control.controller import (
     COMMAND_LIMIT,
@@ -49,14 +49,14 @@ from smismo.control.controller import (
     ControllerSession,
     Sample,
 )
-from smismo.control.model import design_model
-from smismo.control.modes import (
+from smismo.control.metering_modes import (
     MODE_NAMES,
     ModeSupervisor,
     PressurePlanner,
     powered,
     valve_box,
 )
+from smismo.control.model import design_model
 from smismo.control.realisation import Realisation, realise
 from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, Domain
 from smismo.errors import ParameterError, UnreachableOperatingPoint
@@ -272,7 +272,7 @@ class MeteredSession(ControllerSession):
     def record(self) -> dict[str, NDArray[np.float64]]:
         """The run so far, per sample.
 
-        ``mode`` (codes of :data:`~smismo.control.modes.MODE_NAMES`), ``reference``: the
+        ``mode`` (codes of :data:`~smismo.control.metering_modes.MODE_NAMES`), ``reference``: the
         planned rod-pressure reference [Pa], and ``estimate``: ``[v, p_p, p_r]`` of the
         active law, shape (K, 3) (SI units).
         """

@@ -13,7 +13,7 @@ exactly what was exported.
 
 Examples
 --------
->>> from smismo.control import build
+>>> from smismo.control.catalogue import build
 >>> from smismo.params import OperatingCondition, SystemParameters
 >>> controller = build("lqi", SystemParameters(), OperatingCondition(), anti_windup=True)
 >>> description = describe(controller)

@@ -10,7 +10,7 @@ held against the realisation's.
 
 Examples
 --------
->>> from smismo.control import build
+>>> from smismo.control.catalogue import build
 >>> from smismo.params import OperatingCondition, SystemParameters
 >>> controller = build("lqi", SystemParameters(), OperatingCondition())
 >>> compiled = compile_controller(describe(controller))

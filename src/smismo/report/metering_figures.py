@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo.analysis.metering import ModeMap
-from smismo.control.modes import MODE_NAMES
+from smismo.analysis.mode_ranges import ModeMap
+from smismo.control.metering_modes import MODE_NAMES
 from smismo.metrics import power_flows
 from smismo.report.output import new_figure
 from smismo.simulation import SimulationResult
@@ -24,7 +24,7 @@ def metering_map_figure(chart: ModeMap, float_curve: tuple[np.ndarray, np.ndarra
     """One panel per mode: the (velocity, load force) points it holds, shaded.
 
     ``float_curve`` is ``(forces [N], velocities [m/s])`` of the float mode
-    (:func:`smismo.analysis.metering.float_velocity`), drawn on every panel.
+    (:func:`smismo.analysis.mode_ranges.float_velocity`), drawn on every panel.
     """
     names = list(chart.holds)
     figure, axes = new_figure(1, len(names), width=3.2 * len(names), height=3.6)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from smismo.control.modes import MODE_NAMES
+from smismo.control.metering_modes import MODE_NAMES
 from smismo.simulation import SimulationResult
-from smismo.study.metering import mode_summary, saving
+from smismo.study.savings import mode_summary, saving
 from smismo.units import BAR, KILOJOULE, LITRE_PER_MINUTE
 
 __all__ = ["metering_baseline", "metering_table"]

@@ -3,7 +3,7 @@
 A :class:`Scenario` says what the closed loop is asked to do: the velocity reference (holds
 and sines), the rod-pressure reference, the external force over time, the mounting, the
 sensor noise and its seed, the duration, the controller's sample time and the tracking
-time of its anti-windup, and what a real axis adds (:mod:`~smismo.scenario.axis`).
+time of its anti-windup, and what a real axis adds (:mod:`~smismo.scenario.effects`).
 :mod:`~smismo.scenario.model` holds the model,
 :mod:`~smismo.scenario.presets` the thesis' scenarios by name and
 :mod:`~smismo.scenario.files` the TOML files.
@@ -17,7 +17,7 @@ Examples
 
 from __future__ import annotations
 
-from smismo.scenario.axis import (
+from smismo.scenario.effects import (
     AxisEffects,
     PositionSensor,
     PressureSensor,

@@ -11,7 +11,7 @@ from typing import Any
 from smismo._atomic import write_text_atomic
 from smismo.config import field_lines, read_toml
 from smismo.errors import ConfigError, ParameterError
-from smismo.scenario.axis import SIGNALS, AxisEffects, Sensors, Timing, ValveEffects
+from smismo.scenario.effects import SIGNALS, AxisEffects, Sensors, Timing, ValveEffects
 from smismo.scenario.model import LoadProfile, ReferenceSegment, Scenario
 
 __all__ = ["axis_lines", "dumps_scenario", "load_scenario", "save_scenario"]
@@ -154,7 +154,7 @@ def dumps_scenario(scenario: Scenario) -> str:
         f"forces = {_list(scenario.load.forces)}  # [N]",
     ]
     if scenario.axis.active:
-        lines += ["", "# what a real axis adds to the loop (smismo.scenario.axis)"]
+        lines += ["", "# what a real axis adds to the loop (smismo.scenario.effects)"]
         lines += axis_lines(scenario.axis)[1:]
     lines.append("")
     return "\n".join(lines)

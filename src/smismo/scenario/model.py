@@ -22,7 +22,7 @@ from smismo.control.synthesis import DEFAULT_SAMPLE_TIME
 from smismo.errors import ParameterError
 from smismo.openloop import check_samples
 from smismo.params import ANY, NON_NEGATIVE, POSITIVE, OperatingCondition, Validated, quantity
-from smismo.scenario.axis import AxisEffects
+from smismo.scenario.effects import AxisEffects
 
 __all__ = ["LoadProfile", "ReferenceSegment", "Scenario"]
 
@@ -143,7 +143,7 @@ class Scenario(Validated):
     axis : AxisEffects
         What a real axis adds: sensor delay, lag, quantisation and offset, valve dead
         band, flow asymmetry and command delay, sampling jitter and computation delay
-        (:mod:`smismo.scenario.axis`); none by default.
+        (:mod:`smismo.scenario.effects`); none by default.
     """
 
     section: ClassVar[str] = "scenario"

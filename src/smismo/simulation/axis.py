@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit
-from smismo.scenario.axis import SIGNALS, AxisEffects
+from smismo.scenario.effects import SIGNALS, AxisEffects
 
 __all__ = [
     "ANCHOR",

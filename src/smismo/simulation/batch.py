@@ -11,7 +11,7 @@ tracking errors, saturated samples, energies), bit for bit the same in any batch
 
 Examples
 --------
->>> from smismo.control import build
+>>> from smismo.control.catalogue import build
 >>> from smismo.params import OperatingCondition, SystemParameters
 >>> from smismo.scenario import preset
 >>> scenario = dataclasses.replace(preset("thesis-horizontal"), duration=1.0, metrics_step=None)

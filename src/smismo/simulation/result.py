@@ -89,7 +89,7 @@ class SimulationResult(plant.StateSignals):
         sample (the delayed ones); None without them (the applied commands).
     mode : ndarray of int8, shape (N,), or None
         The metering mode of each sample, as codes of
-        :data:`smismo.control.modes.MODE_NAMES` (-1 after a diverged run's end), for a
+        :data:`smismo.control.metering_modes.MODE_NAMES` (-1 after a diverged run's end), for a
         controller that switches modes (:mod:`smismo.control.metered`); None otherwise.
         Its ``reference`` then holds the planned rod pressure.
     """

@@ -172,7 +172,7 @@ def simulate(
     system : SystemParameters
         The plant; the scenario's mounting is applied to it.
     controller : Controller
-        From :func:`smismo.control.build` (or :func:`smismo.control.realise`), at the
+        From :func:`smismo.build_controller` (or :func:`smismo.realise`), at the
         scenario's sample time.
     scenario : Scenario
     plant : {"nonlinear", "linear"}

@@ -33,7 +33,7 @@ from smismo.metrics import (
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulation import PlantKind, SimulationResult, simulate
-from smismo.study.metering import MODE_CHOICES, build_metered
+from smismo.study.savings import MODE_CHOICES, build_metered
 from smismo.trim import OperatingPoint, operating_point_for
 
 __all__ = [
@@ -303,7 +303,7 @@ def compare_controllers(
         Controllers to run as they are (read from files, say) after the named ones.
     modes : sequence of str
         Run each named controller in each of these ways
-        (:data:`smismo.study.metering.MODE_CHOICES`): ``normal`` as the thesis, ``powered``
+        (:data:`smismo.study.savings.MODE_CHOICES`): ``normal`` as the thesis, ``powered``
         or ``auto`` with metering modes (those designed at one point only).
 
     Returns

@@ -28,7 +28,7 @@ import numpy as np
 from smismo.errors import ConfigError, ParameterError
 from smismo.params import ANY, NON_NEGATIVE, POSITIVE, Bound, SystemParameters
 from smismo.scenario import AxisEffects, Scenario, Sensors, Timing, ValveEffects
-from smismo.scenario.axis import MAX_DELAY
+from smismo.scenario.effects import MAX_DELAY
 
 __all__ = [
     "AXIS_PARAMETERS",

@@ -15,11 +15,11 @@ from collections.abc import Callable
 from smismo.control import catalogue
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario
-from smismo.study.metering import QueuedSavings, SavingStudy, saving_study
 from smismo.study.pools import WorkerPools
 from smismo.study.queue import QueuedStudy
 from smismo.study.real_axis import axis_ranking_definition
 from smismo.study.robustness import StudyDefinition
+from smismo.study.savings import QueuedSavings, SavingStudy, saving_study
 from smismo.study.summary import StudyTable, load_table
 from smismo.study.uncertainty import default_uncertainty
 from smismo.thesis.outline import (
@@ -68,7 +68,7 @@ def queue_monte_carlos(
     a quick study's without the predictive ones), and the metering modes' saving studies
     (``metering-<name>``). Each value is a function giving the result (:func:`finished`
     calls it): with ``pools``, the :class:`~smismo.study.queue.QueuedStudy` (in a
-    temporary folder) or :class:`~smismo.study.metering.QueuedSavings` set up now, closed
+    temporary folder) or :class:`~smismo.study.savings.QueuedSavings` set up now, closed
     (its folder removed) with ``stack``, or the reason one could not be set up; without,
     the Monte Carlo computed here when it is called, as a quick study does.
     """

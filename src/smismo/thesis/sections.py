@@ -32,7 +32,7 @@ from smismo.linear import linearise, modes
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import Scenario, preset
 from smismo.study.comparison import compare_controllers
-from smismo.study.metering import MODE_CHOICES
+from smismo.study.savings import MODE_CHOICES
 from smismo.thesis.monte_carlo import finished
 from smismo.thesis.numbers import THESIS
 from smismo.thesis.outline import (

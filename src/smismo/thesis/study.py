@@ -109,9 +109,9 @@ class ThesisStudy:
         the Monte Carlos up on the workers, before the first section.
     savings : dict of str to Outcome
         Per scenario of :data:`~smismo.thesis.outline.METERING_SCENARIOS`, the
-        :class:`~smismo.study.metering.SavingStudy` of the LQI with metering modes over
+        :class:`~smismo.study.savings.SavingStudy` of the LQI with metering modes over
         the default uncertainty; the comparisons ``"metering-<scenario>"`` run it
-        normal, powered and with every mode (:data:`~smismo.study.metering.MODE_CHOICES`).
+        normal, powered and with every mode (:data:`~smismo.study.savings.MODE_CHOICES`).
     """
 
     system: SystemParameters

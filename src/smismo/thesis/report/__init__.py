@@ -17,9 +17,9 @@ from smismo.thesis.report.beyond import beyond_the_thesis
 from smismo.thesis.report.comparisons import comparison
 from smismo.thesis.report.coupling import coupling
 from smismo.thesis.report.introduction import introduction, rerunning
-from smismo.thesis.report.metering import metering_modes
-from smismo.thesis.report.modes import modes
+from smismo.thesis.report.metering_modes import metering_modes
 from smismo.thesis.report.operating_points import operating_points
+from smismo.thesis.report.poles import modes
 from smismo.thesis.report.real_axis import on_a_real_axis
 from smismo.thesis.report.validation import validation
 from smismo.thesis.report.writer import write_report_files

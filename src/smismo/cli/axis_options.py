@@ -12,7 +12,7 @@ import dataclasses
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.errors import ParameterError, UnitError
 from smismo.scenario import AxisEffects, Scenario, Sensors
-from smismo.scenario.axis import SIGNALS
+from smismo.scenario.effects import SIGNALS
 from smismo.units import parse_quantity
 
 __all__ = ["add_axis_arguments", "with_axis_arguments"]

@@ -1,6 +1,6 @@
 """``smismo analyse metering``: where each independent-metering mode holds a steady motion.
 
-The force each mode holds at each velocity (:mod:`smismo.analysis.metering`), as a CSV
+The force each mode holds at each velocity (:mod:`smismo.analysis.mode_ranges`), as a CSV
 and a plotted map, and a table at a few velocities; for the operating-point flags'
 system and mounting.
 """
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from smismo.analysis.metering import (
+from smismo.analysis.mode_ranges import (
     CAVITATION_MARGIN,
     MODES,
     float_velocity,

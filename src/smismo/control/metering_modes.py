@@ -1,7 +1,7 @@
 """Which metering mode to run and at what pressure: the pressure planner and the supervisor.
 
 The thesis holds the rod pressure at 20 bar and never switches. Independent metering can
-do better on two counts (:mod:`smismo.analysis.metering` has the modes and where each holds
+do better on two counts (:mod:`smismo.analysis.mode_ranges` has the modes and where each holds
 a steady motion):
 
 - :class:`PressurePlanner`: the lowest rod-pressure reference at which the mode holds the
@@ -34,7 +34,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import ClassVar
 
-from smismo.analysis.metering import (
+from smismo.analysis.mode_ranges import (
     MODES,
     Connection,
     Ranges,
@@ -202,7 +202,7 @@ class BoundPlanner:
     """A :class:`PressurePlanner` for one system, as a metered run asks it every sample.
 
     Its :meth:`interval`, :meth:`target` and :meth:`holds`, without the system. The
-    chambers' admissible pressures (:func:`~smismo.analysis.metering.pressure_ranges`,
+    chambers' admissible pressures (:func:`~smismo.analysis.mode_ranges.pressure_ranges`,
     which the load does not enter) are kept per mode at the last velocity asked: a
     reference velocity that stays put asks for them once. The load's share is computed
     at every call; the numbers are the planner's own.

@@ -2,7 +2,7 @@
 
 The thesis holds the rod pressure at 20 bar and lets each valve take either line. This
 section runs its LQI (anti-windup on) three ways on the thesis' scenarios and a press's
-work cycle (:data:`smismo.study.metering.MODE_CHOICES`), sets their energy, tracking and
+work cycle (:data:`smismo.study.savings.MODE_CHOICES`), sets their energy, tracking and
 switching side by side, and gives the saving's spread over the default uncertainty.
 Every statement with a number is computed from the runs.
 """
@@ -14,12 +14,12 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from smismo.control.modes import ModeSupervisor, PressurePlanner
+from smismo.control.metering_modes import ModeSupervisor, PressurePlanner
 from smismo.report.document import Heading, Paragraph, Report, Table
 from smismo.report.metering_figures import mode_timeline_figure
 from smismo.report.metering_tables import metering_baseline, metering_table
 from smismo.study.comparison import ComparisonRun
-from smismo.study.metering import SavingStudy, saving
+from smismo.study.savings import SavingStudy, saving
 from smismo.study.uncertainty import default_uncertainty
 from smismo.thesis.outline import METERING_SEED
 from smismo.thesis.study import ThesisStudy, comparison_runs

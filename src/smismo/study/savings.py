@@ -5,9 +5,9 @@ A controller runs in one of three ways (:data:`MODE_CHOICES`):
 - ``normal``: as the thesis runs it, the rod pressure held at the scenario's reference
   (20 bar) and each valve free to take either line;
 - ``powered``: the powered modes only (extension, retraction: each valve kept on its
-  mode's line) at the planned pressure (:class:`~smismo.control.modes.PressurePlanner`);
+  mode's line) at the planned pressure (:class:`~smismo.control.metering_modes.PressurePlanner`);
 - ``auto``: every mode, switched by the supervisor
-  (:class:`~smismo.control.modes.ModeSupervisor`), at the planned pressure.
+  (:class:`~smismo.control.metering_modes.ModeSupervisor`), at the planned pressure.
 
 :func:`mode_summary` measures a run with modes; :func:`saving` compares two runs' pump
 energy.
@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo.analysis.metering import MODES
+from smismo.analysis.mode_ranges import MODES
 from smismo.control import catalogue
 from smismo.control.controller import Controller
 from smismo.control.metered import MeteredController, metered_controller
-from smismo.control.modes import MODE_NAMES, ModeSupervisor, PressurePlanner
+from smismo.control.metering_modes import MODE_NAMES, ModeSupervisor, PressurePlanner
 from smismo.control.synthesis import Domain
 from smismo.errors import ParameterError
 from smismo.metrics import (
