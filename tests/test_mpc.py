@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import os
 import signal
 import subprocess
@@ -17,7 +18,12 @@ from scipy.optimize import lsq_linear
 
 from smismo.control import design, design_model, realise
 from smismo.control.model import DesignModel
-from smismo.control.mpc import PredictiveController, PredictiveSession, predictive_controller
+from smismo.control.mpc import (
+    PredictiveController,
+    PredictiveSession,
+    QpSolver,
+    predictive_controller,
+)
 from smismo.control.programme import BoxProgramme, Solution
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
@@ -32,7 +38,10 @@ from smismo.study.comparison import design_point
 from smismo.study.real_axis import REALISTIC
 from smismo.trim import OperatingPoint
 
-pytest.importorskip("osqp")
+needs_osqp = pytest.mark.skipif(
+    importlib.util.find_spec("osqp") is None, reason="OSQP (the [mpc] extra) is not installed"
+)
+SOLVERS = ["active-set", pytest.param("osqp", marks=needs_osqp)]
 
 
 @pytest.fixture(scope="module")
@@ -71,9 +80,18 @@ def test_without_limits_it_is_the_lq_controller(
     assert not session.solve_times  # the free optimum was always feasible
 
 
-def test_constrained_move_is_the_bounded_least_squares_solution(model: DesignModel) -> None:
-    """Against scipy's bounded-variable least squares on H = L L' (an independent solver)."""
-    controller = predictive_controller(model, horizon=10)
+@pytest.mark.parametrize(
+    ("qp_solver", "within"),
+    [("active-set", 1e-9), pytest.param("osqp", 1e-4, marks=needs_osqp)],
+)
+def test_constrained_move_is_the_bounded_least_squares_solution(
+    model: DesignModel, qp_solver: QpSolver, within: float
+) -> None:
+    """Against scipy's bounded-variable least squares on H = L L' (an independent solver).
+
+    The active-set solver meets it to round-off, OSQP to its tolerance.
+    """
+    controller = predictive_controller(model, horizon=10, qp_solver=qp_solver)
     cholesky = np.linalg.cholesky(controller.hessian)
     session = controller.session()
     rng = np.random.default_rng(7)
@@ -94,13 +112,14 @@ def test_constrained_move_is_the_bounded_least_squares_solution(model: DesignMod
             continue
         solved += 1
         reference_solution = lsq_linear(
-            cholesky.T, -np.linalg.solve(cholesky, q), bounds=(low, high), method="bvls"
-        )
+            cholesky.T, -np.linalg.solve(cholesky, q), bounds=(low, high), method="bvls",
+            tol=1e-15, lsmr_tol=None,
+        )  # fmt: skip
         expected = controller.command_offset + steady + reference_solution.x[:2]
-        np.testing.assert_allclose(raw, expected, atol=1e-4)
+        np.testing.assert_allclose(raw, expected, atol=within)
         assert np.all(np.abs(u) <= 1.0)
     assert solved > 10 and session.fallbacks == 0
-    assert session.excess < 1e-5
+    assert session.excess < (1e-5 if qp_solver == "osqp" else 1e-15)
 
 
 def test_runs_within_the_limits_on_the_nonlinear_plant() -> None:
@@ -146,6 +165,7 @@ def _design_point(system: SystemParameters, scenario: Scenario) -> OperatingPoin
         ({"horizon": 0}, "horizon"),
         ({"horizon": 500}, "horizon"),
         ({"horizon": 2.5}, "horizon"),
+        ({"qp_solver": "cvxopt"}, "qp_solver 'cvxopt': allowed active-set, osqp"),
     ],
 )
 def test_bad_settings_are_rejected(
@@ -155,6 +175,7 @@ def test_bad_settings_are_rejected(
         predictive_controller(model, **kwargs)  # type: ignore[arg-type]
 
 
+@needs_osqp
 def test_the_solver_object_solves_as_osqp_s_interface_does(model: DesignModel) -> None:
     """Solves through OSQP's solver object give its interface's solutions, bit for bit."""
     controller = predictive_controller(model, horizon=10)
@@ -178,10 +199,12 @@ def test_the_solver_object_solves_as_osqp_s_interface_does(model: DesignModel) -
         assert np.all(ours.x >= low - 1e-6) and np.all(ours.x <= high + 1e-6)
 
 
+@needs_osqp
 def test_a_ctrl_c_osqp_caught_during_a_solve_is_passed_on(model: DesignModel) -> None:
     """OSQP's SIGINT handler ends a solve with its own status; the session raises it on."""
-    controller = predictive_controller(model, horizon=10)
+    controller = predictive_controller(model, horizon=10, qp_solver="osqp")
     session = controller.session()
+    assert session._programme is not None
     interrupted = Solution(session._programme.interrupted, 0, 0.0, np.zeros(20))
     session._programme.solve = lambda *_: interrupted  # type: ignore[method-assign]
     rng = np.random.default_rng(7)
@@ -207,7 +230,7 @@ from smismo.trim import find_operating_point
 
 op = find_operating_point(SystemParameters(), velocity=0.03, external_force=100e3,
                           rod_pressure=20e5)
-controller = predictive_controller(design_model(op), horizon=10)
+controller = predictive_controller(design_model(op), horizon=10, qp_solver="osqp")
 session = controller.session()
 real = session._programme.solve
 
@@ -232,6 +255,7 @@ sys.exit(0 if session.solve_times else 3)
 
 
 @pytest.mark.slow
+@needs_osqp
 @pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks here")
 def test_a_ctrl_c_a_solver_s_own_handler_would_lose_reaches_python() -> None:
     """A Ctrl-C while OSQP's handler is in place, after its last check, is not lost."""
@@ -251,6 +275,7 @@ from smismo.study.comparison import build_controller
 
 scenario = preset("thesis-vertical")
 controller = build_controller("mpc", SystemParameters(), OperatingCondition(), scenario)
+controller = controller.with_solver("osqp")  # the loop returns to Python for its solves
 solves = []
 real = PredictiveSession.solve
 
@@ -275,6 +300,7 @@ sys.exit(0 if solves else 3)
 
 
 @pytest.mark.slow
+@needs_osqp
 @pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="no signal masks here")
 def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
     """The compiled loop holds a Ctrl-C back over a piece and its solves, then raises it."""
@@ -377,31 +403,35 @@ def _assert_same_runs(compiled: RunLog, stepwise: RunLog) -> None:
         _assert_close(getattr(compiled, field), getattr(stepwise, field), 1e-9)
 
 
+@pytest.mark.parametrize("qp_solver", SOLVERS)
 @pytest.mark.parametrize(
     ("name", "axis", "estimator"),
     [("thesis-vertical", False, False), ("thesis-vertical", True, False),
      ("thesis-horizontal", False, True)],  # where each binds the limits within 3 s
 )  # fmt: skip
 def test_the_compiled_loop_runs_the_step_by_step_loop_s_samples(
-    name: str, axis: bool, estimator: bool
+    name: str, axis: bool, estimator: bool, qp_solver: QpSolver
 ) -> None:
     """Same law (the compiled plan), same plant steps: equal to round-off, same solves."""
     scenario = dataclasses.replace(preset(name), duration=3.0, metrics_step=None,
                                    axis=REALISTIC if axis else AxisEffects())  # fmt: skip
     system = SystemParameters()
     controller = predictive_controller(design_model(_design_point(system, scenario)),
-                                       estimator=estimator, anti_windup=True)  # fmt: skip
+                                       estimator=estimator, anti_windup=True,
+                                       qp_solver=qp_solver)  # fmt: skip
     logs, (fast, slow), axes, done, times = _both_loops(controller, scenario)
     assert done == [scenario.samples] * 2
-    assert len(fast.solve_times) == len(slow.solve_times) > 100  # the limits bind
+    assert len(fast.iterations) == len(slow.iterations) > 100  # the limits bind
     assert fast.iterations == slow.iterations and fast.fallbacks == slow.fallbacks == 0
     _assert_same_runs(*logs)
     if axis:
         np.testing.assert_allclose(axes[0].measured, axes[1].measured, rtol=1e-12, atol=1e-12)
-        np.testing.assert_array_equal(axes[0].held, axes[1].held)
+        np.testing.assert_allclose(axes[0].held, axes[1].held, rtol=0, atol=1e-12)
     assert np.all(np.isfinite(times)) and np.all(times > 0.0)
-    # a step with a solve takes at least OSQP's own time for it
+    # a step with a solve takes at least OSQP's own time for it (the compiled loop lists
+    # none of the active-set solver's, which its samples' times include)
     assert np.sum(times) >= sum(fast.solve_times)
+    assert (len(fast.solve_times) > 0) == (qp_solver == "osqp")
 
 
 def test_the_loops_stop_alike_where_the_run_stops_being_finite() -> None:
@@ -417,7 +447,8 @@ def test_the_loops_stop_alike_where_the_run_stops_being_finite() -> None:
     assert np.all(np.isfinite(times[:401])) and np.all(np.isnan(times[401:]))
 
 
-def test_the_loops_fall_back_alike_where_the_solver_fails() -> None:
+@needs_osqp
+def test_the_loops_fall_back_alike_where_osqp_fails() -> None:
     def failing(session: PredictiveSession) -> None:  # every solve ends unsolved
         real = session._programme.solve
 
@@ -430,11 +461,32 @@ def test_the_loops_fall_back_alike_where_the_solver_fails() -> None:
 
     scenario = dataclasses.replace(preset("thesis-vertical"), duration=1.0, metrics_step=None)
     system = SystemParameters()
-    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    controller = predictive_controller(
+        design_model(_design_point(system, scenario)), qp_solver="osqp"
+    )
     logs, (fast, slow), _, done, _ = _both_loops(controller, scenario, prepare=failing)
     assert done[0] == done[1] == scenario.samples
     assert fast.fallbacks == slow.fallbacks > 10
     _assert_same_runs(*logs)
+
+
+def test_the_loops_fall_back_alike_where_the_active_set_solver_reaches_its_cap() -> None:
+    """At its step cap the sample applies the clipped LQI, counted, in either loop."""
+    scenario = dataclasses.replace(preset("thesis-vertical"), duration=1.0, metrics_step=None)
+    system = SystemParameters()
+    controller = predictive_controller(design_model(_design_point(system, scenario)))
+    assert controller.step_cap == 4 * controller.hessian.shape[0]
+    capped = dataclasses.replace(controller, step_cap=1)
+    logs, (fast, slow), _, done, _ = _both_loops(capped, scenario)
+    assert done[0] == done[1] == scenario.samples
+    assert fast.fallbacks == slow.fallbacks > 10
+    assert fast.iterations == slow.iterations
+    _assert_same_runs(*logs)
+    fell_back = logs[0].raw  # where the cap was reached, the raw command is the LQI's
+    result = simulate(system, capped, scenario)
+    assert result.fallbacks == fast.fallbacks and result.solves == len(fast.iterations)
+    assert np.max(np.abs(fell_back)) > 1.0  # the LQI's command beyond the limits, clipped
+    assert np.max(np.abs(logs[0].commands)) <= 1.0
 
 
 def test_the_compiled_loop_refuses_arrays_of_another_run() -> None:

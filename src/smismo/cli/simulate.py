@@ -20,6 +20,7 @@ from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.progress import Progress
 from smismo.control import catalogue
 from smismo.control.controller import label
+from smismo.control.mpc import QP_SOLVERS
 from smismo.errors import ParameterError
 from smismo.export.c_code import SOURCE
 from smismo.export.files import DESCRIPTION, ControllerSource, read_controller_file
@@ -144,6 +145,13 @@ def _common(parser: argparse.ArgumentParser) -> None:
         "no modes), powered (extension and retraction modes at the planned pressure), auto "
         "(every metering mode, switched on the fly); default normal",
     )
+    group.add_argument(
+        "--qp-solver",
+        choices=QP_SOLVERS,
+        default="active-set",
+        help="the predictive controllers' programme solver: smismo's exact active-set method "
+        "(default) or OSQP (the [mpc] extra)",
+    )
     group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
     group.add_argument("--json", action="store_true", help="print the metrics as JSON")
     group.add_argument("--quiet", action="store_true", help="no progress display")
@@ -242,6 +250,7 @@ def _run(
             progress=progress,
             built=built,
             modes=args.modes,
+            qp_solver=args.qp_solver,
         )
     finally:
         progress.close()

@@ -217,14 +217,13 @@ _ENTRIES = (
     ),
     CatalogueEntry(
         name="mpc", family="predictive", integral=True, kind=PredictiveController,
-        anti_windup="back-calculation", requires=("mpc",), base="lqi", builder=_predictive,
-        description="the LQI with the valve limits as constraints (OSQP)",
+        anti_windup="back-calculation", base="lqi", builder=_predictive,
+        description="the LQI with the valve limits as constraints",
     ),
     CatalogueEntry(
         name="mpc-kf", family="predictive", integral=True, estimator=True,
-        kind=PredictiveController, anti_windup="back-calculation", requires=("mpc",),
-        base="lqg-i", builder=_predictive,
-        description="the LQG-I with the valve limits as constraints (OSQP)",
+        kind=PredictiveController, anti_windup="back-calculation", base="lqg-i",
+        builder=_predictive, description="the LQG-I with the valve limits as constraints",
     ),
 )  # fmt: skip
 CATALOGUE: dict[str, CatalogueEntry] = {item.name: item for item in _ENTRIES}

@@ -12,19 +12,24 @@ deviation from the steady state ``(xi_s, u_s)`` that the LQI settles in for the 
 references. Without active limits the solution is the LQI law exactly (the terminal cost
 makes the finite horizon infinite); with them, it plans the two openings together within
 the limits instead of clipping each. The quadratic programme (``2 N`` variables, box
-constraints) is solved by OSQP, warm-started from the previous solve, at the samples where
-the free optimum (the LQI's plan, ``-H^-1 F xi``) leaves the limits; otherwise that plan
-is the exact solution and no solver is needed. Should OSQP not converge, the sample falls
-back to the clipped LQI command.
+constraints) is solved at the samples where the free optimum (the LQI's plan,
+``-H^-1 F xi``) leaves the limits; otherwise that plan is the exact solution and no solver
+is needed. The solver (``qp_solver``) is by default smismo's exact dual active-set method
+(:mod:`smismo.control.box_qp`), compiled into the loop and warm-started from the last
+sample's working set; OSQP, warm-started from the previous solve, is the alternative.
+Should the solver not reach the optimum (the active-set method within its step cap, OSQP
+within its tolerance), the sample falls back to the clipped LQI command.
 
 An MPC is not a linear realisation: it is another final kind of
 :class:`~smismo.control.controller.Controller`. Its sample around the programme is
-compiled (:mod:`smismo.control.plan`); the simulator runs it in a compiled loop that calls
-OSQP where the limits bind (:mod:`smismo.simulation.predictive`) and records each step's
-time. Its ``a`` ... ``e`` are those of the LQI: its unconstrained equivalent, which gives
-the state update, the bumpless start and the small-signal margins.
+compiled (:mod:`smismo.control.plan`); the simulator runs it in a compiled loop, which
+solves the programme itself or calls OSQP where the limits bind
+(:mod:`smismo.simulation.predictive`), and records each step's time. Its ``a`` ... ``e``
+are those of the LQI: its unconstrained equivalent, which gives the state update, the
+bumpless start and the small-signal margins.
 
-OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``.
+OSQP is the ``[mpc]`` extra: ``pip install 'smismo[mpc]'``; the default solver needs
+nothing beyond the core install.
 
 Examples
 --------
@@ -46,7 +51,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import final
+from typing import Literal, final
 
 import smismo._numerics  # noqa: F401  (first: see its docstring)
 
@@ -55,6 +60,7 @@ from numpy.typing import NDArray
 
 from smismo._jit import bound_entry
 from smismo._signals import interrupts_held
+from smismo.control.box_qp import BoxWork, box_work, clear_box, solve_box
 from smismo.control.controller import (
     COMMAND_LIMIT,
     DEFAULT_TRACKING_TIME,
@@ -79,9 +85,11 @@ from smismo.errors import ParameterError
 
 __all__ = [
     "DEFAULT_HORIZON",
+    "QP_SOLVERS",
     "SNAP",
     "PredictiveController",
     "PredictiveSession",
+    "QpSolver",
     "predictive_controller",
 ]
 
@@ -94,6 +102,13 @@ SNAP = 1e-5
 """A planned command this close to a limit [-] is set onto it (OSQP meets a bound to
 within its tolerance, from either side)."""
 _MAX_ITERATIONS = 4000
+"""OSQP's iteration limit."""
+STEPS_PER_MOVE = 4
+"""The active-set solver's step cap per variable of the programme: ``4 * 2N`` steps."""
+
+QpSolver = Literal["active-set", "osqp"]
+QP_SOLVERS: tuple[QpSolver, ...] = ("active-set", "osqp")
+"""The programme's solvers: smismo's exact dual active-set method (the default), OSQP."""
 
 
 @final
@@ -120,6 +135,12 @@ class PredictiveController(Controller):
         ``u_s`` per unit of reference deviation.
     lqi_gain : ndarray, shape (2, 5)
         The LQI gain on ``xi`` (the unconstrained law, and the fallback).
+    inverse_hessian : ndarray, shape (2N, 2N)
+        ``H^-1``, for the active-set solver.
+    qp_solver : {"active-set", "osqp"}
+        The programme's solver (module notes).
+    step_cap : int
+        The active-set solver's most steps per solve.
     """
 
     horizon: int = 0
@@ -129,15 +150,31 @@ class PredictiveController(Controller):
     steady_state: NDArray[np.float64] = field(default_factory=lambda: np.zeros((5, 2)))
     steady_command: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 2)))
     lqi_gain: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 5)))
+    inverse_hessian: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    qp_solver: QpSolver = "active-set"
+    step_cap: int = 0
 
     def plan_arrays(self) -> PlanArrays:
         """The matrices of the compiled sample (:mod:`smismo.control.plan`)."""
         return PlanArrays(
             *(np.ascontiguousarray(m, dtype=np.float64) for m in (
                 self.estimate, self.steady_command, self.steady_state, self.lqi_gain,
-                self.free_plan, self.gradient, self.command_offset,
+                self.free_plan, self.gradient, self.command_offset, self.inverse_hessian,
             ))
         )  # fmt: skip
+
+    def with_solver(self, qp_solver: QpSolver) -> PredictiveController:
+        """The same controller with its programme solved by ``qp_solver``.
+
+        Raises
+        ------
+        ParameterError
+            If ``qp_solver`` is not one of :data:`QP_SOLVERS`.
+        SmismoError
+            If it is ``"osqp"`` and OSQP is not installed.
+        """
+        _check_solver(qp_solver)
+        return dataclasses.replace(self, qp_solver=qp_solver)
 
     def session(self, limit: float = COMMAND_LIMIT) -> PredictiveSession:
         """A fresh solver for one run.
@@ -158,12 +195,15 @@ class PredictiveSession(ControllerSession):
         the simulator's compiled loop (:mod:`smismo.simulation.predictive`) does not call
         :meth:`step` and records its own times.
     solve_times : list of float
-        OSQP's own solve time [s] of each step that needed it: where the free optimum
-        of the programme (the LQI plan) would leave the limits.
+        The solver's time [s] at each step that needed it, where the free optimum of the
+        programme (the LQI plan) would leave the limits: OSQP's own solve time, or the
+        wall time of the active-set solver's compiled call (which the compiled loop makes
+        within its sample, and does not list here).
     iterations : list of int
-        OSQP's iterations at those steps.
+        The solver's iterations at those steps (the active-set solver's steps).
     fallbacks : int
-        Steps at which OSQP did not converge and the clipped LQI command was used.
+        Steps at which the solver did not reach the optimum and the clipped LQI command
+        was used.
     excess : float
         Largest amount by which a plan exceeded the limits [-] (negative: never reached
         them), before it was set onto them.
@@ -171,20 +211,34 @@ class PredictiveSession(ControllerSession):
 
     def __init__(self, controller: PredictiveController, limit: float) -> None:
         super().__init__(controller, limit)
-        self._programme = BoxProgramme(controller.hessian, _TOLERANCE, _MAX_ITERATIONS)
+        self._predictive = controller
         moves = controller.hessian.shape[0]
         self._arrays = controller.plan_arrays()
         self._work = plan_work(moves)
+        self._box = box_work(moves)
+        self._programme: BoxProgramme | None = None
+        if controller.qp_solver == "osqp":
+            self._programme = BoxProgramme(controller.hessian, _TOLERANCE, _MAX_ITERATIONS)
         # the compiled functions loaded (or compiled) now, not within a timed step
         plan_sample(self._arrays, np.zeros(controller.order), np.zeros(5), 1.0, self._work)
         planned_command(self._arrays, self._work, False)
         # without numba's dispatch at every solve (smismo._jit.bound_entry)
         self._snap = bound_entry(snap_move, self._work, np.zeros(moves), SNAP)
+        work = self._work
+        self._solve_box = bound_entry(
+            solve_box, self._arrays.inverse_hessian, work.plan, work.low, work.high, self._box,
+            controller.step_cap,
+        )  # fmt: skip
         self.step_times: list[float] = []
         self.solve_times: list[float] = []
         self.iterations: list[int] = []
         self.fallbacks = 0
         self.excess = -np.inf
+
+    @property
+    def predictive(self) -> PredictiveController:
+        """The predictive controller this session runs (:attr:`controller`)."""
+        return self._predictive
 
     @property
     def plan(self) -> PlanArrays:
@@ -196,16 +250,35 @@ class PredictiveSession(ControllerSession):
         """The present sample's plan (:func:`~smismo.control.plan.plan_sample` fills it)."""
         return self._work
 
+    @property
+    def box(self) -> BoxWork:
+        """The active-set solver's working set, kept from sample to sample."""
+        return self._box
+
     def solve(self, *, held: bool = False) -> bool:
-        """Solve the programme of :attr:`work`; whether OSQP converged.
+        """Solve the programme of :attr:`work`; whether the solver reached the optimum.
 
         If it did, ``work.move`` holds the first move (from ``u_0 + u_s``), set onto a
-        limit it meets to within :data:`SNAP`; if not, the step counts in
-        :attr:`fallbacks`. A Ctrl-C during the solve is held back until it has returned
+        limit it meets to within :data:`SNAP` (OSQP's move; the active-set solver's meets
+        its bounds exactly); if not, the step counts in :attr:`fallbacks`. A Ctrl-C during
+        an OSQP solve is held back until it has returned
         (:func:`smismo._signals.interrupts_held`); ``held``: the caller holds it back
         already, over many solves (the compiled loop, over each of its pieces).
         """
         work, programme = self._work, self._programme
+        if programme is None:
+            began = time.perf_counter()
+            solved, steps = self._solve_box(
+                self._arrays.inverse_hessian, work.plan, work.low, work.high, self._box,
+                self._predictive.step_cap,
+            )  # fmt: skip
+            self.solve_times.append(time.perf_counter() - began)
+            self.iterations.append(steps)
+            if not solved:
+                self.fallbacks += 1
+                return False
+            self.excess = max(self.excess, self._snap(work, self._box.solution, 0.0))
+            return True
         if held:
             result = programme.solve(work.gradient, work.low, work.high)
         else:
@@ -235,10 +308,12 @@ class PredictiveSession(ControllerSession):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(planned u, the unconstrained LQI's u)`` of the sample.
 
-        The plan lies within the limits up to OSQP's tolerance (the sample clips it).
+        The plan lies within the limits (OSQP's up to its tolerance: the sample clips it).
         """
         work = self._work
-        if not plan_sample(self._arrays, z, w, self._limit, work):
+        if plan_sample(self._arrays, z, w, self._limit, work):
+            clear_box(self._box)  # the free plan is this sample's solution
+        else:
             planned_command(self._arrays, work, self.solve())
         return work.raw.copy(), work.unconstrained.copy()
 
@@ -266,6 +341,7 @@ def predictive_controller(
     sample_time: float = DEFAULT_SAMPLE_TIME,
     anti_windup: bool = False,
     tracking_time: float = DEFAULT_TRACKING_TIME,
+    qp_solver: QpSolver = "active-set",
 ) -> PredictiveController:
     """The thesis' LQI (weights of Tables 7.2-7.3) as a constrained predictive controller.
 
@@ -287,6 +363,9 @@ def predictive_controller(
         and the unconstrained LQI's (as :func:`smismo.control.realise` does for the LQI).
     tracking_time : float
         Back-calculation time constant [s].
+    qp_solver : {"active-set", "osqp"}
+        The programme's solver: smismo's exact active-set method, compiled into the
+        simulator's loop, or OSQP (the ``[mpc]`` extra).
 
     Returns
     -------
@@ -296,7 +375,7 @@ def predictive_controller(
 
     if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
         raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
-    osqp_module()
+    _check_solver(qp_solver)
     base = thesis_lqg_i if estimator else thesis_lqi
     lqi = base(model, domain="discrete", sample_time=sample_time)
     realised = realise(lqi, anti_windup=anti_windup, tracking_time=tracking_time)
@@ -315,6 +394,7 @@ def predictive_controller(
     hessian, gradient = _condensed(phi, gamma, q, r, np.asarray(riccati), horizon)
     fields = {f.name: getattr(realised, f.name) for f in dataclasses.fields(Controller)}
     fields["name"] = name or ("mpc-kf" if estimator else "mpc")
+    inverse = np.linalg.inv(hessian)
     return PredictiveController(
         **fields,
         horizon=horizon,
@@ -324,7 +404,18 @@ def predictive_controller(
         steady_state=steady_state,
         steady_command=-gain @ steady_state,
         lqi_gain=gain,
+        inverse_hessian=np.ascontiguousarray(0.5 * (inverse + inverse.T)),
+        qp_solver=qp_solver,
+        step_cap=STEPS_PER_MOVE * hessian.shape[0],
     )
+
+
+def _check_solver(qp_solver: str) -> None:
+    """Raise unless ``qp_solver`` is one of :data:`QP_SOLVERS` and can run here."""
+    if qp_solver not in QP_SOLVERS:
+        raise ParameterError(f"qp_solver {qp_solver!r}: allowed {', '.join(QP_SOLVERS)}")
+    if qp_solver == "osqp":
+        osqp_module()
 
 
 def _condensed(

@@ -7,7 +7,8 @@ augmented state and ``dr = r - r_0`` the reference deviation (:mod:`smismo.contr
   ``xi - xi_s``, the unconstrained LQI command, the free plan ``-H^-1 F (xi - xi_s)`` and
   whether it lies within the limits; where it does not, the programme's linear term and
   bounds for the solver;
-- :func:`snap_move`: the solver's first move, set onto a bound it meets;
+- :func:`snap_move`: the solver's first move, set onto a bound it meets (OSQP's), or
+  taken as it is (the exact active-set solver's, :mod:`smismo.control.box_qp`);
 - :func:`planned_command`: the command of the plan (the free one, the solver's first
   move, or the clipped LQI where the solver failed).
 
@@ -54,6 +55,8 @@ class PlanArrays(NamedTuple):
         ``F``: the programme's linear term per unit of ``xi - xi_s``.
     command_offset : ndarray, shape (2,)
         u_0 [-].
+    inverse_hessian : ndarray, shape (2N, 2N)
+        ``H^-1`` of the programme (for the active-set solver).
     """
 
     estimate: NDArray[np.float64]
@@ -63,6 +66,7 @@ class PlanArrays(NamedTuple):
     free_plan: NDArray[np.float64]
     gradient: NDArray[np.float64]
     command_offset: NDArray[np.float64]
+    inverse_hessian: NDArray[np.float64]
 
 
 class PlanWork(NamedTuple):

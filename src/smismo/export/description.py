@@ -245,14 +245,14 @@ def describe(controller: Controller) -> ControllerDescription:
     Raises
     ------
     ParameterError
-        For a predictive controller: it solves a quadratic programme with OSQP at every
-        sample, which no fixed set of matrices describes.
+        For a predictive controller: it solves a quadratic programme at every sample,
+        which no fixed set of matrices describes.
     """
     if isinstance(controller, PredictiveController):
         raise ParameterError(
-            f"{controller.name} cannot be exported: it solves a quadratic programme (OSQP) "
-            "at every sample, which no fixed law describes, and smismo does not generate "
-            "solver code; export its unconstrained law instead (lqi for mpc, lqg-i for mpc-kf)"
+            f"{controller.name} cannot be exported: it solves a quadratic programme at every "
+            "sample, which no fixed law describes, and smismo does not generate solver code; "
+            "export its unconstrained law instead (lqi for mpc, lqg-i for mpc-kf)"
         )
     if not isinstance(controller, Realisation):
         raise ParameterError(f"{controller.name}: only a linear realisation can be exported")

@@ -221,8 +221,10 @@ def _milliseconds(value: float) -> str:
 def step_time_table(results: Sequence[SimulationResult]) -> tuple[list[str], list[list[str]]]:
     """Wall time per controller step of the runs that recorded it (predictive control).
 
-    Columns: mean, 99.9th percentile and worst step [us], and the share of steps longer
-    than the sample time [%]; one row per run. Empty rows if no run recorded step times.
+    Columns: mean, 99.9th percentile and worst step [us], the share of steps longer than
+    the sample time [%], and of a predictive controller the samples whose programme was
+    solved and those that fell back to the clipped unconstrained law; one row per run.
+    Empty rows if no run recorded step times.
     """
     header = [
         "controller",
@@ -230,6 +232,8 @@ def step_time_table(results: Sequence[SimulationResult]) -> tuple[list[str], lis
         "99.9 % of steps within [us]",
         "worst step [us]",
         "steps over the sample time [%]",
+        "programmes solved",
+        "fallbacks",
     ]
     rows = []
     for result in results:
@@ -246,6 +250,8 @@ def step_time_table(results: Sequence[SimulationResult]) -> tuple[list[str], lis
                 f"{1e6 * np.percentile(times, 99.9):.0f}",
                 f"{1e6 * times.max():.0f}",
                 f"{over:.3g}",
+                f"{result.solves}",
+                f"{result.fallbacks}",
             ]
         )
     return header, rows

@@ -1,16 +1,19 @@
-"""The predictive controller's closed loop, compiled, with OSQP called between its pieces.
+"""The predictive controller's closed loop, compiled, with its programme solved within.
 
 A :class:`~smismo.control.mpc.PredictiveSession`'s samples run here instead of on the
 step-by-step loop of :mod:`smismo.simulation.stepwise`: the sample (the compiled law of
 :mod:`smismo.control.plan`, the clipping, the state update) and the plant's advance (the
-compiled kernel's own functions, with a scenario's axis effects) run in a compiled loop,
-which returns to Python only at a sample whose free plan leaves the limits. There the
-session's OSQP solve (:meth:`~smismo.control.mpc.PredictiveSession.solve`) gives the first
-move, and the loop goes on from the same sample.
+compiled kernel's own functions, with a scenario's axis effects) run in a compiled loop.
+At a sample whose free plan leaves the limits, the exact active-set solver
+(:mod:`smismo.control.box_qp`) solves the programme within the loop; with OSQP as the
+controller's solver, the loop returns to Python there instead, the session's OSQP solve
+(:meth:`~smismo.control.mpc.PredictiveSession.solve`) gives the first move, and the loop
+goes on from the same sample.
 
 Each sample's controller time is measured in the loop by the processor's time-stamp counter
 (:func:`smismo._jit.cycle_count`, calibrated against :func:`time.perf_counter` over the
-run), plus the wall time of its solve, if it had one. Where there is no such counter
+run), the active-set solver's solve included, plus the wall time of its OSQP solve, if it
+had one. Where there is no such counter
 (:data:`smismo._jit.CYCLE_COUNTER` false), each compiled stretch's wall time is shared
 evenly by the samples it ran, the plant's steps included (an upper bound of the
 controller's time).
@@ -27,8 +30,9 @@ from numpy.typing import NDArray
 
 from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit, jit_entry
 from smismo._signals import interrupt_pending, interrupts_held
+from smismo.control.box_qp import BoxWork, clear_box, solve_box
 from smismo.control.mpc import PredictiveSession
-from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command
+from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command, snap_move
 from smismo.errors import ParameterError
 from smismo.plant import PlantConstants
 from smismo.simulation.axis import sense
@@ -38,8 +42,8 @@ from smismo.simulation.stepwise import PROGRESS_PERIOD, LoopInputs
 __all__ = ["run_predictive"]
 
 _REACHED, _SOLVE, _ENDED = 0, 1, 2
-"""What the compiled loop stopped at: the sample asked for, a sample that needs the solver,
-or a sample whose state or commands stopped being finite."""
+"""What the compiled loop stopped at: the sample asked for, a sample that needs OSQP, or a
+sample whose state or commands stopped being finite."""
 _PIECE = 1000
 """Samples per compiled call at most (between them the run reports its progress, and a
 Ctrl-C is seen: it is held back within a piece and its solves)."""
@@ -64,6 +68,14 @@ class _Loop(NamedTuple):
     z_next: NDArray[np.float64]
     cycles: NDArray[np.int64]
     scratch: NDArray[np.float64]
+    exact: bool
+    """Whether the loop solves the programme itself (else it returns for OSQP)."""
+    box: BoxWork
+    cap: int
+    steps: NDArray[np.int64]
+    """The solver's steps (OSQP's iterations) at each sample; -1 without a solve."""
+    tally: NDArray[np.float64]
+    """``[fallbacks, excess]`` of the loop's own solves."""
 
 
 @jit_entry
@@ -97,6 +109,21 @@ def _finish(loop: _Loop, k: int, limit: float, log: RunLog) -> None:
     for j in range(2):
         log.commands[k, j] = u[j]
         log.raw[k, j] = raw[j]
+
+
+@jit
+def _solve(loop: _Loop, k: int) -> None:
+    """Sample ``k``'s programme by the active-set solver, and its planned command."""
+    work, box = loop.work, loop.box
+    solved, steps = solve_box(
+        loop.plan.inverse_hessian, work.plan, work.low, work.high, box, loop.cap
+    )
+    loop.steps[k] = steps
+    if solved:
+        loop.tally[1] = max(loop.tally[1], snap_move(work, box.solution, 0.0))
+    else:
+        loop.tally[0] += 1.0
+    planned_command(loop.plan, work, solved)
 
 
 @jit_entry
@@ -231,7 +258,12 @@ def _run(
         for i in range(z.shape[0]):
             log.controller[k, i] = z[i]
         began = cycle_count()
-        if not plan_sample(loop.plan, z, w, limit, loop.work):
+        if plan_sample(loop.plan, z, w, limit, loop.work):
+            if loop.exact:
+                clear_box(loop.box)  # the free plan is the solution: no bound held
+        elif loop.exact:
+            _solve(loop, k)
+        else:
             loop.cycles[k] = cycle_count() - began
             return k, _SOLVE
         if not _close(loop, k, began, limit, c, linear, model, forces, sample_time, step_limit,
@@ -297,7 +329,7 @@ def run_predictive(session: PredictiveSession, inputs: LoopInputs) -> int:
     log, step_times_out, axis, progress = inputs[11:]
     _check_shapes(session, initial_state, initial_controller, references, forces, noise, log,
                   step_times_out, axis)  # fmt: skip
-    controller = session.controller
+    controller = session.predictive
     a, b, _, _, e = controller.at(0.0)
     order = controller.order
     samples = references.shape[0]
@@ -316,6 +348,11 @@ def run_predictive(session: PredictiveSession, inputs: LoopInputs) -> int:
         z_next=np.empty(order),
         cycles=np.zeros(samples, np.int64),
         scratch=np.empty((6, initial_state.shape[0])),
+        exact=controller.qp_solver == "active-set",
+        box=session.box,
+        cap=controller.step_cap,
+        steps=np.full(samples, -1, np.int64),
+        tally=np.array([0.0, session.excess]),
     )
     solve_times, spent = np.zeros(samples), np.zeros(samples)
     arguments = (
@@ -345,6 +382,7 @@ def run_predictive(session: PredictiveSession, inputs: LoopInputs) -> int:
                 began = time.perf_counter()
                 solved = session.solve(held=True)
                 solve_times[k] = time.perf_counter() - began
+                loop.steps[k] = session.iterations[-1]
                 if began - piece > _PROMPT:  # the piece has taken a while: a Ctrl-C waits?
                     if interrupt_pending():
                         break  # raised as the hold ends (the run resumes no more)
@@ -362,6 +400,10 @@ def run_predictive(session: PredictiveSession, inputs: LoopInputs) -> int:
         step_times_out[:timed] = loop.cycles[:timed] * (wall / counted) + solve_times[:timed]
     else:
         step_times_out[:timed] = spent[:timed] + solve_times[:timed]
+    if loop.exact:
+        session.iterations.extend(int(steps) for steps in loop.steps[loop.steps >= 0])
+        session.fallbacks += int(loop.tally[0])
+        session.excess = float(loop.tally[1])
     if status != _ENDED:
         log.end_state[:] = loop.x
         log.end_controller[:] = loop.z

@@ -92,6 +92,12 @@ class SimulationResult(plant.StateSignals):
         :data:`smismo.control.metering_modes.MODE_NAMES` (-1 after a diverged run's end), for a
         controller that switches modes (:mod:`smismo.control.metered`); None otherwise.
         Its ``reference`` then holds the planned rod pressure.
+    solves : int
+        For a predictive controller, the samples at which its programme was solved (where
+        the free plan left the limits); 0 otherwise.
+    fallbacks : int
+        Of those, the samples at which the solver did not reach the optimum and the
+        clipped unconstrained law was applied.
     """
 
     system: SystemParameters
@@ -114,6 +120,8 @@ class SimulationResult(plant.StateSignals):
     unreachable: str = ""
     valve_command: NDArray[np.float64] | None = None
     mode: NDArray[np.int8] | None = None
+    solves: int = 0
+    fallbacks: int = 0
 
     def plant_constants(self) -> PlantConstants:
         """The constants of the simulated plant (the scenario's valve effects set)."""

@@ -164,7 +164,7 @@ def simulate(
 
     A :class:`~smismo.control.realisation.Realisation` runs in the compiled kernel, a
     :class:`~smismo.control.mpc.PredictiveController` in the compiled predictive loop
-    (OSQP called between its pieces); every other kind (a metered controller, an
+    (its programme solved within); every other kind (a metered controller, an
     exported controller's C in the loop) on the step-by-step path (the same plant steps).
 
     Parameters
@@ -244,7 +244,12 @@ def simulate(
         else:
             completed = run_stepwise(session, inputs)
         record = session.record() if isinstance(session, MeteredSession) else None
-        return _result(setup, controller, scenario, plant, log, completed, step_times, record)
+        result = _result(setup, controller, scenario, plant, log, completed, step_times, record)
+        if isinstance(session, PredictiveSession):
+            result = dataclasses.replace(
+                result, solves=len(session.iterations), fallbacks=session.fallbacks
+            )
+        return result
     if controller.order > MAX_ORDER:
         raise ParameterError(
             f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"

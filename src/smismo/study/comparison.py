@@ -20,6 +20,7 @@ import numpy as np
 
 from smismo.control import catalogue
 from smismo.control.controller import Controller, label
+from smismo.control.mpc import PredictiveController, QpSolver
 from smismo.control.synthesis import Domain
 from smismo.errors import ParameterError
 from smismo.metrics import (
@@ -277,6 +278,7 @@ def compare_controllers(
     progress: Callable[[float, int, str], None] | None = None,
     built: Sequence[Controller] = (),
     modes: Sequence[str] = ("normal",),
+    qp_solver: QpSolver = "active-set",
 ) -> list[ComparisonRun]:
     """Design each controller at the linearisation point and run it through ``scenario``.
 
@@ -305,6 +307,9 @@ def compare_controllers(
         Run each named controller in each of these ways
         (:data:`smismo.study.savings.MODE_CHOICES`): ``normal`` as the thesis, ``powered``
         or ``auto`` with metering modes (those designed at one point only).
+    qp_solver : {"active-set", "osqp"}
+        The programme's solver of the predictive controllers
+        (:mod:`smismo.control.mpc`).
 
     Returns
     -------
@@ -346,6 +351,8 @@ def compare_controllers(
                 controller = build_metered(
                     name, system, condition, scenario, way, domain=domain, anti_windup=aw
                 )
+        if isinstance(controller, PredictiveController):
+            controller = controller.with_solver(qp_solver)
         within = None
         if progress is not None:
             within = _within(progress, done, len(plan), title, scenario.sample_time)

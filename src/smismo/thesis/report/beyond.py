@@ -225,7 +225,8 @@ def _beyond_text(runs: Sequence[ComparisonRun]) -> str:
         parts.append(
             f"**{name}** is the thesis' discrete {_upper(base)} on {on}, solving at every sample "
             f"its own cost over {controller.horizon} samples with the LQI's Riccati matrix as "
-            "terminal cost and the valve limits as constraints (OSQP); without active limits "
+            "terminal cost and the valve limits as constraints (an exact active-set solve); "
+            "without active limits "
             f"it is the {_upper(base)} exactly."
         )
     tracking = sorted({run.controller.tracking_time for run in runs if run.controller.anti_windup})
@@ -317,11 +318,13 @@ def _step_times(report: Report, study: ThesisStudy) -> None:
         Paragraph(
             "Most samples need no solver: where the unconstrained plan stays within the "
             "limits it is the exact solution, computed in the simulator's compiled loop "
-            "(timed by the processor's time-stamp counter); a sample where the limits bind "
-            "adds OSQP's solve, called from Python. The worst steps include the machine's "
-            "own interruptions (a shared one here); `benchmarks/bench_predictive.py` sets "
-            "whole runs against the same session on the step-by-step loop and reports "
-            "OSQP's own solve times."
+            "(timed by the processor's time-stamp counter); at a sample where the limits "
+            "bind, the loop solves the programme itself, by smismo's dual active-set "
+            "method warm-started from the last sample's working set, and a solve that "
+            "reached its step cap would fall back to the clipped LQI (the fallbacks "
+            "column). The worst steps include the machine's own interruptions (a shared "
+            "one here); `benchmarks/bench_predictive.py` sets whole runs against the LQI "
+            "and the solver against OSQP."
         )
     )
 
