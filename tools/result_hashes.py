@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Hashes of smismo's results, to show that a change leaves every number bit-identical.
 
-    python tools/result_hashes.py OUT.txt [--skip-reproduce] [--skip-study]
+    python tools/result_hashes.py OUT.txt [--skip-reproduce] [--skip-study] [--rows]
 
 Runs, in this process and through the command line's own ``main``:
 
@@ -12,7 +12,10 @@ Runs, in this process and through the command line's own ``main``:
 - ``smismo study montecarlo --controllers all --samples 8 --seed 7``: its ``results.csv``;
 - ``smismo reproduce --quick``: every ``data/*.csv`` except the timings.
 
-One line ``<sha256>  <what>`` per result; compare two files with ``diff``.
+One line ``<sha256>  <what>`` per result; compare two files with ``diff``. With ``--rows``
+the tables (the study's and the report's CSV files) get one line per row instead, named
+by the file, the row's number and its first cell: where a change moves some rows on
+purpose (one controller's, say), the diff shows that every other row stayed put.
 """
 
 from __future__ import annotations
@@ -71,20 +74,33 @@ def simulate_hashes(folder: Path) -> list[str]:
     return lines
 
 
-def study_hashes(folder: Path) -> list[str]:
+def _table_hashes(path: Path, what: str, rows: bool) -> list[str]:
+    """One line for the file, or with ``rows`` one per row (its number and first cell)."""
+    data = path.read_bytes()
+    if not rows:
+        return [f"{_sha(data)}  {what}"]
+    lines = data.decode().splitlines()
+    return [
+        f"{_sha(line.encode())}  {what} row {number}: {line.split(',', 1)[0]}"
+        for number, line in enumerate(lines)
+    ]
+
+
+def study_hashes(folder: Path, rows: bool = False) -> list[str]:
     out = folder / "mc"
     _run(["study", "montecarlo", "--controllers", "all", "--samples", "8", "--seed", "7",
           "--out", str(out), "--quiet"])  # fmt: skip
-    return [f"{_sha((out / 'results.csv').read_bytes())}  study montecarlo all 8 seed 7"]
+    return _table_hashes(out / "results.csv", "study montecarlo all 8 seed 7", rows)
 
 
-def reproduce_hashes(folder: Path) -> list[str]:
+def reproduce_hashes(folder: Path, rows: bool = False) -> list[str]:
     out = folder / "report"
     _run(["reproduce", "--quick", "--out", str(out)])
     return [
-        f"{_sha(path.read_bytes())}  reproduce --quick: {path.name}"
+        line
         for path in sorted((out / "data").glob("*.csv"))
         if not any(word in path.name for word in TIMINGS)
+        for line in _table_hashes(path, f"reproduce --quick: {path.name}", rows)
     ]
 
 
@@ -96,10 +112,11 @@ def main_script() -> None:
     with tempfile.TemporaryDirectory(prefix="smismo-hashes-") as scratch:
         folder = Path(scratch)
         lines = simulate_hashes(folder)
+        rows = "--rows" in flags
         if "--skip-study" not in flags:
-            lines += study_hashes(folder)
+            lines += study_hashes(folder, rows)
         if "--skip-reproduce" not in flags:
-            lines += reproduce_hashes(folder)
+            lines += reproduce_hashes(folder, rows)
     target.write_text("\n".join(lines) + "\n")
     print(f"{len(lines)} hashes in {target}", file=sys.stderr)
 
