@@ -450,14 +450,16 @@ def test_the_loops_stop_alike_where_the_run_stops_being_finite() -> None:
 @needs_osqp
 def test_the_loops_fall_back_alike_where_osqp_fails() -> None:
     def failing(session: PredictiveSession) -> None:  # every solve ends unsolved
-        real = session._programme.solve
+        programme = session._programme
+        assert programme is not None
+        real = programme.solve
 
         def solve(
             gradient: NDArray[np.float64], low: NDArray[np.float64], high: NDArray[np.float64]
         ) -> Solution:
             return real(gradient, low, high)._replace(status=-999, iterations=1)
 
-        session._programme.solve = solve  # type: ignore[method-assign]
+        programme.solve = solve  # type: ignore[method-assign]
 
     scenario = dataclasses.replace(preset("thesis-vertical"), duration=1.0, metrics_step=None)
     system = SystemParameters()
