@@ -13,10 +13,9 @@ goes on from the same sample.
 Each sample's controller time is measured in the loop by the processor's time-stamp counter
 (:func:`smismo._jit.cycle_count`, calibrated against :func:`time.perf_counter` over the
 run), the active-set solver's solve included, plus the wall time of its OSQP solve, if it
-had one. Where there is no such counter
-(:data:`smismo._jit.CYCLE_COUNTER` false), each compiled stretch's wall time is shared
-evenly by the samples it ran, the plant's steps included (an upper bound of the
-controller's time).
+had one. Where there is no such counter (:data:`smismo._jit.CYCLE_COUNTER` false), each
+compiled stretch's wall time is shared evenly by the samples it ran, the plant's steps
+included (an upper bound of the controller's time).
 """
 
 from __future__ import annotations
