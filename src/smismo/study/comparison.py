@@ -20,7 +20,7 @@ import numpy as np
 
 from smismo.control import catalogue
 from smismo.control.controller import Controller, label
-from smismo.control.mpc import PredictiveController, QpSolver
+from smismo.control.mpc import PredictiveController, QpSolver, check_solver
 from smismo.control.synthesis import Domain
 from smismo.errors import ParameterError
 from smismo.metrics import (
@@ -308,8 +308,8 @@ def compare_controllers(
         (:data:`smismo.study.savings.MODE_CHOICES`): ``normal`` as the thesis, ``powered``
         or ``auto`` with metering modes (those designed at one point only).
     qp_solver : {"active-set", "osqp"}
-        The programme's solver of the predictive controllers
-        (:mod:`smismo.control.mpc`).
+        The programme's solver of the named predictive controllers
+        (:mod:`smismo.control.mpc`); ``built`` ones keep their own.
 
     Returns
     -------
@@ -317,6 +317,7 @@ def compare_controllers(
     """
     if not controllers and not built:
         raise ParameterError("no controllers to compare")
+    check_solver(qp_solver)
     for way in modes:
         if way not in MODE_CHOICES:
             raise ParameterError(f"modes {way!r}: allowed {', '.join(MODE_CHOICES)}")
@@ -351,8 +352,8 @@ def compare_controllers(
                 controller = build_metered(
                     name, system, condition, scenario, way, domain=domain, anti_windup=aw
                 )
-        if isinstance(controller, PredictiveController):
-            controller = controller.with_solver(qp_solver)
+            if isinstance(controller, PredictiveController):
+                controller = controller.with_solver(qp_solver)
         within = None
         if progress is not None:
             within = _within(progress, done, len(plan), title, scenario.sample_time)
