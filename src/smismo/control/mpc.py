@@ -90,6 +90,7 @@ __all__ = [
     "PredictiveController",
     "PredictiveSession",
     "QpSolver",
+    "check_solver",
     "predictive_controller",
 ]
 
@@ -154,6 +155,19 @@ class PredictiveController(Controller):
     qp_solver: QpSolver = "active-set"
     step_cap: int = 0
 
+    def __post_init__(self) -> None:
+        """Check what the compiled loop relies on (it indexes without bounds checks)."""
+        moves = self.hessian.shape[0]
+        if self.inverse_hessian.shape != (moves, moves):
+            raise ParameterError(
+                f"inverse_hessian has shape {self.inverse_hessian.shape}: allowed "
+                f"{(moves, moves)}, that of the hessian"
+            )
+        if self.qp_solver not in QP_SOLVERS:
+            raise ParameterError(f"qp_solver {self.qp_solver!r}: allowed {', '.join(QP_SOLVERS)}")
+        if moves and not (isinstance(self.step_cap, int) and self.step_cap >= 1):
+            raise ParameterError(f"step_cap = {self.step_cap!r} is out of range: allowed 1 or more")
+
     def plan_arrays(self) -> PlanArrays:
         """The matrices of the compiled sample (:mod:`smismo.control.plan`)."""
         return PlanArrays(
@@ -173,7 +187,7 @@ class PredictiveController(Controller):
         SmismoError
             If it is ``"osqp"`` and OSQP is not installed.
         """
-        _check_solver(qp_solver)
+        check_solver(qp_solver)
         return dataclasses.replace(self, qp_solver=qp_solver)
 
     def session(self, limit: float = COMMAND_LIMIT) -> PredictiveSession:
@@ -224,6 +238,8 @@ class PredictiveSession(ControllerSession):
         planned_command(self._arrays, self._work, False)
         # without numba's dispatch at every solve (smismo._jit.bound_entry)
         self._snap = bound_entry(snap_move, self._work, np.zeros(moves), SNAP)
+        self._clear = bound_entry(clear_box, self._box)
+        self._clear(self._box)
         work = self._work
         self._solve_box = bound_entry(
             solve_box, self._arrays.inverse_hessian, work.plan, work.low, work.high, self._box,
@@ -312,7 +328,8 @@ class PredictiveSession(ControllerSession):
         """
         work = self._work
         if plan_sample(self._arrays, z, w, self._limit, work):
-            clear_box(self._box)  # the free plan is this sample's solution
+            if self._programme is None:
+                self._clear(self._box)  # the free plan is this sample's solution
         else:
             planned_command(self._arrays, work, self.solve())
         return work.raw.copy(), work.unconstrained.copy()
@@ -370,12 +387,20 @@ def predictive_controller(
     Returns
     -------
     PredictiveController
+
+    Raises
+    ------
+    ParameterError
+        If ``horizon`` or ``qp_solver`` is out of range, or the LQI design differs from
+        the thesis' (it cannot).
+    SmismoError
+        If ``qp_solver`` is ``"osqp"`` and OSQP is not installed.
     """
     import control as ct
 
     if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 200:
         raise ParameterError(f"horizon = {horizon!r} samples is out of range: allowed 1 to 200")
-    _check_solver(qp_solver)
+    check_solver(qp_solver)
     base = thesis_lqg_i if estimator else thesis_lqi
     lqi = base(model, domain="discrete", sample_time=sample_time)
     realised = realise(lqi, anti_windup=anti_windup, tracking_time=tracking_time)
@@ -410,8 +435,16 @@ def predictive_controller(
     )
 
 
-def _check_solver(qp_solver: str) -> None:
-    """Raise unless ``qp_solver`` is one of :data:`QP_SOLVERS` and can run here."""
+def check_solver(qp_solver: str) -> None:
+    """Raise unless ``qp_solver`` is one of :data:`QP_SOLVERS` and can run here.
+
+    Raises
+    ------
+    ParameterError
+        If it is none of them.
+    SmismoError
+        If it is ``"osqp"`` and OSQP is not installed.
+    """
     if qp_solver not in QP_SOLVERS:
         raise ParameterError(f"qp_solver {qp_solver!r}: allowed {', '.join(QP_SOLVERS)}")
     if qp_solver == "osqp":
