@@ -19,8 +19,8 @@ recomputed from the final set, the bounds held are set exactly, and the free mov
 clipped into the box (they lie within :data:`TOLERANCE` of it).
 
 Each step costs ``O(n m + m^2)`` for ``n`` variables and ``m`` bounds held, and a solve
-takes at most ``cap`` steps after its warm start's drops (at most ``n``): a solve that
-reaches the cap, or whose unconstrained optimum is not finite, returns False, and the
+takes at most ``cap`` steps, the warm start's drops included: a solve that reaches the cap,
+whose unconstrained optimum is not finite, or whose step is not, returns False, and the
 caller falls back to the clipped unconstrained law.
 """
 
@@ -56,6 +56,7 @@ class BoxWork(NamedTuple):
     factor : ndarray, shape (n, n)
         Lower Cholesky factor of the working set's ``S``.
     scratch : ndarray, shape (3, n)
+        A step's working vectors (the factor's new row, the dual and primal directions).
     solution : ndarray, shape (n,)
         The last solve's moves.
     """
@@ -149,7 +150,7 @@ def _remove(work: BoxWork, held: int, k: int) -> None:
 
     The factor's rows below ``k`` move up one, and Givens rotations of their columns take
     out the entries this leaves above the diagonal: the factor of the smaller set in
-    ``O((held - k)^2)``, with a positive diagonal.
+    ``O(held (held - k))``, with a positive diagonal.
     """
     active, factor = work.active, work.factor
     work.side[active[k]] = 0
@@ -279,8 +280,9 @@ def solve_box(
             full = gap / curvature if curvature > 0.0 else np.inf
             partial, dropped = np.inf, -1
             for k in range(held):
-                if dual[k] > 0.0 and multipliers[k] / dual[k] < partial:
-                    partial, dropped = multipliers[k] / dual[k], k
+                # a multiplier round-off left below zero is zero: no step backwards
+                if dual[k] > 0.0 and max(multipliers[k], 0.0) / dual[k] < partial:
+                    partial, dropped = max(multipliers[k], 0.0) / dual[k], k
             step = min(full, partial)
             if not math.isfinite(step):
                 clear_box(work)
