@@ -16,7 +16,7 @@ kinds, each a final class on the abstract :class:`Controller` (which holds the l
   it from its :class:`ControllerArrays`.
 - :class:`~smismo.control.mpc.PredictiveController`: ``u_raw`` is the first move of a
   programme solved where the limits bind; it runs on the compiled predictive loop, which
-  calls the solver between its pieces.
+  solves the programme itself (or calls OSQP between its pieces).
 - :class:`~smismo.control.metered.MeteredController`: a linear law per metering mode, a
   supervisor that switches them and a planner of the rod pressure's reference; it runs on
   the step-by-step path (its session keeps each valve on its mode's line).

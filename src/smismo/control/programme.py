@@ -47,7 +47,10 @@ def osqp_module() -> Any:
     try:
         import osqp
     except ImportError:  # pragma: no cover - osqp is in the [mpc] extra
-        raise SmismoError("predictive control needs OSQP: pip install 'smismo[mpc]'") from None
+        raise SmismoError(
+            "qp_solver 'osqp' needs OSQP: pip install 'smismo[mpc]' (the default solver, "
+            "active-set, needs nothing)"
+        ) from None
     return osqp
 
 
