@@ -92,18 +92,26 @@ def test_solutions_meet_the_kkt_conditions_and_the_reference(condition: float) -
 
 
 def test_warm_starts_give_the_cold_solutions() -> None:
-    """A sequence solved from each last working set equals each solved from none."""
+    """A sequence solved from each last working set equals each solved from none.
+
+    Gradient and bounds drift from one solve to the next, as the programme's do.
+    """
     rng = np.random.default_rng(5)
     hessian, gradient, low, high = _problem(rng, 40, 4.0)
-    warm, steps = box_work(40), []
+    warm, steps, held = box_work(40), [], []
     for k in range(200):
         drifted = gradient + 0.3 * np.sin(0.05 * k + np.arange(40)) + 0.05 * rng.normal(size=40)
-        solved, taken = _solve(hessian, drifted, low, high, warm)
+        shift = 0.2 * np.sin(0.03 * k)  # the steady command moves both bounds
+        solved, taken = _solve(hessian, drifted, low + shift, high + shift, warm)
         cold = box_work(40)
-        assert solved and _solve(hessian, drifted, low, high, cold)[0]
+        assert solved and _solve(hessian, drifted, low + shift, high + shift, cold)[0]
         np.testing.assert_allclose(warm.solution, cold.solution, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(np.sort(warm.active[: warm.size[0]]),
+                                      np.sort(cold.active[: cold.size[0]]))  # fmt: skip
         steps.append(taken)
-    assert np.median(steps) < 40 / 4  # the warm start saves most steps
+        held.append(int(cold.size[0]))
+    assert min(held) > 0 and np.median(held) > 5  # the bounds bind
+    assert np.median(steps) < np.median(held) / 2  # the warm start saves most steps
 
 
 def test_the_step_cap_ends_a_solve_and_empties_the_set() -> None:
@@ -117,11 +125,14 @@ def test_the_step_cap_ends_a_solve_and_empties_the_set() -> None:
     assert solved and steps > 3
 
 
-def test_a_free_optimum_that_is_not_finite_is_no_solution() -> None:
+def test_a_free_optimum_that_is_not_finite_is_no_solution_and_empties_the_set() -> None:
     work = box_work(4)
+    solved, _ = solve_box(np.eye(4), np.full(4, 2.0), -np.ones(4), np.ones(4), work, 10)
+    assert solved and work.size[0] == 4  # every bound held
     free = np.array([0.0, np.nan, 0.0, 0.0])
     solved, steps = solve_box(np.eye(4), free, -np.ones(4), np.ones(4), work, 10)
     assert not solved and steps == 0
+    assert work.size[0] == 0 and not work.side.any()
 
 
 def test_within_the_box_the_free_optimum_is_returned_with_no_step() -> None:
@@ -130,8 +141,18 @@ def test_within_the_box_the_free_optimum_is_returned_with_no_step() -> None:
     solved, steps = solve_box(np.eye(3), free, -np.ones(3), np.ones(3), work, 10)
     assert solved and steps == 0
     np.testing.assert_array_equal(work.solution, free)
+
+
+def test_clearing_lets_go_of_every_bound_held() -> None:
+    work = box_work(3)
+    solved, steps = solve_box(np.eye(3), np.array([2.0, 0.0, -3.0]), -np.ones(3), np.ones(3),
+                              work, 10)  # fmt: skip
+    assert solved and steps == 2 and work.size[0] == 2
+    np.testing.assert_array_equal(work.side, [-1, 0, 1])  # upper, free, lower
     clear_box(work)
-    assert work.size[0] == 0
+    assert work.size[0] == 0 and not work.side.any()
+    solved, steps = solve_box(np.eye(3), np.zeros(3), -np.ones(3), np.ones(3), work, 10)
+    assert solved and steps == 0 and work.size[0] == 0
 
 
 def test_a_violation_within_the_tolerance_binds_nothing() -> None:

@@ -309,6 +309,7 @@ def test_a_ctrl_c_during_the_compiled_loop_s_solves_stops_the_run() -> None:
 
 
 @pytest.mark.slow
+@needs_osqp
 def test_the_libraries_threads_leave_ctrl_c_to_the_main_thread() -> None:
     """Every thread smismo's modules and its parallel kernel start blocks SIGINT."""
     script = (
@@ -426,7 +427,10 @@ def test_the_compiled_loop_runs_the_step_by_step_loop_s_samples(
     _assert_same_runs(*logs)
     if axis:
         np.testing.assert_allclose(axes[0].measured, axes[1].measured, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(axes[0].held, axes[1].held, rtol=0, atol=1e-12)
+        if qp_solver == "osqp":  # the same solutions, bit for bit
+            np.testing.assert_array_equal(axes[0].held, axes[1].held)
+        else:  # the solver compiled into the loop rounds its last bits otherwise
+            np.testing.assert_allclose(axes[0].held, axes[1].held, rtol=0, atol=1e-12)
     assert np.all(np.isfinite(times)) and np.all(times > 0.0)
     # a step with a solve takes at least OSQP's own time for it (the compiled loop lists
     # none of the active-set solver's, which its samples' times include)
