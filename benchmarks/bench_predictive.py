@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from scipy.optimize import lsq_linear
 
 from smismo._jit import CYCLE_COUNTER, cycle_count, jit
-from smismo.control.box_qp import BoxWork, box_work, solve_box
+from smismo.control.box_qp import BoxWork, box_work, clear_box, solve_box
 from smismo.control.mpc import PredictiveController, PredictiveSession
 from smismo.control.programme import BoxProgramme
 from smismo.params import OperatingCondition, SystemParameters
@@ -50,22 +50,28 @@ Programmes = tuple[NDArray[np.float64], ...]
 def _programmes(
     controller: PredictiveController, scenario: Scenario
 ) -> tuple[Programmes, list[float]]:
-    """The step-by-step run with OSQP: each solve's ``(gradient, low, high, free plan)``
-    stacked, and OSQP's own solve times [s]."""
+    """The step-by-step run with OSQP: each solve's ``(gradient, low, high, free plan,
+    sample number)`` stacked, and OSQP's own solve times [s]."""
     setup = _setup(SYSTEM, controller, scenario, None)
     begin, n = setup.begin, scenario.samples
     log = RunLog.empty(n, begin.start.state().size, controller.order)
     session = controller.with_solver("osqp").session(begin.limit)
     assert isinstance(session, PredictiveSession)
     seen: list[tuple[NDArray[np.float64], ...]] = []
-    solve = session.solve
+    solve, command, sample = session.solve, session.command, [0]
+
+    def counted(*arguments: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        sample[0] += 1
+        return command(*arguments)
 
     def recorded(*, held: bool = False) -> bool:
         work = session.work
-        seen.append(tuple(a.copy() for a in (work.gradient, work.low, work.high, work.plan)))
+        seen.append((*(a.copy() for a in (work.gradient, work.low, work.high, work.plan)),
+                     np.array([float(sample[0])])))  # fmt: skip
         return solve(held=held)
 
     session.solve = recorded  # type: ignore[method-assign]
+    session.command = counted  # type: ignore[method-assign,assignment]
     bound = substep_bound(begin.system, scenario.sample_time, STEP_LIMIT, begin.constants)
     run_stepwise(
         session,
@@ -75,7 +81,7 @@ def _programmes(
             scenario.sample_time, STEP_LIMIT, bound, log, np.empty(n), setup.axis,
         ),
     )  # fmt: skip
-    stacked = tuple(np.array([row[i] for row in seen]) for i in range(4))
+    stacked = tuple(np.array([row[i] for row in seen]) for i in range(5))
     return stacked, list(session.solve_times)
 
 
@@ -85,15 +91,22 @@ def _solve_all(
     free: NDArray[np.float64],
     low: NDArray[np.float64],
     high: NDArray[np.float64],
+    sample: NDArray[np.float64],
     work: BoxWork,
     cap: int,
     cycles: NDArray[np.int64],
     steps: NDArray[np.int64],
 ) -> int:
-    """Solve each programme in turn (warm-started), each timed; returns the failures."""
+    """Solve each programme in turn, each timed; returns the failures.
+
+    As in the loop, a solve starts from the last one's working set if that was the sample
+    before, else (the free plan was the solution in between) from none.
+    """
     failures = 0
     for k in range(free.shape[0]):
         began = cycle_count()
+        if k > 0 and sample[k, 0] != sample[k - 1, 0] + 1.0:
+            clear_box(work)
         solved, taken = solve_box(inverse, free[k], low[k], high[k], work, cap)
         cycles[k] = cycle_count() - began
         steps[k] = taken
@@ -105,10 +118,10 @@ def _active_set_times(
     controller: PredictiveController, programmes: Programmes
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Each programme's active-set solve time [s] and steps, in the run's order."""
-    _, low, high, free = programmes
+    _, low, high, free, sample = programmes
     count = free.shape[0]
     cycles, steps = np.zeros(count, np.int64), np.zeros(count, np.int64)
-    arguments = (controller.inverse_hessian, free, low, high)
+    arguments = (controller.inverse_hessian, free, low, high, sample)
     _solve_all(*arguments, box_work(free.shape[1]), controller.step_cap, cycles, steps)  # warm
     start, counted = time.perf_counter(), cycle_count()
     failures = _solve_all(*arguments, box_work(free.shape[1]), controller.step_cap, cycles, steps)
@@ -124,7 +137,7 @@ def _accuracy(controller: PredictiveController, programmes: Programmes) -> dict[
     """Largest move difference of each solver from the tight reference, and residuals."""
     hessian = controller.hessian
     cholesky = np.linalg.cholesky(hessian)
-    gradient, low, high, free = programmes
+    gradient, low, high, free, _ = programmes
     picked = np.linspace(0, free.shape[0] - 1, min(200, free.shape[0])).astype(int)
     ours = box_work(free.shape[1])
     osqp = BoxProgramme(hessian, 1e-7, 4000)  # as the controller's OSQP session sets it up
@@ -134,7 +147,8 @@ def _accuracy(controller: PredictiveController, programmes: Programmes) -> dict[
             cholesky.T, -np.linalg.solve(cholesky, gradient[k]), bounds=(low[k], high[k]),
             method="bvls", tol=1e-15, lsmr_tol=None,
         ).x  # fmt: skip
-        solve_box(controller.inverse_hessian, free[k], low[k], high[k], ours, 10_000)
+        if not solve_box(controller.inverse_hessian, free[k], low[k], high[k], ours, 10_000)[0]:
+            raise SystemExit(f"the active-set solver failed on programme {k}")
         theirs = np.clip(osqp.solve(gradient[k], low[k], high[k]).x, low[k], high[k])
         for name, x in (("active-set", ours.solution), ("osqp", theirs)):
             worst[f"{name} |du|"] = max(worst[f"{name} |du|"], float(np.abs(x - reference).max()))
