@@ -14,7 +14,16 @@ import pytest
 from smismo.control import PredictiveController, catalogue
 from smismo.errors import ParameterError, ToolError
 from smismo.export import describe
-from smismo.export.c_code import HEADER, SOURCE, generate_c, write_c
+from smismo.export.c_code import (
+    DATA,
+    HEADER,
+    SOURCE,
+    Precision,
+    controller_data,
+    generate_c,
+    source_template,
+    write_c,
+)
 from smismo.export.in_the_loop import CompiledController, SafeOutputWarning, compile_controller
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
@@ -72,6 +81,34 @@ CASES = [
     ("lqi-gs", "full-stroke"),
     ("lqg-i-gs", "full-stroke"),
 ]
+
+
+TEMPLATE = Path(__file__).parents[1] / "src" / "smismo" / "export" / "templates" / SOURCE
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("name", ["fsf", "lqg-i", "lqi-gs"])
+def test_the_source_template_compiles_as_it_is_with_warnings_as_errors(
+    name: str, precision: Precision, tmp_path: Path
+) -> None:
+    """The source tree's template file, untouched, beside a controller's two headers."""
+    description = describe(_built(name, "full-stroke" if name == "lqi-gs" else "thesis-horizontal"))
+    (tmp_path / HEADER).write_text(generate_c(description, precision).header)
+    (tmp_path / DATA).write_text(controller_data(description, precision))
+    compiler = shutil.which("cc") or "gcc"
+    subprocess.run(
+        [compiler, *WARNINGS, "-O2", f"-I{tmp_path}", "-c", str(TEMPLATE), "-o",
+         str(tmp_path / "template.o")],
+        check=True,
+    )  # fmt: skip
+    # what an export writes is that template, its data header's text in the include's place
+    source = generate_c(description, precision).source
+    template = TEMPLATE.read_text()
+    assert source_template() == template
+    before, _, after = template.partition(f'#include "{DATA}"')
+    assert source.startswith(before) and source.endswith(after)
+    inlined = source[len(before) : len(source) - len(after)]
+    assert inlined == controller_data(description, precision)
 
 
 @pytest.mark.parametrize(("name", "scenario"), CASES)

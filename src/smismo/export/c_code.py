@@ -17,11 +17,16 @@ for the least-squares part, which needs no square roots): the code calls no libr
 function at all. Compile it without ``-ffast-math`` (the plausibility check relies on NaN
 comparing false) and, to compute the simulator's numbers to the last bit, with
 ``-ffp-contract=off``.
+
+The source is the package's template ``templates/smismo_controller.c`` as it is, with the
+text of its data header (:func:`controller_data`: the controller's type, sizes, offsets,
+ranges and laws) in place of the line that includes it; the header is generated.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.resources
 import os
 from pathlib import Path
 from typing import NamedTuple
@@ -34,10 +39,25 @@ from smismo.export._literals import Precision, c_array, c_comment, c_literal, pa
 from smismo.export.description import ControllerDescription
 from smismo.export.provenance import design_lines, interface_lines
 
-__all__ = ["HEADER", "SOURCE", "CCode", "Precision", "description_digest", "generate_c", "write_c"]
+__all__ = [
+    "DATA",
+    "HEADER",
+    "SOURCE",
+    "CCode",
+    "Precision",
+    "controller_data",
+    "description_digest",
+    "generate_c",
+    "source_template",
+    "write_c",
+]
 
 HEADER = "smismo_controller.h"
 SOURCE = "smismo_controller.c"
+"""The source: the package's template ``export/templates/smismo_controller.c``."""
+DATA = "smismo_controller_data.h"
+"""The template's data header, generated per controller (inlined into the source)."""
+_INCLUDE_DATA = f'#include "{DATA}"'
 RANK_TOLERANCE = 1e-24
 """A column of the bumpless-start system whose squared norm falls below this share of its
 original one in the Gram-Schmidt sweep is taken as dependent: the start cannot be solved
@@ -66,7 +86,7 @@ def generate_c(description: ControllerDescription, precision: Precision = "doubl
             "equations, one unknown) has no exact solution; orders 0 and 2 or more can"
         )
     real = "double" if precision == "double" else "float"
-    return CCode(_header(description, real, precision), _source(description, real, precision))
+    return CCode(_header(description, real, precision), _source(description, precision))
 
 
 def description_digest(description: ControllerDescription) -> str:
@@ -145,6 +165,40 @@ void smismo_controller_step(smismo_controller *c, const {real} y[SMISMO_NY],
 # --- the source -----------------------------------------------------------------------
 
 
+def source_template() -> str:
+    """The C of the step and the bumpless start (the package's template file, as it is)."""
+    return (importlib.resources.files("smismo.export") / "templates" / SOURCE).read_text(
+        encoding="utf-8"
+    )
+
+
+def controller_data(description: ControllerDescription, precision: Precision = "double") -> str:
+    """The template's data header (``smismo_controller_data.h``): the controller's numbers."""
+    real = "double" if precision == "double" else "float"
+    lines = [*design_lines(description), "", "Generated code: edit the description, not this file."]
+    return f"""{c_comment(lines)}
+#ifndef SMISMO_CONTROLLER_DATA_H
+#define SMISMO_CONTROLLER_DATA_H
+
+typedef {real} real; /* the arithmetic ({precision} precision) */
+#define SCHEDULED {int(description.scheduled)} /* 1: the law is scheduled on x_p = y[3] */
+#define ZERO {c_literal(0.0, precision)}
+#define ONE {c_literal(1.0, precision)}
+#define TOLERANCE {c_literal(RANK_TOLERANCE, precision)} /* RANK_TOLERANCE of smismo's export */
+
+{_constants(description, real, precision)}
+
+#endif /* SMISMO_CONTROLLER_DATA_H */"""
+
+
+def _source(description: ControllerDescription, precision: Precision) -> str:
+    """The template with the data header's text in place of the line that includes it."""
+    template = source_template()
+    if template.count(_INCLUDE_DATA) != 1:
+        raise AssertionError(f"the template {SOURCE} does not include {DATA} once")
+    return template.replace(_INCLUDE_DATA, controller_data(description, precision))
+
+
 def _constants(description: ControllerDescription, real: str, precision: Precision) -> str:
     controller = description.controller
     nz = max(controller.order, 1)
@@ -210,252 +264,3 @@ def _laws(description: ControllerDescription, nz: int, precision: Precision) -> 
         )
         items.append(f"    {{ /* {where} */\n{matrices}\n    }}")
     return "{\n" + ",\n".join(items) + "\n}"
-
-
-def _law_at(description: ControllerDescription, real: str, precision: Precision) -> str:
-    """``law_at``: the law at a position (the one law of a fixed controller)."""
-    if not description.scheduled:
-        return f"""/* The law in use (a fixed controller has one). */
-static const law *law_at({real} x, law *scratch)
-{{
-    (void)x;
-    (void)scratch;
-    return &LAWS[0];
-}}"""
-    one = c_literal(1.0, precision)
-    return f"""/* The law at piston position x [m]: (1 - t) M[j] + t M[j + 1] between the grid
- * points around x, the end points' beyond the grid. */
-static const law *law_at({real} x, law *out)
-{{
-    int j = 0, p, q;
-    {real} t;
-    if (x < GRID[0]) x = GRID[0];
-    if (x > GRID[NG - 1]) x = GRID[NG - 1];
-    while (j < NG - 2 && x >= GRID[j + 1]) ++j;
-    t = (x - GRID[j]) / (GRID[j + 1] - GRID[j]);
-    for (p = 0; p < NZ; ++p) {{
-        for (q = 0; q < NZ; ++q)
-            out->a[p][q] = ({one} - t) * LAWS[j].a[p][q] + t * LAWS[j + 1].a[p][q];
-        for (q = 0; q < NW; ++q)
-            out->b[p][q] = ({one} - t) * LAWS[j].b[p][q] + t * LAWS[j + 1].b[p][q];
-        for (q = 0; q < 2; ++q)
-            out->e[p][q] = ({one} - t) * LAWS[j].e[p][q] + t * LAWS[j + 1].e[p][q];
-    }}
-    for (p = 0; p < 2; ++p) {{
-        for (q = 0; q < NZ; ++q)
-            out->c[p][q] = ({one} - t) * LAWS[j].c[p][q] + t * LAWS[j + 1].c[p][q];
-        for (q = 0; q < NW; ++q)
-            out->d[p][q] = ({one} - t) * LAWS[j].d[p][q] + t * LAWS[j + 1].d[p][q];
-    }}
-    return out;
-}}"""
-
-
-def _source(description: ControllerDescription, real: str, precision: Precision) -> str:
-    scheduled = description.scheduled
-    zero, one = c_literal(0.0, precision), c_literal(1.0, precision)
-    tolerance = c_literal(RANK_TOLERANCE, precision)
-    lines = [*design_lines(description), "", "Generated code: edit the description, not this file."]
-    position = "y[3]" if scheduled else zero
-    return f"""{c_comment(lines)}
-#include "{HEADER}"
-
-{_constants(description, real, precision)}
-
-{_law_at(description, real, precision)}
-
-/* 1 if every input is a number within its plausible range (NaN compares false). */
-static int plausible(const {real} y[SMISMO_NY], const {real} r[SMISMO_NR])
-{{
-    int i;
-    for (i = 0; i < SMISMO_NY; ++i)
-        if (!(y[i] >= LOW[i] && y[i] <= HIGH[i])) return 0;
-    for (i = 0; i < SMISMO_NR; ++i)
-        if (!(r[i] >= LOW[SMISMO_NY + i] && r[i] <= HIGH[SMISMO_NY + i])) return 0;
-    return 1;
-}}
-
-/* w = [y - y_0; r - r_0]. */
-static void deviations(const {real} y[SMISMO_NY], const {real} r[SMISMO_NR], {real} w[NW])
-{{
-    w[0] = y[0] - Y0[0];
-    w[1] = y[1] - Y0[1];
-    w[2] = y[2] - Y0[2];
-    w[3] = r[0] - R0[0];
-    w[4] = r[1] - R0[1];
-}}
-
-static void hold_safe(smismo_controller *c, {real} u[SMISMO_NU])
-{{
-    c->fault = 1;
-    u[0] = SAFE[0];
-    u[1] = SAFE[1];
-    c->u_raw[0] = SAFE[0];
-    c->u_raw[1] = SAFE[1];
-}}
-
-void smismo_controller_init(smismo_controller *c, const {real} y[SMISMO_NY],
-                            const {real} r[SMISMO_NR], const {real} u[SMISMO_NU])
-{{
-    /* The bumpless start (smismo.control.bumpless): C z = u - u_0 - D w exactly, the fixed
-     * point W (I - A) z = W B w in the least-squares sense, by direct elimination:
-     * complete pivoting on the two command rows picks the states j1, j2 they fix; the
-     * other states solve the reduced least-squares problem by modified Gram-Schmidt
-     * without normalisation (q_k orthogonal, m = q_k . q_k, R unit upper triangular). */
-    law scratch;
-    const law *now;
-    {real} w[NW], fixed[NZ][NZ], target[NZ], g[2], scale[NZ], reduced[NZ], q[NZ][NZ];
-    {real} rhs[NZ], slope1[NZ], slope2[NZ], coefficient[NZ], upper[NZ][NZ], norm[NZ];
-    {real} free_z[NZ], a1, a2, factor, best, value, m, s;
-    int free_index[NZ], i, j, k, nf = 0, i1 = 0, j1 = 0, j2 = 0, other;
-    c->fault = 0;
-    c->u_raw[0] = u[0];
-    c->u_raw[1] = u[1];
-    for (k = 0; k < NZ; ++k) c->z[k] = {zero};
-    if (!plausible(y, r) || !(u[0] >= -LIMIT && u[0] <= LIMIT)
-        || !(u[1] >= -LIMIT && u[1] <= LIMIT)) {{
-        c->fault = 1; /* an implausible input, or a command outside the valves' range */
-        return;
-    }}
-    if (SMISMO_NZ == 0) return;
-    deviations(y, r, w);
-    now = law_at({position}, &scratch);
-    for (i = 0; i < NZ; ++i) {{
-        for (k = 0; k < NZ; ++k)
-            fixed[i][k] = WEIGHT[i] * ((i == k ? {one} : {zero}) - now->a[i][k]);
-        s = {zero};
-        for (k = 0; k < NW; ++k) s += now->b[i][k] * w[k];
-        target[i] = WEIGHT[i] * s;
-    }}
-    for (i = 0; i < 2; ++i) {{
-        s = {zero};
-        for (k = 0; k < NW; ++k) s += now->d[i][k] * w[k];
-        g[i] = (u[i] - U0[i]) - s;
-    }}
-    /* Each column measured against its largest entry; complete pivoting, first of ties. */
-    for (k = 0; k < NZ; ++k) {{
-        best = {zero};
-        for (i = 0; i < NZ; ++i) {{
-            value = fixed[i][k] < {zero} ? -fixed[i][k] : fixed[i][k];
-            if (value > best) best = value;
-        }}
-        for (i = 0; i < 2; ++i) {{
-            value = now->c[i][k] < {zero} ? -now->c[i][k] : now->c[i][k];
-            if (value > best) best = value;
-        }}
-        scale[k] = best > {zero} ? best : {one};
-    }}
-    best = -{one};
-    for (i = 0; i < 2; ++i)
-        for (k = 0; k < NZ; ++k) {{
-            value = (now->c[i][k] < {zero} ? -now->c[i][k] : now->c[i][k]) / scale[k];
-            if (value > best) {{
-                best = value;
-                i1 = i;
-                j1 = k;
-            }}
-        }}
-    if (!(best > {zero})) {{ /* the command rows are zero: no start holds the command */
-        c->fault = 1;
-        return;
-    }}
-    other = 1 - i1;
-    factor = now->c[other][j1] / now->c[i1][j1];
-    for (k = 0; k < NZ; ++k) reduced[k] = now->c[other][k] - factor * now->c[i1][k];
-    best = -{one};
-    for (k = 0; k < NZ; ++k) {{
-        if (k == j1) continue;
-        value = (reduced[k] < {zero} ? -reduced[k] : reduced[k]) / scale[k];
-        if (value > best) {{
-            best = value;
-            j2 = k;
-        }}
-    }}
-    if (!(best > {zero})) {{ /* dependent command rows */
-        c->fault = 1;
-        return;
-    }}
-    for (k = 0; k < NZ; ++k)
-        if (k != j1 && k != j2) free_index[nf++] = k;
-    /* z_j2 = a2 + slope2 . z_free, z_j1 = a1 + slope1 . z_free */
-    a2 = (g[other] - factor * g[i1]) / reduced[j2];
-    a1 = (g[i1] - now->c[i1][j2] * a2) / now->c[i1][j1];
-    for (k = 0; k < nf; ++k) {{
-        slope2[k] = -reduced[free_index[k]] / reduced[j2];
-        slope1[k] = (-now->c[i1][free_index[k]] - now->c[i1][j2] * slope2[k]) / now->c[i1][j1];
-    }}
-    for (i = 0; i < NZ; ++i) {{
-        for (k = 0; k < nf; ++k)
-            q[i][k] = fixed[i][free_index[k]] + fixed[i][j1] * slope1[k] + fixed[i][j2] * slope2[k];
-        rhs[i] = target[i] - fixed[i][j1] * a1 - fixed[i][j2] * a2;
-    }}
-    for (k = 0; k < nf; ++k) {{
-        norm[k] = {zero};
-        for (i = 0; i < NZ; ++i) norm[k] += q[i][k] * q[i][k];
-        for (j = 0; j < nf; ++j) upper[k][j] = {zero};
-    }}
-    for (k = 0; k < nf; ++k) {{
-        m = {zero};
-        for (i = 0; i < NZ; ++i) m += q[i][k] * q[i][k];
-        if (!(m > {tolerance} * norm[k])) {{ /* dependent columns: no unique start */
-            c->fault = 1;
-            return;
-        }}
-        for (j = k + 1; j < nf; ++j) {{
-            s = {zero};
-            for (i = 0; i < NZ; ++i) s += q[i][k] * q[i][j];
-            upper[k][j] = s / m;
-            for (i = 0; i < NZ; ++i) q[i][j] -= upper[k][j] * q[i][k];
-        }}
-        s = {zero};
-        for (i = 0; i < NZ; ++i) s += q[i][k] * rhs[i];
-        coefficient[k] = s / m;
-        for (i = 0; i < NZ; ++i) rhs[i] -= coefficient[k] * q[i][k];
-    }}
-    for (k = nf - 1; k >= 0; --k) {{
-        s = coefficient[k];
-        for (j = k + 1; j < nf; ++j) s -= upper[k][j] * free_z[j];
-        free_z[k] = s;
-    }}
-    s = {zero};
-    for (k = 0; k < nf; ++k) s += slope1[k] * free_z[k];
-    c->z[j1] = a1 + s;
-    s = {zero};
-    for (k = 0; k < nf; ++k) s += slope2[k] * free_z[k];
-    c->z[j2] = a2 + s;
-    for (k = 0; k < nf; ++k) c->z[free_index[k]] = free_z[k];
-}}
-
-void smismo_controller_step(smismo_controller *c, const {real} y[SMISMO_NY],
-                            const {real} r[SMISMO_NR], {real} u[SMISMO_NU])
-{{
-    law scratch;
-    const law *now;
-    {real} w[NW], next[NZ];
-    int i, j, m;
-    if (c->fault || !plausible(y, r)) {{
-        hold_safe(c, u);
-        return;
-    }}
-    deviations(y, r, w);
-    now = law_at({position}, &scratch);
-    for (j = 0; j < 2; ++j) {{
-        c->u_raw[j] = U0[j];
-        for (i = 0; i < SMISMO_NZ; ++i) c->u_raw[j] += now->c[j][i] * c->z[i];
-        for (i = 0; i < NW; ++i) c->u_raw[j] += now->d[j][i] * w[i];
-        u[j] = c->u_raw[j] < -LIMIT ? -LIMIT : c->u_raw[j];
-        u[j] = u[j] > LIMIT ? LIMIT : u[j];
-    }}
-    if (!(c->u_raw[0] - c->u_raw[0] == {zero} && c->u_raw[1] - c->u_raw[1] == {zero})) {{
-        hold_safe(c, u); /* the state overflowed: a command that is no number */
-        return;
-    }}
-    for (i = 0; i < SMISMO_NZ; ++i) {{
-        next[i] = {zero};
-        for (m = 0; m < SMISMO_NZ; ++m) next[i] += now->a[i][m] * c->z[m];
-        for (m = 0; m < NW; ++m) next[i] += now->b[i][m] * w[m];
-        for (j = 0; j < 2; ++j) next[i] += now->e[i][j] * (u[j] - c->u_raw[j]);
-    }}
-    for (i = 0; i < SMISMO_NZ; ++i) c->z[i] = next[i];
-}}
-"""
