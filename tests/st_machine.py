@@ -9,8 +9,9 @@ so a translated step computes what a PLC computes.
 The translation is strict where a PLC compiler is: identifiers are case-insensitive and
 declared once, every variable is declared before use, ``LREAL``, ``INT`` and ``BOOL`` are
 never mixed without a conversion, constants and inputs are not assigned, a loop does not
-assign its control variable, every array initialiser fills its array exactly, and every
-subscript is checked against its array's bounds at run time. Anything else the tree holds
+assign its control variable, an array's bounds are integers or ``INT`` constants declared
+before it, every array initialiser fills its array exactly, and every subscript is
+checked against its array's bounds at run time. Anything else the tree holds
 (a function call, a structure, a ``CASE``, ``WHILE``) is refused, so that the generator
 cannot drift into constructs the tests do not execute.
 """
@@ -90,11 +91,17 @@ def _name(token: Any) -> str:
     return str(token).lower()
 
 
-def _integer(node: Any) -> int:
+def _integer(node: Any, constants: dict[str, _Variable] | None = None) -> int:
+    """An integer literal, or (with ``constants``) an ``INT`` constant declared before."""
     if isinstance(node, tf.Integer) and node.type_name is None:
         return int(str(node.value))
     if isinstance(node, tf.UnaryOperation) and str(node.op) == "-":
-        return -_integer(node.expr)
+        return -_integer(node.expr, constants)
+    if constants is not None and isinstance(node, tf.SimpleVariable):
+        found = constants.get(_name(node.name))
+        if found is None or found.section != "constant" or found.kind != "INT" or found.shape:
+            raise AssertionError(f"{node.name} is no INT constant declared before its use")
+        return int(found.value)
     raise AssertionError(f"expected an integer literal, found {node!r}")
 
 
@@ -166,7 +173,10 @@ class Machine:
             elements = [] if init.value is None else [init.value]
         elif isinstance(item, tf.ArrayVariableInitDeclaration):
             kind = _KINDS[str(init.spec.type.type_name).upper()]
-            shape = tuple((_integer(sub.start), _integer(sub.stop)) for sub in init.spec.subranges)
+            shape = tuple(
+                (_integer(sub.start, self.variables), _integer(sub.stop, self.variables))
+                for sub in init.spec.subranges
+            )
             elements = [] if init.value is None else _flatten(init.value)
         else:
             raise AssertionError(f"unsupported declaration {item!r}")

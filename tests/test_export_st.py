@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import pickle
+import re
 from dataclasses import dataclass
 from functools import cache, cached_property
 from pathlib import Path
@@ -21,8 +22,14 @@ from smismo.control import catalogue
 from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSession, Sample
 from smismo.control.realisation import Realisation
 from smismo.export import ControllerDescription, describe
+from smismo.export.c_code import RANK_TOLERANCE
 from smismo.export.in_the_loop import CompiledController, _Instance, compile_controller
-from smismo.export.structured_text import FILE, generate_structured_text, write_structured_text
+from smismo.export.structured_text import (
+    FILE,
+    generate_structured_text,
+    structured_text_template,
+    write_structured_text,
+)
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulation import simulate
@@ -112,6 +119,29 @@ def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> Non
     assert ours.name == theirs.name == "SmismoController"
 
 
+TEMPLATE = Path(__file__).parents[1] / "src" / "smismo" / "export" / "templates" / FILE
+
+
+def test_blark_parses_the_template_as_it_is_and_an_export_is_that_template() -> None:
+    """The source tree's template, untouched, through blark's own grammar; an export keeps
+    every line of it but the four marked ones, in order."""
+    template = TEMPLATE.read_text()
+    assert structured_text_template() == template
+    block = st_machine.parse_function_block(template)  # blark's grammar, unmodified
+    assert str(block.name) == "SmismoController"
+    segments = re.split(r"^ *\(\* smismo: (?:header|inputs|constants|load) \*\)\n", template,
+                        flags=re.MULTILINE)  # fmt: skip
+    assert len(segments) == 5
+    for name, scenario in (("fsf", "thesis-horizontal"), ("lqi-gs", "full-stroke")):
+        text = generate_structured_text(describe(_controller(name, scenario)))
+        at = 0
+        for segment in segments:
+            found = text.find(segment, at)
+            assert found >= at, (name, segment[:60])
+            at = found + len(segment)
+        assert text.endswith(segments[-1])
+
+
 @pytest.mark.slow
 def test_the_block_is_plain_iec_with_the_interface_of_the_c(blocks: Blocks) -> None:
     description = describe(_controller("lqi-gs", "full-stroke"))
@@ -124,8 +154,21 @@ def test_the_block_is_plain_iec_with_the_interface_of_the_c(blocks: Blocks) -> N
     for name in OUTPUTS:
         assert kinds[name] == ("output", "LREAL")
     assert kinds["fault"] == ("output", "BOOL")
-    constants = [v for v in machine.variables.values() if v.section == "constant"]
-    assert all(v.kind == "LREAL" for v in constants) and any(v.shape for v in constants)
+    constants = {n: v for n, v in machine.variables.items() if v.section == "constant"}
+    arrays = [v for v in constants.values() if v.shape]
+    assert arrays and all(v.kind == "LREAL" for v in arrays)
+    # the template's sizes and flag, the controller's own (order 2, six inputs, the grid)
+    sizes = {n: (v.kind, v.value) for n, v in constants.items() if not v.shape}
+    assert sizes == {
+        "top": ("INT", 1),
+        "order": ("INT", description.controller.order),
+        "ny_top": ("INT", len(description.inputs) - 1),
+        "ng_top": ("INT", len(description.grid) - 1),
+        "scheduled": ("BOOL", True),
+        "limit": ("LREAL", 1.0),
+        "tolerance": ("LREAL", RANK_TOLERANCE),
+    }
+    assert machine.variables["z"].shape == ((0, 1),)
 
 
 def _random_inputs(
