@@ -119,9 +119,9 @@ def add_commands(commands: Any) -> None:
 def _runner(analysis: Analysis) -> Callable[[argparse.Namespace], int]:
     def run(args: argparse.Namespace) -> int:
         check_folder(args.out)  # a bad --out before any computing
-        plant, chosen = condition(args)
-        positions = checked_positions(plant, parse_positions(args.positions, plant))
-        text, numbers, outputs = analysis(args, plant, chosen, positions)
+        system, chosen = condition(args)
+        positions = checked_positions(system, parse_positions(args.positions, system))
+        text, numbers, outputs = analysis(args, system, chosen, positions)
         folder = prepare_folder(args.out)
         for write in outputs:
             write(folder)
@@ -149,7 +149,7 @@ def _csv(name: str, header: list[str], columns: list[Any]) -> Writer:
 
 def _modes(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
 ) -> Findings:
@@ -160,13 +160,13 @@ def _modes(
     )
     count = checked_count(args)
     conditions = [dataclasses.replace(chosen, velocity=v) for v in velocities]
-    results = [modes_along_stroke(plant, c, count=count) for c in conditions]
+    results = [modes_along_stroke(system, c, count=count) for c in conditions]
     maps = [
-        pole_zero_map(operating_point_for(plant, dataclasses.replace(chosen, position=float(x))))
+        pole_zero_map(operating_point_for(system, dataclasses.replace(chosen, position=float(x))))
         for x in positions
     ]
-    at_chosen = [modes_along_stroke(plant, c, positions) for c in conditions]
-    caption = describe_condition(plant, chosen)
+    at_chosen = [modes_along_stroke(system, c, positions) for c in conditions]
+    caption = describe_condition(system, chosen)
     labels = [f"v = {v:g} m/s" for v in velocities]
     header, columns = _modes_csv(velocities, results)
     outputs = [
@@ -212,7 +212,7 @@ def _modes_csv(velocities: list[float], results: list[Any]) -> tuple[list[str], 
 
 def _couplings(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
     scale: Callable[[str], np.ndarray | None] | None = None,
@@ -220,7 +220,7 @@ def _couplings(
     omega = parse_frequencies(args.frequencies)
     return {
         pairing: coupling_along_stroke(
-            plant,
+            system,
             chosen,
             positions,
             omega,
@@ -233,17 +233,17 @@ def _couplings(
 
 def _rga(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
 ) -> Findings:
-    couplings = _couplings(args, plant, chosen, positions)
-    stroke = np.linspace(0.0, plant.cylinder.stroke, checked_count(args))
+    couplings = _couplings(args, system, chosen, positions)
+    stroke = np.linspace(0.0, system.cylinder.stroke, checked_count(args))
     sweeps = {
-        pairing: coupling_along_stroke(plant, chosen, stroke, coupling.omega, outputs=pairing)
+        pairing: coupling_along_stroke(system, chosen, stroke, coupling.omega, outputs=pairing)
         for pairing, coupling in couplings.items()
     }
-    caption = describe_condition(plant, chosen)
+    caption = describe_condition(system, chosen)
     outputs = [_figure(lambda: rga_figure(list(couplings.values())), "rga", caption)]
     for pairing, sweep in sweeps.items():
         outputs += [
@@ -266,26 +266,26 @@ def _rga(
 
 def _svd(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
 ) -> Findings:
     points = [
-        operating_point_for(plant, dataclasses.replace(chosen, position=float(x)))
+        operating_point_for(system, dataclasses.replace(chosen, position=float(x)))
         for x in positions
     ]
 
     def scale(pairing: str) -> np.ndarray:
         return characteristic_scale(points[0], PAIRINGS[pairing])
 
-    couplings = _couplings(args, plant, chosen, positions, None if args.unscaled else scale)
+    couplings = _couplings(args, system, chosen, positions, None if args.unscaled else scale)
     scaling = (
         "outputs in SI units (m/s, Pa)"
         if args.unscaled
         else f"outputs scaled by |v| = {scale('primary')[0]:g} m/s and p_s = "
         f"{scale('primary')[1] / BAR:g} bar"
     )
-    caption = f"{describe_condition(plant, chosen)}; {scaling}"
+    caption = f"{describe_condition(system, chosen)}; {scaling}"
     entries = [
         (op.position, measured, structural_properties(op, measured))
         for op in points
@@ -332,7 +332,7 @@ def _svd(
 
 def _steps(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
 ) -> Findings:
@@ -340,7 +340,7 @@ def _steps(
         raise CommandLineError(f"--stages {args.stages}: need at least 1")
     results = [
         step_comparison(
-            operating_point_for(plant, dataclasses.replace(chosen, position=float(x))),
+            operating_point_for(system, dataclasses.replace(chosen, position=float(x))),
             valve=args.valve,
             step=args.step,
             stages=args.stages,
@@ -371,6 +371,6 @@ def _steps(
     }
     title = (
         f"Step of {args.valve} by {args.step:g} in {args.stages} stage(s): "
-        f"|linear - nonlinear| at each stage end ({describe_condition(plant, chosen)})"
+        f"|linear - nonlinear| at each stage end ({describe_condition(system, chosen)})"
     )
     return _printed(title, step_table(results, positions=True)), numbers, outputs

@@ -52,7 +52,7 @@ def _entry(value: float) -> str:
 
 def metering(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
 ) -> tuple[str, dict[str, Any], list[Writer]]:
@@ -66,7 +66,7 @@ def metering(
     velocities = np.linspace(-args.max_velocity, args.max_velocity, 81)
     ranges = {
         name: [
-            force_range(name, plant, float(v), margin)
+            force_range(name, system, float(v), margin)
             if v * connection.direction > 0.0
             else (math.nan, math.nan)
             for v in velocities
@@ -78,9 +78,9 @@ def metering(
         default=300 * KILONEWTON,
     )
     forces = np.linspace(-spread, spread, 121)
-    chart = mode_map(plant, velocities, forces, margin)
+    chart = mode_map(system, velocities, forces, margin)
     float_forces = np.linspace(-spread, spread, 81)
-    float_curve = (float_forces, np.array([float_velocity(plant, f) for f in float_forces]))
+    float_curve = (float_forces, np.array([float_velocity(system, f) for f in float_forces]))
     header = ["v [m/s]"] + [f"{name}, F_ext {end} [N]" for name in MODES for end in ("min", "max")]
     columns: list[Any] = [velocities]
     for name in MODES:
@@ -92,7 +92,7 @@ def metering(
         cells = []
         for v in shown:
             low, high = (
-                force_range(name, plant, v, margin)
+                force_range(name, system, v, margin)
                 if v * connection.direction > 0
                 else (math.nan,) * 2
             )

@@ -50,14 +50,13 @@ def _finite(value: float) -> float | None:
 
 def margins(
     args: argparse.Namespace,
-    plant: SystemParameters,
+    system: SystemParameters,
     chosen: OperatingCondition,
     positions: np.ndarray,
 ) -> tuple[str, dict[str, Any], list[Writer]]:
     """The margins table, its numbers and its CSV (``positions`` unused: one point)."""
     del positions
     names = controller_names(args.controllers)
-    system = plant
     controllers = [
         catalogue.build(name, system, chosen, sample_time=args.sample_time) for name in names
     ]

@@ -227,7 +227,7 @@ class SavingStudy:
 def _saving_draw(
     normal: Controller,
     metered: MeteredController,
-    plant: SystemParameters,
+    drawn_system: SystemParameters,
     drawn: Scenario,
     seed: tuple[int, int],
 ) -> tuple[float, float, float, float]:
@@ -240,7 +240,7 @@ def _saving_draw(
     for controller in (normal, metered):
         if stop_requested():  # a worker of a pool that was stopped
             raise RunsStoppedError(f"draw {seed[1]} stopped")
-        runs.append(simulate(plant, controller, drawn, seed=seed))
+        runs.append(simulate(drawn_system, controller, drawn, seed=seed))
     summary = mode_summary(runs[1])
     errors = [math.nan if r.diverged else rmse(r.velocity, r.velocity_reference) for r in runs]
     return (
@@ -339,7 +339,8 @@ class QueuedSavings:
         drawn = [apply(space.sample(generator), system, scenario) for _ in range(draws)]
         self._label = metered.label
         self._tasks: list[_Draw] = [
-            (normal, metered, plant, run, (seed, draw)) for draw, (plant, run) in enumerate(drawn)
+            (normal, metered, drawn_system, run, (seed, draw))
+            for draw, (drawn_system, run) in enumerate(drawn)
         ]
         self._executor = executor
         self._futures = (
