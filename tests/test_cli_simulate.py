@@ -92,7 +92,7 @@ def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_pa
 def test_compare_with_metering_modes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     status, out, err = _run(
         capsys, "compare", "--controllers", "lqi", "--anti-windup", "on", "--scenario",
-        "press-cycle", "--duration", "6", "--modes", "normal,auto", "--out", str(tmp_path),
+        "press-cycle", "--duration", "6", "--metering", "normal,auto", "--out", str(tmp_path),
     )  # fmt: skip
     assert status == 0, err
     assert "lqi-modes+aw" in out and "Metering modes" in out

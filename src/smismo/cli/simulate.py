@@ -137,8 +137,8 @@ def _common(parser: argparse.ArgumentParser) -> None:
         help="anti-windup time constant [s] (default the scenario's, 0.1 s)",
     )
     group.add_argument(
-        "--modes",
-        type=_modes,
+        "--metering",
+        type=_metering,
         default=("normal",),
         metavar="LIST",
         help="run the controllers in these ways, comma-separated: normal (the thesis: 20 bar, "
@@ -186,7 +186,7 @@ def _with_duration(scenario: Scenario, duration: float) -> Scenario:
     return dataclasses.replace(scenario, duration=duration, metrics_step=None if beyond else step)
 
 
-def _modes(text: str) -> tuple[str, ...]:
+def _metering(text: str) -> tuple[str, ...]:
     chosen = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
     wrong = [part for part in chosen if part not in MODE_CHOICES]
     if wrong or not chosen:
@@ -249,7 +249,7 @@ def _run(
             seed=args.seed,
             progress=progress,
             built=built,
-            modes=args.modes,
+            metering=args.metering,
             qp_solver=args.qp_solver,
         )
     finally:

@@ -277,7 +277,7 @@ def compare_controllers(
     seed: int | None = None,
     progress: Callable[[float, int, str], None] | None = None,
     built: Sequence[Controller] = (),
-    modes: Sequence[str] = ("normal",),
+    metering: Sequence[str] = ("normal",),
     qp_solver: QpSolver = "active-set",
 ) -> list[ComparisonRun]:
     """Design each controller at the linearisation point and run it through ``scenario``.
@@ -303,8 +303,8 @@ def compare_controllers(
         with ``done`` the runs done and the share of this one.
     built : sequence of Controller
         Controllers to run as they are (read from files, say) after the named ones.
-    modes : sequence of str
-        Run each named controller in each of these ways
+    metering : sequence of str
+        Run each named controller in each of these ways of metering
         (:data:`smismo.study.savings.MODE_CHOICES`): ``normal`` as the thesis, ``powered``
         or ``auto`` with metering modes (those designed at one point only).
     qp_solver : {"active-set", "osqp"}
@@ -318,13 +318,13 @@ def compare_controllers(
     if not controllers and not built:
         raise ParameterError("no controllers to compare")
     check_solver(qp_solver)
-    for way in modes:
+    for way in metering:
         if way not in MODE_CHOICES:
-            raise ParameterError(f"modes {way!r}: allowed {', '.join(MODE_CHOICES)}")
+            raise ParameterError(f"metering {way!r}: allowed {', '.join(MODE_CHOICES)}")
     plan: list[tuple[str, bool, str] | Controller] = []
     for name in controllers:
         found = catalogue.entry(name)
-        for way in dict.fromkeys(modes):
+        for way in dict.fromkeys(metering):
             if way != "normal" and found.method is None:
                 designed = ", ".join(catalogue.designed_at_one_point())
                 raise ParameterError(

@@ -267,7 +267,7 @@ def metering(work: Work) -> None:
         work.comparisons[f"metering-{name}"] = attempt(
             functools.partial(
                 compare_controllers, work.system, work.condition, ("lqi",),
-                work.scenarios[f"metering-{name}"], anti_windup=(True,), modes=MODE_CHOICES,
+                work.scenarios[f"metering-{name}"], anti_windup=(True,), metering=MODE_CHOICES,
             )
         )  # fmt: skip
         work.savings[name] = finished(work.queued[f"metering-{name}"])
