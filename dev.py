@@ -66,7 +66,27 @@ class Environment:
         and a clean checkout beside the venv finds its kernels compiled (numba recompiles
         what a changed source file holds).
         """
-        return {"NUMBA_CACHE_DIR": str(self.root / "numba-cache"), **os.environ}
+        return {"NUMBA_CACHE_DIR": str(self.cache), **os.environ}
+
+    @property
+    def cache(self) -> Path:
+        return self.root / "numba-cache"
+
+    def drop_stale_cache(self) -> None:
+        """Empty numba's cache when a module of smismo was added, moved or removed.
+
+        numba keeps a changed file's kernels apart by its time stamp, but it reads its
+        index, whose types name their modules, before that check: a kernel cached with a
+        type of a module that has moved stops the import that loads it.
+        """
+        modules = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "src").rglob("*.py"))
+        layout = hashlib.sha256("\n".join(modules).encode()).hexdigest()
+        stamp = self.cache / ".smismo-layout"
+        if stamp.exists() and stamp.read_text() == layout:
+            return
+        shutil.rmtree(self.cache, ignore_errors=True)
+        self.cache.mkdir(parents=True)
+        stamp.write_text(layout)
 
     def test_variables(self) -> dict[str, str]:
         """:meth:`variables`, and one thread for BLAS and OpenMP in each process.
@@ -96,6 +116,7 @@ def _create(environment: Environment) -> None:
 def ensure_environment(environment: Environment) -> None:
     """``.venv`` with the lock's versions, hash-checked, and smismo in editable mode."""
     _create(environment)
+    environment.drop_stale_cache()
     if not LOCK.exists():
         raise SystemExit(f"{LOCK.name} is missing: python3 dev.py lock writes it")
     sources = (LOCK.read_bytes(), (ROOT / "pyproject.toml").read_bytes())
@@ -113,6 +134,7 @@ def ensure_environment(environment: Environment) -> None:
 def ensure_latest(environment: Environment) -> None:
     """``.venv-latest`` with the newest releases that ``pyproject.toml`` allows, every time."""
     _create(environment)
+    environment.drop_stale_cache()
     pip = environment.pip_install()
     _run([*pip, "--upgrade", "pip"])
     _run([*pip, "--upgrade", "--upgrade-strategy", "eager", "-e", f"{ROOT}[test]"])

@@ -260,3 +260,27 @@ def test_a_command_imports_only_what_it_needs(argv: list[str], expected: set[str
         assert not {"smismo.cli.simulate", "smismo.cli.analyse", "matplotlib"} & loaded
     else:  # its own module, not the others'
         assert "smismo.cli.simulate" in loaded and "smismo.cli.system" not in loaded
+
+
+@pytest.mark.parametrize(
+    ("error", "expected"),
+    [
+        (ModuleNotFoundError("gone", name="smismo.control.gone"),
+         "no module smismo.control.gone: numba's cache holds kernels of another version"),
+        (ModuleNotFoundError("gone", name="gone"), "internal error (ModuleNotFoundError: gone)"),
+        (RuntimeError("boom"), "internal error (RuntimeError: boom); please report it"),
+    ],
+)  # fmt: skip
+def test_an_unexpected_error_is_one_line_and_a_stale_cache_says_so(
+    error: Exception, expected: str, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    """A module of smismo that is not found is numba's cache of another version."""
+
+    def fail(*args: object) -> None:
+        raise error
+
+    monkeypatch.setattr("smismo.cli.system.operating_point", fail)
+    status, out, err = _run(capsys, "trim", "--velocity", "0.03")
+    assert status == 1 and out == ""
+    assert err.startswith(f"smismo: error: {expected}") and err.count("\n") == 1

@@ -70,8 +70,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("smismo: interrupted", file=sys.stderr)
             return 130
         except Exception as error:
-            _report(f"internal error ({type(error).__name__}: {error}); please report it")
+            _report(_internal(error))
             return _INTERNAL_ERROR
+
+
+def _internal(error: Exception) -> str:
+    """The message of an error smismo did not expect."""
+    name = error.name if isinstance(error, ModuleNotFoundError) else None
+    if name is not None and name.startswith("smismo."):
+        # numba's cache reads a kernel's types, which name their modules, before it
+        # checks the kernel's source: a cache of another smismo can name moved modules
+        return (
+            f"no module {name}: numba's cache holds kernels of another version of smismo; "
+            "delete it (the folder NUMBA_CACHE_DIR names, else the .nbi and .nbc files in "
+            "smismo's __pycache__ folders) and run again"
+        )
+    return f"internal error ({type(error).__name__}: {error}); please report it"
 
 
 def _report(error: BaseException | str) -> None:
