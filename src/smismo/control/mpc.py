@@ -22,7 +22,7 @@ within its tolerance), the sample falls back to the clipped LQI command.
 
 An MPC is not a linear realisation: it is another final kind of
 :class:`~smismo.control.controller.Controller`. Its sample around the programme is
-compiled (:mod:`smismo.control.plan`); the simulator runs it in a compiled loop, which
+compiled (:mod:`smismo.control.predictive_sample`); the simulator runs it in a compiled loop, which
 solves the programme itself or calls OSQP where the limits bind
 (:mod:`smismo.simulation.predictive`), and records each step's time. Its ``a`` ... ``e``
 are those of the LQI: its unconstrained equivalent, which gives the state update, the
@@ -69,7 +69,7 @@ from smismo.control.controller import (
     Sample,
 )
 from smismo.control.model import DesignModel
-from smismo.control.plan import (
+from smismo.control.predictive_sample import (
     PlanArrays,
     PlanWork,
     plan_sample,
@@ -169,7 +169,7 @@ class PredictiveController(Controller):
             raise ParameterError(f"step_cap = {self.step_cap!r} is out of range: allowed 1 or more")
 
     def plan_arrays(self) -> PlanArrays:
-        """The matrices of the compiled sample (:mod:`smismo.control.plan`)."""
+        """The matrices of the compiled sample (:mod:`smismo.control.predictive_sample`)."""
         return PlanArrays(
             *(np.ascontiguousarray(m, dtype=np.float64) for m in (
                 self.estimate, self.steady_command, self.steady_state, self.lqi_gain,
@@ -263,7 +263,7 @@ class PredictiveSession(ControllerSession):
 
     @property
     def work(self) -> PlanWork:
-        """The present sample's plan (:func:`~smismo.control.plan.plan_sample` fills it)."""
+        """The present sample's plan (``predictive_sample.plan_sample`` fills it)."""
         return self._work
 
     @property

@@ -2,8 +2,9 @@
 
 A :class:`~smismo.control.mpc.PredictiveSession`'s samples run here instead of on the
 step-by-step loop of :mod:`smismo.simulation.stepwise`: the sample (the compiled law of
-:mod:`smismo.control.plan`, the clipping, the state update) and the plant's advance (the
-compiled kernel's own functions, with a scenario's axis effects) run in a compiled loop.
+:mod:`smismo.control.predictive_sample`, the clipping, the state update) and the plant's
+advance (the compiled kernel's own functions, with a scenario's axis effects) run in a
+compiled loop.
 At a sample whose free plan leaves the limits, the exact active-set solver
 (:mod:`smismo.control.box_qp`) solves the programme within the loop; with OSQP as the
 controller's solver, the loop returns to Python there instead, the session's OSQP solve
@@ -31,7 +32,13 @@ from smismo._jit import CYCLE_COUNTER, bound_entry, cycle_count, jit, jit_entry
 from smismo._signals import interrupt_pending, interrupts_held
 from smismo.control.box_qp import BoxWork, clear_box, solve_box
 from smismo.control.mpc import PredictiveSession
-from smismo.control.plan import PlanArrays, PlanWork, plan_sample, planned_command, snap_move
+from smismo.control.predictive_sample import (
+    PlanArrays,
+    PlanWork,
+    plan_sample,
+    planned_command,
+    snap_move,
+)
 from smismo.errors import ParameterError
 from smismo.plant import PlantConstants
 from smismo.simulation.axis import sense
