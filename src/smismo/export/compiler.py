@@ -23,6 +23,8 @@ __all__ = ["FLAGS", "cached_library", "compile_library", "find_compiler"]
 
 FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")
 """Flags of every build."""
+LIBRARIES = ("-lm",)
+"""Linked into every build: the C library's mathematics, for a predictive controller's sqrt."""
 CANDIDATES = ("cc", "gcc", "clang")
 """Compilers looked for on the PATH when ``$CC`` is not set."""
 
@@ -77,7 +79,7 @@ def compile_library(
         units = [name for name in sources if name.endswith(".c")]
         command = [
             *compiler, *FLAGS, *(f"-I{Path(path).resolve()}" for path in include),
-            *units, "-o", "library.so",
+            *units, "-o", "library.so", *LIBRARIES,
         ]  # fmt: skip
         try:
             done = subprocess.run(
@@ -104,7 +106,7 @@ def cached_library(sources: Mapping[str, str]) -> Path:
     key = hashlib.sha256()
     for name in sorted(sources):
         key.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
-    key.update(" ".join((*find_compiler(), *FLAGS)).encode())
+    key.update(" ".join((*find_compiler(), *FLAGS, *LIBRARIES)).encode())
     cache = Path(tempfile.gettempdir()) / f"smismo-compiled-{os.getuid()}"
     cache.mkdir(mode=0o700, exist_ok=True)
     status = cache.lstat()
