@@ -430,8 +430,14 @@ def _export_cases() -> Iterator[Case]:
     yield Case("export-unknown-controller", ("export", "--controller", "pid", "--out", "out"),
                message="unknown controller")  # fmt: skip
     for name in ("mpc", "mpc-kf"):
-        yield Case(f"export-{name}", ("export", "--controller", name, "--out", "out"),
-                   message="cannot be exported")  # fmt: skip
+        yield Case(
+            f"export-{name}-st",
+            ("export", "--controller", name, "--format", "st", "--out", "out"),
+            message="no Structured Text export",
+        )
+        yield Case(f"export-{name}-single", ("export", "--controller", name, "--format", "c",
+                                             "--precision", "single", "--out", "out"),
+                   message="double precision only")  # fmt: skip
     yield Case("export-no-out", ("export", "--controller", "lqi"))
     yield Case("export-format", (*export, "--format", "simulink"))
     yield Case("export-precision", (*export, "--precision", "half"))

@@ -19,7 +19,7 @@ from smismo.simulation import simulate
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()
-EXPORTABLE = [name for name in catalogue.names() if not catalogue.entry(name).predictive]
+EXPORTABLE = catalogue.names()
 
 
 def _export(folder: Path, *arguments: str) -> None:

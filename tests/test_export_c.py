@@ -30,6 +30,7 @@ from smismo.scenario import preset
 from smismo.simulation import simulate
 from smismo.simulation.setup import run_start
 from smismo.study.comparison import build_controller, summarise
+from smismo.study.real_axis import on_a_real_axis
 
 SYSTEM = SystemParameters()
 EXPORTABLE = [name for name in catalogue.names() if not catalogue.entry(name).predictive]
@@ -86,8 +87,13 @@ CASES = [
 TEMPLATE = Path(__file__).parents[1] / "src" / "smismo" / "export" / "templates" / SOURCE
 
 
-@pytest.mark.parametrize("precision", ["double", "single"])
-@pytest.mark.parametrize("name", ["fsf", "lqg-i", "lqi-gs"])
+@pytest.mark.parametrize(
+    ("name", "precision"),
+    [
+        *((n, p) for n in ("fsf", "lqg-i", "lqi-gs") for p in ("double", "single")),
+        ("mpc", "double"),
+    ],
+)
 def test_the_source_template_compiles_as_it_is_with_warnings_as_errors(
     name: str, precision: Precision, tmp_path: Path
 ) -> None:
@@ -133,7 +139,7 @@ def test_without_anti_windup_too() -> None:
     np.testing.assert_allclose(in_the_loop.velocity, own.velocity, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["fsf-i", "lqi", "lqg-i", "hinf", "lqg-i-gs"])
+@pytest.mark.parametrize("name", ["fsf-i", "lqi", "lqg-i", "hinf", "lqg-i-gs", "mpc-kf"])
 def test_the_c_s_bumpless_start_is_the_simulator_s(name: str) -> None:
     controller = _built(name, "thesis-horizontal")
     scenario = preset("thesis-vertical")  # starts away from the linearisation point
@@ -276,13 +282,71 @@ def test_the_object_code_has_no_data_and_no_bss(tmp_path: Path) -> None:
     assert text > 0 and data == 0 and bss == 0
 
 
-def test_predictive_controllers_are_refused_with_the_reason() -> None:
-    controller = _built("mpc")
+PREDICTIVE = [name for name in catalogue.names() if catalogue.entry(name).predictive]
+
+
+@pytest.mark.parametrize("real_axis", [False, True])
+@pytest.mark.parametrize("scenario", ["thesis-horizontal", "thesis-vertical"])
+@pytest.mark.parametrize("name", PREDICTIVE)
+def test_a_predictive_controller_s_c_in_the_loop_is_smismo_s(
+    name: str, scenario: str, real_axis: bool
+) -> None:
+    """The exported MPC, its programme solved by the C's own active-set solver, runs as
+    smismo's (whose compiled loop solves it by smismo.control.box_qp)."""
+    chosen = on_a_real_axis(preset(scenario)) if real_axis else preset(scenario)
+    controller = build_controller(name, SYSTEM, OperatingCondition(), chosen, anti_windup=True)
     assert isinstance(controller, PredictiveController)
-    with pytest.raises(
-        ParameterError, match=r"solves a quadratic programme .* export its unconstrained law"
-    ):
-        describe(controller)
+    ours = simulate(SYSTEM, controller, chosen)
+    theirs = simulate(SYSTEM, compile_controller(controller), chosen)
+    assert ours.solves > 100 and ours.fallbacks == 0  # the limits bind: the C solves too
+    assert theirs.completed == ours.completed == chosen.samples
+    for signal in ("state", "command", "raw_command", "measurement"):
+        difference = np.abs(getattr(theirs, signal) - getattr(ours, signal)).max()
+        assert difference <= 1e-9 * max(1.0, np.abs(getattr(ours, signal)).max()), signal
+
+
+@pytest.mark.parametrize("name", PREDICTIVE)
+def test_a_predictive_controller_s_c_is_strict_c99_that_calls_only_sqrt(
+    name: str, tmp_path: Path
+) -> None:
+    """No warning, no writable file-scope memory, and of the libraries only sqrt."""
+    write_c(generate_c(describe(_built(name))), tmp_path)
+    compiler = shutil.which("cc") or "gcc"
+    subprocess.run([compiler, *WARNINGS, "-O2", "-c", SOURCE, "-o", "controller.o"],
+                   cwd=tmp_path, check=True)  # fmt: skip
+    subprocess.run([compiler, "-std=c99", "-O0", "-c", SOURCE, "-o", "plain.o"], cwd=tmp_path,
+                   check=True)  # fmt: skip
+    undefined = subprocess.run(
+        ["nm", "-u", "plain.o"], cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert [symbol for symbol in undefined if symbol != "U"] == ["sqrt"]
+    sizes = subprocess.run(
+        ["size", "controller.o"], cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    text, data, bss = (int(value) for value in sizes[1].split()[:3])
+    assert text > 0 and data == 0 and bss == 0
+    assert "#define SMISMO_NV 40" in (tmp_path / HEADER).read_text()
+
+
+def test_a_predictive_controller_is_exported_in_double_precision_only() -> None:
+    with pytest.raises(ParameterError, match="double precision only"):
+        generate_c(describe(_built("mpc")), "single")
+
+
+def test_the_c_s_start_holds_the_command_and_clears_the_working_set() -> None:
+    """A bumpless start of the exported MPC: its first sample commands the held opening."""
+    controller = _built("mpc-kf", anti_windup=True)
+    assert isinstance(controller, PredictiveController)
+    compiled = compile_controller(controller)
+    start = run_start(SYSTEM, controller, preset("thesis-horizontal")).start
+    y = np.array([start.velocity, start.piston_pressure, start.rod_pressure])
+    r = np.array([start.velocity, start.rod_pressure])
+    hold = np.array(start.command())
+    z = compiled.bumpless_state(y, r, hold)
+    np.testing.assert_allclose(z, controller.bumpless_state(y, r, hold), rtol=1e-12)
+    session = compiled.session()
+    sample = session.step(z, y, r)
+    assert np.abs(sample.command - hold).max() < 1e-12
 
 
 def test_no_compiler_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -15,7 +15,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from smismo.control import catalogue
+from smismo.control import PredictiveController, catalogue
 from smismo.control.realisation import Realisation
 from smismo.errors import ToolError
 from smismo.export import describe
@@ -40,12 +40,14 @@ WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow", 
 
 
 @cache
-def _controller(name: str, scenario: str = "thesis-horizontal") -> Realisation:
+def _controller(
+    name: str, scenario: str = "thesis-horizontal"
+) -> Realisation | PredictiveController:
     controller = build_controller(
         name, SYSTEM, OperatingCondition(), preset(scenario),
         anti_windup=catalogue.entry(name).winds_up,
     )  # fmt: skip
-    assert isinstance(controller, Realisation)
+    assert isinstance(controller, Realisation | PredictiveController)
     return controller
 
 
@@ -102,7 +104,8 @@ class _Slave:
 
 
 @pytest.mark.parametrize(("name", "scenario"), [("lqi", "thesis-horizontal"),
-                                                ("lqi-gs", "full-stroke")])  # fmt: skip
+                                                ("lqi-gs", "full-stroke"),
+                                                ("mpc-kf", "thesis-horizontal")])  # fmt: skip
 def test_fmpy_finds_no_problem_and_the_binary_is_warning_free(
     name: str, scenario: str, fmus: dict[tuple[str, str], Path], tmp_path: Path
 ) -> None:
@@ -185,8 +188,9 @@ def _run_through_fmpy(path: Path, name: str, scenario: Scenario, preset_name: st
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "scenario"),
-    [("lqg-i", "thesis-horizontal"), ("lqi", "thesis-vertical"), ("lqi-gs", "full-stroke")],
-)
+    [("lqg-i", "thesis-horizontal"), ("lqi", "thesis-vertical"), ("lqi-gs", "full-stroke"),
+     ("mpc", "thesis-horizontal"), ("mpc-kf", "thesis-vertical")],
+)  # fmt: skip
 def test_the_fmu_stepped_by_fmpy_runs_the_simulator_s_trajectory(
     name: str, scenario: str, fmus: dict[tuple[str, str], Path], tmp_path: Path
 ) -> None:

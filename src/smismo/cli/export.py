@@ -30,7 +30,7 @@ MIN_SAMPLE_TIME, MAX_SAMPLE_TIME = 1e-6, 1.0
 
 def add_commands(commands: Any) -> None:
     """Register ``export``."""
-    linear = ", ".join(n for n in catalogue.names() if not catalogue.entry(n).predictive)
+    names = ", ".join(catalogue.names())
     parser = add_command_parser(
         commands,
         "export",
@@ -41,7 +41,7 @@ def add_commands(commands: Any) -> None:
     )
     parser.add_argument(
         "--controller", required=True, type=controller_name, metavar="NAME",
-        help=f"a linear controller: one of {linear}",
+        help=f"the controller: one of {names}",
     )  # fmt: skip
     add_operating_point_arguments(parser)
     parser.add_argument(
@@ -91,6 +91,16 @@ def _export(args: argparse.Namespace) -> int:
         raise CommandLineError(
             f"--precision single applies to --format c and fmu (the {args.format} export "
             "is in double precision)"
+        )
+    if entry.predictive and args.format == "st":
+        raise CommandLineError(
+            f"{args.controller} has no Structured Text export: its programme's solver is "
+            "generated as C (--format c or fmu) only"
+        )
+    if entry.predictive and args.precision == "single":
+        raise CommandLineError(
+            f"--precision single: {args.controller} is exported in double precision only "
+            "(its programme's solver works to the tolerances of doubles)"
         )
     plant, chosen = condition(args)
     controller = catalogue.build(

@@ -34,6 +34,7 @@ from typing import NamedTuple
 import numpy as np
 
 from smismo._atomic import write_text_atomic
+from smismo.control.box_qp import TOLERANCE as BOX_TOLERANCE
 from smismo.errors import ParameterError
 from smismo.export._literals import Precision, c_array, c_comment, c_literal, padded
 from smismo.export.description import ControllerDescription
@@ -85,6 +86,11 @@ def generate_c(description: ControllerDescription, precision: Precision = "doubl
             "a controller with one state cannot be exported: its bumpless start (two command "
             "equations, one unknown) has no exact solution; orders 0 and 2 or more can"
         )
+    if description.predictive is not None and precision != "double":
+        raise ParameterError(
+            f"{description.controller.name} is exported in double precision only: its "
+            "programme's solver works to the tolerances of doubles"
+        )
     real = "double" if precision == "double" else "float"
     return CCode(_header(description, real, precision), _source(description, precision))
 
@@ -123,6 +129,7 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
         "",
         *interface_lines(description),
     ]
+    solver = _solver_fields(description, real)
     return f"""{c_comment(lines)}
 #ifndef SMISMO_CONTROLLER_H
 #define SMISMO_CONTROLLER_H
@@ -130,7 +137,7 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
 #define SMISMO_NY {ny} /* measurements: {names} */
 #define SMISMO_NR 2 /* references: v_ref [m/s], p_r_ref [Pa] */
 #define SMISMO_NU 2 /* valve commands x_vp, x_vr [-], clipped to [-1, 1] */
-#define SMISMO_NZ {order} /* controller states */
+#define SMISMO_NZ {order} /* controller states */{_moves(description)}
 #define SMISMO_SAMPLE_TIME {c_literal(description.controller.sample_time, "double")} /* [s] */
 /* SHA-256 of the controller.json this code was generated from */
 #define SMISMO_DESCRIPTION_SHA256 "{description_digest(description)}"
@@ -139,7 +146,7 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
 typedef struct smismo_controller {{
     {real} z[{max(order, 1)}]; /* controller state{unused} */
     {real} u_raw[SMISMO_NU]; /* the last commands before clipping [-] */
-    int fault; /* 1 after an input out of its plausible range, until init */
+    int fault; /* 1 after an input out of its plausible range, until init */{solver}
 }} smismo_controller;
 
 #ifdef __cplusplus
@@ -162,6 +169,31 @@ void smismo_controller_step(smismo_controller *c, const {real} y[SMISMO_NY],
 """
 
 
+def _moves(description: ControllerDescription) -> str:
+    if description.predictive is None:
+        return ""
+    return (
+        f"\n#define SMISMO_NV {description.predictive.moves} /* the programme's variables: "
+        "the two openings' moves at each sample of the horizon */"
+    )
+
+
+def _solver_fields(description: ControllerDescription, real: str) -> str:
+    """The predictive controller's solver state in the struct (none for a linear one)."""
+    if description.predictive is None:
+        return ""
+    return f"""
+    /* the predictive controller's solver (its working set is kept from sample to sample) */
+    int steps; /* the last sample's solver steps (0: the free plan kept the limits) */
+    long fallbacks; /* samples since init whose solve reached the step cap */
+    int held; /* the bounds held, the first of active[] */
+    int active[SMISMO_NV]; /* the held bounds' variables, in the order of the factor */
+    int side[SMISMO_NV]; /* per variable: +1 at its lower bound, -1 at its upper, 0 free */
+    {real} multipliers[SMISMO_NV]; /* the held bounds' multipliers */
+    {real} factor[SMISMO_NV][SMISMO_NV]; /* Cholesky factor of the held bounds' C' H^-1 C */
+    {real} solution[SMISMO_NV]; /* the last programme's moves [-] */"""
+
+
 # --- the source -----------------------------------------------------------------------
 
 
@@ -182,11 +214,12 @@ def controller_data(description: ControllerDescription, precision: Precision = "
 
 typedef {real} real; /* the arithmetic ({precision} precision) */
 #define SCHEDULED {int(description.scheduled)} /* 1: the law is scheduled on x_p = y[3] */
+#define PREDICTIVE {int(description.predictive is not None)} /* 1: a programme at each sample */
 #define ZERO {c_literal(0.0, precision)}
 #define ONE {c_literal(1.0, precision)}
 #define TOLERANCE {c_literal(RANK_TOLERANCE, precision)} /* RANK_TOLERANCE of smismo's export */
 
-{_constants(description, real, precision)}
+{_constants(description, real, precision)}{_programme(description, precision)}
 
 #endif /* SMISMO_CONTROLLER_DATA_H */"""
 
@@ -264,3 +297,34 @@ def _laws(description: ControllerDescription, nz: int, precision: Precision) -> 
         )
         items.append(f"    {{ /* {where} */\n{matrices}\n    }}")
     return "{\n" + ",\n".join(items) + "\n}"
+
+
+def _programme(description: ControllerDescription, precision: Precision) -> str:
+    """A predictive controller's sample and programme (none for a linear one)."""
+    law = description.predictive
+    if law is None:
+        return ""
+    controller = description.controller
+    arrays = {
+        "ESTIMATE[3][NZ + NW]": controller.estimate,
+        "STEADY_COMMAND[2][2]": law.steady_command,
+        "STEADY_STATE[5][2]": law.steady_state,
+        "LQI_GAIN[2][5]": law.lqi_gain,
+        "FREE_PLAN[NV][5]": law.free_plan,
+        "INVERSE[NV][NV]": law.inverse_hessian,
+    }
+    blocks = [
+        "",
+        "",
+        "/* The predictive controller (smismo.control.mpc): its horizon's moves, the solver's",
+        " * step cap and its tolerance for a violated bound [-], the state estimate on [z, w],",
+        " * xi_s and u_s per unit of r - r_0, the LQI gain, the free plan -H^-1 F and H^-1. */",
+        "#define NV SMISMO_NV",
+        f"#define STEP_CAP {law.step_cap}",
+        f"#define BOX_TOLERANCE {c_literal(BOX_TOLERANCE, precision)}",
+        *(
+            f"static const real {name} = {c_array(np.asarray(values), precision)};"
+            for name, values in arrays.items()
+        ),
+    ]
+    return "\n".join(blocks)

@@ -9,7 +9,8 @@ signals with their units, the range in which each input is plausible and the com
 outside it, and the design each law came from (its operating point, system, gains, poles,
 weights). Reading it back gives the same realisation, bit for bit (floats are written with
 their shortest round-trip representation), so ``smismo simulate --controller-file`` runs
-exactly what was exported.
+exactly what was exported. A predictive controller is described as its unconstrained law
+and, beside it, its condensed programme (:class:`~smismo.export._predictive.PredictiveLaw`).
 
 Examples
 --------
@@ -29,7 +30,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,7 @@ from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.export._design import design_document, read_design
 from smismo.export._document import Reader, matrix, parse_json
+from smismo.export._predictive import PredictiveLaw
 from smismo.params import SystemParameters
 
 __all__ = [
@@ -113,11 +115,12 @@ COMMANDS = (
 
 @dataclass(frozen=True, slots=True)
 class ControllerDescription:
-    """A realised linear controller with what a target needs besides its equations.
+    """A realised controller with what a target needs besides its equations.
 
     Attributes
     ----------
     controller : Realisation
+        The linear law (a predictive controller's unconstrained law).
     ranges : dict of str to (float, float)
         For each input (:attr:`inputs`), the plausible range [SI units]: outside it, or
         not a finite number, the exported code commands :attr:`safe_command` and latches a
@@ -125,11 +128,20 @@ class ControllerDescription:
         (its simulated sensors stay within these ranges).
     safe_command : tuple of float
         The commands [-] given on a fault.
+    predictive : PredictiveLaw, optional
+        A predictive controller's programme and solver (None: a linear controller).
     """
 
     controller: Realisation
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     safe_command: tuple[float, float] = SAFE_COMMAND
+    predictive: PredictiveLaw | None = None
+
+    def build(self) -> Controller:
+        """The described controller: the realisation, or the predictive controller on it."""
+        if self.predictive is None:
+            return self.controller
+        return self.predictive.controller(self.controller)
 
     @property
     def scheduled(self) -> bool:
@@ -200,7 +212,10 @@ class ControllerDescription:
 
     def dumps(self) -> str:
         """The description as JSON text (deterministic)."""
-        return json.dumps(self.document(), indent=1, allow_nan=False) + "\n"
+        document = self.document()
+        if self.predictive is not None:
+            document["predictive"] = self.predictive.document()
+        return json.dumps(document, indent=1, allow_nan=False) + "\n"
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the description (atomically)."""
@@ -238,24 +253,23 @@ def plausible_ranges(system: SystemParameters, scheduled: bool) -> dict[str, tup
 
 
 def describe(controller: Controller) -> ControllerDescription:
-    """The description of a linear controller, with the default plausible ranges.
+    """The description of a linear or predictive controller, with the default ranges.
 
     Raises
     ------
     ParameterError
-        For a predictive controller: it solves a quadratic programme at every sample,
-        which no fixed set of matrices describes.
+        For a controller that is neither (a compiled one: describe what it was made from).
     """
+    predictive = None
     if isinstance(controller, PredictiveController):
-        raise ParameterError(
-            f"{controller.name} cannot be exported: it solves a quadratic programme at every "
-            "sample, which no fixed law describes, and smismo does not generate solver code; "
-            "export its unconstrained law instead (lqi for mpc, lqg-i for mpc-kf)"
-        )
+        predictive = PredictiveLaw.of(controller)
+        base = {f.name: getattr(controller, f.name) for f in fields(Controller)}
+        controller = Realisation(**base)
     if not isinstance(controller, Realisation):
         raise ParameterError(f"{controller.name}: only a linear realisation can be exported")
     system = controller.design.model.operating_point.system
-    return ControllerDescription(controller, plausible_ranges(system, controller.scheduled))
+    ranges = plausible_ranges(system, controller.scheduled)
+    return ControllerDescription(controller, ranges, predictive=predictive)
 
 
 def _signal(signal: Signal) -> dict[str, str]:
@@ -335,7 +349,10 @@ def loads_description(text: str, *, source: str = "<string>") -> ControllerDescr
     safe = top.array("safe_command", (2,))
     if np.any(np.abs(safe) > COMMAND_LIMIT):
         raise top.error(f"safe_command {safe.tolist()}: allowed within [-1, 1]")
-    return ControllerDescription(controller, ranges, (float(safe[0]), float(safe[1])))
+    predictive = PredictiveLaw.read(top.child("predictive")) if top.has("predictive") else None
+    if predictive is not None and (controller.scheduled or controller.order < 2):
+        raise top.error("predictive: needs a fixed law with the two integrators (order >= 2)")
+    return ControllerDescription(controller, ranges, (float(safe[0]), float(safe[1])), predictive)
 
 
 def _fields(law: Realisation) -> dict[str, Any]:

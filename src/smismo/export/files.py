@@ -76,7 +76,7 @@ class ControllerSource:
         """
         read = loads_description(self.description, source=self.path or self.label)
         if self.kind == "description":
-            return replace(read.controller, name=self.label)
+            return replace(read.build(), name=self.label)
         _check_header(self.header, read, self.description, self.path)
         named = replace(read, controller=replace(read.controller, name=self.label))
         return compile_controller(

@@ -65,11 +65,15 @@ class CompiledController(Controller):
         The C that runs (generated, or read from an export's folder).
     precision : {"double", "single"}
         Its arithmetic.
+    moves : int
+        A predictive controller's programme variables (its struct holds the solver's
+        working set); 0 for a linear controller.
     """
 
     realisation: Realisation | None = None
     code: CCode = field(default_factory=lambda: CCode("", ""))
     precision: Precision = "double"
+    moves: int = 0
 
     @property
     def scheduled(self) -> bool:
@@ -161,6 +165,7 @@ def compile_controller(
         reference_offset=law.reference_offset, command_offset=law.command_offset,
         estimate=law.estimate, anti_windup=law.anti_windup, design=law.design,
         tracking_time=law.tracking_time, realisation=law, code=chosen, precision=precision,
+        moves=0 if description.predictive is None else description.predictive.moves,
     )  # fmt: skip
     _library(compiled)  # compile now: a failing compiler is reported here
     return compiled
@@ -192,8 +197,17 @@ class _Instance:
         real = _real(controller.precision)
         order = max(controller.order, 1)
 
-        class State(ctypes.Structure):
-            _fields_ = [("z", real * order), ("u_raw", real * 2), ("fault", ctypes.c_int)]
+        moves = controller.moves
+        solver: list[tuple[str, Any]] = [
+            ("steps", ctypes.c_int), ("fallbacks", ctypes.c_long), ("held", ctypes.c_int),
+            ("active", ctypes.c_int * moves), ("side", ctypes.c_int * moves),
+            ("multipliers", real * moves), ("factor", real * (moves * moves)),
+            ("solution", real * moves),
+        ] if moves else []  # fmt: skip
+
+        class State(ctypes.Structure):  # smismo_controller of the generated header
+            _fields_ = [("z", real * order), ("u_raw", real * 2), ("fault", ctypes.c_int),
+                        *solver]  # fmt: skip
 
         self.controller = controller
         self.struct = State()

@@ -46,6 +46,11 @@ def generate_structured_text(description: ControllerDescription) -> str:
     """The function block's source text: the template with the controller's own lines."""
     controller = description.controller
     order = controller.order
+    if description.predictive is not None:
+        raise ParameterError(
+            f"{controller.name} has no Structured Text export: its programme's solver is "
+            "generated as C only"
+        )
     if order == 1:
         raise ParameterError(
             "a controller with one state cannot be exported: its bumpless start has no "
