@@ -24,7 +24,13 @@ from smismo.export.c_code import (
     source_template,
     write_c,
 )
-from smismo.export.in_the_loop import CompiledController, SafeOutputWarning, compile_controller
+from smismo.export.in_the_loop import (
+    CompiledController,
+    SafeOutputWarning,
+    _CompiledSession,
+    _Instance,
+    compile_controller,
+)
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulation import simulate
@@ -298,11 +304,15 @@ def test_a_predictive_controller_s_c_in_the_loop_is_smismo_s(
     assert isinstance(controller, PredictiveController)
     ours = simulate(SYSTEM, controller, chosen)
     theirs = simulate(SYSTEM, compile_controller(controller), chosen)
-    assert ours.solves > 100 and ours.fallbacks == 0  # the limits bind: the C solves too
+    assert ours.solves > 100 and ours.fallbacks == 0  # the limits bind
+    assert (theirs.solves, theirs.fallbacks) == (ours.solves, ours.fallbacks)
     assert theirs.completed == ours.completed == chosen.samples
     for signal in ("state", "command", "raw_command", "measurement"):
-        difference = np.abs(getattr(theirs, signal) - getattr(ours, signal)).max()
-        assert difference <= 1e-9 * max(1.0, np.abs(getattr(ours, signal)).max()), signal
+        if name == "mpc":  # measured states: the same statements, the same numbers
+            assert np.array_equal(getattr(theirs, signal), getattr(ours, signal)), signal
+        else:  # the Kalman filter's bumpless start differs in its last bits, as lqg-i's
+            difference = np.abs(getattr(theirs, signal) - getattr(ours, signal)).max()
+            assert difference <= 1e-9 * max(1.0, np.abs(getattr(ours, signal)).max()), signal
 
 
 @pytest.mark.parametrize("name", PREDICTIVE)
@@ -328,6 +338,29 @@ def test_a_predictive_controller_s_c_is_strict_c99_that_calls_only_sqrt(
     assert "#define SMISMO_NV 40" in (tmp_path / HEADER).read_text()
 
 
+@pytest.mark.parametrize("name", ["lqg-i", "lqi-gs", "mpc", "mpc-kf"])
+def test_the_loop_s_struct_is_the_header_s(name: str, tmp_path: Path) -> None:
+    """The ctypes struct of the loop has the size and field offsets of the header's."""
+    controller = _built(name, "full-stroke" if name == "lqi-gs" else "thesis-horizontal")
+    compiled = compile_controller(controller)
+    state = type(_Instance(compiled).struct)
+    names = [field[0] for field in state._fields_]
+    (tmp_path / HEADER).write_text(compiled.code.header)
+    offsets = "".join(f'    printf(" %zu", offsetof(smismo_controller, {n}));\n' for n in names)
+    (tmp_path / "probe.c").write_text(
+        '#include <stddef.h>\n#include <stdio.h>\n#include "smismo_controller.h"\n'
+        f'int main(void)\n{{\n    printf("%zu", sizeof(smismo_controller));\n{offsets}'
+        "    return 0;\n}\n"
+    )
+    compiler = shutil.which("cc") or "gcc"
+    subprocess.run([compiler, "-std=c99", "probe.c", "-o", "probe"], cwd=tmp_path, check=True)
+    printed = subprocess.run(
+        ["./probe"], cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert [int(v) for v in printed] == [ctypes.sizeof(state),
+                                         *(getattr(state, n).offset for n in names)]  # fmt: skip
+
+
 def test_a_predictive_controller_is_exported_in_double_precision_only() -> None:
     with pytest.raises(ParameterError, match="double precision only"):
         generate_c(describe(_built("mpc")), "single")
@@ -345,8 +378,11 @@ def test_the_c_s_start_holds_the_command_and_clears_the_working_set() -> None:
     z = compiled.bumpless_state(y, r, hold)
     np.testing.assert_allclose(z, controller.bumpless_state(y, r, hold), rtol=1e-12)
     session = compiled.session()
+    assert isinstance(session, _CompiledSession)
     sample = session.step(z, y, r)
     assert np.abs(sample.command - hold).max() < 1e-12
+    struct = session.instance.struct
+    assert (struct.held, struct.steps, struct.fallbacks) == (0, -1, 0)  # no programme
 
 
 def test_no_compiler_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:

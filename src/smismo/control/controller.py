@@ -315,6 +315,14 @@ class ControllerSession(ABC):
         """The controller whose linear law runs this sample (the session's own)."""
         return self._controller
 
+    def programmes(self) -> tuple[int, int]:
+        """``(solves, fallbacks)`` so far: programmes solved, and solvers that gave up.
+
+        A predictive controller's (:attr:`SimulationResult.solves
+        <smismo.simulation.result.SimulationResult.solves>`); none for the others.
+        """
+        return 0, 0
+
     def command_range(self) -> tuple[float | NDArray[np.float64], float | NDArray[np.float64]]:
         """The lowest and highest command [-] of this sample: the valve limit."""
         return -self._limit, self._limit

@@ -251,6 +251,10 @@ class PredictiveSession(ControllerSession):
         self.fallbacks = 0
         self.excess = -np.inf
 
+    def programmes(self) -> tuple[int, int]:
+        """``(solves, fallbacks)`` so far (:meth:`ControllerSession.programmes`)."""
+        return len(self.iterations), self.fallbacks
+
     @property
     def predictive(self) -> PredictiveController:
         """The predictive controller this session runs (:attr:`controller`)."""

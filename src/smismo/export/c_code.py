@@ -10,13 +10,14 @@ scheduled, ``SMISMO_NR`` references, ``SMISMO_NU`` commands)::
 
 (``float`` in single precision). The step is the realisation's closed-loop sample
 (:mod:`smismo.control.controller`) with its operations in the order of the compiled
-kernel (:mod:`smismo.simulation.loop`), so that in double precision the C computes the
+kernel (:mod:`smismo.simulation.loop`; a predictive controller's, of its compiled loop,
+:mod:`smismo.simulation.predictive`), so that in double precision the C computes the
 kernel's numbers. The initialisation solves the bumpless-start equations as
 :mod:`smismo.control.bumpless` does (the same pivots, Gram-Schmidt without normalisation
 for the least-squares part, which needs no square roots): the code calls no library
-function at all. Compile it without ``-ffast-math`` (the plausibility check relies on NaN
-comparing false) and, to compute the simulator's numbers to the last bit, with
-``-ffp-contract=off``.
+function but ``sqrt``, in a predictive controller's solver. Compile it without
+``-ffast-math`` (the plausibility check relies on NaN comparing false) and, to compute
+the simulator's numbers to the last bit, with ``-ffp-contract=off``.
 
 The source is the package's template ``templates/smismo_controller.c`` as it is, with the
 text of its data header (:func:`controller_data`: the controller's type, sizes, offsets,
@@ -142,7 +143,8 @@ def _header(description: ControllerDescription, real: str, precision: Precision)
 /* SHA-256 of the controller.json this code was generated from */
 #define SMISMO_DESCRIPTION_SHA256 "{description_digest(description)}"
 
-/* One controller: its state, the last commands before clipping and the fault flag. */
+/* One controller: its state, the last commands before clipping, the fault flag (and a
+ * predictive controller's solver). */
 typedef struct smismo_controller {{
     {real} z[{max(order, 1)}]; /* controller state{unused} */
     {real} u_raw[SMISMO_NU]; /* the last commands before clipping [-] */
@@ -184,8 +186,9 @@ def _solver_fields(description: ControllerDescription, real: str) -> str:
         return ""
     return f"""
     /* the predictive controller's solver (its working set is kept from sample to sample) */
-    int steps; /* the last sample's solver steps (0: the free plan kept the limits) */
-    long fallbacks; /* samples since init whose solve reached the step cap */
+    int steps; /* the last sample's solver steps (-1: no programme, the free plan held) */
+    unsigned long fallbacks; /* samples since init whose solver gave up (its step cap, or a
+                                number not finite): the clipped unconstrained law */
     int held; /* the bounds held, the first of active[] */
     int active[SMISMO_NV]; /* the held bounds' variables, in the order of the factor */
     int side[SMISMO_NV]; /* per variable: +1 at its lower bound, -1 at its upper, 0 free */

@@ -266,7 +266,10 @@ def describe(controller: Controller) -> ControllerDescription:
         base = {f.name: getattr(controller, f.name) for f in fields(Controller)}
         controller = Realisation(**base)
     if not isinstance(controller, Realisation):
-        raise ParameterError(f"{controller.name}: only a linear realisation can be exported")
+        raise ParameterError(
+            f"{controller.name}: only a linear realisation or a predictive controller can be "
+            "exported"
+        )
     system = controller.design.model.operating_point.system
     ranges = plausible_ranges(system, controller.scheduled)
     return ControllerDescription(controller, ranges, predictive=predictive)

@@ -199,7 +199,7 @@ class _Instance:
 
         moves = controller.moves
         solver: list[tuple[str, Any]] = [
-            ("steps", ctypes.c_int), ("fallbacks", ctypes.c_long), ("held", ctypes.c_int),
+            ("steps", ctypes.c_int), ("fallbacks", ctypes.c_ulong), ("held", ctypes.c_int),
             ("active", ctypes.c_int * moves), ("side", ctypes.c_int * moves),
             ("multipliers", real * moves), ("factor", real * (moves * moves)),
             ("solution", real * moves),
@@ -269,6 +269,8 @@ class _CompiledSession(ControllerSession):
         self.instance = _Instance(controller)
         self.faults = 0
         self.samples = 0
+        self.solves = 0
+        self.moves = controller.moves
 
     def command(
         self,
@@ -277,7 +279,7 @@ class _CompiledSession(ControllerSession):
         c: NDArray[np.float64],
         d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The linear law in numpy (what the C computes; :meth:`step` calls the C)."""
+        """The linear law in numpy (:meth:`step` calls the C, which plans a predictive one)."""
         raw = self.controller.command_offset + c @ z + d @ w
         return raw, raw
 
@@ -292,6 +294,8 @@ class _CompiledSession(ControllerSession):
         """One sample computed by the C (the state is handed in and read back)."""
         controller = self.controller
         command, raw = self.instance.step(z, measurement, reference, position)
+        if self.moves and self.instance.struct.steps >= 0:
+            self.solves += 1  # the C solved this sample's programme (or fell back)
         if self.instance.fault:
             if not self.faults:
                 warnings.warn(
@@ -307,3 +311,9 @@ class _CompiledSession(ControllerSession):
             [measurement - controller.measurement_offset, reference - controller.reference_offset]
         )
         return Sample(command, raw, self.instance.state(), w)
+
+    def programmes(self) -> tuple[int, int]:
+        """``(solves, fallbacks)`` of the C's solver so far (a predictive controller's)."""
+        if not self.moves:
+            return 0, 0
+        return self.solves, int(self.instance.struct.fallbacks)

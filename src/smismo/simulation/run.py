@@ -245,10 +245,9 @@ def simulate(
             completed = run_stepwise(session, inputs)
         record = session.record() if isinstance(session, MeteredSession) else None
         result = _result(setup, controller, scenario, plant, log, completed, step_times, record)
-        if isinstance(session, PredictiveSession):
-            result = dataclasses.replace(
-                result, solves=len(session.iterations), fallbacks=session.fallbacks
-            )
+        solves, fallbacks = session.programmes()
+        if solves or fallbacks:
+            result = dataclasses.replace(result, solves=solves, fallbacks=fallbacks)
         return result
     if controller.order > MAX_ORDER:
         raise ParameterError(

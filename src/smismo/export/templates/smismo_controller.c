@@ -4,7 +4,7 @@
  * A template: smismo writes it as it is, with the text of smismo_controller_data.h (the
  * controller's own numbers: its type, sizes, offsets, ranges and laws, generated from its
  * description) in place of the line that includes it. No heap, no global state, no
- * library function. Compile it without -ffast-math (the plausibility check relies on NaN
+ * library function (but sqrt in a predictive controller's solver). Compile it without -ffast-math (the plausibility check relies on NaN
  * comparing false) and, to compute the simulator's numbers to the last bit, with
  * -ffp-contract=off.
  */
@@ -57,8 +57,9 @@ static const law *law_at(real x, law *scratch)
 /* ---- The predictive controller (smismo.control.mpc): its sample around the programme
  * min du' H du / 2 + g' du within the bounds of the valve limits, solved exactly by the
  * dual active-set method of smismo.control.box_qp on the working set the struct keeps
- * from one sample to the next. The statements are those of smismo's compiled ones, in
- * their order; the only library function is sqrt (IEEE 754: correctly rounded). */
+ * from one sample to the next. The statements are those of smismo's compiled ones
+ * (smismo.simulation.predictive), in their order; the only library function is sqrt
+ * (IEEE 754: correctly rounded). */
 
 static void box_clear(smismo_controller *c)
 {
@@ -300,11 +301,11 @@ static void predictive_command(smismo_controller *c, const real w[NW], real base
     }
     if (feasible) { /* the free plan is the programme's solution: no bound held */
         box_clear(c);
-        c->steps = 0;
+        c->steps = -1;
         for (j = 0; j < 2; ++j) c->u_raw[j] = U0[j] + steady[j] + plan[j];
     } else if (box_solve(c, plan, low, high)) {
         for (j = 0; j < 2; ++j) c->u_raw[j] = U0[j] + steady[j] + c->solution[j];
-    } else { /* the cap reached: the unconstrained LQI, which the step clips */
+    } else { /* the cap reached, or a number not finite: the unconstrained LQI, clipped */
         c->fallbacks += 1;
         for (j = 0; j < 2; ++j) c->u_raw[j] = base[j];
     }
@@ -361,7 +362,7 @@ void smismo_controller_init(smismo_controller *c, const real y[SMISMO_NY],
     for (k = 0; k < NZ; ++k) c->z[k] = ZERO;
 #if PREDICTIVE
     box_clear(c); /* no bound held: the first sample starts from the free plan */
-    c->steps = 0;
+    c->steps = -1;
     c->fallbacks = 0;
 #endif
     if (!plausible(y, r) || !(u[0] >= -LIMIT && u[0] <= LIMIT)
