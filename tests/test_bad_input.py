@@ -435,6 +435,9 @@ def _export_cases() -> Iterator[Case]:
             ("export", "--controller", name, "--format", "st", "--out", "out"),
             message="no Structured Text export",
         )
+        yield Case(f"export-{name}-continuous", ("export", "--controller", name, "--domain",
+                                                 "continuous", "--out", "out"),
+                   message="sampled controller only")  # fmt: skip
         yield Case(f"export-{name}-single", ("export", "--controller", name, "--format", "c",
                                              "--precision", "single", "--out", "out"),
                    message="double precision only")  # fmt: skip

@@ -97,14 +97,19 @@ def _export(args: argparse.Namespace) -> int:
             f"{args.controller} has no Structured Text export: its programme's solver is "
             "generated as C (--format c or fmu) only"
         )
+    if entry.predictive and args.domain != "discrete":
+        raise CommandLineError(
+            f"--domain {args.domain}: {args.controller} is designed for the sampled "
+            "controller only (its programme is in discrete time)"
+        )
     if entry.predictive and args.precision == "single":
         raise CommandLineError(
             f"--precision single: {args.controller} is exported in double precision only "
             "(its programme's solver works to the tolerances of doubles)"
         )
-    plant, chosen = condition(args)
+    system, chosen = condition(args)
     controller = catalogue.build(
-        args.controller, plant, chosen, sample_time=args.sample_time, domain=args.domain,
+        args.controller, system, chosen, sample_time=args.sample_time, domain=args.domain,
         anti_windup=args.anti_windup, tracking_time=args.tracking_time,
     )  # fmt: skip
     description = describe(controller)

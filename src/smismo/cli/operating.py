@@ -84,10 +84,10 @@ def condition(args: argparse.Namespace) -> tuple[SystemParameters, OperatingCond
     With ``--open`` the steady state of the fixed openings is found first; it does not
     depend on the position, so its velocity and rod pressure describe it anywhere.
     """
-    plant, chosen, settled = _resolve(args)
+    parameters, chosen, settled = _resolve(args)
     if settled is None:
-        return plant, chosen
-    return plant, OperatingCondition(
+        return parameters, chosen
+    return parameters, OperatingCondition(
         velocity=settled.velocity,
         external_force=settled.external_force,
         position=settled.position,
@@ -97,8 +97,8 @@ def condition(args: argparse.Namespace) -> tuple[SystemParameters, OperatingCond
 
 def operating_point(args: argparse.Namespace) -> OperatingPoint:
     """Resolve the flags to a trimmed operating point."""
-    plant, chosen, settled = _resolve(args)
-    return operating_point_for(plant, chosen) if settled is None else settled
+    parameters, chosen, settled = _resolve(args)
+    return operating_point_for(parameters, chosen) if settled is None else settled
 
 
 def _resolve(
@@ -106,7 +106,7 @@ def _resolve(
 ) -> tuple[SystemParameters, OperatingCondition, OperatingPoint | None]:
     """Apply the flags: the system, the chosen condition, and the ``--open`` steady state."""
     config = configuration(args)
-    plant = system(args, config)
+    parameters = system(args, config)
     base = config.operating_point
     chosen = dataclasses.replace(
         base.with_given_pressure(rod=args.rod_pressure, piston=args.piston_pressure),
@@ -115,7 +115,7 @@ def _resolve(
         position=base.position if args.position is None else args.position,
     )
     if args.open is None:
-        return plant, chosen, None
+        return parameters, chosen, None
     given = [
         flag
         for flag, value in (
@@ -130,9 +130,9 @@ def _resolve(
             f"--open fixes the openings; it cannot be combined with {', '.join(given)}"
         )
     settled = steady_state(
-        plant,
+        parameters,
         openings=(args.open[0], args.open[1]),
         external_force=chosen.external_force,
         position=chosen.position,
     )
-    return plant, chosen, settled
+    return parameters, chosen, settled

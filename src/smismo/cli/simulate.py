@@ -233,13 +233,13 @@ def _run(
 ) -> tuple[list[ComparisonRun], Path | None, str]:
     if args.out is not None:
         check_folder(args.out)  # a bad --out before any computing
-    plant, chosen = condition(args)
+    system, chosen = condition(args)
     scenario = _chosen_scenario(args)
     built = [source.build() for source in controller_files(list(files))]
     progress = Progress(quiet=args.quiet)
     try:
         runs = compare_controllers(
-            plant,
+            system,
             chosen,
             names,
             scenario,
@@ -262,7 +262,7 @@ def _run(
                 stacklevel=1,
             )
     folder = prepare_folder(args.out) if args.out is not None else None
-    mounted = plant.with_mounting(vertical=scenario.vertical)
+    mounted = system.with_mounting(vertical=scenario.vertical)
     caption = (
         f"Linearised at {describe_condition(mounted, chosen)}; "
         f"{args.domain} design, seed {runs[0].result.seed}"
