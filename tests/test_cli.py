@@ -266,7 +266,7 @@ def test_a_command_imports_only_what_it_needs(argv: list[str], expected: set[str
     ("error", "expected"),
     [
         (ModuleNotFoundError("gone", name="smismo.control.gone"),
-         "no module smismo.control.gone: numba's cache holds kernels of another version"),
+         "no module smismo.control.gone: a numba cache of another version of smismo"),
         (ModuleNotFoundError("gone", name="gone"), "internal error (ModuleNotFoundError: gone)"),
         (RuntimeError("boom"), "internal error (RuntimeError: boom); please report it"),
     ],

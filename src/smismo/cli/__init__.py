@@ -81,9 +81,9 @@ def _internal(error: Exception) -> str:
         # numba's cache reads a kernel's types, which name their modules, before it
         # checks the kernel's source: a cache of another smismo can name moved modules
         return (
-            f"no module {name}: numba's cache holds kernels of another version of smismo; "
-            "delete it (the folder NUMBA_CACHE_DIR names, else the .nbi and .nbc files in "
-            "smismo's __pycache__ folders) and run again"
+            f"no module {name}: a numba cache of another version of smismo names it (delete "
+            "the cache, the folder NUMBA_CACHE_DIR names or else the .nbi and .nbc files in "
+            "smismo's __pycache__ folders, and run again), or smismo is installed only in part"
         )
     return f"internal error ({type(error).__name__}: {error}); please report it"
 
