@@ -17,6 +17,7 @@ from smismo.export import describe
 from smismo.export.c_code import (
     DATA,
     HEADER,
+    SOLVER,
     SOURCE,
     Precision,
     controller_data,
@@ -113,14 +114,14 @@ def test_the_source_template_compiles_as_it_is_with_warnings_as_errors(
          str(tmp_path / "template.o")],
         check=True,
     )  # fmt: skip
-    # what an export writes is that template, its data header's text in the include's place
-    source = generate_c(description, precision).source
+    # what an export writes is that template, with its data header's text (and a predictive
+    # controller's solver, else nothing) in place of the lines that include them
     template = TEMPLATE.read_text()
     assert source_template() == template
-    before, _, after = template.partition(f'#include "{DATA}"')
-    assert source.startswith(before) and source.endswith(after)
-    inlined = source[len(before) : len(source) - len(after)]
-    assert inlined == controller_data(description, precision)
+    solver = (TEMPLATE.parent / SOLVER).read_text() + "\n" if name == "mpc" else ""
+    expected = template.replace(f'#if PREDICTIVE\n#include "{SOLVER}"\n#endif\n', solver)
+    expected = expected.replace(f'#include "{DATA}"', controller_data(description, precision))
+    assert generate_c(description, precision).source == expected
 
 
 @pytest.mark.parametrize(("name", "scenario"), CASES)

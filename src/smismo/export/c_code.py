@@ -44,6 +44,7 @@ from smismo.export.provenance import design_lines, interface_lines
 __all__ = [
     "DATA",
     "HEADER",
+    "SOLVER",
     "SOURCE",
     "CCode",
     "Precision",
@@ -59,7 +60,10 @@ SOURCE = "smismo_controller.c"
 """The source: the package's template ``export/templates/smismo_controller.c``."""
 DATA = "smismo_controller_data.h"
 """The template's data header, generated per controller (inlined into the source)."""
+SOLVER = "smismo_predictive.c"
+"""The predictive controllers' sample and solver: a template the source includes."""
 _INCLUDE_DATA = f'#include "{DATA}"'
+_INCLUDE_SOLVER = f'#if PREDICTIVE\n#include "{SOLVER}"\n#endif\n'
 RANK_TOLERANCE = 1e-24
 """A column of the bumpless-start system whose squared norm falls below this share of its
 original one in the Gram-Schmidt sweep is taken as dependent: the start cannot be solved
@@ -200,9 +204,9 @@ def _solver_fields(description: ControllerDescription, real: str) -> str:
 # --- the source -----------------------------------------------------------------------
 
 
-def source_template() -> str:
-    """The C of the step and the bumpless start (the package's template file, as it is)."""
-    return (importlib.resources.files("smismo.export") / "templates" / SOURCE).read_text(
+def source_template(name: str = SOURCE) -> str:
+    """A template file of the package, as it is: by default the step and bumpless start."""
+    return (importlib.resources.files("smismo.export") / "templates" / name).read_text(
         encoding="utf-8"
     )
 
@@ -228,11 +232,17 @@ typedef {real} real; /* the arithmetic ({precision} precision) */
 
 
 def _source(description: ControllerDescription, precision: Precision) -> str:
-    """The template with the data header's text in place of the line that includes it."""
+    """The template, its includes of the data header and the solver replaced by them.
+
+    A linear controller's source leaves the solver out (with the lines around its include).
+    """
     template = source_template()
-    if template.count(_INCLUDE_DATA) != 1:
-        raise AssertionError(f"the template {SOURCE} does not include {DATA} once")
-    return template.replace(_INCLUDE_DATA, controller_data(description, precision))
+    for line in (_INCLUDE_DATA, _INCLUDE_SOLVER):
+        if template.count(line) != 1:
+            raise AssertionError(f"the template {SOURCE} does not hold {line!r} once")
+    solver = "" if description.predictive is None else source_template(SOLVER) + "\n"
+    text = template.replace(_INCLUDE_SOLVER, solver)
+    return text.replace(_INCLUDE_DATA, controller_data(description, precision))
 
 
 def _constants(description: ControllerDescription, real: str, precision: Precision) -> str:
