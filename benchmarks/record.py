@@ -30,6 +30,7 @@ RECORDED: dict[str, tuple[str, ...]] = {
     "bench_axis": (),
     "bench_analysis": (),
     "bench_export": (),
+    "bench_export_mpc": ("--rounds", "7"),
     "bench_mpc": (),
     "bench_predictive": ("--rounds", "3"),
 }
