@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 import zipfile
@@ -16,6 +17,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from smismo.control import PredictiveController, catalogue
+from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSession, Sample
 from smismo.control.realisation import Realisation
 from smismo.errors import ToolError
 from smismo.export import describe
@@ -34,6 +36,7 @@ from smismo.simulation import simulate
 from smismo.simulation.kernel import plant_step
 from smismo.simulation.setup import STEP_LIMIT, run_start, substep_bound
 from smismo.study.comparison import build_controller
+from smismo.study.real_axis import on_a_real_axis
 
 SYSTEM = SystemParameters()
 WARNINGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow", "-Wconversion")
@@ -289,3 +292,86 @@ def test_no_compiler_is_a_clear_error_and_writes_nothing(
     with pytest.raises(ToolError, match="C compiler"):
         write_fmu(describe(_controller("lqi")), target)
     assert list(tmp_path.iterdir()) == []
+
+
+@dataclasses.dataclass(frozen=True)
+class _FmuController(Controller):
+    """An FMU, stepped by FMPy, as a controller of smismo's step-by-step simulator.
+
+    The simulator gives it what its sensors read (a real axis' delays and quantisation
+    included) and applies its commands; the state it keeps is the FMU's own.
+    """
+
+    path: str = ""
+    begin: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+
+    def bumpless_state(
+        self,
+        measurement: np.ndarray,
+        reference: np.ndarray,
+        command: np.ndarray,
+        *,
+        position: float = 0.0,
+    ) -> np.ndarray:
+        """Keep the start for the FMU's initialisation (its own bumpless start)."""
+        del position
+        self.begin.update(y=list(measurement), r=list(reference), hold=list(command))
+        return np.zeros(self.order)
+
+    def session(self, limit: float = COMMAND_LIMIT) -> ControllerSession:
+        return _FmuSession(self, limit)
+
+
+class _FmuSession(ControllerSession):
+    def __init__(self, controller: _FmuController, limit: float) -> None:
+        super().__init__(controller, limit)
+        self.slave = _Slave(Path(controller.path))
+        begin = controller.begin
+        self.slave.initialise([*begin["y"], *begin["r"]], begin["hold"])
+        self.samples = 0
+
+    def command(
+        self, z: np.ndarray, w: np.ndarray, c: np.ndarray, d: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        raise AssertionError("the FMU computes the commands")  # pragma: no cover
+
+    def step(
+        self,
+        z: np.ndarray,
+        measurement: np.ndarray,
+        reference: np.ndarray,
+        *,
+        position: float = 0.0,
+    ) -> Sample:
+        del position
+        values = [float(v) for v in (*measurement, *reference)]
+        self.slave.set(**dict(zip(self.slave.inputs, values, strict=True)))
+        t = self.controller.sample_time
+        self.slave.slave.doStep(currentCommunicationPoint=self.samples * t,
+                                communicationStepSize=t)  # fmt: skip
+        self.samples += 1
+        command = np.array(self.slave.get("x_vp", "x_vr"))
+        raw = np.array(self.slave.get("x_vp_raw", "x_vr_raw"))
+        return Sample(command, raw, z, self.inputs(measurement, reference))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["thesis-horizontal", "thesis-vertical"])
+@pytest.mark.parametrize("name", ["mpc", "mpc-kf"])
+def test_a_predictive_fmu_on_the_real_axis_runs_smismo_s_mpc(
+    name: str, scenario: str, tmp_path: Path
+) -> None:
+    """Through smismo's simulator, with the real axis' sensors, delays and dead band."""
+    chosen = on_a_real_axis(preset(scenario))
+    controller = build_controller(name, SYSTEM, OperatingCondition(), chosen, anti_windup=True)
+    assert isinstance(controller, PredictiveController)
+    path = tmp_path / f"{name}.fmu"
+    write_fmu(describe(controller), path)
+    fields = {f.name: getattr(controller, f.name) for f in dataclasses.fields(Controller)}
+    stepped = _FmuController(**fields, path=str(path))
+    ours = simulate(SYSTEM, controller, chosen)
+    theirs = simulate(SYSTEM, stepped, chosen)
+    assert ours.solves > 100 and theirs.completed == ours.completed == chosen.samples
+    for signal in ("state", "command", "raw_command", "measurement"):
+        difference = np.abs(getattr(theirs, signal) - getattr(ours, signal)).max()
+        assert difference <= 1e-9 * max(1.0, np.abs(getattr(ours, signal)).max()), signal
