@@ -11,9 +11,9 @@ declared once, every variable is declared before use, ``LREAL``, ``INT`` and ``B
 never mixed without a conversion, constants and inputs are not assigned, a loop does not
 assign its control variable, an array's bounds are integers or ``INT`` constants declared
 before it, every array initialiser fills its array exactly, and every subscript is
-checked against its array's bounds at run time. Anything else the tree holds
-(a function call, a structure, a ``CASE``, ``WHILE``) is refused, so that the generator
-cannot drift into constructs the tests do not execute.
+checked against its array's bounds at run time. Anything else the tree holds (a function
+call other than ``SQRT``, a structure, a ``CASE``, ``WHILE``) is refused, so that the
+generator cannot drift into constructs the tests do not execute.
 """
 
 from __future__ import annotations
@@ -143,7 +143,7 @@ class Machine:
         self._loops = itertools.count()
         lines = ["def body(s, _at):"]
         self._statements(block.body, 1, lines, frozenset())
-        namespace: dict[str, Any] = {"_divide": _divide}
+        namespace: dict[str, Any] = {"_divide": _divide, "_sqrt": _sqrt}
         exec(compile("\n".join(lines) + "\n    return\n", f"<{self.name}>", "exec"), namespace)
         self._body: Callable[..., None] = namespace["body"]
         self.source = "\n".join(lines)
@@ -247,6 +247,15 @@ class Machine:
         if isinstance(node, (tf.SimpleVariable, tf.MultiElementVariable)):
             code, kind, _ = self._variable(node)
             return code, kind
+        if isinstance(node, tf.FunctionCall):
+            name = str(node.name).upper()
+            arguments = node.parameters
+            if name != "SQRT" or len(arguments) != 1 or arguments[0].name is not None:
+                raise AssertionError(f"unsupported call {node!r}: only SQRT(x) of the standard")
+            code, kind = self._expression(arguments[0].value)
+            if kind != "LREAL":
+                raise AssertionError(f"SQRT of {kind}: it takes an LREAL")
+            return f"_sqrt({code})", "LREAL"
         if isinstance(node, tf.ParenthesizedExpression):
             code, kind = self._expression(node.expr)
             return f"({code})", kind
@@ -362,6 +371,11 @@ def _at(index: int, low: int, high: int) -> int:
     if not low <= index <= high:
         raise IndexError(f"subscript {index} outside [{low}, {high}]")
     return index - low
+
+
+def _sqrt(value: float) -> float:
+    """IEC 61131-3's SQRT on an IEEE-754 machine: correctly rounded, NaN below zero."""
+    return math.sqrt(value) if value >= 0.0 else math.nan
 
 
 def _divide(left: int, right: int) -> int:

@@ -430,11 +430,6 @@ def _export_cases() -> Iterator[Case]:
     yield Case("export-unknown-controller", ("export", "--controller", "pid", "--out", "out"),
                message="unknown controller")  # fmt: skip
     for name in ("mpc", "mpc-kf"):
-        yield Case(
-            f"export-{name}-st",
-            ("export", "--controller", name, "--format", "st", "--out", "out"),
-            message="no Structured Text export",
-        )
         yield Case(f"export-{name}-continuous", ("export", "--controller", name, "--domain",
                                                  "continuous", "--out", "out"),
                    message="sampled controller only")  # fmt: skip

@@ -18,7 +18,7 @@ from filelock import FileLock
 from numpy.typing import NDArray
 
 import st_machine
-from smismo.control import catalogue
+from smismo.control import PredictiveController, catalogue
 from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSession, Sample
 from smismo.control.realisation import Realisation
 from smismo.export import ControllerDescription, describe
@@ -26,6 +26,7 @@ from smismo.export.c_code import RANK_TOLERANCE
 from smismo.export.in_the_loop import CompiledController, _Instance, compile_controller
 from smismo.export.structured_text import (
     FILE,
+    PREDICTIVE_FILE,
     generate_structured_text,
     structured_text_template,
     write_structured_text,
@@ -33,6 +34,7 @@ from smismo.export.structured_text import (
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulation import simulate
+from smismo.simulation.setup import run_start
 from smismo.study.comparison import build_controller
 
 SYSTEM = SystemParameters()
@@ -129,6 +131,10 @@ def test_blark_parses_the_template_as_it_is_and_an_export_is_that_template() -> 
     assert structured_text_template() == template
     block = st_machine.parse_function_block(template)  # blark's grammar, unmodified
     assert str(block.name) == "SmismoController"
+    parts = (TEMPLATE.parent / PREDICTIVE_FILE).read_text()
+    assert str(st_machine.parse_function_block(parts).name) == "SmismoPredictiveParts"
+    template = re.sub(r"^ *\(\* smismo: (?:outputs|variables|start|begin sample|end sample) "
+                      r"\*\)\n", "", template, flags=re.MULTILINE)  # a linear block's  # fmt: skip
     segments = re.split(r"^ *\(\* smismo: (?:header|inputs|constants|load) \*\)\n", template,
                         flags=re.MULTILINE)  # fmt: skip
     assert len(segments) == 5
@@ -329,6 +335,40 @@ def test_the_block_in_the_loop_runs_the_c_s_trajectory(
     assert ours.completed == theirs.completed == chosen.samples
     assert np.max(np.abs(ours.velocity - theirs.velocity)) <= 1e-12  # m/s
     assert np.max(np.abs(ours.command - theirs.command)) <= 1e-12
+
+
+@pytest.mark.slow
+def test_a_predictive_block_computes_the_c_s_numbers_where_the_limits_bind(
+    blocks: Blocks,
+) -> None:
+    """mpc-kf+aw, the block and the C on the inputs of smismo's own run: 3 000 samples."""
+    scenario = preset("thesis-horizontal")
+    controller = build_controller("mpc-kf", SYSTEM, OperatingCondition(), scenario,
+                                  anti_windup=True)  # fmt: skip
+    assert isinstance(controller, PredictiveController)
+    description = describe(controller)
+    machine = st_machine.Machine(_block(description, blocks))
+    c = _Instance(compile_controller(description))
+    own = simulate(SYSTEM, controller, scenario)
+    start = run_start(SYSTEM, controller, scenario).start
+    y0 = np.array([start.velocity, start.piston_pressure, start.rod_pressure])
+    r0, hold = y0[[0, 2]], np.array(start.command())
+    c.init(y0, r0, hold, 0.0)
+    out = machine(**_inputs(description, y0, r0, init=True, hold_x_vp=float(hold[0]),
+                            hold_x_vr=float(hold[1])))  # fmt: skip
+    assert (out["x_vp"], out["x_vr"], out["solver_steps"]) == (hold[0], hold[1], -1)
+    state, solves = c.state(), 0
+    for k in range(3000):
+        y, r = own.measurement[k], own.reference[k]
+        command, raw = c.step(state, y, r, 0.0)
+        state = c.state()
+        out = machine(**_inputs(description, y, r, init=False))
+        assert [out[name] for name in OUTPUTS] == [*command, *raw], k  # the C's, to the bit
+        assert out["solver_steps"] == c.struct.steps and out["fallback"] is False, k
+        assert machine.memory["z"][: controller.order] == list(state), k
+        assert np.abs(command - own.command[k]).max() <= 1e-9  # and smismo's own MPC's
+        solves += out["solver_steps"] >= 0
+    assert solves > 300  # the limits bind: the block's solver ran
 
 
 def test_the_file_is_written_whole(tmp_path: Path) -> None:

@@ -92,11 +92,6 @@ def _export(args: argparse.Namespace) -> int:
             f"--precision single applies to --format c and fmu (the {args.format} export "
             "is in double precision)"
         )
-    if entry.predictive and args.format == "st":
-        raise CommandLineError(
-            f"{args.controller} has no Structured Text export: its programme's solver is "
-            "generated as C (--format c or fmu) only"
-        )
     if entry.predictive and args.domain != "discrete":
         raise CommandLineError(
             f"--domain {args.domain}: {args.controller} is designed for the sampled "

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from smismo._atomic import write_text_atomic
+from smismo.control.box_qp import TOLERANCE as BOX_TOLERANCE
 from smismo.errors import ParameterError
 from smismo.export._literals import padded, st_array, st_comment, st_literal
 from smismo.export.c_code import RANK_TOLERANCE
@@ -40,37 +41,73 @@ __all__ = [
 BLOCK = "SmismoController"
 """The function block's name."""
 FILE = "smismo_controller.st"
+PREDICTIVE_FILE = "smismo_predictive.st"
+"""The template of what a predictive controller's block adds."""
 
 
 def generate_structured_text(description: ControllerDescription) -> str:
-    """The function block's source text: the template with the controller's own lines."""
+    """The function block's source text: the template with the controller's own lines.
+
+    A predictive controller's block adds the parts of the template
+    ``smismo_predictive.st`` (its outputs, variables, start and sample, which replaces the
+    linear sample).
+    """
     controller = description.controller
-    order = controller.order
-    if description.predictive is not None:
-        raise ParameterError(
-            f"{controller.name} has no Structured Text export: its programme's solver is "
-            "generated as C only"
-        )
-    if order == 1:
+    if controller.order == 1:
         raise ParameterError(
             "a controller with one state cannot be exported: its bumpless start has no "
             "exact solution"
         )
     text = structured_text_template()
-    for marker, lines in _regions(description).items():
-        line = f"(* smismo: {marker} *)"
+    parts = _predictive_parts() if description.predictive is not None else {}
+    begin, end = _marker("begin sample"), _marker("end sample")
+    if text.count(begin) != 1 or text.count(end) != 1:
+        raise AssertionError(f"the template {FILE} does not mark its sample once")
+    if parts:
+        head, rest = text.split(begin, 1)
+        text = f"{head}{begin}\n{parts.pop('sample')}\n    {rest[rest.index(end) :]}"
+    text = _drop_lines(text, (begin, end))
+    regions = {**_regions(description), **{name: "" for name in _OPTIONAL}, **parts}
+    for marker, lines in regions.items():
+        line = _marker(marker)
         if text.count(line) != 1:
             raise AssertionError(f"the template {FILE} does not hold {line} once")
-        start = text.index(line)
-        start = text.rfind("\n", 0, start) + 1
-        end = text.index("\n", start) + 1
-        text = text[:start] + lines + "\n" + text[end:]
+        start = text.rfind("\n", 0, text.index(line)) + 1
+        stop = text.index("\n", start) + 1
+        text = text[:start] + (lines + "\n" if lines else "") + text[stop:]
     return text
 
 
-def structured_text_template() -> str:
-    """The function block's template (the package's file, as it is)."""
-    return (importlib.resources.files("smismo.export") / "templates" / FILE).read_text(
+_OPTIONAL = ("outputs", "variables", "start")
+"""The marked places of the template that only a predictive controller fills."""
+
+
+def _marker(name: str) -> str:
+    return f"(* smismo: {name} *)"
+
+
+def _drop_lines(text: str, markers: tuple[str, ...]) -> str:
+    """``text`` without the lines that hold ``markers``."""
+    return "".join(line for line in text.splitlines(keepends=True) if line.strip() not in markers)
+
+
+def _predictive_parts() -> dict[str, str]:
+    """The marked parts of ``smismo_predictive.st``: outputs, variables, start, sample."""
+    text = structured_text_template(PREDICTIVE_FILE)
+    parts = {}
+    for name in (*_OPTIONAL, "sample"):
+        begin, end = _marker(f"begin {name}"), _marker(f"end {name}")
+        if text.count(begin) != 1 or text.count(end) != 1:
+            raise AssertionError(f"the template {PREDICTIVE_FILE} does not mark {name} once")
+        inner = text.split(begin, 1)[1].split(end, 1)[0]
+        lines = inner.splitlines()[1:-1]  # the marker lines' own ends and indents
+        parts[name] = "\n".join(lines)
+    return parts
+
+
+def structured_text_template(name: str = FILE) -> str:
+    """A Structured Text template of the package, as it is (by default the block's)."""
+    return (importlib.resources.files("smismo.export") / "templates" / name).read_text(
         encoding="utf-8"
     )
 
@@ -133,7 +170,7 @@ def _regions(description: ControllerDescription) -> dict[str, str]:
     return {
         "header": header,
         "inputs": "\n".join(inputs),
-        "constants": "\n".join(constants),
+        "constants": "\n".join([*constants, *_programme(description)]),
         "load": "\n".join(load),
     }
 
@@ -145,3 +182,25 @@ def _law_shapes(nz: int) -> dict[str, tuple[int, int]]:
 def write_structured_text(text: str, folder: str | os.PathLike[str]) -> Path:
     """Write the function block into ``folder`` (atomically)."""
     return write_text_atomic(Path(folder) / FILE, text)
+
+
+def _programme(description: ControllerDescription) -> list[str]:
+    """A predictive controller's constants: its programme's (none for a linear one)."""
+    law = description.predictive
+    if law is None:
+        return []
+    order, top = description.controller.order, law.moves - 1
+    arrays = {
+        f"ESTIMATE : ARRAY[0..2, 0..{order + 4}]": description.controller.estimate,
+        "STEADY_COMMAND : ARRAY[0..1, 0..1]": law.steady_command,
+        "STEADY_STATE : ARRAY[0..4, 0..1]": law.steady_state,
+        "LQI_GAIN : ARRAY[0..1, 0..4]": law.lqi_gain,
+        f"FREE_PLAN : ARRAY[0..{top}, 0..4]": law.free_plan,
+        f"INVERSE : ARRAY[0..{top}, 0..{top}]": law.inverse_hessian,
+    }
+    return [
+        f"    NV_TOP : INT := {top}; (* the programme's last variable: 2 openings x N samples *)",
+        f"    STEP_CAP : INT := {law.step_cap}; (* the solver's most steps per sample *)",
+        f"    BOX_TOLERANCE : LREAL := {st_literal(BOX_TOLERANCE)}; (* a violated bound [-] *)",
+        *(f"    {name} OF LREAL := {st_array(values)};" for name, values in arrays.items()),
+    ]

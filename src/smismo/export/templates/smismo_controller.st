@@ -3,9 +3,11 @@
  * The function block of a controller smismo exported, in IEC 61131-3 Structured Text.
  *
  * A template: smismo writes it as it is, with the controller's own lines in place of
- * the four comments that name them: the header above, the inputs, the constants (sizes,
- * offsets, plausible ranges and laws) and the statements that gather the inputs. The
- * statements are those of the exported C, in the same order.
+ * the comments that name them: the header above, the inputs, the constants (sizes,
+ * offsets, plausible ranges and laws) and the statements that gather the inputs; for a
+ * predictive controller also its outputs, variables, start and sample, from the
+ * template smismo_predictive.st (for a linear one those comments go). The statements
+ * are those of the exported C, in the same order.
  *)
 FUNCTION_BLOCK SmismoController
 VAR_INPUT
@@ -20,6 +22,7 @@ VAR_OUTPUT
     x_vp_raw : LREAL; (* [-] the piston-side command before clipping *)
     x_vr_raw : LREAL; (* [-] the rod-side command before clipping *)
     fault : BOOL; (* TRUE after an implausible input, until the next init *)
+    (* smismo: outputs *)
 END_VAR
 VAR CONSTANT
     (* smismo: constants *)
@@ -54,6 +57,7 @@ VAR
     a1, a2, factor, best, value, m, s, t, x : LREAL;
     i, j, k, p, nf, i1, j1, j2, other, lower : INT;
     plausible, solved : BOOL;
+    (* smismo: variables *)
 END_VAR
     (* The inputs in one array, x the schedule's position; are they plausible (NaN
      * compares FALSE)? *)
@@ -125,6 +129,7 @@ END_VAR
         END_FOR;
     END_IF;
     IF init THEN
+        (* smismo: start *)
         (* The bumpless start (smismo.control.bumpless): C z = u - u_0 - D w exactly, the
          * fixed point W (I - A) z = W B w in the least-squares sense, by direct
          * elimination and modified Gram-Schmidt without normalisation. *)
@@ -343,6 +348,7 @@ END_VAR
         END_FOR;
         RETURN;
     END_IF;
+    (* smismo: begin sample *)
     (* One sample: u_raw = u_0 + C z + D w, u = clip(u_raw), z <- A z + B w + E (u - u_raw). *)
     IF fault OR NOT plausible THEN
         fault := TRUE;
@@ -397,4 +403,5 @@ END_VAR
     x_vr := u[1];
     x_vp_raw := raw[0];
     x_vr_raw := raw[1];
+    (* smismo: end sample *)
 END_FUNCTION_BLOCK
