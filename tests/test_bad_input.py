@@ -103,6 +103,8 @@ def _flag_cases() -> Iterator[Case]:
         ("simulate", "--controller", "mpc", "--qp-solver", "cvxopt"),
         ("simulate", "--controller", "mpc", "--qp-solver"),
         ("compare", "--controllers", "mpc,lqi", "--qp-solver", ""),
+        ("simulate", "--controller", "lqi", "--qp-solver", "osqp"),
+        ("compare", "--controllers", "lqi,hinf", "--qp-solver", "osqp"),
         ("simulate", "--controller", "lqi", "--seed", "-1"),
         ("simulate", "--controller", "lqi", "--seed", "1.5"),
         ("simulate", "--controller", "lqi", "--rod-pressure", "20bar", "--piston-pressure", "8"),

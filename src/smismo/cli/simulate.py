@@ -233,6 +233,12 @@ def _run(
 ) -> tuple[list[ComparisonRun], Path | None, str]:
     if args.out is not None:
         check_folder(args.out)  # a bad --out before any computing
+    predictive = catalogue.names(predictive=True)
+    if args.qp_solver != "active-set" and not any(name in predictive for name in names):
+        raise CommandLineError(
+            f"--qp-solver {args.qp_solver} applies to the predictive controllers "
+            f"({', '.join(predictive)}) named here; none is"
+        )
     system, chosen = condition(args)
     scenario = _chosen_scenario(args)
     built = [source.build() for source in controller_files(list(files))]
