@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 import st_machine
 from smismo.control import PredictiveController, catalogue
 from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSession, Sample
+from smismo.control.mpc import predictive_controller
 from smismo.control.realisation import Realisation
 from smismo.export import ControllerDescription, describe
 from smismo.export.c_code import RANK_TOLERANCE
@@ -124,15 +125,17 @@ def test_blark_s_own_grammar_reads_the_block_as_ours_does(blocks: Blocks) -> Non
 TEMPLATE = Path(__file__).parents[1] / "src" / "smismo" / "export" / "templates" / FILE
 
 
-def test_blark_parses_the_template_as_it_is_and_an_export_is_that_template() -> None:
-    """The source tree's template, untouched, through blark's own grammar; an export keeps
-    every line of it but the four marked ones, in order."""
+def test_blark_parses_the_template_as_it_is_and_an_export_is_that_template(
+    blocks: Blocks,
+) -> None:
+    """The source tree's templates, untouched, parsed by blark (its grammar less the bare
+    initialisers, which they do not use); an export keeps every line of the block's
+    template but the marked ones, in order."""
     template = TEMPLATE.read_text()
     assert structured_text_template() == template
-    block = st_machine.parse_function_block(template)  # blark's grammar, unmodified
-    assert str(block.name) == "SmismoController"
+    assert str(blocks(template).name) == "SmismoController"
     parts = (TEMPLATE.parent / PREDICTIVE_FILE).read_text()
-    assert str(st_machine.parse_function_block(parts).name) == "SmismoPredictiveParts"
+    assert str(blocks(parts).name) == "SmismoPredictiveParts"
     template = re.sub(r"^ *\(\* smismo: (?:outputs|variables|start|begin sample|end sample) "
                       r"\*\)\n", "", template, flags=re.MULTILINE)  # a linear block's  # fmt: skip
     segments = re.split(r"^ *\(\* smismo: (?:header|inputs|constants|load) \*\)\n", template,
@@ -341,11 +344,19 @@ def test_the_block_in_the_loop_runs_the_c_s_trajectory(
 def test_a_predictive_block_computes_the_c_s_numbers_where_the_limits_bind(
     blocks: Blocks,
 ) -> None:
-    """mpc-kf+aw, the block and the C on the inputs of smismo's own run: 3 000 samples."""
+    """mpc-kf+aw, the block and the C on the inputs of smismo's own run: 3 000 samples.
+
+    With a horizon of 8 samples (16 moves) instead of 20, so that blark parses the block
+    in seconds (its H^-1 has 256 numbers, not 1 600); the statements are the same.
+    """
     scenario = preset("thesis-horizontal")
-    controller = build_controller("mpc-kf", SYSTEM, OperatingCondition(), scenario,
+    catalogued = build_controller("mpc-kf", SYSTEM, OperatingCondition(), scenario,
                                   anti_windup=True)  # fmt: skip
-    assert isinstance(controller, PredictiveController)
+    controller = predictive_controller(
+        catalogued.design.model, estimator=True, horizon=8, anti_windup=True,
+        tracking_time=catalogued.tracking_time,
+    )  # fmt: skip
+    assert isinstance(controller, PredictiveController) and controller.step_cap == 64
     description = describe(controller)
     machine = st_machine.Machine(_block(description, blocks))
     c = _Instance(compile_controller(description))
