@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+import os
 import pickle
 import re
+import sys
+import time
 from dataclasses import dataclass
 from functools import cache, cached_property
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -55,20 +60,31 @@ OUTPUTS = ("x_vp", "x_vr", "x_vp_raw", "x_vr_raw")
 
 
 class Blocks:
-    """Function blocks parsed once per test run, whichever worker runs the test.
+    """Function blocks parsed once, whichever worker runs the test, and kept.
 
     blark's Earley parser takes seconds a block: the first worker to need one parses it and
-    leaves it pickled in the run's shared folder, where the others read it.
+    leaves it pickled in the folder, where the others (and the next runs: the folder is in
+    the virtual environment, as numba's cache is) read it. A block is keyed by its text and
+    the versions of blark, lark and Python, so a changed generator or parser parses anew;
+    entries unread for :data:`KEPT` days are removed.
     """
+
+    KEPT = 14
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
-        self.folder.mkdir(exist_ok=True)
+        self.folder.mkdir(parents=True, exist_ok=True)
         self._parsed: dict[str, Any] = {}
+        stale = time.time() - self.KEPT * 86400
+        for old in self.folder.glob("*.pickle"):
+            with contextlib.suppress(OSError):
+                if old.stat().st_mtime < stale:
+                    old.unlink()
 
     def __call__(self, text: str, *, blark_own: bool = False) -> Any:
         """``text``'s one function block: by our grammar, or by blark's own (``blark_own``)."""
-        key = hashlib.sha256(f"{blark_own}\0{text}".encode()).hexdigest()[:24]
+        versions = f"{version('blark')}\0{version('lark')}\0{sys.version}"
+        key = hashlib.sha256(f"{versions}\0{blark_own}\0{text}".encode()).hexdigest()[:24]
         if key not in self._parsed:
             path = self.folder / f"{key}.pickle"
             with FileLock(self.folder / f"{key}.lock"):
@@ -78,6 +94,8 @@ class Blocks:
                     staged.write_bytes(pickle.dumps(st_machine.parse_function_block(text, grammar)))
                     staged.replace(path)
             self._parsed[key] = pickle.loads(path.read_bytes())
+            with contextlib.suppress(OSError):
+                os.utime(path)  # read now: kept another KEPT days
         return self._parsed[key]
 
     @cached_property
@@ -88,6 +106,9 @@ class Blocks:
 
 @pytest.fixture(scope="session")
 def blocks(shared_folder: Path) -> Blocks:
+    """The parsed blocks: kept in the virtual environment, else in the run's folder."""
+    if sys.prefix != sys.base_prefix:
+        return Blocks(Path(sys.prefix) / "blark-cache")
     return Blocks(shared_folder / "structured-text")
 
 
