@@ -59,14 +59,19 @@ and the third.
 OUTPUTS = ("x_vp", "x_vr", "x_vp_raw", "x_vr_raw")
 
 
+_MACHINE = hashlib.sha256(Path(st_machine.__file__).read_bytes()).hexdigest()
+"""The text of the tests' ST machine and grammar, in the key of every kept parse."""
+
+
 class Blocks:
     """Function blocks parsed once, whichever worker runs the test, and kept.
 
     blark's Earley parser takes seconds a block: the first worker to need one parses it and
     leaves it pickled in the folder, where the others (and the next runs: the folder is in
-    the virtual environment, as numba's cache is) read it. A block is keyed by its text and
-    the versions of blark, lark and Python, so a changed generator or parser parses anew;
-    entries unread for :data:`KEPT` days are removed.
+    the virtual environment, as numba's cache is) read it. A block is keyed by its text,
+    the versions of blark, lark and Python and the text of ``st_machine.py`` (our grammar),
+    so a changed generator or parser parses anew; a pickle that cannot be read is parsed
+    again, and files unread for :data:`KEPT` days are removed.
     """
 
     KEPT = 14
@@ -76,26 +81,32 @@ class Blocks:
         self.folder.mkdir(parents=True, exist_ok=True)
         self._parsed: dict[str, Any] = {}
         stale = time.time() - self.KEPT * 86400
-        for old in self.folder.glob("*.pickle"):
+        for old in self.folder.iterdir():
             with contextlib.suppress(OSError):
                 if old.stat().st_mtime < stale:
                     old.unlink()
 
     def __call__(self, text: str, *, blark_own: bool = False) -> Any:
         """``text``'s one function block: by our grammar, or by blark's own (``blark_own``)."""
-        versions = f"{version('blark')}\0{version('lark')}\0{sys.version}"
+        versions = f"{version('blark')}\0{version('lark')}\0{sys.version}\0{_MACHINE}"
         key = hashlib.sha256(f"{versions}\0{blark_own}\0{text}".encode()).hexdigest()[:24]
         if key not in self._parsed:
             path = self.folder / f"{key}.pickle"
             with FileLock(self.folder / f"{key}.lock"):
-                if not path.exists():
+                block = None
+                if path.exists():
+                    try:
+                        block = pickle.loads(path.read_bytes())
+                        os.utime(path)  # read now: kept another KEPT days
+                    except Exception:  # damaged, or pruned meanwhile: parse it again
+                        block = None
+                if block is None:
                     grammar = None if blark_own else self.grammar
+                    block = st_machine.parse_function_block(text, grammar)
                     staged = path.with_suffix(".partial")
-                    staged.write_bytes(pickle.dumps(st_machine.parse_function_block(text, grammar)))
+                    staged.write_bytes(pickle.dumps(block))
                     staged.replace(path)
-            self._parsed[key] = pickle.loads(path.read_bytes())
-            with contextlib.suppress(OSError):
-                os.utime(path)  # read now: kept another KEPT days
+            self._parsed[key] = block
         return self._parsed[key]
 
     @cached_property
@@ -401,6 +412,56 @@ def test_a_predictive_block_computes_the_c_s_numbers_where_the_limits_bind(
         assert np.abs(command - own.command[k]).max() <= 1e-9  # and smismo's own MPC's
         solves += out["solver_steps"] >= 0
     assert solves > 300  # the limits bind: the block's solver ran
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cap", [6, 2])
+def test_a_predictive_block_gives_up_where_the_c_does(cap: int, blocks: Blocks) -> None:
+    """Jumps of the inputs every 50 samples, and a step cap small enough to be reached:
+    the block's fallbacks, solver steps and working set are the C's, sample by sample."""
+    scenario = preset("thesis-horizontal")
+    catalogued = build_controller("mpc-kf", SYSTEM, OperatingCondition(), scenario,
+                                  anti_windup=True)  # fmt: skip
+    controller = dataclasses.replace(
+        predictive_controller(catalogued.design.model, estimator=True, horizon=8,
+                              anti_windup=True, tracking_time=catalogued.tracking_time),
+        step_cap=cap,
+    )  # fmt: skip
+    description = describe(controller)
+    assert description.predictive is not None
+    # the horizon-8 block of the test above, its STEP_CAP as an export of this cap holds it
+    uncapped = dataclasses.replace(description.predictive, step_cap=64)
+    machine = st_machine.Machine(
+        _block(dataclasses.replace(description, predictive=uncapped), blocks)
+    )
+    machine.memory["step_cap"] = cap
+    c = _Instance(compile_controller(description))
+    low = np.array([bounds[0] for bounds in description.ranges.values()])
+    high = np.array([bounds[1] for bounds in description.ranges.values()])
+    y0, r0 = controller.measurement_offset, controller.reference_offset
+    hold = controller.command_offset
+    c.init(y0, r0, hold, 0.0)
+    machine(**_inputs(description, y0, r0, init=True, hold_x_vp=float(hold[0]),
+                      hold_x_vr=float(hold[1])))  # fmt: skip
+    generator = np.random.default_rng(cap)
+    state, fallbacks, y, r = c.state(), 0, y0, r0
+    for k in range(1000):
+        if k % 50 == 0:
+            y = y0 * (1 + 0.3 * generator.standard_normal(3))
+            r = r0 * (1 + 0.3 * generator.standard_normal(2))
+            y[0], r[0] = y0[0] + 0.05 * generator.standard_normal(2)
+        measured = np.clip(y * (1 + 0.01 * generator.standard_normal(3)), low[:3], high[:3])
+        reference = np.clip(r, low[3:], high[3:])
+        command, raw = c.step(state, measured, reference, 0.0)
+        state = c.state()
+        out = machine(**_inputs(description, measured, reference, init=False))
+        assert [out[name] for name in OUTPUTS] == [*command, *raw], k
+        assert (out["solver_steps"], out["fault"]) == (c.struct.steps, bool(c.struct.fault)), k
+        assert machine.memory["box_held"] == c.struct.held, k
+        assert [int(side) for side in machine.memory["box_side"]] == list(c.struct.side), k
+        assert machine.memory["z"][: controller.order] == list(state), k
+        fallbacks += out["fallback"]
+    assert fallbacks == c.struct.fallbacks > 0  # the cap was reached, in both alike
 
 
 def test_the_file_is_written_whole(tmp_path: Path) -> None:
