@@ -9,8 +9,10 @@ generated C (:mod:`smismo.export.c_code`) in the same order, so on an IEEE-754 P
 computes the C's numbers.
 
 The block is the package's template ``templates/smismo_controller.st`` as it is, with the
-controller's own lines in place of its four marked comments: the header, the inputs, the
-constants (sizes, offsets, ranges, laws) and the statements that gather the inputs.
+controller's own lines in place of its marked comments: the header, the inputs, the
+constants (sizes, offsets, ranges, laws) and the statements that gather the inputs; a
+predictive controller's block also takes the marked parts of ``smismo_predictive.st`` (its
+outputs ``solver_steps`` and ``fallback``, its working set, start and sample).
 """
 
 from __future__ import annotations
@@ -139,6 +141,7 @@ def _regions(description: ControllerDescription) -> dict[str, str]:
             "next call on, with init FALSE, each call is one sample (as the C's "
             "smismo_controller_init at one sample and smismo_controller_step from the next). "
             "A command to hold outside [-1, 1] is a fault, as an implausible input is.",
+            *_solver_lines(description),
             "",
             *interface_lines(description),
         ]
@@ -203,4 +206,17 @@ def _programme(description: ControllerDescription) -> list[str]:
         f"    STEP_CAP : INT := {law.step_cap}; (* the solver's most steps per sample *)",
         f"    BOX_TOLERANCE : LREAL := {st_literal(BOX_TOLERANCE)}; (* a violated bound [-] *)",
         *(f"    {name} OF LREAL := {st_array(values)};" for name, values in arrays.items()),
+    ]
+
+
+def _solver_lines(description: ControllerDescription) -> list[str]:
+    """What a predictive controller's block says of its solver's outputs (none if linear)."""
+    if description.predictive is None:
+        return []
+    return [
+        "",
+        "Beside the commands, solver_steps is the programme's solver steps at the last "
+        "sample (-1: the free plan kept the valve limits, no programme), and fallback is "
+        f"TRUE where the solver gave up (its cap of {description.predictive.step_cap} steps, "
+        "or a number not finite) and the sample commanded the clipped unconstrained LQI.",
     ]

@@ -34,7 +34,7 @@ VAR
     row : ARRAY[0..NV_TOP] OF LREAL;
     dual : ARRAY[0..NV_TOP] OF LREAL;
     primal : ARRAY[0..NV_TOP] OF LREAL;
-    feedback, bound, worst, added, curvature, gap, full, partial, ratio, step : LREAL;
+    feedback, bound, worst, added, curvature, gap, full, partial, ratio, step_length : LREAL;
     kept, square, pivot, ga, gb, radius, cosine, sine, first, second, chosen_side : LREAL;
     from_state, from_inputs, from_clipping : LREAL;
     r, column, held, steps_count, chosen, dropped, where, to_remove, phase, iteration : INT;
@@ -261,27 +261,27 @@ END_VAR
                 END_FOR;
                 IF full_ok AND partial_ok THEN
                     IF partial < full THEN
-                        step := partial;
+                        step_length := partial;
                     ELSE
-                        step := full;
+                        step_length := full;
                     END_IF;
                 ELSIF full_ok THEN
-                    step := full;
+                    step_length := full;
                 ELSIF partial_ok THEN
-                    step := partial;
+                    step_length := partial;
                 END_IF;
                 IF NOT (full_ok OR partial_ok) THEN
                     phase := 4;
-                ELSIF NOT (step - step = 0.0) THEN (* a step that is not finite *)
+                ELSIF NOT (step_length - step_length = 0.0) THEN (* a step that is not finite *)
                     phase := 4;
                 ELSE
                     FOR i := 0 TO NV_TOP DO
-                        box_solution[i] := box_solution[i] + step * primal[i];
+                        box_solution[i] := box_solution[i] + step_length * primal[i];
                     END_FOR;
                     FOR k := 0 TO held - 1 DO
-                        box_multipliers[k] := box_multipliers[k] - step * dual[k];
+                        box_multipliers[k] := box_multipliers[k] - step_length * dual[k];
                     END_FOR;
-                    added := added + step;
+                    added := added + step_length;
                     IF full_ok AND (NOT partial_ok OR full <= partial) THEN
                         (* the chosen bound is met: held from now on *)
                         square := 0.0;
