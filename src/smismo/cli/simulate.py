@@ -236,8 +236,9 @@ def _run(
     predictive = catalogue.names(predictive=True)
     if args.qp_solver != "active-set" and not any(name in predictive for name in names):
         raise CommandLineError(
-            f"--qp-solver {args.qp_solver} applies to the predictive controllers "
-            f"({', '.join(predictive)}) named here; none is"
+            f"--qp-solver {args.qp_solver} applies to the predictive controllers named by "
+            f"--controller(s) ({', '.join(predictive)}); none is (a controller file keeps "
+            "its own solver)"
         )
     system, chosen = condition(args)
     scenario = _chosen_scenario(args)
