@@ -304,6 +304,7 @@ class _FmuController(Controller):
 
     path: str = ""
     begin: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+    opened: list[_Slave] = dataclasses.field(default_factory=list)
 
     def bumpless_state(
         self,
@@ -326,6 +327,7 @@ class _FmuSession(ControllerSession):
     def __init__(self, controller: _FmuController, limit: float) -> None:
         super().__init__(controller, limit)
         self.slave = _Slave(Path(controller.path))
+        controller.opened.append(self.slave)  # closed by the test
         begin = controller.begin
         self.slave.initialise([*begin["y"], *begin["r"]], begin["hold"])
         self.samples = 0
@@ -371,7 +373,13 @@ def test_a_predictive_fmu_on_the_real_axis_runs_smismo_s_mpc(
     stepped = _FmuController(**fields, path=str(path))
     ours = simulate(SYSTEM, controller, chosen)
     theirs = simulate(SYSTEM, stepped, chosen)
+    (slave,) = stepped.opened
+    assert not slave.fault()
+    slave.close()
     assert ours.solves > 100 and theirs.completed == ours.completed == chosen.samples
     for signal in ("state", "command", "raw_command", "measurement"):
-        difference = np.abs(getattr(theirs, signal) - getattr(ours, signal)).max()
-        assert difference <= 1e-9 * max(1.0, np.abs(getattr(ours, signal)).max()), signal
+        if name == "mpc":  # measured states: the C's numbers are smismo's
+            assert np.array_equal(getattr(theirs, signal), getattr(ours, signal)), signal
+        else:  # the Kalman filter's bumpless start differs in its last bits
+            difference = np.abs(getattr(theirs, signal) - getattr(ours, signal)).max()
+            assert difference <= 1e-9 * max(1.0, np.abs(getattr(ours, signal)).max()), signal
