@@ -137,3 +137,21 @@ def test_the_label_of_a_file_is_its_folder_or_its_stem(tmp_path: Path) -> None:
     assert read_controller_file(tmp_path / "axis-3").label == "file:axis-3"
     assert read_controller_file(tmp_path / "axis-3" / "controller.json").label == "file:axis-3"
     assert read_controller_file(copy).label == "file:tuned"
+
+
+def test_a_predictive_file_keeps_its_solver_and_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--qp-solver`` applies to the named controllers; a file runs the solver it was made
+    with (the active set), and the command says so."""
+    _export(tmp_path / "mpc", "--controller", "mpc")
+    capsys.readouterr()
+    argv = ["compare", "--controllers", "mpc", "--controller-file", str(tmp_path / "mpc"),
+            "--qp-solver", "osqp", "--duration", "1", "--json", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    out, err = capsys.readouterr()
+    assert [row["controller"] for row in json.loads(out)] == ["mpc", "file:mpc"]
+    assert "files' file:mpc run the solver they were exported with (active-set)" in err
+    argv = ["simulate", "--controller-file", str(tmp_path / "mpc"), "--qp-solver", "osqp"]
+    assert main([*argv, "--quiet"]) == 2
+    assert "a controller file keeps its own solver" in capsys.readouterr().err

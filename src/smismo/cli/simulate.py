@@ -18,7 +18,7 @@ from smismo.cli.axis_options import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
 from smismo.cli.operating import add_operating_point_arguments, condition
 from smismo.cli.progress import Progress
-from smismo.control import catalogue
+from smismo.control import PredictiveController, catalogue
 from smismo.control.controller import label
 from smismo.control.mpc import QP_SOLVERS
 from smismo.errors import ParameterError
@@ -243,6 +243,13 @@ def _run(
     system, chosen = condition(args)
     scenario = _chosen_scenario(args)
     built = [source.build() for source in controller_files(list(files))]
+    kept = [c.label for c in built if isinstance(c, PredictiveController)]
+    if args.qp_solver != "active-set" and kept:
+        warnings.warn(
+            f"--qp-solver {args.qp_solver} applies to the named controllers; the controller "
+            f"files' {', '.join(kept)} run the solver they were exported with (active-set)",
+            stacklevel=1,
+        )
     progress = Progress(quiet=args.quiet)
     try:
         runs = compare_controllers(
