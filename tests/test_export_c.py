@@ -13,6 +13,7 @@ import pytest
 
 from smismo.control import PredictiveController, catalogue
 from smismo.errors import ParameterError, ToolError
+from smismo.export import _literals as literals
 from smismo.export import describe
 from smismo.export.c_code import (
     DATA,
@@ -22,7 +23,6 @@ from smismo.export.c_code import (
     Precision,
     controller_data,
     generate_c,
-    source_template,
     write_c,
 )
 from smismo.export.in_the_loop import (
@@ -117,7 +117,7 @@ def test_the_source_template_compiles_as_it_is_with_warnings_as_errors(
     # what an export writes is that template, with its data header's text (and a predictive
     # controller's solver, else nothing) in place of the lines that include them
     template = TEMPLATE.read_text()
-    assert source_template() == template
+    assert literals.template(SOURCE) == template
     solver = (TEMPLATE.parent / SOLVER).read_text() + "\n" if name == "mpc" else ""
     expected = template.replace(f'#if PREDICTIVE\n#include "{SOLVER}"\n#endif\n', solver)
     expected = expected.replace(f'#include "{DATA}"', controller_data(description, precision))

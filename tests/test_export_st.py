@@ -28,13 +28,13 @@ from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSessi
 from smismo.control.mpc import predictive_controller
 from smismo.control.realisation import Realisation
 from smismo.export import ControllerDescription, describe
+from smismo.export import _literals as literals
 from smismo.export.c_code import RANK_TOLERANCE
 from smismo.export.in_the_loop import CompiledController, _Instance, compile_controller
 from smismo.export.structured_text import (
     FILE,
     PREDICTIVE_FILE,
     generate_structured_text,
-    structured_text_template,
     write_structured_text,
 )
 from smismo.params import OperatingCondition, SystemParameters
@@ -164,7 +164,7 @@ def test_blark_parses_the_template_as_it_is_and_an_export_is_that_template(
     initialisers, which they do not use); an export keeps every line of the block's
     template but the marked ones, in order."""
     template = TEMPLATE.read_text()
-    assert structured_text_template() == template
+    assert literals.template(FILE) == template
     assert str(blocks(template).name) == "SmismoController"
     parts = (TEMPLATE.parent / PREDICTIVE_FILE).read_text()
     assert str(blocks(parts).name) == "SmismoPredictiveParts"
@@ -372,23 +372,32 @@ def test_the_block_in_the_loop_runs_the_c_s_trajectory(
     assert np.max(np.abs(ours.command - theirs.command)) <= 1e-12
 
 
-@pytest.mark.slow
-def test_a_predictive_block_computes_the_c_s_numbers_where_the_limits_bind(
-    blocks: Blocks,
-) -> None:
-    """mpc-kf+aw, the block and the C on the inputs of smismo's own run: 3 000 samples.
+@cache
+def _short_mpc_kf() -> PredictiveController:
+    """mpc-kf+aw of the thesis' horizontal scenario with a horizon of 8 samples (16 moves).
 
-    With a horizon of 8 samples (16 moves) instead of 20, so that blark parses the block
-    in seconds (its H^-1 has 256 numbers, not 1 600); the statements are the same.
+    The statements of its block are those of the catalogue's horizon of 20, and blark
+    parses it in seconds (its H^-1 has 256 numbers, not 1 600).
     """
-    scenario = preset("thesis-horizontal")
-    catalogued = build_controller("mpc-kf", SYSTEM, OperatingCondition(), scenario,
-                                  anti_windup=True)  # fmt: skip
+    catalogued = build_controller("mpc-kf", SYSTEM, OperatingCondition(),
+                                  preset("thesis-horizontal"), anti_windup=True)  # fmt: skip
     controller = predictive_controller(
         catalogued.design.model, estimator=True, horizon=8, anti_windup=True,
         tracking_time=catalogued.tracking_time,
     )  # fmt: skip
-    assert isinstance(controller, PredictiveController) and controller.step_cap == 64
+    assert isinstance(controller, PredictiveController)
+    return controller
+
+
+@pytest.mark.slow
+def test_a_predictive_block_computes_the_c_s_numbers_where_the_limits_bind(
+    blocks: Blocks,
+) -> None:
+    """mpc-kf+aw (horizon 8), the block and the C on the inputs of smismo's own run:
+    3 000 samples."""
+    scenario = preset("thesis-horizontal")
+    controller = _short_mpc_kf()
+    assert controller.step_cap == 64
     description = describe(controller)
     machine = st_machine.Machine(_block(description, blocks))
     c = _Instance(compile_controller(description))
@@ -419,21 +428,10 @@ def test_a_predictive_block_computes_the_c_s_numbers_where_the_limits_bind(
 def test_a_predictive_block_gives_up_where_the_c_does(cap: int, blocks: Blocks) -> None:
     """Jumps of the inputs every 50 samples, and a step cap small enough to be reached:
     the block's fallbacks, solver steps and working set are the C's, sample by sample."""
-    scenario = preset("thesis-horizontal")
-    catalogued = build_controller("mpc-kf", SYSTEM, OperatingCondition(), scenario,
-                                  anti_windup=True)  # fmt: skip
-    controller = dataclasses.replace(
-        predictive_controller(catalogued.design.model, estimator=True, horizon=8,
-                              anti_windup=True, tracking_time=catalogued.tracking_time),
-        step_cap=cap,
-    )  # fmt: skip
+    controller = dataclasses.replace(_short_mpc_kf(), step_cap=cap)
     description = describe(controller)
-    assert description.predictive is not None
-    # the horizon-8 block of the test above, its STEP_CAP as an export of this cap holds it
-    uncapped = dataclasses.replace(description.predictive, step_cap=64)
-    machine = st_machine.Machine(
-        _block(dataclasses.replace(description, predictive=uncapped), blocks)
-    )
+    # the block of the test above, its STEP_CAP as an export of this cap holds it
+    machine = st_machine.Machine(_block(describe(_short_mpc_kf()), blocks))
     machine.memory["step_cap"] = cap
     c = _Instance(compile_controller(description))
     low = np.array([bounds[0] for bounds in description.ranges.values()])

@@ -1,22 +1,54 @@
-"""Number and array literals and block comments of the generated C and Structured Text.
+"""Literals, comments and templates of the generated C and Structured Text.
 
 A literal reads back as exactly the number it writes (``repr`` of the double, or of the
 single-precision value), so the generated code computes with the controller's own
-numbers.
+numbers. The code around them is the package's template files (:func:`template`).
 """
 
 from __future__ import annotations
 
+import importlib.resources
 import textwrap
 from collections.abc import Iterable
 from typing import Literal
 
 import numpy as np
 
-__all__ = ["c_array", "c_comment", "c_literal", "padded", "st_array", "st_comment", "st_literal"]
+__all__ = [
+    "c_array",
+    "c_comment",
+    "c_literal",
+    "c_type",
+    "law_shapes",
+    "padded",
+    "st_array",
+    "st_comment",
+    "st_literal",
+    "template",
+]
 
 Precision = Literal["double", "single"]
 """The C type of the generated code's numbers: ``double`` or ``float``."""
+
+
+def template(name: str) -> str:
+    """The package's template file ``export/templates/<name>``, as it is."""
+    return (importlib.resources.files("smismo.export") / "templates" / name).read_text(
+        encoding="utf-8"
+    )
+
+
+def c_type(precision: Precision) -> str:
+    """The C type of ``precision``: ``double`` or ``float``."""
+    return "double" if precision == "double" else "float"
+
+
+def law_shapes(order: int) -> dict[str, tuple[int, int]]:
+    """The shapes of a law's matrices ``a`` ... ``e`` in the generated code.
+
+    ``order`` is at least 1: an order-0 law's matrices are padded with zeros.
+    """
+    return {"a": (order, order), "b": (order, 5), "c": (2, order), "d": (2, 5), "e": (order, 2)}
 
 
 def c_literal(value: float, precision: Precision) -> str:

@@ -27,7 +27,6 @@ ranges and laws) in place of the line that includes it; the header is generated.
 from __future__ import annotations
 
 import hashlib
-import importlib.resources
 import os
 from pathlib import Path
 from typing import NamedTuple
@@ -37,7 +36,16 @@ import numpy as np
 from smismo._atomic import write_text_atomic
 from smismo.control.box_qp import TOLERANCE as BOX_TOLERANCE
 from smismo.errors import ParameterError
-from smismo.export._literals import Precision, c_array, c_comment, c_literal, padded
+from smismo.export._literals import (
+    Precision,
+    c_array,
+    c_comment,
+    c_literal,
+    c_type,
+    law_shapes,
+    padded,
+    template,
+)
 from smismo.export.description import ControllerDescription
 from smismo.export.provenance import design_lines, interface_lines
 
@@ -51,7 +59,6 @@ __all__ = [
     "controller_data",
     "description_digest",
     "generate_c",
-    "source_template",
     "write_c",
 ]
 
@@ -96,7 +103,7 @@ def generate_c(description: ControllerDescription, precision: Precision = "doubl
             f"{description.controller.name} is exported in double precision only: its "
             "programme's solver works to the tolerances of doubles"
         )
-    real = "double" if precision == "double" else "float"
+    real = c_type(precision)
     return CCode(_header(description, real, precision), _source(description, precision))
 
 
@@ -204,16 +211,9 @@ def _solver_fields(description: ControllerDescription, real: str) -> str:
 # --- the source -----------------------------------------------------------------------
 
 
-def source_template(name: str = SOURCE) -> str:
-    """A template file of the package, as it is: by default the step and bumpless start."""
-    return (importlib.resources.files("smismo.export") / "templates" / name).read_text(
-        encoding="utf-8"
-    )
-
-
 def controller_data(description: ControllerDescription, precision: Precision = "double") -> str:
     """The template's data header (``smismo_controller_data.h``): the controller's numbers."""
-    real = "double" if precision == "double" else "float"
+    real = c_type(precision)
     lines = [*design_lines(description), "", "Generated code: edit the description, not this file."]
     return f"""{c_comment(lines)}
 #ifndef SMISMO_CONTROLLER_DATA_H
@@ -236,12 +236,12 @@ def _source(description: ControllerDescription, precision: Precision) -> str:
 
     A linear controller's source leaves the solver out (with the lines around its include).
     """
-    template = source_template()
+    text = template(SOURCE)
     for line in (_INCLUDE_DATA, _INCLUDE_SOLVER):
-        if template.count(line) != 1:
+        if text.count(line) != 1:
             raise AssertionError(f"the template {SOURCE} does not hold {line!r} once")
-    solver = "" if description.predictive is None else source_template(SOLVER) + "\n"
-    text = template.replace(_INCLUDE_SOLVER, solver)
+    solver = "" if description.predictive is None else template(SOLVER) + "\n"
+    text = text.replace(_INCLUDE_SOLVER, solver)
     return text.replace(_INCLUDE_DATA, controller_data(description, precision))
 
 
@@ -299,7 +299,7 @@ def _constants(description: ControllerDescription, real: str, precision: Precisi
 
 def _laws(description: ControllerDescription, nz: int, precision: Precision) -> str:
     """The initialiser of ``LAWS``: each grid point's five matrices, commented."""
-    shapes = {"a": (nz, nz), "b": (nz, 5), "c": (2, nz), "d": (2, 5), "e": (nz, 2)}
+    shapes = law_shapes(nz)
     items = []
     for law, position in zip(description.laws, description.grid, strict=True):
         where = f"x_p = {position:.6g} m" if description.scheduled else "the only one"

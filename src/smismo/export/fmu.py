@@ -41,7 +41,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 from smismo._atomic import write_bytes_atomic
 from smismo.errors import ToolError
-from smismo.export._literals import c_literal
+from smismo.export._literals import c_literal, c_type, template
 from smismo.export.c_code import HEADER, SOURCE, CCode, Precision, generate_c
 from smismo.export.compiler import compile_library
 from smismo.export.description import ControllerDescription, Signal
@@ -243,7 +243,7 @@ def fmu_configuration(
     variables = fmu_variables(description)
     reals = [v for v in variables if v.kind == "Real"]
     ny = len(description.measurements)
-    real = "double" if precision == "double" else "float"
+    real = c_type(precision)
     safe = ", ".join(c_literal(value, "double") for value in description.safe_command)
     starts = ", ".join(c_literal(0.0 if v.start is None else v.start, "double") for v in reals)
     names = ", ".join(f'"{v.signal.name}"' for v in reals)
@@ -276,13 +276,6 @@ static const fmi2Real SAFE[2] = {{{safe}}};
 """
 
 
-def wrapper_template() -> str:
-    """The C of the FMI 2.0 co-simulation interface on the controller (a template file)."""
-    return (importlib.resources.files("smismo.export") / "templates" / WRAPPER).read_text(
-        encoding="utf-8"
-    )
-
-
 def _headers() -> dict[str, str]:
     folder = importlib.resources.files("smismo.export") / "fmi2"
     return {name: (folder / name).read_text(encoding="utf-8") for name in FMI_HEADERS}
@@ -302,7 +295,7 @@ def build_fmu(description: ControllerDescription, precision: Precision = "double
         If there is no C compiler, it fails, or this platform has no FMI binary folder.
     """
     code = generate_c(description, precision)
-    wrapper = wrapper_template()
+    wrapper = template(WRAPPER)
     guid = _guid(code, fmu_configuration(description, "", precision) + wrapper)
     sources = {
         HEADER: code.header,

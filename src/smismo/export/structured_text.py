@@ -17,7 +17,6 @@ outputs ``solver_steps`` and ``fallback``, its working set, start and sample).
 
 from __future__ import annotations
 
-import importlib.resources
 import os
 from pathlib import Path
 
@@ -26,7 +25,7 @@ import numpy as np
 from smismo._atomic import write_text_atomic
 from smismo.control.box_qp import TOLERANCE as BOX_TOLERANCE
 from smismo.errors import ParameterError
-from smismo.export._literals import padded, st_array, st_comment, st_literal
+from smismo.export._literals import law_shapes, padded, st_array, st_comment, st_literal, template
 from smismo.export.c_code import RANK_TOLERANCE
 from smismo.export.description import ControllerDescription
 from smismo.export.provenance import design_lines, interface_lines
@@ -36,7 +35,6 @@ __all__ = [
     "FILE",
     "generate_structured_text",
     "st_literal",
-    "structured_text_template",
     "write_structured_text",
 ]
 
@@ -60,7 +58,7 @@ def generate_structured_text(description: ControllerDescription) -> str:
             "a controller with one state cannot be exported: its bumpless start has no "
             "exact solution"
         )
-    text = structured_text_template()
+    text = template(FILE)
     parts = _predictive_parts() if description.predictive is not None else {}
     begin, end = _marker("begin sample"), _marker("end sample")
     if text.count(begin) != 1 or text.count(end) != 1:
@@ -95,7 +93,7 @@ def _drop_lines(text: str, markers: tuple[str, ...]) -> str:
 
 def _predictive_parts() -> dict[str, str]:
     """The marked parts of ``smismo_predictive.st``: outputs, variables, start, sample."""
-    text = structured_text_template(PREDICTIVE_FILE)
+    text = template(PREDICTIVE_FILE)
     parts = {}
     for name in (*_OPTIONAL, "sample"):
         begin, end = _marker(f"begin {name}"), _marker(f"end {name}")
@@ -105,13 +103,6 @@ def _predictive_parts() -> dict[str, str]:
         lines = inner.splitlines()[1:-1]  # the marker lines' own ends and indents
         parts[name] = "\n".join(lines)
     return parts
-
-
-def structured_text_template(name: str = FILE) -> str:
-    """A Structured Text template of the package, as it is (by default the block's)."""
-    return (importlib.resources.files("smismo.export") / "templates" / name).read_text(
-        encoding="utf-8"
-    )
 
 
 def _regions(description: ControllerDescription) -> dict[str, str]:
@@ -164,7 +155,7 @@ def _regions(description: ControllerDescription) -> dict[str, str]:
         *(
             f"    LAW_{name.upper()} : ARRAY[0..{ng - 1}, 0..{shape[0] - 1}, 0..{shape[1] - 1}] "
             f"OF LREAL := {stacked(name, shape)};"
-            for name, shape in _law_shapes(nz).items()
+            for name, shape in law_shapes(nz).items()
         ),
         f"    TOLERANCE : LREAL := {st_literal(RANK_TOLERANCE)};",
     ]
@@ -176,10 +167,6 @@ def _regions(description: ControllerDescription) -> dict[str, str]:
         "constants": "\n".join([*constants, *_programme(description)]),
         "load": "\n".join(load),
     }
-
-
-def _law_shapes(nz: int) -> dict[str, tuple[int, int]]:
-    return {"a": (nz, nz), "b": (nz, 5), "c": (2, nz), "d": (2, 5), "e": (nz, 2)}
 
 
 def write_structured_text(text: str, folder: str | os.PathLike[str]) -> Path:
