@@ -81,7 +81,7 @@ class PredictiveLaw:
             "equations": EQUATIONS,
             "horizon": self.horizon,
             "step_cap": self.step_cap,
-            **{name: matrix(getattr(self, name)) for name in _MATRICES},
+            **{name: matrix(getattr(self, name)) for name in _shapes(self.moves)},
         }
 
     @classmethod
@@ -94,25 +94,23 @@ class PredictiveLaw:
             Naming the key that is missing or wrong.
         """
         horizon = _integer(reader, "horizon", 1, 200)
-        moves = 2 * horizon
         step_cap = _integer(reader, "step_cap", 1, 10_000)
-        shapes = {
-            "hessian": (moves, moves),
-            "inverse_hessian": (moves, moves),
-            "gradient": (moves, 5),
-            "free_plan": (moves, 5),
-            "steady_state": (5, 2),
-            "steady_command": (2, 2),
-            "lqi_gain": (2, 5),
-        }
+        shapes = _shapes(2 * horizon)
         arrays = {name: reader.array(name, shape) for name, shape in shapes.items()}
         return cls(horizon=horizon, step_cap=step_cap, **arrays)
 
 
-_MATRICES = (
-    "hessian", "inverse_hessian", "gradient", "free_plan", "steady_state", "steady_command",
-    "lqi_gain",
-)  # fmt: skip
+def _shapes(moves: int) -> dict[str, tuple[int, int]]:
+    """The part's matrices, in the file's order, with their shapes for ``moves`` = 2N."""
+    return {
+        "hessian": (moves, moves),
+        "inverse_hessian": (moves, moves),
+        "gradient": (moves, 5),
+        "free_plan": (moves, 5),
+        "steady_state": (5, 2),
+        "steady_command": (2, 2),
+        "lqi_gain": (2, 5),
+    }
 
 
 def _integer(reader: Reader, key: str, low: int, high: int) -> int:
