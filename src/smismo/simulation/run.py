@@ -246,9 +246,7 @@ def simulate(
         record = session.record() if isinstance(session, MeteredSession) else None
         result = _result(setup, controller, scenario, plant, log, completed, step_times, record)
         solves, fallbacks = session.programmes()
-        if solves or fallbacks:
-            result = dataclasses.replace(result, solves=solves, fallbacks=fallbacks)
-        return result
+        return dataclasses.replace(result, solves=solves, fallbacks=fallbacks)
     if controller.order > MAX_ORDER:
         raise ParameterError(
             f"controller order {controller.order} is out of range: allowed 0 to {MAX_ORDER}"
