@@ -58,3 +58,27 @@ def test_design_by_name_is_for_controllers_designed_at_one_point() -> None:
         design("lqi-gs", model)
     with pytest.raises(ParameterError, match="unknown controller"):
         catalogue.entry("pid")
+
+
+@pytest.mark.parametrize("name", ["fsf-i", "lqg-i", "hinf"])
+def test_a_remembered_design_is_the_design_made_again_and_a_copy(name: str) -> None:
+    method = CATALOGUE[name].method
+    assert method is not None
+    model = design_model(operating_point_for(SystemParameters(), OperatingCondition(velocity=0.02)))
+    first = method(model, domain="discrete", sample_time=1e-3)
+    again = method(model, domain="discrete", sample_time=1e-3)
+    made = method.__wrapped__(model, domain="discrete", sample_time=1e-3)  # type: ignore[attr-defined]
+    for found in (again, first):
+        for field in ("state_gain", "integral_gain", "prefilter", "observer_gain"):
+            value, reference = getattr(found, field), getattr(made, field)
+            assert (value is None) == (reference is None)
+            if value is not None:
+                assert value.tobytes() == reference.tobytes()  # bit for bit
+    assert again is not first
+    if again.state_gain is not None:
+        again.state_gain[0, 0] += 1.0  # a caller's change stays its own
+        assert method(model, domain="discrete", sample_time=1e-3).state_gain.tobytes() == (
+            made.state_gain.tobytes()
+        )
+    other = method(model, domain="discrete", sample_time=2e-3)
+    assert other.sample_time == 2e-3  # another sample time is another design

@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+from smismo.control._remembered import remembered
 from smismo.control.controller import DEFAULT_TRACKING_TIME, Controller
 from smismo.control.hinf import design_hinf
 from smismo.control.model import DesignModel, design_model
@@ -173,6 +174,7 @@ def _predictive(entry: CatalogueEntry, request: BuildRequest) -> Controller:
     )  # fmt: skip
 
 
+@remembered
 def _hinf(model: DesignModel, *, domain: Domain, sample_time: float) -> ControllerDesign:
     """H-infinity with its default weights (always synthesised in continuous time)."""
     return design_hinf(model, sample_time=sample_time)

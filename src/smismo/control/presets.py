@@ -7,6 +7,7 @@ below. :mod:`smismo.control.catalogue` names them.
 
 from __future__ import annotations
 
+from smismo.control._remembered import remembered
 from smismo.control.model import DesignModel
 from smismo.control.synthesis import (
     DEFAULT_SAMPLE_TIME,
@@ -63,6 +64,7 @@ is not measured, is estimated with a time constant of about 0.25 s (the thesis' 
 took about 4 s to converge on it)."""
 
 
+@remembered
 def thesis_fsf(
     model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
 ) -> ControllerDesign:
@@ -70,6 +72,7 @@ def thesis_fsf(
     return design_fsf(model, FSF_POLES, domain=domain, sample_time=sample_time)
 
 
+@remembered
 def thesis_fsf_i(
     model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
 ) -> ControllerDesign:
@@ -77,6 +80,7 @@ def thesis_fsf_i(
     return design_fsf_i(model, FSF_I_POLES, domain=domain, sample_time=sample_time)
 
 
+@remembered
 def thesis_lqr(
     model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
 ) -> ControllerDesign:
@@ -84,6 +88,7 @@ def thesis_lqr(
     return design_lqr(model, *LQR_WEIGHTS, domain=domain, sample_time=sample_time)
 
 
+@remembered
 def thesis_lqi(
     model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
 ) -> ControllerDesign:
@@ -91,6 +96,7 @@ def thesis_lqi(
     return design_lqi(model, *LQI_WEIGHTS, domain=domain, sample_time=sample_time)
 
 
+@remembered
 def thesis_lqg_i(
     model: DesignModel, *, domain: Domain = "discrete", sample_time: float = DEFAULT_SAMPLE_TIME
 ) -> ControllerDesign:
