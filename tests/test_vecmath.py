@@ -109,3 +109,29 @@ def test_the_cycle_counter_runs_at_a_rate_of_its_own() -> None:
     total = sum(math.sqrt(i) for i in range(100_000))  # some work between the readings
     assert total > 0.0
     assert (cycle_count() > first) == CYCLE_COUNTER
+
+
+@numba.njit(cache=False)
+def _twice(x: float) -> float:
+    return 2.0 * x
+
+
+def test_compile_shared_waits_for_the_process_that_holds_the_compile_lock() -> None:
+    import threading
+    import time
+
+    from smismo._jit import _compile_lock, compile_shared
+
+    assert not _twice.overloads
+    done = threading.Event()
+    with _compile_lock(_twice.py_func):  # another process compiling it, as far as it knows
+        # flock locks are per open file: a second open of the lock file in this process
+        # conflicts with this one as another process's would
+        worker = threading.Thread(target=lambda: (compile_shared(_twice, 1.5), done.set()))
+        worker.start()
+        time.sleep(0.3)
+        assert not done.is_set()  # waiting for the lock
+    worker.join(timeout=60)
+    assert done.is_set()
+    assert compile_shared(_twice, 1.5) == (numba.float64,)
+    assert _twice(1.5) == 3.0

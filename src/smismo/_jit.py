@@ -13,9 +13,13 @@ fixed-step simulation kernel alike. Setting the environment variable
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import os
 import platform
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, Final, TypeVar, cast
 
 import smismo._numerics  # noqa: F401  (first: see its docstring)
@@ -30,6 +34,7 @@ __all__ = [
     "CYCLE_COUNTER",
     "bound_entry",
     "carray",
+    "compile_shared",
     "cycle_count",
     "jit",
     "jit_entry",
@@ -149,7 +154,69 @@ def bound_entry(function: _Function, *arguments: Any) -> _Function:
     dispatcher: Any = function
     if not isinstance(dispatcher, numba.core.registry.CPUDispatcher):
         return function
-    signature = tuple(dispatcher.typeof_pyval(argument) for argument in arguments)
-    dispatcher.compile(signature)
+    signature = compile_shared(function, *arguments)
     compiled: Any = dispatcher.overloads[signature]
     return cast(_Function, compiled.entry_point)
+
+
+def compile_shared(function: Callable[..., Any], *arguments: Any) -> tuple[Any, ...]:
+    """Compile (or load) ``function`` for the types of ``arguments``, once per machine.
+
+    Numba's disk cache has no lock: processes that start together (a study's workers and
+    the process that queued them) would each compile a kernel that none has cached yet,
+    on cores the others need. Here the first to arrive compiles and caches it while the
+    others wait (a file lock beside the cache), then load what it cached. Returns the
+    signature (``()`` where ``function`` is not compiled, ``NUMBA_DISABLE_JIT=1``).
+    """
+    dispatcher: Any = function
+    if not isinstance(dispatcher, numba.core.registry.CPUDispatcher):
+        return ()
+    signature = tuple(dispatcher.typeof_pyval(argument) for argument in arguments)
+    if signature not in dispatcher.overloads:
+        with _compile_lock(dispatcher.py_func):
+            dispatcher.compile(signature)
+    return signature
+
+
+_LOCK_WAIT = 900.0
+"""The longest a process waits for another's compilation before compiling itself [s]."""
+
+
+@contextlib.contextmanager
+def _compile_lock(function: Callable[..., Any]) -> Iterator[None]:
+    """An exclusive lock per compiled function, shared by the machine's processes.
+
+    Where locks cannot be had (no ``fcntl``, a folder one cannot write to), or another
+    process holds it longer than :data:`_LOCK_WAIT`, nothing is locked: the worst case is
+    the compilation twice, as without the lock.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    code = function.__code__
+    name = f"{function.__module__}.{function.__qualname__}:{code.co_filename}"
+    digest = hashlib.sha256(name.encode()).hexdigest()[:16]
+    folder = getattr(numba.config, "CACHE_DIR", "") or tempfile.gettempdir()
+    try:
+        os.makedirs(folder, exist_ok=True)
+        handle = open(os.path.join(folder, f"smismo-compile-{digest}.lock"), "a")  # noqa: SIM115
+    except OSError:
+        yield
+        return
+    with handle:
+        deadline = time.monotonic() + _LOCK_WAIT
+        while True:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    yield
+                    return
+                time.sleep(0.05)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

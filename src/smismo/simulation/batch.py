@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo import plant
+from smismo._jit import compile_shared
 from smismo._signals import threads_without_interrupts
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError, SmismoError
@@ -192,7 +193,9 @@ class PreparedBatch:
         )  # fmt: skip
         if self.simulated.size:  # its OpenMP team, started by the first call, leaves Ctrl-C
             with threads_without_interrupts():  # to the main thread (it waits for the kernel)
-                run_batch(self.runs, self.controller.arrays(), shared, outputs)
+                arguments = (self.runs, self.controller.arrays(), shared, outputs)
+                compile_shared(run_batch, *arguments)  # once per machine, not per worker
+                run_batch(*arguments)
         sums = np.full((count, len(SUMS)), np.nan)
         window = np.full((count, outputs.window.shape[1]), np.nan)
         sums[self.simulated] = outputs.sums

@@ -22,6 +22,7 @@ import smismo._numerics  # noqa: F401  (first: see its docstring)
 import numpy as np
 from numpy.typing import NDArray
 
+from smismo._jit import compile_shared
 from smismo.control.controller import Controller
 from smismo.control.metered import MeteredSession
 from smismo.control.mpc import PredictiveSession
@@ -256,12 +257,14 @@ def simulate(
     controller_state = np.ascontiguousarray(begin.controller_state)
     completed = start = 0
     for stop in _pieces(n_samples, progress):
-        done = run_closed_loop(
+        arguments = (
             state, begin.constants, plant == "linear", contiguous, arrays, controller_state,
             begin.limit, setup.references[start:stop], setup.forces[start:stop],
             setup.noise[start:stop], scenario.sample_time, float(step_limit), max_substeps,
             _piece(log, start, stop), _axis_piece(setup.axis, start, stop),
         )  # fmt: skip
+        compile_shared(run_closed_loop, *arguments)  # once per machine, not per process
+        done = run_closed_loop(*arguments)
         completed = start + done
         if done < stop - start:
             break
