@@ -7,8 +7,8 @@ into a temporary folder, with this checkout's ``src`` first on the path. With
 worktree) alternate with this checkout's, round by round, so that both meet the same
 load; the peer of each figure is then the other tree in the same run.
 
-- *once compiled*: numba's cache of each tree is filled by a first, unreported run of
-  each kind;
+- *once compiled*: with numba's cache of each tree filled by its fresh run (or by a
+  first, unreported run with ``--fresh 0``);
 - *fresh*: an empty numba cache (``NUMBA_CACHE_DIR`` a new folder), as on a new install;
   ``--fresh 0`` leaves these runs out.
 
@@ -92,10 +92,12 @@ def main() -> None:
             for name, source in trees.items():
                 fresh = Path(stack.enter_context(tempfile.TemporaryDirectory()))
                 results.setdefault((name, "fresh install"), []).append(_run(source, fresh, ()))
+                caches[name] = fresh  # filled by a whole study: the next runs' cache
             print(f"fresh round {round_ + 1} done (load {os.getloadavg()[0]:.2f})",
                   file=sys.stderr)  # fmt: skip
-        for name, source in trees.items():  # fill each tree's cache, unreported
-            _run(source, caches[name], ("--quick",))
+        if not args.fresh:
+            for name, source in trees.items():  # fill each tree's cache, unreported
+                _run(source, caches[name], ())
         for round_ in range(args.rounds):
             for kind, extra in KINDS.items():
                 for name, source in trees.items():
