@@ -111,12 +111,13 @@ def test_the_cycle_counter_runs_at_a_rate_of_its_own() -> None:
     assert (cycle_count() > first) == CYCLE_COUNTER
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def _twice(x: float) -> float:
     return 2.0 * x
 
 
 def test_compile_shared_waits_for_the_process_that_holds_the_compile_lock() -> None:
+    pytest.importorskip("fcntl")
     import threading
     import time
 

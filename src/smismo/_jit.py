@@ -28,6 +28,7 @@ import numba
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
+from numba.core.caching import NullCache
 from numba.extending import intrinsic
 
 __all__ = [
@@ -164,16 +165,18 @@ def compile_shared(function: Callable[..., Any], *arguments: Any) -> tuple[Any, 
 
     Numba's disk cache has no lock: processes that start together (a study's workers and
     the process that queued them) would each compile a kernel that none has cached yet,
-    on cores the others need. Here the first to arrive compiles and caches it while the
-    others wait (a file lock beside the cache), then load what it cached. Returns the
-    signature (``()`` where ``function`` is not compiled, ``NUMBA_DISABLE_JIT=1``).
+    on cores the others need. Here the first to arrive compiles and caches it under a
+    file lock while the others wait, then load what it cached (without the lock, so that
+    loading stays parallel). Returns the signature (``()`` where ``function`` is not
+    compiled, ``NUMBA_DISABLE_JIT=1``).
     """
     dispatcher: Any = function
     if not isinstance(dispatcher, numba.core.registry.CPUDispatcher):
         return ()
     signature = tuple(dispatcher.typeof_pyval(argument) for argument in arguments)
     if signature not in dispatcher.overloads:
-        with _compile_lock(dispatcher.py_func):
+        cached = not isinstance(getattr(dispatcher, "_cache", None), NullCache)
+        with _compile_lock(dispatcher.py_func) if cached else contextlib.nullcontext():
             dispatcher.compile(signature)
     return signature
 
@@ -182,11 +185,22 @@ _LOCK_WAIT = 900.0
 """The longest a process waits for another's compilation before compiling itself [s]."""
 
 
+def _lock_folder() -> str:
+    """numba's cache folder, or a folder of this user's own in the temporary folder."""
+    folder = getattr(numba.config, "CACHE_DIR", "")
+    if not folder:
+        folder = os.path.join(tempfile.gettempdir(), f"smismo-compile-{os.getuid()}")
+    os.makedirs(folder, mode=0o700, exist_ok=True)
+    return folder
+
+
 @contextlib.contextmanager
 def _compile_lock(function: Callable[..., Any]) -> Iterator[None]:
-    """An exclusive lock per compiled function, shared by the machine's processes.
+    """Held while ``function`` is compiled by the first of the machine's processes.
 
-    Where locks cannot be had (no ``fcntl``, a folder one cannot write to), or another
+    A process that finds the lock taken waits until it is free and goes on without it
+    (the compilation it waited for is in the cache now). Where locks cannot be had (no
+    ``fcntl``, a folder one cannot write to, a file system without ``flock``), or another
     process holds it longer than :data:`_LOCK_WAIT`, nothing is locked: the worst case is
     the compilation twice, as without the lock.
     """
@@ -196,27 +210,45 @@ def _compile_lock(function: Callable[..., Any]) -> Iterator[None]:
         yield
         return
     code = function.__code__
-    name = f"{function.__module__}.{function.__qualname__}:{code.co_filename}"
+    name = f"{function.__module__}.{function.__qualname__}:{code.co_filename}:{platform.node()}"
     digest = hashlib.sha256(name.encode()).hexdigest()[:16]
-    folder = getattr(numba.config, "CACHE_DIR", "") or tempfile.gettempdir()
     try:
-        os.makedirs(folder, exist_ok=True)
-        handle = open(os.path.join(folder, f"smismo-compile-{digest}.lock"), "a")  # noqa: SIM115
+        path = os.path.join(_lock_folder(), f"smismo-compile-{digest}.lock")
+        descriptor = os.open(path, os.O_RDONLY | os.O_CREAT, 0o600)
     except OSError:
         yield
         return
-    with handle:
-        deadline = time.monotonic() + _LOCK_WAIT
-        while True:
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    yield
-                    return
-                time.sleep(0.05)
-        try:
+    try:
+        held = _take(fcntl, descriptor)
+        if held is None:  # no lock to be had here
             yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+        elif held:
+            try:
+                yield
+            finally:
+                fcntl.flock(descriptor, fcntl.LOCK_UN)
+        else:  # waited for another process' compilation: load it, unlocked
+            yield
+    finally:
+        os.close(descriptor)
+
+
+def _take(fcntl: Any, descriptor: int) -> bool | None:
+    """Take the lock: True at once, False after waiting for it (and let go), None if none."""
+    deadline = time.monotonic() + _LOCK_WAIT
+    waited = False
+    while True:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:  # another process holds it
+            if time.monotonic() > deadline:
+                return None
+            waited = True
+            time.sleep(0.05)
+            continue
+        except OSError:  # a file system without flock
+            return None
+        if waited:
+            fcntl.flock(descriptor, fcntl.LOCK_UN)
+            return False
+        return True

@@ -191,10 +191,11 @@ class PreparedBatch:
             step_limit=self.step_limit, max_substeps=self.max_substeps, window_start=start,
             window_end=end, axis=self.axis, ring=self.ring,
         )  # fmt: skip
-        if self.simulated.size:  # its OpenMP team, started by the first call, leaves Ctrl-C
-            with threads_without_interrupts():  # to the main thread (it waits for the kernel)
-                arguments = (self.runs, self.controller.arrays(), shared, outputs)
-                compile_shared(run_batch, *arguments)  # once per machine, not per worker
+        if self.simulated.size:
+            arguments = (self.runs, self.controller.arrays(), shared, outputs)
+            compile_shared(run_batch, *arguments)  # once per machine, not per worker
+            # its OpenMP team, started by the first call, leaves Ctrl-C to the main thread
+            with threads_without_interrupts():  # (which waits for the kernel)
                 run_batch(*arguments)
         sums = np.full((count, len(SUMS)), np.nan)
         window = np.full((count, outputs.window.shape[1]), np.nan)
