@@ -62,6 +62,8 @@ def test_design_by_name_is_for_controllers_designed_at_one_point() -> None:
 
 @pytest.mark.parametrize("name", ["fsf-i", "lqg-i", "hinf"])
 def test_a_remembered_design_is_the_design_made_again_and_a_copy(name: str) -> None:
+    if name == "hinf":
+        pytest.importorskip("slycot")
     method = CATALOGUE[name].method
     assert method is not None
     model = design_model(operating_point_for(SystemParameters(), OperatingCondition(velocity=0.02)))

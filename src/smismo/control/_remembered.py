@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from typing import Any
@@ -25,7 +26,8 @@ from smismo.control.synthesis import DEFAULT_SAMPLE_TIME, ControllerDesign, Doma
 __all__ = ["DESIGNS_REMEMBERED", "remembered"]
 
 DESIGNS_REMEMBERED = 256
-"""At most this many designs are kept per process (the least recently used go first)."""
+"""At most this many designs are kept per design method and process (the least recently
+used go first)."""
 
 Method = Callable[..., ControllerDesign]
 
@@ -35,14 +37,14 @@ def _key(model: DesignModel) -> Hashable:
     return (
         model.operating_point,
         *(
-            (matrix.shape, np.ascontiguousarray(matrix, dtype=float).tobytes())
+            (matrix.shape, matrix.dtype.str, np.ascontiguousarray(matrix).tobytes())
             for matrix in (model.a, model.b, model.tracked)
         ),
     )
 
 
 def _copied(design: ControllerDesign) -> ControllerDesign:
-    """``design`` with every mutable part copied (arrays keep their memory layout)."""
+    """``design`` with every mutable part copied (arrays, model matrices, tuning)."""
     model = design.model
     changes: dict[str, Any] = {
         f.name: value.copy(order="K")
@@ -62,6 +64,7 @@ def _copied(design: ControllerDesign) -> ControllerDesign:
 def remembered(method: Method) -> Method:
     """``method(model, *, domain, sample_time)`` remembering its designs (module notes)."""
     designs: OrderedDict[Hashable, ControllerDesign] = OrderedDict()
+    lock = threading.Lock()
 
     @functools.wraps(method)
     def design(
@@ -70,15 +73,19 @@ def remembered(method: Method) -> Method:
         domain: Domain = "discrete",
         sample_time: float = DEFAULT_SAMPLE_TIME,
     ) -> ControllerDesign:
-        key = (_key(model), domain, float(sample_time))
-        found = designs.get(key)
+        sample_time = float(sample_time)
+        key = (_key(model), domain, sample_time)
+        with lock:
+            found = designs.get(key)
+            if found is not None:
+                designs.move_to_end(key)
         if found is None:
             designed = method(model, domain=domain, sample_time=sample_time)
-            designs[key] = _copied(designed)
-            if len(designs) > DESIGNS_REMEMBERED:
-                designs.popitem(last=False)
+            with lock:
+                designs[key] = _copied(designed)
+                if len(designs) > DESIGNS_REMEMBERED:
+                    designs.popitem(last=False)
             return designed
-        designs.move_to_end(key)
         return _copied(found)
 
     return design
