@@ -13,7 +13,8 @@ load; the peer of each figure is then the other tree in the same run.
   ``--fresh 0`` leaves these runs out.
 
 Reports per tree and kind the median wall time [s] with its range, and the CPU time of
-the run's processes (user + system, every child process included) [s].
+the run's processes (user + system, every child process included) [s]. The tree that
+goes first alternates from round to round.
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ def _run(source: Path, cache: Path, extra: tuple[str, ...]) -> tuple[float, floa
         command = [sys.executable, "-m", "smismo", "reproduce", "--quiet",
                    "--out", str(Path(folder) / "report"), *extra]  # fmt: skip
         cpu, start = _children_cpu(), time.perf_counter()
-        subprocess.run(command, env=environment, check=True, stdout=subprocess.DEVNULL)
+        # run in the empty folder: the current folder comes first on the path
+        subprocess.run(command, env=environment, check=True, stdout=subprocess.DEVNULL, cwd=folder)
         return time.perf_counter() - start, _children_cpu() - cpu
 
 
@@ -88,8 +90,13 @@ def main() -> None:
         }
         print(f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}")
         results: dict[tuple[str, str], list[tuple[float, float]]] = {}
+
+        def in_turn(round_: int) -> list[tuple[str, Path]]:  # who goes first alternates
+            order = list(trees.items())
+            return order[round_ % len(order) :] + order[: round_ % len(order)]
+
         for round_ in range(args.fresh):
-            for name, source in trees.items():
+            for name, source in in_turn(round_):
                 fresh = Path(stack.enter_context(tempfile.TemporaryDirectory()))
                 results.setdefault((name, "fresh install"), []).append(_run(source, fresh, ()))
                 caches[name] = fresh  # filled by a whole study: the next runs' cache
@@ -100,7 +107,7 @@ def main() -> None:
                 _run(source, caches[name], ())
         for round_ in range(args.rounds):
             for kind, extra in KINDS.items():
-                for name, source in trees.items():
+                for name, source in in_turn(round_):
                     results.setdefault((name, kind), []).append(_run(source, caches[name], extra))
             print(f"round {round_ + 1} done (load {os.getloadavg()[0]:.2f})", file=sys.stderr)
         print(f"load average at the end {os.getloadavg()[0]:.2f}")
