@@ -116,8 +116,8 @@ def main() -> None:
             for name in trees:
                 if (name, kind) in results:
                     print(_line(name, results[name, kind]))
-            pair = [results.get((name, kind)) for name in trees]
-            if len(pair) == 2 and pair[0] and pair[1]:
+            pair = [results.get((name, kind), []) for name in trees]
+            if len(pair) == 2 and all(pair):
                 ours, theirs = (statistics.median(w for w, _ in runs) for runs in pair)
                 print(f"  this checkout / {args.against}: {ours / theirs:.2f}")
 

@@ -77,10 +77,10 @@ def test_a_remembered_design_is_the_design_made_again_and_a_copy(name: str) -> N
             if value is not None:
                 assert value.tobytes() == reference.tobytes()  # bit for bit
     assert again is not first
-    if again.state_gain is not None:
+    if again.state_gain is not None and made.state_gain is not None:
         again.state_gain[0, 0] += 1.0  # a caller's change stays its own
-        assert method(model, domain="discrete", sample_time=1e-3).state_gain.tobytes() == (
-            made.state_gain.tobytes()
-        )
+        kept = method(model, domain="discrete", sample_time=1e-3).state_gain
+        assert kept is not None
+        assert kept.tobytes() == made.state_gain.tobytes()
     other = method(model, domain="discrete", sample_time=2e-3)
     assert other.sample_time == 2e-3  # another sample time is another design

@@ -128,7 +128,12 @@ def test_compile_shared_waits_for_the_process_that_holds_the_compile_lock() -> N
     with _compile_lock(_twice.py_func):  # another process compiling it, as far as it knows
         # flock locks are per open file: a second open of the lock file in this process
         # conflicts with this one as another process's would
-        worker = threading.Thread(target=lambda: (compile_shared(_twice, 1.5), done.set()))
+
+        def compile_then_say() -> None:
+            compile_shared(_twice, 1.5)
+            done.set()
+
+        worker = threading.Thread(target=compile_then_say)
         worker.start()
         time.sleep(0.3)
         assert not done.is_set()  # waiting for the lock
