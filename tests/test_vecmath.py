@@ -141,3 +141,46 @@ def test_compile_shared_waits_for_the_process_that_holds_the_compile_lock() -> N
     assert done.is_set()
     assert compile_shared(_twice, 1.5) == (numba.float64,)
     assert _twice(1.5) == 3.0
+
+
+@numba.njit(cache=True)
+def _thrice(x: float) -> float:
+    return 3.0 * x
+
+
+@numba.njit(cache=True)
+def _four_times(x: float) -> float:
+    return 4.0 * x
+
+
+def test_compile_shared_goes_on_unlocked_where_the_file_system_has_no_flock(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    fcntl = pytest.importorskip("fcntl")
+    import errno
+    import time
+
+    from smismo import _jit
+
+    def no_locks(descriptor: int, operation: int) -> None:
+        raise OSError(errno.ENOLCK, "no locks available")
+
+    def waited(seconds: float) -> None:
+        raise AssertionError("a file system without flock is not a lock to wait for")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    monkeypatch.setattr(time, "sleep", waited)  # the lock's wait is its only sleep
+    assert _jit.compile_shared(_thrice, 2.0) == (numba.float64,)
+    assert _thrice(2.0) == 6.0
+
+
+def test_compile_shared_compiles_itself_once_the_wait_is_too_long(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    pytest.importorskip("fcntl")
+    from smismo import _jit
+
+    monkeypatch.setattr(_jit, "_LOCK_WAIT", 0.2)
+    with _jit._compile_lock(_four_times.py_func):  # held by another process, never let go
+        assert _jit.compile_shared(_four_times, 1.0) == (numba.float64,)
+    assert _four_times(1.0) == 4.0
