@@ -219,22 +219,24 @@ def _compile_lock(function: Callable[..., Any]) -> Iterator[None]:
         yield
         return
     try:
-        held = _take(fcntl, descriptor)
-        if held is None:  # no lock to be had here
-            yield
-        elif held:
+        if _take(fcntl, descriptor):
             try:
                 yield
             finally:
                 fcntl.flock(descriptor, fcntl.LOCK_UN)
-        else:  # waited for another process' compilation: load it, unlocked
+        else:  # waited for another process' compilation (load it), or no lock to be had
             yield
     finally:
         os.close(descriptor)
 
 
-def _take(fcntl: Any, descriptor: int) -> bool | None:
-    """Take the lock: True at once, False after waiting for it (and let go), None if none."""
+def _take(fcntl: Any, descriptor: int) -> bool:
+    """Whether this process holds the lock now, having taken it at once.
+
+    False after waiting for another process to let go of it (taken and let go again at
+    once), or where none can be had (a file system without flock, a wait past
+    :data:`_LOCK_WAIT`).
+    """
     deadline = time.monotonic() + _LOCK_WAIT
     waited = False
     while True:
@@ -242,13 +244,12 @@ def _take(fcntl: Any, descriptor: int) -> bool | None:
             fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:  # another process holds it
             if time.monotonic() > deadline:
-                return None
+                return False
             waited = True
             time.sleep(0.05)
             continue
         except OSError:  # a file system without flock
-            return None
+            return False
         if waited:
             fcntl.flock(descriptor, fcntl.LOCK_UN)
-            return False
-        return True
+        return not waited
