@@ -60,13 +60,10 @@ def generate_structured_text(description: ControllerDescription) -> str:
         )
     text = template(FILE)
     parts = _predictive_parts() if description.predictive is not None else {}
-    begin, end = _marker("begin sample"), _marker("end sample")
-    if text.count(begin) != 1 or text.count(end) != 1:
-        raise AssertionError(f"the template {FILE} does not mark its sample once")
-    if parts:
-        head, rest = text.split(begin, 1)
-        text = f"{head}{begin}\n{parts.pop('sample')}\n    {rest[rest.index(end) :]}"
-    text = _drop_lines(text, (begin, end))
+    head, inner, tail = _marked(text, "sample", FILE)
+    if parts:  # the predictive sample in place of the linear one
+        inner = f"\n{parts.pop('sample')}\n    "
+    text = _drop_lines(head + inner + tail, (_marker("begin sample"), _marker("end sample")))
     regions = {**_regions(description), **{name: "" for name in _OPTIONAL}, **parts}
     for marker, lines in regions.items():
         line = _marker(marker)
@@ -91,15 +88,30 @@ def _drop_lines(text: str, markers: tuple[str, ...]) -> str:
     return "".join(line for line in text.splitlines(keepends=True) if line.strip() not in markers)
 
 
+def _marked(text: str, name: str, file: str) -> tuple[str, str, str]:
+    """``text`` split at the markers of part ``name``: head, inside, tail.
+
+    The head ends with the ``begin`` marker, the tail starts with the ``end`` marker.
+
+    Raises
+    ------
+    AssertionError
+        If the template ``file`` does not mark the part once.
+    """
+    begin, end = _marker(f"begin {name}"), _marker(f"end {name}")
+    if text.count(begin) != 1 or text.count(end) != 1:
+        raise AssertionError(f"the template {file} does not mark {name} once")
+    head, rest = text.split(begin, 1)
+    inner, tail = rest.split(end, 1)
+    return head + begin, inner, end + tail
+
+
 def _predictive_parts() -> dict[str, str]:
     """The marked parts of ``smismo_predictive.st``: outputs, variables, start, sample."""
     text = template(PREDICTIVE_FILE)
     parts = {}
     for name in (*_OPTIONAL, "sample"):
-        begin, end = _marker(f"begin {name}"), _marker(f"end {name}")
-        if text.count(begin) != 1 or text.count(end) != 1:
-            raise AssertionError(f"the template {PREDICTIVE_FILE} does not mark {name} once")
-        inner = text.split(begin, 1)[1].split(end, 1)[0]
+        inner = _marked(text, name, PREDICTIVE_FILE)[1]
         lines = inner.splitlines()[1:-1]  # the marker lines' own ends and indents
         parts[name] = "\n".join(lines)
     return parts
