@@ -14,7 +14,8 @@ each hold one kind of law, in the order they build on each other: :mod:`~smismo.
 (regularised elementary functions), :mod:`~smismo.plant.fluid` (bulk modulus),
 :mod:`~smismo.plant.components` (volumes, valves, friction, end stops),
 :mod:`~smismo.plant.equations` (state equations and Jacobian), :mod:`~smismo.plant.power`
-(power flows) and :mod:`~smismo.plant.stiffness` (eigenvalue bounds for step sizing).
+(power flows), :mod:`~smismo.plant.supply` (the supply line) and
+:mod:`~smismo.plant.stiffness` (eigenvalue bounds for step sizing).
 
 What the thesis leaves out, and how it is modelled here (widths in
 :class:`smismo.params.ModelOptions`):
@@ -52,6 +53,7 @@ from smismo.plant.components import (
     piston_force,
     piston_pressure_for_flow,
     rod_pressure_for_flow,
+    supplied_valve_flows,
     valve_flow_slopes,
     valve_flows,
     valve_openings,
@@ -71,6 +73,7 @@ from smismo.plant.equations import (
     state_derivative,
     state_jacobian,
     state_rates,
+    supplied_state_rates,
 )
 from smismo.plant.fluid import (
     bulk_modulus,
@@ -102,6 +105,7 @@ from smismo.plant.power import (
     POWER_FLOWS,
     power_flows,
     power_flows_at,
+    supplied_power_flows,
 )
 from smismo.plant.stiffness import (
     fastest_rate,
@@ -157,6 +161,9 @@ __all__ = [
     "state_jacobian",
     "state_rates",
     "state_size",
+    "supplied_power_flows",
+    "supplied_state_rates",
+    "supplied_valve_flows",
     "valve_flow_slopes",
     "valve_flows",
     "valve_openings",

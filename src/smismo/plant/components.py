@@ -29,6 +29,7 @@ __all__ = [
     "piston_force",
     "piston_pressure_for_flow",
     "rod_pressure_for_flow",
+    "supplied_valve_flows",
     "valve_flow_slopes",
     "valve_flows",
     "valve_openings",
@@ -115,9 +116,21 @@ def valve_flows(
         Chamber gauge pressures [Pa].
     c : PlantConstants
     """
+    return supplied_valve_flows(x_vp, x_vr, p_p, p_r, c.supply_pressure, c)
+
+
+@jit
+def supplied_valve_flows(
+    x_vp: float, x_vr: float, p_p: float, p_r: float, p_s: float, c: PlantConstants
+) -> tuple[float, float]:
+    """:func:`valve_flows` [m^3/s] from a supply line at the gauge pressure ``p_s`` [Pa].
+
+    A supply of its own (docs: *Supplies*) sets the line's pressure; :func:`valve_flows`
+    is this at the constant supply pressure of ``c``.
+    """
     k_p, k_r = _gains(x_vp, x_vr, c)
-    drop_p = c.supply_pressure - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
-    drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else c.supply_pressure - p_r
+    drop_p = p_s - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
+    drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else p_s - p_r
     width, root, inverse = c.laminar_pressure, c.root_laminar, c.inverse_laminar
     return (
         k_p * x_vp * orifice_root(drop_p, width, root, inverse),

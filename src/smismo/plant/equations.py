@@ -10,6 +10,7 @@ from smismo.plant.components import (
     chamber_volumes,
     end_stop_slopes,
     piston_force,
+    supplied_valve_flows,
     valve_flow_slopes,
     valve_flows,
     valve_openings,
@@ -25,6 +26,7 @@ __all__ = [
     "state_derivative",
     "state_jacobian",
     "state_rates",
+    "supplied_state_rates",
 ]
 
 
@@ -66,7 +68,27 @@ def state_rates(
     tuple of float
         ``(dx_p/dt [m/s], dv/dt [m/s^2], dp_p/dt [Pa/s], dp_r/dt [Pa/s])``.
     """
-    q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
+    return supplied_state_rates(x_p, v, p_p, p_r, x_vp, x_vr, f_ext, c.supply_pressure, c)
+
+
+@jit
+def supplied_state_rates(
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    x_vp: float,
+    x_vr: float,
+    f_ext: float,
+    p_s: float,
+    c: PlantConstants,
+) -> tuple[float, float, float, float]:
+    """:func:`state_rates` from a supply line at the gauge pressure ``p_s`` [Pa].
+
+    A supply of its own (docs: *Supplies*) sets the line's pressure; :func:`state_rates`
+    is this at the constant supply pressure of ``c``.
+    """
+    q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
     v_p, v_r = chamber_volumes(x_p, c)
     numerator_p, denominator_p = bulk_modulus_parts(p_p, c)
     numerator_r, denominator_r = bulk_modulus_parts(p_r, c)

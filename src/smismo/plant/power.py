@@ -19,10 +19,10 @@ from numpy.typing import NDArray
 
 from smismo._jit import jit
 from smismo._vecmath import larger
-from smismo.plant.components import end_stop_force, friction_force, valve_flows
+from smismo.plant.components import end_stop_force, friction_force, supplied_valve_flows
 from smismo.plant.constants import PlantConstants
 
-__all__ = ["POWER_FLOWS", "power_flows", "power_flows_at"]
+__all__ = ["POWER_FLOWS", "power_flows", "power_flows_at", "supplied_power_flows"]
 
 POWER_FLOWS = (
     "pump",
@@ -77,22 +77,38 @@ def power_flows(
         ``p_t max(-Q_t, 0)``, the compression power ``p (Q - A v)`` of each chamber and
         the power into the end stops ``-F_stop v``.
     """
-    q_p, q_r = valve_flows(x_vp, x_vr, p_p, p_r, c)
+    return supplied_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, f_ext, c.supply_pressure, c)
+
+
+@jit
+def supplied_power_flows(
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    x_vp: float,
+    x_vr: float,
+    f_ext: float,
+    p_s: float,
+    c: PlantConstants,
+) -> Flows:
+    """:func:`power_flows` [W] from a supply line at the gauge pressure ``p_s`` [Pa]."""
+    q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
     piston_from_supply = x_vp >= 0.0
     rod_to_tank = x_vr >= 0.0
     supply_flow = (q_p if piston_from_supply else 0.0) + (0.0 if rod_to_tank else -q_r)
     tank_flow = (0.0 if piston_from_supply else -q_p) + (q_r if rod_to_tank else 0.0)
-    piston_drop = c.supply_pressure - p_p if piston_from_supply else p_p - c.tank_pressure
-    rod_drop = p_r - c.tank_pressure if rod_to_tank else c.supply_pressure - p_r
+    piston_drop = p_s - p_p if piston_from_supply else p_p - c.tank_pressure
+    rod_drop = p_r - c.tank_pressure if rod_to_tank else p_s - p_r
     return (
-        c.supply_pressure * larger(supply_flow, 0.0),
+        p_s * larger(supply_flow, 0.0),
         c.tank_pressure * larger(tank_flow, 0.0),
         abs(q_p * piston_drop),
         abs(q_r * rod_drop),
         f_ext * v,
         friction_force(v, c) * v,
         c.weight_force * v,
-        c.supply_pressure * larger(-supply_flow, 0.0),
+        p_s * larger(-supply_flow, 0.0),
         c.tank_pressure * larger(-tank_flow, 0.0),
         p_p * (q_p - c.piston_area * v),
         p_r * (c.rod_area * v - q_r),
