@@ -14,7 +14,17 @@ import pytest
 
 SOURCE = Path(__file__).parents[1] / "src" / "smismo"
 LAYERS = (
-    ("errors", "_validated", "_numerics", "_jit", "_vecmath", "_noise", "_atomic", "_csv", "_signals"),
+    (
+        "errors",
+        "_validated",
+        "_numerics",
+        "_jit",
+        "_vecmath",
+        "_noise",
+        "_atomic",
+        "_csv",
+        "_signals",
+    ),
     ("units",),
     ("supply",),
     ("params",),

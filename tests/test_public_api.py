@@ -15,7 +15,8 @@ import smismo
 PUBLIC = (
     "CATALOGUE", "PRESETS", "AxisEffects", "BatchResult", "ConfigError", "Configuration",
     "Controller", "ControllerDescription", "ControllerDesign", "Cylinder", "DesignModel",
-    "Experiment", "FitResult", "Fluid", "Load", "LoadProfile", "MixedSensitivityWeights",
+    "Experiment", "FitResult", "Fluid", "Load", "LoadProfile", "MachineAxis",
+    "MachineResult", "MixedSensitivityWeights",
     "ModelOptions", "Modes", "OperatingCondition", "OperatingPoint", "ParameterError",
     "Record", "RecordError", "ReferenceSegment", "RunSummary", "Scenario", "Sensors",
     "SimulationResult", "SmismoError", "StudyDefinition", "Supply", "SystemParameters",
@@ -29,8 +30,8 @@ PUBLIC = (
     "loop_margins", "modes", "modes_along_stroke", "operating_point_for",
     "predictive_controller", "preset", "read_record", "realise", "record_from_columns",
     "relative_gain_array", "run_study", "save_config", "save_scenario", "saving_study",
-    "simulate", "simulate_batch", "step_comparison", "steady_state", "structural_properties",
-    "summarise", "write_c", "write_fmu", "write_structured_text",
+    "simulate", "simulate_batch", "simulate_machine", "step_comparison", "steady_state",
+    "structural_properties", "summarise", "write_c", "write_fmu", "write_structured_text",
 )  # fmt: skip
 """The public names, listed here on purpose: adding or removing one is a decision."""
 ROOT = Path(__file__).parents[1]

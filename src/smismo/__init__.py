@@ -18,7 +18,8 @@ internal and may move. Each name loads its module when it is first used, so that
 - Scenarios and the real axis: ``PRESETS``, ``Scenario``, ``preset``, ``load_scenario``,
   ``save_scenario``, ``AxisEffects``, ``ValveEffects``, ``Sensors``, ``Timing``,
   ``LoadProfile``, ``ReferenceSegment``.
-- Simulation: ``SimulationResult``, ``BatchResult``, ``simulate``, ``simulate_batch``.
+- Simulation: ``SimulationResult``, ``BatchResult``, ``simulate``, ``simulate_batch``,
+  ``MachineAxis``, ``MachineResult``, ``simulate_machine`` (several axes on one supply).
 - Studies: ``RunSummary``, ``compare_controllers``, ``design_point``, ``summarise``,
   ``StudyDefinition``, ``run_study``, ``UncertainParameters``, ``default_uncertainty``,
   ``saving_study``.
@@ -156,9 +157,12 @@ if TYPE_CHECKING:
     )
     from smismo.simulation import (
         BatchResult,
+        MachineAxis,
+        MachineResult,
         SimulationResult,
         simulate,
         simulate_batch,
+        simulate_machine,
     )
     from smismo.study.comparison import (
         RunSummary,
@@ -271,6 +275,9 @@ _HOMES = {
         "BatchResult",
         "simulate",
         "simulate_batch",
+        "MachineAxis",
+        "MachineResult",
+        "simulate_machine",
     ),
     "smismo.study.robustness": ("StudyDefinition",),
     "smismo.study.engines": ("run_study",),
@@ -335,6 +342,8 @@ __all__ = [
     "Fluid",
     "Load",
     "LoadProfile",
+    "MachineAxis",
+    "MachineResult",
     "MixedSensitivityWeights",
     "ModelOptions",
     "Modes",
@@ -398,6 +407,7 @@ __all__ = [
     "saving_study",
     "simulate",
     "simulate_batch",
+    "simulate_machine",
     "steady_state",
     "step_comparison",
     "structural_properties",

@@ -117,15 +117,16 @@ def supply_constants(supply: Supply, atmospheric_pressure: float) -> SupplyConst
 
 
 @jit
-def set_point(p_ls: float, s: SupplyConstants) -> float:
+def set_point(p_ls: float, planned: float, s: SupplyConstants) -> float:
     """The variable pump's pressure set point [Pa].
 
-    Load sensing: the signal pressure plus the margin, at most the cut-off ``p_s``; the
-    pressure-compensated pump: ``p_s``.
+    Load sensing: the signal pressure ``p_ls`` [Pa] plus the margin, at most the cut-off
+    ``p_s``; the pressure-compensated pump: ``planned`` [Pa] (a planner's), or ``p_s``
+    where it is NaN.
     """
     if s.kind == LOAD_SENSING:
         return min(p_ls + s.margin, s.supply_pressure)
-    return s.supply_pressure
+    return s.supply_pressure if math.isnan(planned) else planned
 
 
 @jit
@@ -188,13 +189,15 @@ def supply_rates(
     charging: float,
     demand: float,
     load_pressure: float,
+    planned: float,
     s: SupplyConstants,
 ) -> tuple[float, float, float]:
     """``(dp_s/dt [Pa/s], deps/dt [1/s], dp_ls/dt [Pa/s])`` of the line (module notes).
 
     ``demand`` [m^3/s] is the flow the axes' valves draw from the line (negative: pushed
     back into it), ``load_pressure`` [Pa] the highest pressure of a chamber open to the
-    line (the tank pressure where none is).
+    line (the tank pressure where none is), ``planned`` the set point [Pa] of
+    :func:`set_point`.
     """
     if s.kind == CONSTANT:
         return 0.0, 0.0, 0.0
@@ -203,7 +206,7 @@ def supply_rates(
     displacement_rate = 0.0
     signal_rate = 0.0
     if s.kind == PRESSURE_COMPENSATED or s.kind == LOAD_SENSING:
-        wanted = min(max(1.0 - (p_s - set_point(p_ls, s)) / s.regulation_band, 0.0), 1.0)
+        wanted = min(max(1.0 - (p_s - set_point(p_ls, planned, s)) / s.regulation_band, 0.0), 1.0)
         displacement_rate = (wanted - displacement) / s.displacement_time_constant
     if s.kind == LOAD_SENSING:
         signal_rate = (load_pressure - p_ls) / s.signal_time_constant

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 from smismo.simulation.batch import BatchResult, prepare_batch, simulate_batch
+from smismo.simulation.machine import MachineAxis, MachineResult, simulate_machine
 from smismo.simulation.result import SIGNALS, SimulationResult
 from smismo.simulation.run import PlantKind, simulate, simulate_reference
 from smismo.simulation.setup import STEP_LIMIT, run_start, substep_bound
@@ -23,12 +24,15 @@ __all__ = [
     "SIGNALS",
     "STEP_LIMIT",
     "BatchResult",
+    "MachineAxis",
+    "MachineResult",
     "PlantKind",
     "SimulationResult",
     "prepare_batch",
     "run_start",
     "simulate",
     "simulate_batch",
+    "simulate_machine",
     "simulate_reference",
     "substep_bound",
 ]

@@ -1,0 +1,183 @@
+"""Several axes on one supply line: their coupled state equations and power flows.
+
+Each axis is the plant of :func:`~smismo.plant.equations.supplied_state_rates` at the
+line's pressure ``p_s``; the line (:mod:`smismo.plant.supply`) is fed by the pump and
+emptied by the relief valve and the flow every axis draws. A load-sensing pump sees the
+highest pressure of a chamber open to the line, as a shuttle-valve chain gives it.
+
+Besides the states, :func:`machine_derivatives` gives the power flows the energy
+balance integrates: per axis those of :func:`~smismo.plant.power.supplied_power_flows`,
+and for the machine :data:`MACHINE_FLOWS`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import jit, jit_entry
+from smismo.plant.components import supplied_valve_flows, valve_openings
+from smismo.plant.constants import PlantConstants
+from smismo.plant.equations import spool_rates, supplied_state_rates
+from smismo.plant.laws import signed_sqrt_slope
+from smismo.plant.power import supplied_power_flows
+from smismo.plant.supply import (
+    CONSTANT,
+    LOAD_SENSING,
+    PRESSURE_COMPENSATED,
+    SupplyConstants,
+    geometric_flow,
+    line_capacitance,
+    relief_flow,
+    supply_rates,
+)
+
+__all__ = ["MACHINE_FLOWS", "axis_draw", "line_pressure", "machine_derivatives", "machine_rate"]
+
+MACHINE_FLOWS = ("shaft", "hydraulic", "relief")
+"""The machine's power flows [W]: into the pump's shaft ``Q_g p_s / eta_hm``, out of the
+pump into the line ``eta_v Q_g p_s``, and through the relief valve ``Q_relief p_s``."""
+
+
+@jit
+def line_pressure(line: NDArray[np.float64], s: SupplyConstants) -> float:
+    """The supply line's gauge pressure [Pa]: its state's, or the constant source's."""
+    return s.supply_pressure if s.kind == CONSTANT else line[0]
+
+
+@jit
+def axis_draw(
+    x_vp: float, x_vr: float, p_p: float, p_r: float, p_s: float, c: PlantConstants
+) -> tuple[float, float]:
+    """The flow [m^3/s] an axis draws from the line at ``p_s``, and its load pressure [Pa].
+
+    The load pressure is the highest pressure of a chamber whose valve is open to the
+    line (the tank pressure where neither is).
+    """
+    q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
+    drawn = (q_p if x_vp >= 0.0 else 0.0) + (0.0 if x_vr >= 0.0 else -q_r)
+    load = c.tank_pressure
+    if x_vp > 0.0:
+        load = max(load, p_p)
+    if x_vr < 0.0:
+        load = max(load, p_r)
+    return drawn, load
+
+
+@jit_entry
+def machine_derivatives(
+    axes: NDArray[np.float64],
+    line: NDArray[np.float64],
+    charging: float,
+    commands: NDArray[np.float64],
+    forces: NDArray[np.float64],
+    constants: tuple[PlantConstants, ...],
+    s: SupplyConstants,
+    planned: float,
+    d_axes: NDArray[np.float64],
+    d_line: NDArray[np.float64],
+    axis_power: NDArray[np.float64],
+    machine_power: NDArray[np.float64],
+) -> None:
+    """Write the machine's time derivatives and power flows.
+
+    Parameters
+    ----------
+    axes : ndarray, shape (N, n)
+        Each axis' plant state (SI units).
+    line : ndarray, shape (3,)
+        ``[p_s, eps, p_ls]`` of the line (:data:`~smismo.plant.supply.SUPPLY_STATE_NAMES`).
+    charging : float
+        Whether the accumulator's charging pump runs (0 or 1).
+    commands : ndarray, shape (N, 2)
+        Each axis' valve commands [-].
+    forces : ndarray, shape (N,)
+        Each axis' external force [N].
+    constants : tuple of PlantConstants
+        Each axis' constants.
+    s : SupplyConstants
+    planned : float
+        The pressure-compensated pump's set point [Pa] (NaN: the supply pressure).
+    d_axes, d_line : ndarray
+        Receive the derivatives, shaped like ``axes`` and ``line``.
+    axis_power : ndarray, shape (N, 12)
+        Receives each axis' :data:`~smismo.plant.POWER_FLOWS` [W].
+    machine_power : ndarray, shape (3,)
+        Receives :data:`MACHINE_FLOWS` [W].
+    """
+    p_s = line_pressure(line, s)
+    demand = 0.0
+    load_pressure = s.tank_pressure
+    for a in range(axes.shape[0]):
+        c = constants[a]
+        state, command = axes[a], commands[a]
+        x_vp, x_vr = valve_openings(state, command, c)
+        x_p, v, p_p, p_r = state[0], state[1], state[2], state[3]
+        d_axes[a, 0], d_axes[a, 1], d_axes[a, 2], d_axes[a, 3] = supplied_state_rates(
+            x_p, v, p_p, p_r, x_vp, x_vr, forces[a], p_s, c
+        )
+        if c.spool_dynamics:
+            d_axes[a, 4], d_axes[a, 5] = spool_rates(
+                state[4], state[5], command[0], c.piston_spool_frequency, c.piston_spool_damping
+            )
+            d_axes[a, 6], d_axes[a, 7] = spool_rates(
+                state[6], state[7], command[1], c.rod_spool_frequency, c.rod_spool_damping
+            )
+        drawn, load = axis_draw(x_vp, x_vr, p_p, p_r, p_s, c)
+        demand += drawn
+        load_pressure = max(load_pressure, load)
+        flows = supplied_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, forces[a], p_s, c)
+        for i in range(12):
+            axis_power[a, i] = flows[i]
+    d_line[0], d_line[1], d_line[2] = supply_rates(
+        line[0], line[1], line[2], charging, demand, load_pressure, planned, s
+    )
+    if s.kind == CONSTANT:
+        machine_power[0] = machine_power[1] = machine_power[2] = 0.0
+        return
+    geometric = geometric_flow(line[1], charging, s)
+    machine_power[0] = geometric * p_s / s.hydromechanical_efficiency
+    machine_power[1] = s.volumetric_efficiency * geometric * p_s
+    machine_power[2] = relief_flow(p_s, s) * p_s
+
+
+@jit
+def machine_rate(
+    axes: NDArray[np.float64],
+    line: NDArray[np.float64],
+    commands: NDArray[np.float64],
+    constants: tuple[PlantConstants, ...],
+    s: SupplyConstants,
+) -> float:
+    """Bound of the line's fastest eigenvalue magnitude [1/s], for sizing integrator steps.
+
+    The largest of the line's pressure rate ``(g_relief + sum k_v |x_v| ds/d(dp)) / C``
+    (over the valves open to it), the pump regulator's ``1 / tau_eps`` and
+    ``sqrt(eta_v Q_max / (C dp_band tau_eps))``, and the signal line's ``1 / tau_ls``.
+    The axes' own rates are :func:`~smismo.plant.local_rate`'s.
+    """
+    if s.kind == CONSTANT:
+        return 0.0
+    p_s = line[0]
+    slope = s.relief_gain if p_s > s.relief_pressure else 0.0
+    for a in range(axes.shape[0]):
+        c = constants[a]
+        x_vp, x_vr = valve_openings(axes[a], commands[a], c)
+        gain = 1.0 + abs(c.flow_asymmetry)
+        if x_vp > 0.0:
+            drop = p_s - axes[a, 2]
+            slope += c.piston_flow_gain * gain * x_vp * signed_sqrt_slope(drop, c.laminar_pressure)
+        if x_vr < 0.0:
+            drop = p_s - axes[a, 3]
+            slope += c.rod_flow_gain * gain * -x_vr * signed_sqrt_slope(drop, c.laminar_pressure)
+    capacitance = line_capacitance(p_s, s)
+    rate = slope / capacitance
+    if s.kind == PRESSURE_COMPENSATED or s.kind == LOAD_SENSING:
+        tau = s.displacement_time_constant
+        loop = np.sqrt(
+            s.volumetric_efficiency * s.pump_flow / (capacitance * s.regulation_band * tau)
+        )
+        rate = max(rate, 1.0 / tau, loop)
+    if s.kind == LOAD_SENSING:
+        rate = max(rate, 1.0 / s.signal_time_constant)
+    return rate

@@ -1,0 +1,358 @@
+"""A machine: several SMISMO axes, each with its own controller and duty, on one supply.
+
+:func:`simulate_machine` runs the axes' closed loops together on the compiled kernel of
+:mod:`smismo.simulation.machine_kernel`, the line's pressure set by the supply
+(:class:`smismo.supply.Supply`, docs: *Supplies*). Each axis starts, as a single run
+does, from the steady state of its scenario's first references and load at the supply
+pressure; the line starts there too, its pump's displacement delivering what the axes
+draw, so the first samples are the line settling to its own pressure (a load-sensing
+pump's margin over the load, say).
+
+The energy of the run, from the pump's shaft to each axis' work, is the integral of the
+power flows by the integrator's own steps (:class:`MachineEnergy`); what the balance leaves
+over is the integration's error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import compile_shared
+from smismo.control.controller import Controller
+from smismo.control.realisation import Realisation
+from smismo.errors import ParameterError
+from smismo.params import SystemParameters
+from smismo.plant import POWER_FLOWS
+from smismo.plant.machine import axis_draw
+from smismo.plant.supply import CONSTANT, SupplyConstants, stored_energy, supply_constants
+from smismo.scenario import Scenario
+from smismo.simulation.kernel import MAX_ORDER
+from smismo.simulation.loop import lane_law
+from smismo.simulation.machine_kernel import AxisLoop, MachineLog, run_machine
+from smismo.simulation.result import SimulationResult
+from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
+from smismo.supply import Supply
+
+__all__ = ["MachineAxis", "MachineEnergy", "MachineResult", "simulate_machine"]
+
+
+@dataclass(frozen=True, slots=True)
+class MachineAxis:
+    """One axis of a machine: its system, its controller and its duty.
+
+    Attributes
+    ----------
+    name : str
+        What the axis is called (``boom``, ``arm``).
+    system : SystemParameters
+        Its cylinder, valves, fluid and load; the machine's supply replaces its own.
+    controller : Controller
+        A linear controller (:func:`smismo.build_controller`) at the scenario's sample time.
+    scenario : Scenario
+        Its references, load and mounting; every axis' has the same sample time and length.
+    """
+
+    name: str
+    system: SystemParameters
+    controller: Controller
+    scenario: Scenario
+
+
+@dataclass(frozen=True, slots=True)
+class MachineEnergy:
+    """Where the energy of a machine's run went [J], from the shaft to the axes.
+
+    Attributes
+    ----------
+    shaft : float
+        Into the pump's shaft, ``int Q_g p_s / eta_hm dt``.
+    pump_loss : float
+        The pump's volumetric and hydromechanical losses: ``shaft - hydraulic``.
+    hydraulic : float
+        Out of the pump into the line, ``int eta_v Q_g p_s dt``.
+    relief_loss : float
+        Through the relief valve, ``int Q_relief p_s dt``.
+    stored : float
+        Gained by the line's oil, hose and accumulator.
+    axes : dict of str to float
+        The net energy each axis drew from the line (its pump term less what it pushed
+        back), ``int p_s Q_axis dt``.
+    axis_residuals : dict of str to float
+        What each axis' own balance (:mod:`smismo.plant.power`) leaves over.
+    """
+
+    shaft: float
+    pump_loss: float
+    hydraulic: float
+    relief_loss: float
+    stored: float
+    axes: dict[str, float]
+    axis_residuals: dict[str, float]
+
+    @property
+    def residual(self) -> float:
+        """What the balance from the shaft to the axes' work leaves over [J].
+
+        ``shaft - pump_loss - relief_loss - stored - sum(axes)`` less each axis' own
+        residual: the integration's error of the whole chain.
+        """
+        line = self.hydraulic - self.relief_loss - self.stored - sum(self.axes.values())
+        return line + sum(self.axis_residuals.values())
+
+    @property
+    def residual_share(self) -> float:
+        """:attr:`residual` as a share of the shaft energy [-].
+
+        For a constant source, which has no shaft, of the energy the axes drew.
+        """
+        reference = self.shaft if self.shaft > 0.0 else sum(self.axes.values())
+        return abs(self.residual) / reference if reference > 0.0 else math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class MachineResult:
+    """A machine's run (SI units).
+
+    Attributes
+    ----------
+    supply : Supply
+    axes : dict of str to SimulationResult
+        Each axis' run, as :func:`smismo.simulate` gives it (its ``estimate`` NaN: the
+        kernel does not record the controllers' states).
+    line : ndarray, shape (K, 4)
+        The line's ``[p_s, eps, p_ls, charging]`` at each sample (the constant source's
+        pressure for ``kind = "constant"``).
+    energy : MachineEnergy
+        Over the completed samples.
+    """
+
+    supply: Supply
+    axes: dict[str, SimulationResult]
+    line: NDArray[np.float64]
+    energy: MachineEnergy
+
+    @property
+    def supply_pressure(self) -> NDArray[np.float64]:
+        """The line's gauge pressure at each sample [Pa]."""
+        return self.line[:, 0]
+
+
+def _checked(axes: Sequence[MachineAxis]) -> None:
+    if not axes:
+        raise ParameterError("a machine needs at least one axis")
+    names = [axis.name for axis in axes]
+    if len(set(names)) != len(names):
+        raise ParameterError(f"axis names must differ: {', '.join(names)}")
+    first = axes[0].scenario
+    for axis in axes:
+        scenario = axis.scenario
+        if not isinstance(axis.controller, Realisation):
+            raise ParameterError(
+                f"axis {axis.name}: a machine runs linear controllers (a realisation), "
+                f"not {type(axis.controller).__name__}"
+            )
+        if axis.controller.order > MAX_ORDER:
+            raise ParameterError(
+                f"axis {axis.name}: controller order {axis.controller.order} is out of "
+                f"range: allowed 0 to {MAX_ORDER}"
+            )
+        if scenario.axis.active:
+            raise ParameterError(
+                f"axis {axis.name}: a machine's axes run without axis effects (delays, "
+                f"dead band); scenario {scenario.name} has them"
+            )
+        if (scenario.sample_time, scenario.samples) != (first.sample_time, first.samples):
+            raise ParameterError(
+                f"axis {axis.name}: every axis needs the same sample time and length "
+                f"({first.sample_time:g} s, {first.samples} samples; {scenario.name} has "
+                f"{scenario.sample_time:g} s, {scenario.samples})"
+            )
+        if axis.system.model.spool_dynamics != axes[0].system.model.spool_dynamics:
+            raise ParameterError("every axis needs the same model.spool_dynamics")
+
+
+def _loop(controller: Realisation, start: NDArray[np.float64], position: float) -> AxisLoop:
+    order = controller.order
+    z = np.ascontiguousarray(start, dtype=np.float64).reshape(order, 1).copy()
+    return AxisLoop(
+        law=lane_law(order, 1), z=z, z_next=np.empty((order, 1)), w=np.empty((5, 1)),
+        u=np.empty((2, 1)), raw=np.empty((2, 1)), position=np.array([position]),
+    )  # fmt: skip
+
+
+def simulate_machine(
+    axes: Sequence[MachineAxis],
+    supply: Supply,
+    *,
+    planned: NDArray[np.float64] | None = None,
+    step_limit: float = STEP_LIMIT,
+) -> MachineResult:
+    """Run the axes' closed loops together on one supply (module notes).
+
+    Parameters
+    ----------
+    axes : sequence of MachineAxis
+        Linear controllers without axis effects, all at one sample time and length.
+    supply : Supply
+        The machine's supply; each axis' system takes it instead of its own.
+    planned : ndarray, shape (K,), optional
+        The pressure-compensated pump's set point at each sample [Pa] (a planner's);
+        NaN or None: the supply pressure.
+    step_limit : float
+        As for :func:`smismo.simulate`.
+
+    Returns
+    -------
+    MachineResult
+    """
+    _checked(axes)
+    if not 0.0 < step_limit <= 2.5:
+        raise ParameterError(f"step_limit = {step_limit:g} is out of range: allowed (0, 2.5]")
+    scenario = axes[0].scenario
+    samples = scenario.samples
+    if planned is None:
+        planned = np.full(samples, math.nan)
+    planned = np.ascontiguousarray(planned, dtype=np.float64)
+    if planned.shape != (samples,):
+        raise ParameterError(f"planned has shape {planned.shape}: allowed ({samples},)")
+    systems = [dataclasses.replace(axis.system, supply=supply) for axis in axes]
+    begins = [
+        run_start(system, axis.controller, axis.scenario)
+        for system, axis in zip(systems, axes, strict=True)
+    ]
+    realisations = [axis.controller for axis in axes if isinstance(axis.controller, Realisation)]
+    constants = tuple(begin.constants for begin in begins)
+    s = supply_constants(supply, systems[0].fluid.atmospheric_pressure)
+    states = np.ascontiguousarray(np.stack([begin.start.state() for begin in begins]))
+    line = _line_start(states, begins, supply)
+    noise = np.stack([
+        axis.scenario.noise(begin.noise_scale, axis.scenario.seed)
+        for axis, begin in zip(axes, begins, strict=True)
+    ])  # fmt: skip
+    count, width = states.shape
+    log = MachineLog(
+        states=np.full((count, samples, width), np.nan),
+        commands=np.full((count, samples, 2), np.nan),
+        raw=np.full((count, samples, 2), np.nan),
+        line=np.full((samples, 4), np.nan),
+        axis_energy=np.full((count, samples + 1, 12), np.nan),
+        machine_energy=np.full((samples + 1, 3), np.nan),
+    )
+    max_substeps = max(
+        substep_bound(begin.system, scenario.sample_time, step_limit, begin.constants)
+        for begin in begins
+    )
+    arguments = (
+        states, line, constants, s, tuple(c.arrays() for c in realisations),
+        tuple(_loop(c, b.controller_state, b.start.position)
+              for c, b in zip(realisations, begins, strict=True)),
+        np.array([begin.limit for begin in begins]),
+        np.ascontiguousarray(np.stack([axis.scenario.references() for axis in axes])),
+        np.ascontiguousarray(np.stack([axis.scenario.forces() for axis in axes])),
+        np.ascontiguousarray(noise), planned, scenario.sample_time, float(step_limit),
+        max_substeps, log,
+    )  # fmt: skip
+    compile_shared(run_machine, *arguments)
+    completed = run_machine(*arguments)
+    results = {
+        axis.name: _axis_result(axis, begin, log, a, noise[a], completed)
+        for a, (axis, begin) in enumerate(zip(axes, begins, strict=True))
+    }
+    # the balance to the run's end, or to the last sample's start where it diverged
+    end = (states, line, samples) if completed == samples else (
+        log.states[:, max(completed - 1, 0)], log.line[max(completed - 1, 0)],
+        max(completed - 1, 0),
+    )  # fmt: skip
+    masses = [begin.system.load.mass for begin in begins]
+    energy = _energy([axis.name for axis in axes], masses, log, end, s)
+    return MachineResult(supply=supply, axes=results, line=log.line, energy=energy)
+
+
+def _line_start(
+    states: NDArray[np.float64], begins: list[RunStart], supply: Supply
+) -> NDArray[np.float64]:
+    """The line at the start: at the supply pressure, the pump delivering the axes' draw."""
+    p_s = supply.supply_pressure
+    demand, load = 0.0, supply.tank_pressure
+    for state, begin in zip(states, begins, strict=True):
+        start = begin.start
+        drawn, pressure = axis_draw(
+            start.piston_opening, start.rod_opening, state[2], state[3], p_s, begin.constants
+        )
+        demand += drawn
+        load = max(load, pressure)
+    displacement = min(max(demand / (supply.volumetric_efficiency * supply.pump_flow), 0.0), 1.0)
+    return np.array([p_s, displacement, load, 0.0])
+
+
+def _axis_result(
+    axis: MachineAxis,
+    begin: RunStart,
+    log: MachineLog,
+    index: int,
+    noise: NDArray[np.float64],
+    completed: int,
+) -> SimulationResult:
+    scenario, controller = axis.scenario, axis.controller
+    states = log.states[index]
+    return SimulationResult(
+        system=begin.system,
+        scenario=scenario,
+        controller=controller.name,
+        anti_windup=controller.anti_windup,
+        estimates=controller.estimates,
+        plant="nonlinear",
+        seed=scenario.seed,
+        time=scenario.time(),
+        state=states,
+        command=log.commands[index],
+        raw_command=log.raw[index],
+        reference=scenario.references(),
+        external_force=scenario.forces(),
+        measurement=states[:, 1:4] + noise,
+        estimate=np.full((scenario.samples, 3), np.nan),
+        completed=int(completed),
+        unreachable=begin.unreachable,
+    )
+
+
+def _energy(
+    names: Sequence[str],
+    masses: Sequence[float],
+    log: MachineLog,
+    end: tuple[NDArray[np.float64], NDArray[np.float64], int],
+    s: SupplyConstants,
+) -> MachineEnergy:
+    """The balance up to the instant ``end``.
+
+    ``end``: the axes' and the line's states at that instant and its index in the log.
+    """
+    end_axes, end_line, at = end
+    shaft, hydraulic, relief = (float(v) for v in log.machine_energy[at])
+    drawn, residuals = {}, {}
+    for a, (name, mass) in enumerate(zip(names, masses, strict=True)):
+        flows = dict(zip(POWER_FLOWS, log.axis_energy[a, at], strict=True))
+        drawn[name] = float(flows["pump"] - flows["supply_return"])
+        delivered = drawn[name] - flows["tank_return"] + flows["tank_supply"]
+        used = sum(flows[key] for key in POWER_FLOWS if key not in _LINES)
+        kinetic = 0.5 * mass * (end_axes[a, 1] ** 2 - log.states[a, 0, 1] ** 2)
+        residuals[name] = float(delivered - used - kinetic)
+    if s.kind == CONSTANT:  # an ideal source: no shaft, no line
+        shaft = hydraulic = sum(drawn.values())
+        stored = 0.0
+    else:
+        stored = stored_energy(float(end_line[0]), s) - stored_energy(float(log.line[0, 0]), s)
+    return MachineEnergy(
+        shaft=shaft, pump_loss=shaft - hydraulic, hydraulic=hydraulic, relief_loss=relief,
+        stored=stored, axes=drawn, axis_residuals=residuals,
+    )  # fmt: skip
+
+
+_LINES = ("pump", "supply_return", "tank_return", "tank_supply")
+"""The power flows between an axis and its lines (the rest is what the axis does with it)."""

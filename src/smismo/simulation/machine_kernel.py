@@ -1,0 +1,197 @@
+"""The compiled closed loop of a machine: several axes and their controllers on one supply.
+
+Per controller sample every axis measures ``y = [v, p_p, p_r] + noise`` and runs its own
+closed-loop sample (:mod:`smismo.simulation.loop`, the single run's); the accumulator's
+pressure switch acts on the line's pressure at the sample; then the axes and the line
+are advanced together over the sample with the commands and forces held, by classical
+Runge-Kutta steps (as many as the fastest of the axes and the line asks for). The power
+flows of :func:`smismo.plant.machine.machine_derivatives` are integrated with the
+states, by the same steps, so the energy balance is the integrator's own.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smismo._jit import jit_entry
+from smismo.control.controller import ControllerArrays
+from smismo.plant import PlantConstants, local_rate
+from smismo.plant.machine import machine_derivatives, machine_rate
+from smismo.plant.supply import ACCUMULATOR, SupplyConstants
+from smismo.simulation.kernel import all_finite
+from smismo.simulation.loop import (
+    LaneLaw,
+    controller_input,
+    controller_sample,
+    schedule_law,
+    substeps,
+)
+
+__all__ = ["AxisLoop", "MachineLog", "run_machine"]
+
+
+class AxisLoop(NamedTuple):
+    """One axis' controller quantities in the kernel (one lane, :mod:`smismo.simulation.loop`).
+
+    ``law`` the matrices in use; ``z`` (n_z, 1) the state, from its start; ``z_next``
+    (n_z, 1), ``w`` (5, 1), ``u`` and ``raw`` (2, 1) scratch space; ``position`` (1,).
+    """
+
+    law: LaneLaw
+    z: NDArray[np.float64]
+    z_next: NDArray[np.float64]
+    w: NDArray[np.float64]
+    u: NDArray[np.float64]
+    raw: NDArray[np.float64]
+    position: NDArray[np.float64]
+
+
+class MachineLog(NamedTuple):
+    """What a machine's run records at every sample ``k`` (SI units).
+
+    Attributes
+    ----------
+    states : ndarray, shape (N, K, n)
+        Each axis' plant state.
+    commands, raw : ndarray, shape (N, K, 2)
+        Each axis' applied (clipped) and unclipped commands.
+    line : ndarray, shape (K, 4)
+        The line's ``[p_s, eps, p_ls, charging]``.
+    axis_energy : ndarray, shape (N, K + 1, 12)
+        Each axis' :data:`~smismo.plant.POWER_FLOWS` integrated from the start to each
+        sample instant [J].
+    machine_energy : ndarray, shape (K + 1, 3)
+        :data:`~smismo.plant.machine.MACHINE_FLOWS` integrated likewise [J].
+    """
+
+    states: NDArray[np.float64]
+    commands: NDArray[np.float64]
+    raw: NDArray[np.float64]
+    line: NDArray[np.float64]
+    axis_energy: NDArray[np.float64]
+    machine_energy: NDArray[np.float64]
+
+
+@jit_entry
+def run_machine(
+    axes: NDArray[np.float64],
+    line: NDArray[np.float64],
+    constants: tuple[PlantConstants, ...],
+    s: SupplyConstants,
+    controllers: tuple[ControllerArrays, ...],
+    loops: tuple[AxisLoop, ...],
+    limits: NDArray[np.float64],
+    references: NDArray[np.float64],
+    forces: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    planned: NDArray[np.float64],
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    log: MachineLog,
+) -> int:
+    """Run the machine's closed loop for ``forces.shape[1]`` samples.
+
+    ``axes`` (N, n) and ``line`` (4,) are the start, advanced in place; ``references``
+    (N, K, 2), ``forces`` (N, K), ``noise`` (N, K, 3) per axis; ``planned`` (K,) the
+    pressure-compensated pump's set point [Pa] per sample (NaN: the supply pressure).
+    Returns the samples completed: K, or fewer where the state stopped being finite.
+    """
+    count, n = axes.shape
+    samples = forces.shape[1]
+    commands = np.zeros((count, 2))
+    k_axes = [np.empty((count, n)) for _ in range(4)]
+    k_line = [np.empty(3) for _ in range(4)]
+    k_power = [np.empty((count, 12)) for _ in range(4)]
+    k_machine = [np.empty(3) for _ in range(4)]
+    trial_axes, trial_line = np.empty((count, n)), np.empty(3)
+    energy, machine = np.zeros((count, 12)), np.zeros(3)
+    for a in range(count):
+        schedule_law(controllers[a], loops[a].position, loops[a].law)
+    for k in range(samples):
+        if not (all_finite(axes.ravel()) and all_finite(line)):
+            return k
+        for i in range(4):
+            log.line[k, i] = line[i]
+        for a in range(count):
+            controller, loop = controllers[a], loops[a]
+            for i in range(n):
+                log.states[a, k, i] = axes[a, i]
+            for i in range(12):
+                log.axis_energy[a, k, i] = energy[a, i]
+            controller_input(
+                controller, axes[a, 1] + noise[a, k, 0], axes[a, 2] + noise[a, k, 1],
+                axes[a, 3] + noise[a, k, 2], references[a, k, 0], references[a, k, 1],
+                loop.w, 0,
+            )  # fmt: skip
+            if controller.schedule.shape[0] > 1:
+                loop.position[0] = axes[a, 0]
+                schedule_law(controller, loop.position, loop.law)
+            controller_sample(
+                loop.law, controller.command_offset, limits[a], loop.z, loop.w, loop.u,
+                loop.raw, loop.z_next, 1,
+            )  # fmt: skip
+            for j in range(2):
+                commands[a, j] = loop.u[j, 0]
+                log.commands[a, k, j] = loop.u[j, 0]
+                log.raw[a, k, j] = loop.raw[j, 0]
+        for i in range(3):
+            log.machine_energy[k, i] = machine[i]
+        if s.kind == ACCUMULATOR:  # the pressure switch, read at the sample
+            if line[0] < s.cut_in_pressure:
+                line[3] = 1.0
+            elif line[0] > s.cut_out_pressure:
+                line[3] = 0.0
+        steps = substeps(machine_rate(axes, line, commands, constants, s), sample_time,
+                         step_limit, max_substeps)  # fmt: skip
+        for a in range(count):
+            rate = local_rate(axes[a], commands[a], constants[a])
+            steps = max(steps, substeps(rate, sample_time, step_limit, max_substeps))
+        h = sample_time / steps
+        for _ in range(steps):
+            for stage in range(4):
+                if stage == 0:
+                    trial_axes[:, :] = axes
+                    trial_line[:] = line[:3]
+                else:
+                    share = h if stage == 3 else 0.5 * h
+                    for a in range(count):
+                        for i in range(n):
+                            trial_axes[a, i] = axes[a, i] + share * k_axes[stage - 1][a, i]
+                    for i in range(3):
+                        trial_line[i] = line[i] + share * k_line[stage - 1][i]
+                machine_derivatives(
+                    trial_axes, trial_line, line[3], commands, forces[:, k], constants, s,
+                    planned[k], k_axes[stage], k_line[stage], k_power[stage], k_machine[stage],
+                )  # fmt: skip
+            for a in range(count):
+                for i in range(n):
+                    axes[a, i] += h / 6.0 * (
+                        k_axes[0][a, i] + 2.0 * k_axes[1][a, i] + 2.0 * k_axes[2][a, i]
+                        + k_axes[3][a, i]
+                    )  # fmt: skip
+                for i in range(12):
+                    energy[a, i] += h / 6.0 * (
+                        k_power[0][a, i] + 2.0 * k_power[1][a, i] + 2.0 * k_power[2][a, i]
+                        + k_power[3][a, i]
+                    )  # fmt: skip
+            for i in range(3):
+                line[i] += (
+                    h
+                    / 6.0
+                    * (k_line[0][i] + 2.0 * k_line[1][i] + 2.0 * k_line[2][i] + k_line[3][i])
+                )
+                machine[i] += h / 6.0 * (
+                    k_machine[0][i] + 2.0 * k_machine[1][i] + 2.0 * k_machine[2][i]
+                    + k_machine[3][i]
+                )  # fmt: skip
+    for a in range(count):
+        for i in range(12):
+            log.axis_energy[a, samples, i] = energy[a, i]
+    for i in range(3):
+        log.machine_energy[samples, i] = machine[i]
+    completed: int = samples
+    return completed

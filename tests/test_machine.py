@@ -1,0 +1,139 @@
+"""Several axes on one supply: the machine's kernel, its supply models and its energy."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from smismo.control.catalogue import build
+from smismo.errors import ParameterError
+from smismo.params import OperatingCondition, SystemParameters
+from smismo.scenario import preset
+from smismo.simulation import simulate
+from smismo.simulation.machine import MachineAxis, MachineResult, simulate_machine
+from smismo.supply import SUPPLY_KINDS, Supply
+from smismo.units import BAR
+
+SYSTEM = SystemParameters()
+
+
+@pytest.fixture(scope="module")
+def horizontal() -> MachineAxis:
+    scenario = preset("thesis-horizontal")
+    controller = build("lqi", SYSTEM, OperatingCondition(), sample_time=scenario.sample_time)
+    return MachineAxis("boom", SYSTEM, controller, scenario)
+
+
+@pytest.fixture(scope="module")
+def vertical() -> MachineAxis:
+    scenario = preset("thesis-vertical")
+    mounted = SYSTEM.with_mounting(vertical=True)
+    controller = build("lqr", mounted, OperatingCondition(), sample_time=scenario.sample_time)
+    return MachineAxis("arm", SYSTEM, controller, scenario)
+
+
+@pytest.fixture(scope="module")
+def runs(horizontal: MachineAxis) -> dict[str, MachineResult]:
+    return {kind: simulate_machine([horizontal], Supply(kind=kind)) for kind in SUPPLY_KINDS}
+
+
+def test_one_axis_on_the_constant_source_is_the_single_run_to_the_last_bit(
+    horizontal: MachineAxis, runs: dict[str, MachineResult]
+) -> None:
+    single = simulate(SYSTEM, horizontal.controller, horizontal.scenario)
+    run = runs["constant"].axes["boom"]
+    assert run.completed == single.completed == horizontal.scenario.samples
+    np.testing.assert_array_equal(run.state, single.state)
+    np.testing.assert_array_equal(run.command, single.command)
+    np.testing.assert_array_equal(run.raw_command, single.raw_command)
+
+
+def test_two_axes_on_the_constant_source_run_as_they_do_alone(
+    horizontal: MachineAxis, vertical: MachineAxis
+) -> None:
+    machine = simulate_machine([horizontal, vertical], Supply())
+    for axis in (horizontal, vertical):
+        alone = simulate(axis.system, axis.controller, axis.scenario)
+        np.testing.assert_array_equal(machine.axes[axis.name].state, alone.state)
+
+
+@pytest.mark.parametrize("kind", SUPPLY_KINDS)
+def test_the_energy_balance_closes_from_the_shaft_to_the_work(
+    kind: str, runs: dict[str, MachineResult]
+) -> None:
+    run = runs[kind]
+    energy = run.energy
+    assert run.axes["boom"].completed == run.line.shape[0]
+    assert energy.residual_share <= 1e-4  # the target is 0.5 %
+    assert energy.shaft >= energy.hydraulic > 0.0
+    if kind != "constant":
+        efficiency = SYSTEM.supply.volumetric_efficiency * SYSTEM.supply.hydromechanical_efficiency
+        assert energy.pump_loss > 0.0
+        assert energy.hydraulic / energy.shaft <= efficiency + 1e-12
+
+
+def test_the_pumps_that_follow_the_load_take_less_than_the_fixed_one(
+    runs: dict[str, MachineResult],
+) -> None:
+    shaft = {kind: run.energy.shaft for kind, run in runs.items()}
+    assert shaft["load-sensing"] < shaft["pressure-compensated"] < shaft["fixed-relief"]
+    assert runs["fixed-relief"].energy.relief_loss > 0.5 * shaft["fixed-relief"]
+
+
+def test_load_sensing_holds_its_margin_over_the_load(runs: dict[str, MachineResult]) -> None:
+    supply = Supply(kind="load-sensing")
+    line = runs["load-sensing"].line
+    wanted = np.minimum(line[:, 2] + supply.margin, supply.supply_pressure)
+    gap = np.median(line[:, 0] - wanted)
+    assert 0.0 <= gap <= supply.regulation_band  # a proportional regulator's droop
+
+
+def test_a_planned_set_point_is_held(horizontal: MachineAxis) -> None:
+    planned = np.full(horizontal.scenario.samples, 150.0 * BAR)
+    run = simulate_machine([horizontal], Supply(kind="pressure-compensated"), planned=planned)
+    median = np.median(run.supply_pressure)
+    assert 150.0 * BAR <= median <= 150.0 * BAR + Supply().regulation_band + 2.0 * BAR
+
+
+def test_the_accumulator_is_charged_between_its_cut_in_and_cut_out(
+    runs: dict[str, MachineResult],
+) -> None:
+    supply = Supply(kind="accumulator")
+    line = runs["accumulator"].line
+    assert np.count_nonzero(np.diff(line[:, 3])) >= 2  # the pump cut in and out
+    assert line[:, 0].min() >= supply.cut_in_pressure - 2.0 * BAR
+    assert line[:, 0].max() <= supply.cut_out_pressure + 2.0 * BAR
+
+
+def test_a_fixed_pump_works_at_its_relief_setting(runs: dict[str, MachineResult]) -> None:
+    line = runs["fixed-relief"].line
+    supply = Supply(kind="fixed-relief")
+    assert np.median(line[:, 0]) >= supply.supply_pressure
+    assert line[:, 0].max() <= supply.supply_pressure + supply.relief_override
+
+
+def test_bad_machines_are_refused(horizontal: MachineAxis) -> None:
+    with pytest.raises(ParameterError, match="at least one axis"):
+        simulate_machine([], Supply())
+    with pytest.raises(ParameterError, match="axis names must differ"):
+        simulate_machine([horizontal, horizontal], Supply())
+    shorter = dataclasses.replace(horizontal, name="arm", scenario=preset("press-cycle"))
+    with pytest.raises(ParameterError, match="same sample time and length"):
+        simulate_machine([horizontal, shorter], Supply())
+    with pytest.raises(ParameterError, match=r"planned has shape \(3,\)"):
+        simulate_machine([horizontal], Supply(), planned=np.zeros(3))
+    with pytest.raises(ParameterError, match="step_limit"):
+        simulate_machine([horizontal], Supply(), step_limit=3.0)
+
+
+def test_supply_parameters_are_checked() -> None:
+    with pytest.raises(ParameterError, match=r"supply.kind = 'gear' is not a supply kind"):
+        Supply(kind="gear")
+    with pytest.raises(ParameterError, match=r"relief_pressure .* must be above"):
+        Supply(kind="load-sensing", relief_pressure=200.0 * BAR)
+    with pytest.raises(ParameterError, match=r"cut_in_pressure .* must be below"):
+        Supply(kind="accumulator", cut_in_pressure=225.0 * BAR, cut_out_pressure=220.0 * BAR)
+    with pytest.raises(ParameterError, match=r"volumetric_efficiency = 1.2 is out of range"):
+        Supply(volumetric_efficiency=1.2)
