@@ -49,6 +49,7 @@ nav:
       - Controllers and simulation: guide/controllers.md
       - Scenarios and the real axis: guide/real-axis.md
       - Independent metering: guide/metering.md
+      - Supplies and several axes: guide/supplies.md
       - Studies and Dask: guide/studies.md
       - Export: guide/export.md
       - Identification: guide/identification.md
