@@ -11,8 +11,9 @@ from smismo.control.catalogue import build
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
-from smismo.simulation import simulate
+from smismo.simulation import prepare_batch, simulate
 from smismo.simulation.machine import MachineAxis, MachineResult, simulate_machine
+from smismo.study.comparison import summarise
 from smismo.supply import SUPPLY_KINDS, Supply
 from smismo.units import BAR
 
@@ -137,3 +138,26 @@ def test_supply_parameters_are_checked() -> None:
         Supply(kind="accumulator", cut_in_pressure=225.0 * BAR, cut_out_pressure=220.0 * BAR)
     with pytest.raises(ParameterError, match=r"volumetric_efficiency = 1.2 is out of range"):
         Supply(volumetric_efficiency=1.2)
+
+
+def test_simulate_runs_a_supply_of_its_own_as_a_machine_of_one_axis(
+    horizontal: MachineAxis, runs: dict[str, MachineResult]
+) -> None:
+    system = dataclasses.replace(SYSTEM, supply=Supply(kind="load-sensing"))
+    result = simulate(system, horizontal.controller, horizontal.scenario)
+    machine = runs["load-sensing"].axes["boom"]
+    np.testing.assert_array_equal(result.state, machine.state)
+    assert result.supply_pressure is not None and result.supply_energy is not None
+    # the run's summary integrates its samples' power at the line's pressure by the
+    # trapezoid rule, the kernel its Runge-Kutta stages: 0.26 % apart on this run
+    summary = summarise(result)
+    drawn = result.supply_energy.axes["axis"]
+    assert summary.energy.pump - summary.energy.supply_return == pytest.approx(drawn, rel=5e-3)
+    with pytest.raises(ParameterError, match="plant = linear is allowed only"):
+        simulate(system, horizontal.controller, horizontal.scenario, plant="linear")
+
+
+def test_the_batch_kernel_refuses_a_supply_of_its_own(horizontal: MachineAxis) -> None:
+    system = dataclasses.replace(SYSTEM, supply=Supply(kind="accumulator"))
+    with pytest.raises(ParameterError, match=r"supply.kind = accumulator is not batched"):
+        prepare_batch([system], horizontal.controller, horizontal.scenario, [1])

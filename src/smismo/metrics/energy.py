@@ -117,12 +117,34 @@ def _power_samples(
     return out
 
 
+@jit_entry
+def _supplied_power_samples(
+    state: NDArray[np.float64],
+    openings: NDArray[np.float64],
+    force: NDArray[np.float64],
+    supply_pressure: NDArray[np.float64],
+    c: plant.PlantConstants,
+) -> NDArray[np.float64]:
+    """:func:`_power_samples` from a supply line at ``supply_pressure[i]`` [Pa]."""
+    out = np.empty((state.shape[0], len(POWER_FLOWS)))
+    for i in range(state.shape[0]):
+        x = state[i]
+        flows = plant.supplied_power_flows(
+            x[0], x[1], x[2], x[3], openings[i, 0], openings[i, 1], force[i],
+            supply_pressure[i], c,
+        )  # fmt: skip
+        for j in range(len(POWER_FLOWS)):
+            out[i, j] = flows[j]
+    return out
+
+
 def power_flows(
     system: SystemParameters,
     state: ArrayLike,
     openings: ArrayLike,
     external_force: ArrayLike,
     constants: plant.PlantConstants | None = None,
+    supply_pressure: ArrayLike | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """Instantaneous power flows [W] at each sample (:func:`smismo.plant.power_flows_at`).
 
@@ -138,18 +160,26 @@ def power_flows(
     constants : PlantConstants, optional
         The simulated plant's constants where they are not the system's (a scenario's
         valve effects: :meth:`SimulationResult.plant_constants`).
+    supply_pressure : array_like, shape (N,), optional
+        The supply line's pressure at each sample [Pa], on a supply of its own
+        (:attr:`SimulationResult.supply_pressure`); the constant source's by default.
 
     Returns
     -------
     dict of str to ndarray, shape (N,)
         By the names of :data:`POWER_FLOWS`.
     """
-    samples = _power_samples(
+    arrays = (
         np.ascontiguousarray(state, dtype=np.float64),
         np.ascontiguousarray(openings, dtype=np.float64),
         np.ascontiguousarray(external_force, dtype=np.float64),
-        plant.plant_constants(system) if constants is None else constants,
     )
+    chosen = plant.plant_constants(system) if constants is None else constants
+    if supply_pressure is None:
+        samples = _power_samples(*arrays, chosen)
+    else:
+        pressure = np.ascontiguousarray(supply_pressure, dtype=np.float64)
+        samples = _supplied_power_samples(*arrays, pressure, chosen)
     return {name: samples[:, i] for i, name in enumerate(POWER_FLOWS)}
 
 
@@ -160,14 +190,15 @@ def energy_balance(
     openings: ArrayLike,
     external_force: ArrayLike,
     constants: plant.PlantConstants | None = None,
+    supply_pressure: ArrayLike | None = None,
 ) -> EnergyBalance:
     """The energy picture of a run (see :class:`EnergyBalance`), integrated over ``time``.
 
-    ``constants``: as for :func:`power_flows`.
+    ``constants`` and ``supply_pressure``: as for :func:`power_flows`.
     """
     t = np.asarray(time, dtype=float)
     states = np.asarray(state, dtype=float)
-    flows = power_flows(system, states, openings, external_force, constants)
+    flows = power_flows(system, states, openings, external_force, constants, supply_pressure)
     totals = {name: float(np.trapezoid(power, t)) for name, power in flows.items()}
     kinetic = 0.5 * system.load.mass * (states[-1, 1] ** 2 - states[0, 1] ** 2) if t.size else 0.0
     return EnergyBalance(**totals, kinetic_energy=float(kinetic))

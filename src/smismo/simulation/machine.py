@@ -35,11 +35,11 @@ from smismo.scenario import Scenario
 from smismo.simulation.kernel import MAX_ORDER
 from smismo.simulation.loop import lane_law
 from smismo.simulation.machine_kernel import AxisLoop, MachineLog, run_machine
-from smismo.simulation.result import SimulationResult
+from smismo.simulation.result import MachineEnergy, SimulationResult
 from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.supply import Supply
 
-__all__ = ["MachineAxis", "MachineEnergy", "MachineResult", "simulate_machine"]
+__all__ = ["MachineAxis", "MachineResult", "simulate_machine"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,63 +56,15 @@ class MachineAxis:
         A linear controller (:func:`smismo.build_controller`) at the scenario's sample time.
     scenario : Scenario
         Its references, load and mounting; every axis' has the same sample time and length.
+    seed : int or tuple of int, optional
+        Its noise seed (as for :func:`smismo.simulate`); the scenario's by default.
     """
 
     name: str
     system: SystemParameters
     controller: Controller
     scenario: Scenario
-
-
-@dataclass(frozen=True, slots=True)
-class MachineEnergy:
-    """Where the energy of a machine's run went [J], from the shaft to the axes.
-
-    Attributes
-    ----------
-    shaft : float
-        Into the pump's shaft, ``int Q_g p_s / eta_hm dt``.
-    pump_loss : float
-        The pump's volumetric and hydromechanical losses: ``shaft - hydraulic``.
-    hydraulic : float
-        Out of the pump into the line, ``int eta_v Q_g p_s dt``.
-    relief_loss : float
-        Through the relief valve, ``int Q_relief p_s dt``.
-    stored : float
-        Gained by the line's oil, hose and accumulator.
-    axes : dict of str to float
-        The net energy each axis drew from the line (its pump term less what it pushed
-        back), ``int p_s Q_axis dt``.
-    axis_residuals : dict of str to float
-        What each axis' own balance (:mod:`smismo.plant.power`) leaves over.
-    """
-
-    shaft: float
-    pump_loss: float
-    hydraulic: float
-    relief_loss: float
-    stored: float
-    axes: dict[str, float]
-    axis_residuals: dict[str, float]
-
-    @property
-    def residual(self) -> float:
-        """What the balance from the shaft to the axes' work leaves over [J].
-
-        ``shaft - pump_loss - relief_loss - stored - sum(axes)`` less each axis' own
-        residual: the integration's error of the whole chain.
-        """
-        line = self.hydraulic - self.relief_loss - self.stored - sum(self.axes.values())
-        return line + sum(self.axis_residuals.values())
-
-    @property
-    def residual_share(self) -> float:
-        """:attr:`residual` as a share of the shaft energy [-].
-
-        For a constant source, which has no shaft, of the energy the axes drew.
-        """
-        reference = self.shaft if self.shaft > 0.0 else sum(self.axes.values())
-        return abs(self.residual) / reference if reference > 0.0 else math.nan
+    seed: int | tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -231,9 +183,10 @@ def simulate_machine(
     s = supply_constants(supply, systems[0].fluid.atmospheric_pressure)
     states = np.ascontiguousarray(np.stack([begin.start.state() for begin in begins]))
     line = _line_start(states, begins, supply)
+    chosen = [axis.scenario.seed if axis.seed is None else axis.seed for axis in axes]
     noise = np.stack([
-        axis.scenario.noise(begin.noise_scale, axis.scenario.seed)
-        for axis, begin in zip(axes, begins, strict=True)
+        axis.scenario.noise(begin.noise_scale, seed)
+        for axis, begin, seed in zip(axes, begins, chosen, strict=True)
     ])  # fmt: skip
     count, width = states.shape
     log = MachineLog(
@@ -260,10 +213,6 @@ def simulate_machine(
     )  # fmt: skip
     compile_shared(run_machine, *arguments)
     completed = run_machine(*arguments)
-    results = {
-        axis.name: _axis_result(axis, begin, log, a, noise[a], completed)
-        for a, (axis, begin) in enumerate(zip(axes, begins, strict=True))
-    }
     # the balance to the run's end, or to the last sample's start where it diverged
     end = (states, line, samples) if completed == samples else (
         log.states[:, max(completed - 1, 0)], log.line[max(completed - 1, 0)],
@@ -271,6 +220,11 @@ def simulate_machine(
     )  # fmt: skip
     masses = [begin.system.load.mass for begin in begins]
     energy = _energy([axis.name for axis in axes], masses, log, end, s)
+    shared = _Shared(log, completed, energy, supply.dynamic)
+    results = {
+        axis.name: _axis_result(axis, begin, shared, a, noise[a], seed)
+        for a, (axis, begin, seed) in enumerate(zip(axes, begins, chosen, strict=True))
+    }
     return MachineResult(supply=supply, axes=results, line=log.line, energy=energy)
 
 
@@ -291,15 +245,25 @@ def _line_start(
     return np.array([p_s, displacement, load, 0.0])
 
 
+@dataclass(frozen=True, slots=True)
+class _Shared:
+    """What every axis' result of a machine's run shares."""
+
+    log: MachineLog
+    completed: int
+    energy: MachineEnergy
+    dynamic: bool
+
+
 def _axis_result(
     axis: MachineAxis,
     begin: RunStart,
-    log: MachineLog,
+    shared: _Shared,
     index: int,
     noise: NDArray[np.float64],
-    completed: int,
+    seed: int | tuple[int, ...],
 ) -> SimulationResult:
-    scenario, controller = axis.scenario, axis.controller
+    scenario, controller, log = axis.scenario, axis.controller, shared.log
     states = log.states[index]
     return SimulationResult(
         system=begin.system,
@@ -308,7 +272,7 @@ def _axis_result(
         anti_windup=controller.anti_windup,
         estimates=controller.estimates,
         plant="nonlinear",
-        seed=scenario.seed,
+        seed=seed,
         time=scenario.time(),
         state=states,
         command=log.commands[index],
@@ -317,8 +281,10 @@ def _axis_result(
         external_force=scenario.forces(),
         measurement=states[:, 1:4] + noise,
         estimate=np.full((scenario.samples, 3), np.nan),
-        completed=int(completed),
+        completed=int(shared.completed),
         unreachable=begin.unreachable,
+        supply_pressure=log.line[:, 0] if shared.dynamic else None,
+        supply_energy=shared.energy if shared.dynamic else None,
     )
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,7 @@ from smismo.plant import VALVE_LIMIT, PlantConstants, openings_of
 from smismo.scenario import Scenario
 from smismo.simulation.setup import run_constants, run_status
 
-__all__ = ["SIGNALS", "SimulationResult"]
+__all__ = ["SIGNALS", "MachineEnergy", "SimulationResult"]
 
 SIGNALS: dict[str, str] = {
     "time": "s",
@@ -35,8 +36,61 @@ SIGNALS: dict[str, str] = {
     "estimated_velocity": "m/s",
     "estimated_piston_pressure": "Pa",
     "estimated_rod_pressure": "Pa",
+    "supply_pressure": "Pa",
 }
-"""Every named signal of a result and its unit."""
+"""Every named signal of a result and its unit (``supply_pressure``: on a supply of its
+own, :mod:`smismo.simulation.machine`)."""
+
+
+@dataclass(frozen=True, slots=True)
+class MachineEnergy:
+    """Where the energy of a machine's run went [J], from the shaft to the axes.
+
+    Attributes
+    ----------
+    shaft : float
+        Into the pump's shaft, ``int Q_g p_s / eta_hm dt``.
+    pump_loss : float
+        The pump's volumetric and hydromechanical losses: ``shaft - hydraulic``.
+    hydraulic : float
+        Out of the pump into the line, ``int eta_v Q_g p_s dt``.
+    relief_loss : float
+        Through the relief valve, ``int Q_relief p_s dt``.
+    stored : float
+        Gained by the line's oil, hose and accumulator.
+    axes : dict of str to float
+        The net energy each axis drew from the line (its pump term less what it pushed
+        back), ``int p_s Q_axis dt``.
+    axis_residuals : dict of str to float
+        What each axis' own balance (:mod:`smismo.plant.power`) leaves over.
+    """
+
+    shaft: float
+    pump_loss: float
+    hydraulic: float
+    relief_loss: float
+    stored: float
+    axes: dict[str, float]
+    axis_residuals: dict[str, float]
+
+    @property
+    def residual(self) -> float:
+        """What the balance from the shaft to the axes' work leaves over [J].
+
+        ``shaft - pump_loss - relief_loss - stored - sum(axes)`` less each axis' own
+        residual: the integration's error of the whole chain.
+        """
+        line = self.hydraulic - self.relief_loss - self.stored - sum(self.axes.values())
+        return line + sum(self.axis_residuals.values())
+
+    @property
+    def residual_share(self) -> float:
+        """:attr:`residual` as a share of the shaft energy [-].
+
+        For a constant source, which has no shaft, of the energy the axes drew.
+        """
+        reference = self.shaft if self.shaft > 0.0 else sum(self.axes.values())
+        return abs(self.residual) / reference if reference > 0.0 else math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +152,11 @@ class SimulationResult(plant.StateSignals):
     fallbacks : int
         Of those, the samples at which the solver did not reach the optimum and the
         clipped unconstrained law was applied.
+    supply_pressure : ndarray, shape (N,), or None
+        On a supply of its own (:attr:`smismo.supply.Supply.dynamic`), the line's gauge
+        pressure at each sample [Pa]; None on the constant source.
+    supply_energy : MachineEnergy or None
+        On a supply of its own, the energy of the machine the axis ran in.
     """
 
     system: SystemParameters
@@ -122,6 +181,8 @@ class SimulationResult(plant.StateSignals):
     mode: NDArray[np.int8] | None = None
     solves: int = 0
     fallbacks: int = 0
+    supply_pressure: NDArray[np.float64] | None = None
+    supply_energy: MachineEnergy | None = None
 
     def plant_constants(self) -> PlantConstants:
         """The constants of the simulated plant (the scenario's valve effects set)."""
@@ -210,4 +271,5 @@ class SimulationResult(plant.StateSignals):
             "estimated_velocity": self.estimate[:, 0],
             "estimated_piston_pressure": self.estimate[:, 1],
             "estimated_rod_pressure": self.estimate[:, 2],
+            **({} if self.supply_pressure is None else {"supply_pressure": self.supply_pressure}),
         }

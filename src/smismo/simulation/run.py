@@ -34,6 +34,7 @@ from smismo.params import SystemParameters
 from smismo.scenario import Scenario
 from smismo.simulation import axis as real_axis
 from smismo.simulation.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, run_closed_loop
+from smismo.simulation.machine import MachineAxis, simulate_machine
 from smismo.simulation.predictive import run_predictive
 from smismo.simulation.result import SimulationResult
 from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
@@ -189,7 +190,9 @@ def simulate(
     progress : callable, optional
         Called as ``progress(done, total)`` [samples] about every
         :data:`~smismo.simulation.stepwise.PROGRESS_PERIOD` seconds; the run is then
-        computed in pieces, with the same result to the last bit.
+        computed in pieces, with the same result to the last bit. (On a supply of its
+        own, :attr:`smismo.supply.Supply.dynamic`, the run is a machine of one axis,
+        :func:`~smismo.simulation.machine.simulate_machine`, computed in one piece.)
 
     Returns
     -------
@@ -198,6 +201,8 @@ def simulate(
     """
     if plant not in ("nonlinear", "linear"):
         raise ParameterError(f"plant {plant!r}: allowed nonlinear, linear")
+    if system.supply.dynamic:
+        return _on_own_supply(system, controller, scenario, plant, seed, step_limit)
     setup = _setup(system, controller, scenario, seed)
     if plant == "linear" and scenario.axis.active:
         raise ParameterError(
@@ -273,6 +278,31 @@ def simulate(
         if progress is not None:
             progress(completed, n_samples)
     return _result(setup, controller, scenario, plant, log, completed, step_times)
+
+
+def _on_own_supply(
+    system: SystemParameters,
+    controller: Controller,
+    scenario: Scenario,
+    plant: PlantKind,
+    seed: int | Sequence[int] | None,
+    step_limit: float,
+) -> SimulationResult:
+    """:func:`simulate` on a supply of its own: a machine of one axis."""
+    kind = system.supply.kind
+    if plant != "nonlinear":
+        raise ParameterError(
+            f"supply.kind = {kind}: the linear model is fed by the constant source; plant = "
+            "linear is allowed only with supply.kind = constant"
+        )
+    if not isinstance(controller, Realisation):
+        raise ParameterError(
+            f"supply.kind = {kind} runs linear controllers (the machine's kernel); "
+            f"{controller.name} is not one: allowed with supply.kind = constant"
+        )
+    chosen = seed if seed is None or isinstance(seed, int) else tuple(seed)
+    axis = MachineAxis("axis", system, controller, scenario, chosen)
+    return simulate_machine([axis], system.supply, step_limit=step_limit).axes["axis"]
 
 
 def _piece(log: RunLog, start: int, stop: int) -> RunLog:

@@ -169,6 +169,7 @@ def summarise(result: SimulationResult) -> RunSummary:
         result.openings[finite],
         result.external_force[finite],
         result.plant_constants() if result.scenario.axis.valves.active else None,
+        None if result.supply_pressure is None else result.supply_pressure[finite],
     )
     return RunSummary(
         controller=result.controller,

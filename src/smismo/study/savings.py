@@ -181,9 +181,10 @@ def _pump(run: SimulationResult) -> float:
     """The pump energy of a run [J] (over its completed samples)."""
     done = slice(0, run.completed)
     constants = run.plant_constants() if run.scenario.axis.valves.active else None
+    line = None if run.supply_pressure is None else run.supply_pressure[done]
     return energy_balance(
         run.system, run.time[done], run.state[done], run.openings[done],
-        run.external_force[done], constants,
+        run.external_force[done], constants, line,
     ).pump  # fmt: skip
 
 
