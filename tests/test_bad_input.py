@@ -104,6 +104,22 @@ def _flag_cases() -> Iterator[Case]:
         ("simulate", "--controller", "mpc", "--qp-solver"),
         ("compare", "--controllers", "mpc,lqi", "--qp-solver", ""),
         ("simulate", "--controller", "lqi", "--seed", "-1"),
+        ("simulate", "--controller", "lqi", "--supply", "gear"),
+        ("simulate", "--controller", "lqi", "--supply"),
+        ("simulate", "--controller", "mpc", "--supply", "load-sensing", "--duration", "1"),
+        ("simulate", "--controller", "lqi", "--supply", "accumulator", "--plant", "linear"),
+        ("simulate", "--controller", "lqi", "--supply", "fixed-relief", "--dead-band", "3%"),
+        (
+            "compare",
+            "--controllers",
+            "lqi",
+            "--metering",
+            "auto",
+            "--supply",
+            "load-sensing",
+            "--duration",
+            "1",
+        ),
         ("simulate", "--controller", "lqi", "--seed", "1.5"),
         ("simulate", "--controller", "lqi", "--rod-pressure", "20bar", "--piston-pressure", "8"),
         ("simulate", "--controller", "lqi", "--open", "0.5"),
@@ -229,6 +245,13 @@ def _config_documents() -> Iterator[tuple[str, bytes]]:
     yield "section-as-value", b"cylinder = 5\n"
     yield "rod-too-thick", b"[cylinder]\nrod_diameter = 0.2\n"
     yield "tank-above-supply", b"[supply]\ntank_pressure = 3e7\n"
+    yield "supply-kind-unknown", b'[supply]\nkind = "gear"\n'
+    yield "supply-kind-number", b"[supply]\nkind = 3\n"
+    yield "supply-relief-below", b'[supply]\nkind = "load-sensing"\nrelief_pressure = 2e7\n'
+    yield "supply-cut-in-above", b'[supply]\nkind = "accumulator"\ncut_in_pressure = 2.25e7\n'
+    yield "supply-efficiency-above-one", b"[supply]\nvolumetric_efficiency = 1.5\n"
+    yield "supply-flow-negative", b"[supply]\npump_flow = -1.0\n"
+    yield "supply-line-volume-text", b'[supply]\nline_volume = "big"\n'
     yield "spool-as-number", b"[model]\nspool_dynamics = 1\n"
     yield "both-pressures", b"[operating_point]\nrod_pressure = 2e6\npiston_pressure = 8e6\n"
     yield "not-toml", NOT_TOML

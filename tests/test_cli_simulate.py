@@ -63,6 +63,27 @@ def test_simulate_writes_figure_series_and_table(
 
 
 @pytest.mark.slow
+def test_simulate_on_a_load_sensing_supply(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """The supply's table and the line's pressure reach the terminal and the files."""
+    out_dir = tmp_path / "ls"
+    argv = ["simulate", "--controller", "lqi", "--duration", "10", "--quiet", "--out"]
+    status, out, err = _run(capsys, *argv, str(out_dir), "--supply", "load-sensing")
+    assert status == 0, err
+    assert "The supply, from the pump's shaft to the axes" in out
+    with (out_dir / "supply.csv").open(newline="") as handle:
+        rows = {row[0]: row[1] for row in csv.reader(handle)}
+    assert rows["supply"] == "load-sensing"
+    assert float(rows["balance residual [% of the shaft energy]"]) <= 0.5
+    assert float(rows["energy at the shaft [kJ]"]) > 0.0
+    with (out_dir / "timeseries_lqi.csv").open(newline="") as handle:
+        series = list(csv.DictReader(handle))
+    pressures = [float(row["supply_pressure [Pa]"]) for row in series]
+    assert len(pressures) == 10_000
+    assert 0.0 < min(pressures) < max(pressures) <= 230e5
+
+
 def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     status, out, err = _run(
         capsys, "compare", "--plant", "linear", "--out", str(tmp_path / "linear")

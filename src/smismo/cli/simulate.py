@@ -29,6 +29,7 @@ from smismo.report.describe import describe_condition
 from smismo.report.metering_figures import mode_timeline_figure
 from smismo.report.metering_tables import metering_baseline, metering_table
 from smismo.report.simulation_figures import COMPARISON_FIGURES, run_figure
+from smismo.report.supply_tables import supply_table
 from smismo.report.tables import comparison_table, margins_table, step_time_table, write_table
 from smismo.scenario import (
     PRESETS,
@@ -41,6 +42,7 @@ from smismo.scenario import (
 from smismo.simulation import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
 from smismo.study.savings import MODE_CHOICES
+from smismo.supply import SUPPLY_KINDS
 
 __all__ = [
     "RunStatusWarning",
@@ -152,6 +154,13 @@ def _common(parser: argparse.ArgumentParser) -> None:
         help="the predictive controllers' programme solver: smismo's exact active-set method "
         "(default) or OSQP (the [mpc] extra)",
     )
+    group.add_argument(
+        "--supply",
+        choices=SUPPLY_KINDS,
+        metavar="KIND",
+        help=f"the supply model: one of {', '.join(SUPPLY_KINDS)} (docs: Supplies); default "
+        "the configuration's [supply] kind, the thesis' constant source",
+    )
     group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
     group.add_argument("--json", action="store_true", help="print the metrics as JSON")
     group.add_argument("--quiet", action="store_true", help="no progress display")
@@ -241,6 +250,10 @@ def _run(
             "its own solver)"
         )
     system, chosen = condition(args)
+    if args.supply is not None:
+        system = dataclasses.replace(
+            system, supply=dataclasses.replace(system.supply, kind=args.supply)
+        )
     scenario = _chosen_scenario(args)
     built = [source.build() for source in controller_files(list(files))]
     kept = [c.label for c in built if isinstance(c, PredictiveController)]
@@ -297,10 +310,13 @@ def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_jso
     header, rows = comparison_table([run.summary for run in runs])
     margin_header, margin_rows = margins_table([run.controller for run in runs])
     metering_header, metering_rows = metering_table([run.result for run in runs])
+    supply_header, supply_rows = supply_table([run.result for run in runs])
     if folder is not None:
         write_table(folder, "metrics", header, rows)
         if metering_rows:
             write_table(folder, "metering", metering_header, metering_rows)
+        if supply_rows:
+            write_table(folder, "supply", supply_header, supply_rows)
         write_table(folder, "margins", margin_header, margin_rows)
         step_header, step_rows = step_time_table([run.result for run in runs])
         if step_rows:
@@ -317,6 +333,9 @@ def _report(runs: list[ComparisonRun], folder: Path | None, caption: str, as_jso
         if metering_rows:
             print("\nMetering modes (pump energy p_s Q_s: a constant-pressure supply)")
             print(table(metering_header, metering_rows))
+        if supply_rows:
+            print("\nThe supply, from the pump's shaft to the axes (docs: Supplies)")
+            print(table(supply_header, supply_rows))
         step_header, step_rows = step_time_table([run.result for run in runs])
         if step_rows:
             sample_time = runs[0].result.scenario.sample_time
