@@ -244,6 +244,12 @@ def prepare_batch(
     :meth:`~smismo.scenario.Scenario.noise`, without an array of them.
     """
     count = len(systems)
+    fed = next((system.supply.kind for system in systems if system.supply.dynamic), None)
+    if fed is not None:
+        raise ParameterError(
+            f"supply.kind = {fed} is not batched: the batch kernel runs the constant source "
+            "(simulate runs a supply of its own, a run at a time)"
+        )
     if len(seeds) != count:
         raise ParameterError(f"seeds: {len(seeds)} seeds for {count} runs")
     if not 0.0 < step_limit <= 2.5:
