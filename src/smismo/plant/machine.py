@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
-from smismo.plant.components import supplied_valve_flows, valve_openings
+from smismo.plant.components import clipped_openings, supplied_valve_flows, valve_openings
 from smismo.plant.constants import PlantConstants
 from smismo.plant.equations import spool_rates, supplied_state_rates
 from smismo.plant.laws import signed_sqrt_slope
@@ -36,7 +36,8 @@ __all__ = ["MACHINE_FLOWS", "axis_draw", "line_pressure", "machine_derivatives",
 
 MACHINE_FLOWS = ("shaft", "hydraulic", "relief")
 """The machine's power flows [W]: into the pump's shaft ``Q_g p_s / eta_hm``, out of the
-pump into the line ``eta_v Q_g p_s``, and through the relief valve ``Q_relief p_s``."""
+pump into the line ``eta_v Q_g p_s``, and through the relief valve ``Q_relief p_s``. The
+constant source's shaft and hydraulic power are what the axes draw, ``p_s Q_axes``."""
 
 
 @jit
@@ -71,15 +72,17 @@ def machine_derivatives(
     charging: float,
     commands: NDArray[np.float64],
     forces: NDArray[np.float64],
+    sample: int,
     constants: tuple[PlantConstants, ...],
     s: SupplyConstants,
     planned: float,
+    stage: int,
     d_axes: NDArray[np.float64],
     d_line: NDArray[np.float64],
     axis_power: NDArray[np.float64],
     machine_power: NDArray[np.float64],
 ) -> None:
-    """Write the machine's time derivatives and power flows.
+    """Write the machine's time derivatives and power flows at Runge-Kutta stage ``stage``.
 
     Parameters
     ----------
@@ -91,18 +94,20 @@ def machine_derivatives(
         Whether the accumulator's charging pump runs (0 or 1).
     commands : ndarray, shape (N, 2)
         Each axis' valve commands [-].
-    forces : ndarray, shape (N,)
-        Each axis' external force [N].
+    forces : ndarray, shape (N, K)
+        Each axis' external force [N] at each sample; ``sample`` is the one in use.
     constants : tuple of PlantConstants
         Each axis' constants.
     s : SupplyConstants
     planned : float
         The pressure-compensated pump's set point [Pa] (NaN: the supply pressure).
-    d_axes, d_line : ndarray
-        Receive the derivatives, shaped like ``axes`` and ``line``.
-    axis_power : ndarray, shape (N, 12)
+    stage : int
+        Where the results go in the arrays below (their first index).
+    d_axes, d_line : ndarray, shapes (S, N, n) and (S, 3)
+        Receive the derivatives.
+    axis_power : ndarray, shape (S, N, 12)
         Receives each axis' :data:`~smismo.plant.POWER_FLOWS` [W].
-    machine_power : ndarray, shape (3,)
+    machine_power : ndarray, shape (S, 3)
         Receives :data:`MACHINE_FLOWS` [W].
     """
     p_s = line_pressure(line, s)
@@ -110,35 +115,41 @@ def machine_derivatives(
     load_pressure = s.tank_pressure
     for a in range(axes.shape[0]):
         c = constants[a]
-        state, command = axes[a], commands[a]
-        x_vp, x_vr = valve_openings(state, command, c)
-        x_p, v, p_p, p_r = state[0], state[1], state[2], state[3]
-        d_axes[a, 0], d_axes[a, 1], d_axes[a, 2], d_axes[a, 3] = supplied_state_rates(
-            x_p, v, p_p, p_r, x_vp, x_vr, forces[a], p_s, c
-        )
+        x_p, v, p_p, p_r = axes[a, 0], axes[a, 1], axes[a, 2], axes[a, 3]
         if c.spool_dynamics:
-            d_axes[a, 4], d_axes[a, 5] = spool_rates(
-                state[4], state[5], command[0], c.piston_spool_frequency, c.piston_spool_damping
-            )
-            d_axes[a, 6], d_axes[a, 7] = spool_rates(
-                state[6], state[7], command[1], c.rod_spool_frequency, c.rod_spool_damping
-            )
+            x_vp, x_vr = clipped_openings(axes[a, 4], axes[a, 6], c)
+        else:
+            x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
+        force = forces[a, sample]
+        rates = supplied_state_rates(x_p, v, p_p, p_r, x_vp, x_vr, force, p_s, c)
+        for i in range(4):
+            d_axes[stage, a, i] = rates[i]
+        if c.spool_dynamics:
+            d_axes[stage, a, 4], d_axes[stage, a, 5] = spool_rates(
+                axes[a, 4], axes[a, 5], commands[a, 0], c.piston_spool_frequency,
+                c.piston_spool_damping,
+            )  # fmt: skip
+            d_axes[stage, a, 6], d_axes[stage, a, 7] = spool_rates(
+                axes[a, 6], axes[a, 7], commands[a, 1], c.rod_spool_frequency,
+                c.rod_spool_damping,
+            )  # fmt: skip
         drawn, load = axis_draw(x_vp, x_vr, p_p, p_r, p_s, c)
         demand += drawn
         load_pressure = max(load_pressure, load)
-        flows = supplied_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, forces[a], p_s, c)
+        flows = supplied_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, force, p_s, c)
         for i in range(12):
-            axis_power[a, i] = flows[i]
-    d_line[0], d_line[1], d_line[2] = supply_rates(
+            axis_power[stage, a, i] = flows[i]
+    d_line[stage, 0], d_line[stage, 1], d_line[stage, 2] = supply_rates(
         line[0], line[1], line[2], charging, demand, load_pressure, planned, s
     )
-    if s.kind == CONSTANT:
-        machine_power[0] = machine_power[1] = machine_power[2] = 0.0
+    if s.kind == CONSTANT:  # an ideal source: what the axes draw, without losses
+        machine_power[stage, 0] = machine_power[stage, 1] = p_s * demand
+        machine_power[stage, 2] = 0.0
         return
     geometric = geometric_flow(line[1], charging, s)
-    machine_power[0] = geometric * p_s / s.hydromechanical_efficiency
-    machine_power[1] = s.volumetric_efficiency * geometric * p_s
-    machine_power[2] = relief_flow(p_s, s) * p_s
+    machine_power[stage, 0] = geometric * p_s / s.hydromechanical_efficiency
+    machine_power[stage, 1] = s.volumetric_efficiency * geometric * p_s
+    machine_power[stage, 2] = relief_flow(p_s, s) * p_s
 
 
 @jit

@@ -29,7 +29,7 @@ from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.params import SystemParameters
 from smismo.plant import POWER_FLOWS
-from smismo.plant.machine import axis_draw
+from smismo.plant.machine import MACHINE_FLOWS, axis_draw
 from smismo.plant.supply import CONSTANT, SupplyConstants, stored_energy, supply_constants
 from smismo.scenario import Scenario
 from smismo.simulation.kernel import MAX_ORDER
@@ -82,17 +82,36 @@ class MachineResult:
         pressure for ``kind = "constant"``).
     energy : MachineEnergy
         Over the completed samples.
+    flows : ndarray, shape (K + 1, 3)
+        :data:`~smismo.plant.machine.MACHINE_FLOWS` integrated from the start to each
+        sample instant [J] (NaN past a run's end; zero on the constant source).
     """
 
     supply: Supply
     axes: dict[str, SimulationResult]
     line: NDArray[np.float64]
     energy: MachineEnergy
+    flows: NDArray[np.float64]
 
     @property
     def supply_pressure(self) -> NDArray[np.float64]:
         """The line's gauge pressure at each sample [Pa]."""
         return self.line[:, 0]
+
+    @property
+    def time(self) -> NDArray[np.float64]:
+        """Each sample's time [s]."""
+        return next(iter(self.axes.values())).time
+
+    def mean_power(self, flow: str = "shaft") -> NDArray[np.float64]:
+        """A flow of :data:`~smismo.plant.machine.MACHINE_FLOWS` over each sample [W].
+
+        Its energy over the sample divided by the sample time (NaN past a run's end).
+        """
+        column = MACHINE_FLOWS.index(flow)
+        step = next(iter(self.axes.values())).scenario.sample_time
+        power: NDArray[np.float64] = np.diff(self.flows[:, column]) / step
+        return power
 
 
 def _checked(axes: Sequence[MachineAxis]) -> None:
@@ -225,7 +244,9 @@ def simulate_machine(
         axis.name: _axis_result(axis, begin, shared, a, noise[a], seed)
         for a, (axis, begin, seed) in enumerate(zip(axes, begins, chosen, strict=True))
     }
-    return MachineResult(supply=supply, axes=results, line=log.line, energy=energy)
+    return MachineResult(
+        supply=supply, axes=results, line=log.line, energy=energy, flows=log.machine_energy
+    )
 
 
 def _line_start(
@@ -309,8 +330,7 @@ def _energy(
         used = sum(flows[key] for key in POWER_FLOWS if key not in _LINES)
         kinetic = 0.5 * mass * (end_axes[a, 1] ** 2 - log.states[a, 0, 1] ** 2)
         residuals[name] = float(delivered - used - kinetic)
-    if s.kind == CONSTANT:  # an ideal source: no shaft, no line
-        shaft = hydraulic = sum(drawn.values())
+    if s.kind == CONSTANT:  # an ideal source: no line of its own
         stored = 0.0
     else:
         stored = stored_energy(float(end_line[0]), s) - stored_energy(float(log.line[0, 0]), s)

@@ -103,10 +103,9 @@ def run_machine(
     count, n = axes.shape
     samples = forces.shape[1]
     commands = np.zeros((count, 2))
-    k_axes = [np.empty((count, n)) for _ in range(4)]
-    k_line = [np.empty(3) for _ in range(4)]
-    k_power = [np.empty((count, 12)) for _ in range(4)]
-    k_machine = [np.empty(3) for _ in range(4)]
+    # the four stages' derivatives and power flows, first index the stage (no views)
+    k_axes, k_line = np.empty((4, count, n)), np.empty((4, 3))
+    k_power, k_machine = np.empty((4, count, 12)), np.empty((4, 3))
     trial_axes, trial_line = np.empty((count, n)), np.empty(3)
     energy, machine = np.zeros((count, 12)), np.zeros(3)
     for a in range(count):
@@ -154,39 +153,42 @@ def run_machine(
         for _ in range(steps):
             for stage in range(4):
                 if stage == 0:
-                    trial_axes[:, :] = axes
-                    trial_line[:] = line[:3]
+                    for a in range(count):
+                        for i in range(n):
+                            trial_axes[a, i] = axes[a, i]
+                    for i in range(3):
+                        trial_line[i] = line[i]
                 else:
                     share = h if stage == 3 else 0.5 * h
                     for a in range(count):
                         for i in range(n):
-                            trial_axes[a, i] = axes[a, i] + share * k_axes[stage - 1][a, i]
+                            trial_axes[a, i] = axes[a, i] + share * k_axes[stage - 1, a, i]
                     for i in range(3):
-                        trial_line[i] = line[i] + share * k_line[stage - 1][i]
+                        trial_line[i] = line[i] + share * k_line[stage - 1, i]
                 machine_derivatives(
-                    trial_axes, trial_line, line[3], commands, forces[:, k], constants, s,
-                    planned[k], k_axes[stage], k_line[stage], k_power[stage], k_machine[stage],
+                    trial_axes, trial_line, line[3], commands, forces, k, constants, s,
+                    planned[k], stage, k_axes, k_line, k_power, k_machine,
                 )  # fmt: skip
             for a in range(count):
                 for i in range(n):
                     axes[a, i] += h / 6.0 * (
-                        k_axes[0][a, i] + 2.0 * k_axes[1][a, i] + 2.0 * k_axes[2][a, i]
-                        + k_axes[3][a, i]
+                        k_axes[0, a, i] + 2.0 * k_axes[1, a, i] + 2.0 * k_axes[2, a, i]
+                        + k_axes[3, a, i]
                     )  # fmt: skip
                 for i in range(12):
                     energy[a, i] += h / 6.0 * (
-                        k_power[0][a, i] + 2.0 * k_power[1][a, i] + 2.0 * k_power[2][a, i]
-                        + k_power[3][a, i]
+                        k_power[0, a, i] + 2.0 * k_power[1, a, i] + 2.0 * k_power[2, a, i]
+                        + k_power[3, a, i]
                     )  # fmt: skip
             for i in range(3):
                 line[i] += (
                     h
                     / 6.0
-                    * (k_line[0][i] + 2.0 * k_line[1][i] + 2.0 * k_line[2][i] + k_line[3][i])
+                    * (k_line[0, i] + 2.0 * k_line[1, i] + 2.0 * k_line[2, i] + k_line[3, i])
                 )
                 machine[i] += h / 6.0 * (
-                    k_machine[0][i] + 2.0 * k_machine[1][i] + 2.0 * k_machine[2][i]
-                    + k_machine[3][i]
+                    k_machine[0, i] + 2.0 * k_machine[1, i] + 2.0 * k_machine[2, i]
+                    + k_machine[3, i]
                 )  # fmt: skip
     for a in range(count):
         for i in range(12):

@@ -49,7 +49,8 @@ class MachineEnergy:
     Attributes
     ----------
     shaft : float
-        Into the pump's shaft, ``int Q_g p_s / eta_hm dt``.
+        Into the pump's shaft, ``int Q_g p_s / eta_hm dt`` (a constant source's: what
+        the axes drew).
     pump_loss : float
         The pump's volumetric and hydromechanical losses: ``shaft - hydraulic``.
     hydraulic : float
@@ -87,10 +88,9 @@ class MachineEnergy:
     def residual_share(self) -> float:
         """:attr:`residual` as a share of the shaft energy [-].
 
-        For a constant source, which has no shaft, of the energy the axes drew.
+        A constant source's shaft energy is what the axes drew (an ideal source).
         """
-        reference = self.shaft if self.shaft > 0.0 else sum(self.axes.values())
-        return abs(self.residual) / reference if reference > 0.0 else math.nan
+        return abs(self.residual) / self.shaft if self.shaft > 0.0 else math.nan
 
 
 @dataclass(frozen=True, slots=True)
