@@ -105,6 +105,8 @@ def _flag_cases() -> Iterator[Case]:
         ("compare", "--controllers", "mpc,lqi", "--qp-solver", ""),
         ("simulate", "--controller", "lqi", "--seed", "-1"),
         ("simulate", "--controller", "lqi", "--supply", "gear"),
+        ("machine", "--machine", "crane"),
+        ("machine", "--frobnicate"),
         ("simulate", "--controller", "lqi", "--supply"),
         ("simulate", "--controller", "mpc", "--supply", "load-sensing", "--duration", "1"),
         ("simulate", "--controller", "lqi", "--supply", "accumulator", "--plant", "linear"),
@@ -267,6 +269,7 @@ CONFIG_COMMANDS = (
     ("simulate", "--controller", "lqi", "--duration", "1", "--out", "out"),
     ("reproduce", "--quick", "--out", "out"),
     ("study", "montecarlo", "--samples", "1", "--out", "out"),
+    ("machine", "--out", "out"),
 )
 
 
@@ -392,6 +395,7 @@ def _output_cases() -> Iterator[Case]:
         ("analyse", "modes", "--count", "3"),
         ("study", "montecarlo", "--samples", "1"),
         ("reproduce", "--quick"),
+        ("machine", "--machine", "twin-press"),
     )
     for command in writers:
         yield Case(f"out-empty-{command[0]}", (*command, "--out", ""))

@@ -34,6 +34,11 @@ COMMANDS = (
     Command("compare", "compare controllers on a scenario", "smismo.cli.simulate"),
     Command("scenario", "write or show a scenario (TOML)", "smismo.cli.simulate"),
     Command(
+        "machine",
+        "several axes on one supply: the supplies compared on a duty cycle",
+        "smismo.cli.machine",
+    ),
+    Command(
         "reproduce", "run the whole thesis study and write a report folder", "smismo.thesis.cli"
     ),
     Command("study", "robustness: Monte Carlo and sensitivity studies", "smismo.cli.study"),

@@ -5,12 +5,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
 from smismo.analysis.mode_ranges import ModeMap
 from smismo.control.metering_modes import MODE_NAMES
 from smismo.metrics import power_flows
-from smismo.report.output import new_figure
+from smismo.report.output import moving_mean, new_figure
 from smismo.simulation import SimulationResult
 from smismo.units import BAR, KILONEWTON, KILOWATT
 
@@ -55,12 +54,6 @@ _MEAN_TIME = 0.1
 valves pass the noise: sample by sample the power swings over its whole range)."""
 
 
-def _mean(values: NDArray[np.float64], width: int) -> NDArray[np.float64]:
-    """The centred moving mean of ``values`` over ``width`` samples (shorter at the ends)."""
-    kernel = np.ones(width)
-    return np.convolve(values, kernel, "same") / np.convolve(np.ones_like(values), kernel, "same")
-
-
 def mode_timeline_figure(result: SimulationResult, baseline: SimulationResult | None) -> Figure:
     """A run with metering modes against time: velocity, mode, pressures, pump power.
 
@@ -90,7 +83,7 @@ def mode_timeline_figure(result: SimulationResult, baseline: SimulationResult | 
         if run is None:
             continue
         flows = power_flows(run.system, run.state, run.openings, run.external_force)
-        power.plot(t, _mean(flows["pump"], width) / KILOWATT, label=run.label, **style)
+        power.plot(t, moving_mean(flows["pump"], width) / KILOWATT, label=run.label, **style)
     power.set(ylabel=f"pump power p_s Q_s [kW], {1e3 * _MEAN_TIME:g} ms mean", xlabel="time t [s]")
     for axis in axes[:, 0]:
         axis.grid(True, alpha=0.3)

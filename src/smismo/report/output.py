@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from smismo._atomic import prepare_folder, write_bytes_atomic, write_text_atomic
 from smismo._csv import cell
@@ -23,7 +23,14 @@ from smismo.errors import SmismoError
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURE_FORMATS", "new_figure", "prepare_folder", "save_figure", "write_csv"]
+__all__ = [
+    "FIGURE_FORMATS",
+    "moving_mean",
+    "new_figure",
+    "prepare_folder",
+    "save_figure",
+    "write_csv",
+]
 
 FIGURE_FORMATS = ("png", "svg")
 """Every figure is written in these formats."""
@@ -62,6 +69,18 @@ def _cells(column: np.ndarray) -> list[str]:
     if column.dtype.kind == "f":  # repr is cell's form of every float, NaN's included
         return list(map(repr, column.astype(np.float64).tolist()))
     return [cell(value) for value in column]
+
+
+def moving_mean(values: NDArray[np.float64], width: int) -> NDArray[np.float64]:
+    """The centred moving mean of ``values`` over ``width`` samples (shorter at the ends).
+
+    For signals that swing sample by sample with the noise the valves pass (a power).
+    """
+    kernel = np.ones(width)
+    mean: NDArray[np.float64] = np.convolve(values, kernel, "same") / np.convolve(
+        np.ones_like(values), kernel, "same"
+    )
+    return mean
 
 
 def new_figure(
