@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from smismo._jit import jit_entry
 from smismo.control.controller import ControllerArrays
-from smismo.plant import PlantConstants, local_rate
+from smismo.plant import PlantConstants, clipped_openings, rate_bound
 from smismo.plant.machine import machine_derivatives, machine_rate
 from smismo.plant.supply import ACCUMULATOR, SupplyConstants
 from smismo.simulation.kernel import all_finite
@@ -146,8 +146,13 @@ def run_machine(
                 line[3] = 0.0
         steps = substeps(machine_rate(axes, line, commands, constants, s), sample_time,
                          step_limit, max_substeps)  # fmt: skip
-        for a in range(count):
-            rate = local_rate(axes[a], commands[a], constants[a])
+        for a in range(count):  # each axis' local_rate, from its scalars (no views)
+            c = constants[a]
+            if c.spool_dynamics:
+                x_vp, x_vr = clipped_openings(axes[a, 4], axes[a, 6], c)
+            else:
+                x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
+            rate = rate_bound(axes[a, 0], axes[a, 1], axes[a, 2], axes[a, 3], x_vp, x_vr, c)
             steps = max(steps, substeps(rate, sample_time, step_limit, max_substeps))
         h = sample_time / steps
         for _ in range(steps):
