@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from smismo.control import Realisation
 from smismo.control.catalogue import build
 from smismo.errors import ParameterError
 from smismo.params import OperatingCondition, SystemParameters
@@ -159,5 +160,6 @@ def test_simulate_runs_a_supply_of_its_own_as_a_machine_of_one_axis(
 
 def test_the_batch_kernel_refuses_a_supply_of_its_own(horizontal: MachineAxis) -> None:
     system = dataclasses.replace(SYSTEM, supply=Supply(kind="accumulator"))
+    assert isinstance(horizontal.controller, Realisation)
     with pytest.raises(ParameterError, match=r"supply.kind = accumulator is not batched"):
         prepare_batch([system], horizontal.controller, horizontal.scenario, [1])
