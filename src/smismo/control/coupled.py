@@ -15,6 +15,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import smismo._numerics  # noqa: F401  (first: see its docstring)
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
