@@ -15,6 +15,7 @@ from smismo.scenario import preset
 from smismo.simulation import prepare_batch, simulate
 from smismo.simulation.machine import MachineAxis, MachineResult, simulate_machine
 from smismo.study.comparison import summarise
+from smismo.study.savings import build_metered
 from smismo.supply import SUPPLY_KINDS, Supply
 from smismo.units import BAR
 
@@ -163,3 +164,35 @@ def test_the_batch_kernel_refuses_a_supply_of_its_own(horizontal: MachineAxis) -
     assert isinstance(horizontal.controller, Realisation)
     with pytest.raises(ParameterError, match=r"supply.kind = accumulator is not batched"):
         prepare_batch([system], horizontal.controller, horizontal.scenario, [1])
+
+
+@pytest.fixture(scope="module")
+def press_metered() -> MachineAxis:
+    scenario = dataclasses.replace(preset("press-cycle"), duration=6.0)
+    controller = build_metered("lqi", SYSTEM, OperatingCondition(), scenario, "auto")
+    return MachineAxis("left", SYSTEM, controller, scenario)
+
+
+def test_a_metered_axis_on_the_constant_source_is_its_single_run(
+    press_metered: MachineAxis,
+) -> None:
+    """The sample-by-sample machine: the same physics and steps as a single run's."""
+    single = simulate(SYSTEM, press_metered.controller, press_metered.scenario)
+    run = simulate_machine([press_metered], Supply()).axes["left"]
+    np.testing.assert_array_equal(run.state, single.state)
+    np.testing.assert_array_equal(run.command, single.command)
+    assert run.mode is not None and single.mode is not None
+    np.testing.assert_array_equal(run.mode, single.mode)
+    np.testing.assert_array_equal(run.rod_pressure_reference, single.rod_pressure_reference)
+
+
+def test_metered_and_linear_axes_share_a_load_sensing_pump(
+    press_metered: MachineAxis,
+) -> None:
+    scenario = press_metered.scenario
+    linear = build("lqi", SYSTEM, OperatingCondition(), sample_time=scenario.sample_time)
+    other = MachineAxis("right", SYSTEM, linear, scenario)
+    run = simulate_machine([press_metered, other], Supply(kind="load-sensing"))
+    assert all(axis.completed == scenario.samples for axis in run.axes.values())
+    assert run.axes["left"].mode is not None and run.axes["right"].mode is None
+    assert run.energy.residual_share <= 1e-4

@@ -1,8 +1,10 @@
 """A machine: several SMISMO axes, each with its own controller and duty, on one supply.
 
-:func:`simulate_machine` runs the axes' closed loops together on the compiled kernel of
-:mod:`smismo.simulation.machine_kernel`, the line's pressure set by the supply
-(:class:`smismo.supply.Supply`, docs: *Supplies*). Each axis starts, as a single run
+:func:`simulate_machine` runs the axes' closed loops together, the line's pressure set by
+the supply (:class:`smismo.supply.Supply`, docs: *Supplies*): linear laws on the
+compiled kernel of :mod:`smismo.simulation.machine_kernel`, any other kind (a metered
+controller's modes) sample by sample (:mod:`smismo.simulation.machine_stepwise`) on the
+same physics. Each axis starts, as a single run
 does, from the steady state of its scenario's first references and load at the supply
 pressure; the line starts there too, its pump's displacement delivering what the axes
 draw, so the first samples are the line settling to its own pressure (a load-sensing
@@ -25,6 +27,7 @@ from numpy.typing import NDArray
 
 from smismo._jit import compile_shared
 from smismo.control.controller import Controller
+from smismo.control.metered import MeteredSession
 from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.params import SystemParameters
@@ -34,7 +37,8 @@ from smismo.plant.supply import CONSTANT, SupplyConstants, stored_energy, supply
 from smismo.scenario import Scenario
 from smismo.simulation.kernel import MAX_ORDER
 from smismo.simulation.loop import lane_law
-from smismo.simulation.machine_kernel import AxisLoop, MachineLog, run_machine
+from smismo.simulation.machine_kernel import AxisLoop, MachineLog, machine_scratch, run_machine
+from smismo.simulation.machine_stepwise import run_machine_stepwise
 from smismo.simulation.result import MachineEnergy, SimulationResult
 from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.supply import Supply
@@ -53,7 +57,9 @@ class MachineAxis:
     system : SystemParameters
         Its cylinder, valves, fluid and load; the machine's supply replaces its own.
     controller : Controller
-        A linear controller (:func:`smismo.build_controller`) at the scenario's sample time.
+        At the scenario's sample time: a linear one (:func:`smismo.build_controller`) runs
+        in the compiled loop; a machine with any other kind (a metered controller,
+        :func:`smismo.build_metered`) runs sample by sample.
     scenario : Scenario
         Its references, load and mounting; every axis' has the same sample time and length.
     seed : int or tuple of int, optional
@@ -123,12 +129,7 @@ def _checked(axes: Sequence[MachineAxis]) -> None:
     first = axes[0].scenario
     for axis in axes:
         scenario = axis.scenario
-        if not isinstance(axis.controller, Realisation):
-            raise ParameterError(
-                f"axis {axis.name}: a machine runs linear controllers (a realisation), "
-                f"not {type(axis.controller).__name__}"
-            )
-        if axis.controller.order > MAX_ORDER:
+        if isinstance(axis.controller, Realisation) and axis.controller.order > MAX_ORDER:
             raise ParameterError(
                 f"axis {axis.name}: controller order {axis.controller.order} is out of "
                 f"range: allowed 0 to {MAX_ORDER}"
@@ -169,7 +170,7 @@ def simulate_machine(
     Parameters
     ----------
     axes : sequence of MachineAxis
-        Linear controllers without axis effects, all at one sample time and length.
+        Without axis effects, all at one sample time and length.
     supply : Supply
         The machine's supply; each axis' system takes it instead of its own.
     planned : ndarray, shape (K,), optional
@@ -220,18 +221,35 @@ def simulate_machine(
         substep_bound(begin.system, scenario.sample_time, step_limit, begin.constants)
         for begin in begins
     )
-    arguments = (
-        states, line, constants, s, tuple(c.arrays() for c in realisations),
-        tuple(_loop(c, b.controller_state, b.start.position)
-              for c, b in zip(realisations, begins, strict=True)),
-        np.array([begin.limit for begin in begins]),
-        np.ascontiguousarray(np.stack([axis.scenario.references() for axis in axes])),
-        np.ascontiguousarray(np.stack([axis.scenario.forces() for axis in axes])),
-        np.ascontiguousarray(noise), planned, scenario.sample_time, float(step_limit),
-        max_substeps, log,
-    )  # fmt: skip
-    compile_shared(run_machine, *arguments)
-    completed = run_machine(*arguments)
+    references = np.ascontiguousarray(np.stack([axis.scenario.references() for axis in axes]))
+    forces = np.ascontiguousarray(np.stack([axis.scenario.forces() for axis in axes]))
+    noise = np.ascontiguousarray(noise)
+    scratch = machine_scratch(count, width)
+    timing = (scenario.sample_time, float(step_limit), max_substeps)
+    records: list[dict[str, NDArray[np.float64]] | None] = [None] * count
+    if len(realisations) == count:  # every law linear: the compiled loop
+        arguments = (
+            states, line, constants, s, tuple(c.arrays() for c in realisations),
+            tuple(_loop(c, b.controller_state, b.start.position)
+                  for c, b in zip(realisations, begins, strict=True)),
+            np.array([begin.limit for begin in begins]), references, forces, noise, planned,
+            *timing, scratch, log,
+        )  # fmt: skip
+        compile_shared(run_machine, *arguments)
+        completed = run_machine(*arguments)
+    else:
+        sessions = [
+            axis.controller.session(begin.limit) for axis, begin in zip(axes, begins, strict=True)
+        ]
+        starts = [begin.controller_state for begin in begins]
+        completed = run_machine_stepwise(
+            sessions, starts, states, line, constants, s, references, forces, noise, planned,
+            timing, scratch, log,
+        )  # fmt: skip
+        records = [
+            session.record() if isinstance(session, MeteredSession) else None
+            for session in sessions
+        ]
     # the balance to the run's end, or to the last sample's start where it diverged
     end = (states, line, samples) if completed == samples else (
         log.states[:, max(completed - 1, 0)], log.line[max(completed - 1, 0)],
@@ -241,7 +259,7 @@ def simulate_machine(
     energy = _energy([axis.name for axis in axes], masses, log, end, s)
     shared = _Shared(log, completed, energy, supply.dynamic)
     results = {
-        axis.name: _axis_result(axis, begin, shared, a, noise[a], seed)
+        axis.name: _axis_result(axis, begin, shared, a, noise[a], seed, records[a])
         for a, (axis, begin, seed) in enumerate(zip(axes, begins, chosen, strict=True))
     }
     return MachineResult(
@@ -283,9 +301,21 @@ def _axis_result(
     index: int,
     noise: NDArray[np.float64],
     seed: int | tuple[int, ...],
+    record: dict[str, NDArray[np.float64]] | None,
 ) -> SimulationResult:
+    """Axis ``index``'s run; ``record``: a metered session's modes, references, estimates."""
     scenario, controller, log = axis.scenario, axis.controller, shared.log
     states = log.states[index]
+    reference, mode = scenario.references(), None
+    estimate = np.full((scenario.samples, 3), np.nan)
+    if record is not None:  # as a single run's (smismo.simulation.run)
+        done = shared.completed
+        estimate[:done] = record["estimate"][:done]
+        reference = reference.copy()
+        reference[:done, 1] = record["reference"][:done]
+        reference[done:, 1] = np.nan
+        mode = np.full(scenario.samples, -1, dtype=np.int8)
+        mode[:done] = record["mode"][:done]
     return SimulationResult(
         system=begin.system,
         scenario=scenario,
@@ -298,12 +328,13 @@ def _axis_result(
         state=states,
         command=log.commands[index],
         raw_command=log.raw[index],
-        reference=scenario.references(),
+        reference=reference,
         external_force=scenario.forces(),
         measurement=states[:, 1:4] + noise,
-        estimate=np.full((scenario.samples, 3), np.nan),
+        estimate=estimate,
         completed=int(shared.completed),
         unreachable=begin.unreachable,
+        mode=mode,
         supply_pressure=log.line[:, 0] if shared.dynamic else None,
         supply_energy=shared.energy if shared.dynamic else None,
     )

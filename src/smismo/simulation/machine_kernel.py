@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from smismo._jit import jit_entry
+from smismo._jit import jit, jit_entry
 from smismo.control.controller import ControllerArrays
 from smismo.plant import PlantConstants, clipped_openings, rate_bound
 from smismo.plant.machine import machine_derivatives, machine_rate
@@ -30,7 +30,16 @@ from smismo.simulation.loop import (
     substeps,
 )
 
-__all__ = ["AxisLoop", "MachineLog", "run_machine"]
+__all__ = [
+    "AxisLoop",
+    "MachineLog",
+    "MachineScratch",
+    "advance_machine",
+    "log_end",
+    "log_sample",
+    "machine_scratch",
+    "run_machine",
+]
 
 
 class AxisLoop(NamedTuple):
@@ -75,6 +84,149 @@ class MachineLog(NamedTuple):
     machine_energy: NDArray[np.float64]
 
 
+class MachineScratch(NamedTuple):
+    """The machine's Runge-Kutta work space and its energy so far (:func:`machine_scratch`).
+
+    ``k_axes`` (4, N, n), ``k_line`` (4, 3), ``k_power`` (4, N, 12) and ``k_machine``
+    (4, 3): each stage's derivatives and power flows, first index the stage (no views
+    in the loop); ``trial_axes`` (N, n) and ``trial_line`` (3,): the stages' states;
+    ``energy`` (N, 12) and ``machine`` (3,): the power flows integrated so far [J].
+    """
+
+    k_axes: NDArray[np.float64]
+    k_line: NDArray[np.float64]
+    k_power: NDArray[np.float64]
+    k_machine: NDArray[np.float64]
+    trial_axes: NDArray[np.float64]
+    trial_line: NDArray[np.float64]
+    energy: NDArray[np.float64]
+    machine: NDArray[np.float64]
+
+
+def machine_scratch(count: int, width: int) -> MachineScratch:
+    """:class:`MachineScratch` for ``count`` axes of ``width`` states, the energy zero."""
+    return MachineScratch(
+        np.empty((4, count, width)), np.empty((4, 3)), np.empty((4, count, 12)),
+        np.empty((4, 3)), np.empty((count, width)), np.empty(3), np.zeros((count, 12)),
+        np.zeros(3),
+    )  # fmt: skip
+
+
+@jit_entry
+def advance_machine(
+    axes: NDArray[np.float64],
+    line: NDArray[np.float64],
+    commands: NDArray[np.float64],
+    forces: NDArray[np.float64],
+    k: int,
+    constants: tuple[PlantConstants, ...],
+    s: SupplyConstants,
+    planned: float,
+    sample_time: float,
+    step_limit: float,
+    max_substeps: int,
+    scratch: MachineScratch,
+) -> None:
+    """Advance the axes and the line over sample ``k`` with the commands and forces held.
+
+    ``axes`` (N, n) and ``line`` (4,) in place; ``forces`` (N, K); ``planned`` the
+    pressure-compensated pump's set point [Pa] (NaN: the supply pressure). First the
+    accumulator's pressure switch, read at the sample; then as many Runge-Kutta steps as
+    the fastest of the axes and the line asks for, the power flows integrated with them
+    into ``scratch.energy`` and ``scratch.machine``.
+    """
+    count, n = axes.shape
+    k_axes, k_line, k_power, k_machine = (
+        scratch.k_axes, scratch.k_line, scratch.k_power, scratch.k_machine,
+    )  # fmt: skip
+    trial_axes, trial_line = scratch.trial_axes, scratch.trial_line
+    energy, machine = scratch.energy, scratch.machine
+    if s.kind == ACCUMULATOR:  # the pressure switch, read at the sample
+        if line[0] < s.cut_in_pressure:
+            line[3] = 1.0
+        elif line[0] > s.cut_out_pressure:
+            line[3] = 0.0
+    steps = substeps(machine_rate(axes, line, commands, constants, s), sample_time,
+                     step_limit, max_substeps)  # fmt: skip
+    for a in range(count):  # each axis' local_rate, from its scalars (no views)
+        c = constants[a]
+        if c.spool_dynamics:
+            x_vp, x_vr = clipped_openings(axes[a, 4], axes[a, 6], c)
+        else:
+            x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
+        rate = rate_bound(axes[a, 0], axes[a, 1], axes[a, 2], axes[a, 3], x_vp, x_vr, c)
+        steps = max(steps, substeps(rate, sample_time, step_limit, max_substeps))
+    h = sample_time / steps
+    for _ in range(steps):
+        for stage in range(4):
+            if stage == 0:
+                for a in range(count):
+                    for i in range(n):
+                        trial_axes[a, i] = axes[a, i]
+                for i in range(3):
+                    trial_line[i] = line[i]
+            else:
+                share = h if stage == 3 else 0.5 * h
+                for a in range(count):
+                    for i in range(n):
+                        trial_axes[a, i] = axes[a, i] + share * k_axes[stage - 1, a, i]
+                for i in range(3):
+                    trial_line[i] = line[i] + share * k_line[stage - 1, i]
+            machine_derivatives(
+                trial_axes, trial_line, line[3], commands, forces, k, constants, s, planned,
+                stage, k_axes, k_line, k_power, k_machine,
+            )  # fmt: skip
+        for a in range(count):
+            for i in range(n):
+                axes[a, i] += h / 6.0 * (
+                    k_axes[0, a, i] + 2.0 * k_axes[1, a, i] + 2.0 * k_axes[2, a, i]
+                    + k_axes[3, a, i]
+                )  # fmt: skip
+            for i in range(12):
+                energy[a, i] += h / 6.0 * (
+                    k_power[0, a, i] + 2.0 * k_power[1, a, i] + 2.0 * k_power[2, a, i]
+                    + k_power[3, a, i]
+                )  # fmt: skip
+        for i in range(3):
+            line[i] += (
+                h / 6.0 * (k_line[0, i] + 2.0 * k_line[1, i] + 2.0 * k_line[2, i] + k_line[3, i])
+            )
+            machine[i] += h / 6.0 * (
+                k_machine[0, i] + 2.0 * k_machine[1, i] + 2.0 * k_machine[2, i]
+                + k_machine[3, i]
+            )  # fmt: skip
+
+
+@jit
+def log_sample(
+    axes: NDArray[np.float64],
+    line: NDArray[np.float64],
+    scratch: MachineScratch,
+    k: int,
+    log: MachineLog,
+) -> None:
+    """Record the machine's states and energies at the start of sample ``k``."""
+    for i in range(4):
+        log.line[k, i] = line[i]
+    for a in range(axes.shape[0]):
+        for i in range(axes.shape[1]):
+            log.states[a, k, i] = axes[a, i]
+        for i in range(12):
+            log.axis_energy[a, k, i] = scratch.energy[a, i]
+    for i in range(3):
+        log.machine_energy[k, i] = scratch.machine[i]
+
+
+@jit
+def log_end(scratch: MachineScratch, samples: int, log: MachineLog) -> None:
+    """Record the energies at the end of the last sample (index ``samples``)."""
+    for a in range(scratch.energy.shape[0]):
+        for i in range(12):
+            log.axis_energy[a, samples, i] = scratch.energy[a, i]
+    for i in range(3):
+        log.machine_energy[samples, i] = scratch.machine[i]
+
+
 @jit_entry
 def run_machine(
     axes: NDArray[np.float64],
@@ -91,36 +243,29 @@ def run_machine(
     sample_time: float,
     step_limit: float,
     max_substeps: int,
+    scratch: MachineScratch,
     log: MachineLog,
 ) -> int:
     """Run the machine's closed loop for ``forces.shape[1]`` samples.
 
     ``axes`` (N, n) and ``line`` (4,) are the start, advanced in place; ``references``
     (N, K, 2), ``forces`` (N, K), ``noise`` (N, K, 3) per axis; ``planned`` (K,) the
-    pressure-compensated pump's set point [Pa] per sample (NaN: the supply pressure).
-    Returns the samples completed: K, or fewer where the state stopped being finite.
+    pressure-compensated pump's set point [Pa] per sample (NaN: the supply pressure);
+    ``scratch`` from :func:`machine_scratch`. Each sample: the axes' controllers, then
+    :func:`advance_machine`. Returns the samples completed: K, or fewer where the state
+    stopped being finite.
     """
-    count, n = axes.shape
+    count = axes.shape[0]
     samples = forces.shape[1]
     commands = np.zeros((count, 2))
-    # the four stages' derivatives and power flows, first index the stage (no views)
-    k_axes, k_line = np.empty((4, count, n)), np.empty((4, 3))
-    k_power, k_machine = np.empty((4, count, 12)), np.empty((4, 3))
-    trial_axes, trial_line = np.empty((count, n)), np.empty(3)
-    energy, machine = np.zeros((count, 12)), np.zeros(3)
     for a in range(count):
         schedule_law(controllers[a], loops[a].position, loops[a].law)
     for k in range(samples):
         if not (all_finite(axes.ravel()) and all_finite(line)):
             return k
-        for i in range(4):
-            log.line[k, i] = line[i]
+        log_sample(axes, line, scratch, k, log)
         for a in range(count):
             controller, loop = controllers[a], loops[a]
-            for i in range(n):
-                log.states[a, k, i] = axes[a, i]
-            for i in range(12):
-                log.axis_energy[a, k, i] = energy[a, i]
             controller_input(
                 controller, axes[a, 1] + noise[a, k, 0], axes[a, 2] + noise[a, k, 1],
                 axes[a, 3] + noise[a, k, 2], references[a, k, 0], references[a, k, 1],
@@ -137,68 +282,10 @@ def run_machine(
                 commands[a, j] = loop.u[j, 0]
                 log.commands[a, k, j] = loop.u[j, 0]
                 log.raw[a, k, j] = loop.raw[j, 0]
-        for i in range(3):
-            log.machine_energy[k, i] = machine[i]
-        if s.kind == ACCUMULATOR:  # the pressure switch, read at the sample
-            if line[0] < s.cut_in_pressure:
-                line[3] = 1.0
-            elif line[0] > s.cut_out_pressure:
-                line[3] = 0.0
-        steps = substeps(machine_rate(axes, line, commands, constants, s), sample_time,
-                         step_limit, max_substeps)  # fmt: skip
-        for a in range(count):  # each axis' local_rate, from its scalars (no views)
-            c = constants[a]
-            if c.spool_dynamics:
-                x_vp, x_vr = clipped_openings(axes[a, 4], axes[a, 6], c)
-            else:
-                x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
-            rate = rate_bound(axes[a, 0], axes[a, 1], axes[a, 2], axes[a, 3], x_vp, x_vr, c)
-            steps = max(steps, substeps(rate, sample_time, step_limit, max_substeps))
-        h = sample_time / steps
-        for _ in range(steps):
-            for stage in range(4):
-                if stage == 0:
-                    for a in range(count):
-                        for i in range(n):
-                            trial_axes[a, i] = axes[a, i]
-                    for i in range(3):
-                        trial_line[i] = line[i]
-                else:
-                    share = h if stage == 3 else 0.5 * h
-                    for a in range(count):
-                        for i in range(n):
-                            trial_axes[a, i] = axes[a, i] + share * k_axes[stage - 1, a, i]
-                    for i in range(3):
-                        trial_line[i] = line[i] + share * k_line[stage - 1, i]
-                machine_derivatives(
-                    trial_axes, trial_line, line[3], commands, forces, k, constants, s,
-                    planned[k], stage, k_axes, k_line, k_power, k_machine,
-                )  # fmt: skip
-            for a in range(count):
-                for i in range(n):
-                    axes[a, i] += h / 6.0 * (
-                        k_axes[0, a, i] + 2.0 * k_axes[1, a, i] + 2.0 * k_axes[2, a, i]
-                        + k_axes[3, a, i]
-                    )  # fmt: skip
-                for i in range(12):
-                    energy[a, i] += h / 6.0 * (
-                        k_power[0, a, i] + 2.0 * k_power[1, a, i] + 2.0 * k_power[2, a, i]
-                        + k_power[3, a, i]
-                    )  # fmt: skip
-            for i in range(3):
-                line[i] += (
-                    h
-                    / 6.0
-                    * (k_line[0, i] + 2.0 * k_line[1, i] + 2.0 * k_line[2, i] + k_line[3, i])
-                )
-                machine[i] += h / 6.0 * (
-                    k_machine[0, i] + 2.0 * k_machine[1, i] + 2.0 * k_machine[2, i]
-                    + k_machine[3, i]
-                )  # fmt: skip
-    for a in range(count):
-        for i in range(12):
-            log.axis_energy[a, samples, i] = energy[a, i]
-    for i in range(3):
-        log.machine_energy[samples, i] = machine[i]
+        advance_machine(
+            axes, line, commands, forces, k, constants, s, planned[k], sample_time,
+            step_limit, max_substeps, scratch,
+        )  # fmt: skip
+    log_end(scratch, samples, log)
     completed: int = samples
     return completed

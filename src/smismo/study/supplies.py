@@ -21,12 +21,14 @@ import numpy as np
 
 from smismo.control.controller import Controller
 from smismo.control.coupled import coupled_lqi
+from smismo.control.metered import MODES_SUFFIX
 from smismo.control.supply_plan import supply_plan
 from smismo.metrics import rmse
 from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario.machines import AxisDuty, machine_duty
 from smismo.simulation.machine import MachineAxis, MachineResult, simulate_machine
 from smismo.study.comparison import build_controller
+from smismo.study.savings import build_metered
 from smismo.supply import Supply
 
 __all__ = ["BASELINE", "SUPPLY_CASES", "SupplyRun", "machine_axes", "supply_comparison"]
@@ -41,7 +43,10 @@ SUPPLY_CASES = (
     ("lqi-coupled", "load-sensing", False),
 )
 """The runs of a comparison: ``(controller, supply kind, planned)``; ``lqi-coupled`` is
-coupled metering, ``planned`` the pressure-compensated pump's set point planned."""
+coupled metering, ``planned`` the pressure-compensated pump's set point planned. A case
+may also name ``lqi-modes``, the LQI switching metering modes (:func:`smismo.build_metered`,
+``auto``); they are left out here, as their supervisor plans for the nominal supply
+pressure (docs: *Supplies*)."""
 BASELINE = ("lqi-coupled", "load-sensing", False)
 """The case the others' shaft energy is compared with."""
 
@@ -89,7 +94,10 @@ def machine_axes(
     system: SystemParameters,
     condition: OperatingCondition,
 ) -> list[MachineAxis]:
-    """Each axis of ``duty`` with ``controller`` (a catalogue name or ``lqi-coupled``)."""
+    """Each axis of ``duty`` with ``controller``.
+
+    A catalogue name, the same with metering modes (``lqi-modes``), or ``lqi-coupled``.
+    """
     axes = []
     for axis in duty:
         scenario = axis.scenario
@@ -97,6 +105,9 @@ def machine_axes(
         if controller == "lqi-coupled":
             mounted = system.with_mounting(vertical=scenario.vertical)
             built = coupled_lqi(mounted, condition, sample_time=scenario.sample_time)
+        elif controller.endswith(MODES_SUFFIX):
+            base = controller.removesuffix(MODES_SUFFIX)
+            built = build_metered(base, system, condition, scenario, "auto")
         else:
             built = build_controller(controller, system, condition, scenario)
         axes.append(MachineAxis(axis.name, system, built, scenario))
