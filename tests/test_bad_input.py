@@ -106,6 +106,7 @@ def _flag_cases() -> Iterator[Case]:
         ("simulate", "--controller", "lqi", "--seed", "-1"),
         ("simulate", "--controller", "lqi", "--supply", "gear"),
         ("machine", "--machine", "crane"),
+        ("study", "montecarlo", "--samples", "1", "--out", "out", "--supply", "gear"),
         ("machine", "--frobnicate"),
         ("simulate", "--controller", "lqi", "--supply"),
         ("simulate", "--controller", "lqi", "--supply", "accumulator", "--plant", "linear"),

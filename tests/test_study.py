@@ -15,6 +15,7 @@ import pytest
 
 from smismo.cli import main
 from smismo.errors import ConfigError, ParameterError
+from smismo.params import SystemParameters
 from smismo.scenario import preset
 from smismo.simulation import simulate
 from smismo.study import cluster
@@ -30,6 +31,8 @@ from smismo.study.uncertainty import (
     default_uncertainty,
     uncertainty_from_document,
 )
+from smismo.supply import Supply
+from smismo.units import BAR, LITRE_PER_MINUTE
 
 SHORT = dataclasses.replace(preset("thesis-horizontal"), duration=3.0, metrics_step=2.0)
 
@@ -350,3 +353,30 @@ def test_tracking_time_of_the_scenario_reaches_the_study_controllers() -> None:
         definition, scenario=dataclasses.replace(scenario, tracking_time=0.1)
     )
     assert other.fingerprint() != definition.fingerprint()
+
+
+def test_a_study_on_a_load_sensing_pump_draws_its_parameters_run_by_run() -> None:
+    """A supply of its own runs a run at a time on the machine's kernel, as simulate does."""
+    uncertainty = UncertainParameters(
+        load_level=Distribution.uniform(0.8, 1.2),
+        pump_flow=Distribution.uniform(80 * LITRE_PER_MINUTE, 120 * LITRE_PER_MINUTE),
+        supply_margin=Distribution.uniform(10 * BAR, 20 * BAR),
+    )
+    definition = dataclasses.replace(
+        _definition(samples=2),
+        controllers=("lqi",),
+        uncertainty=uncertainty,
+        system=dataclasses.replace(SystemParameters(), supply=Supply(kind="load-sensing")),
+    )
+    columns = definition.columns()
+    for row in evaluate_runs(definition, [0, 1]):
+        spec = definition.run(row[0])
+        system, scenario = apply(spec.values, definition.system, definition.scenario)
+        assert system.supply.pump_flow == spec.values["pump_flow"]
+        assert system.supply.margin == spec.values["supply_margin"]
+        result = simulate(system, _controller(definition, spec.controller), scenario,
+                          seed=list(spec.noise_seed))  # fmt: skip
+        value = dict(zip(columns, row, strict=True))
+        assert value["status"] == "ok"
+        assert value["velocity_rmse [m/s]"] == summarise(result).velocity_rmse
+        assert value["energy_pump [J]"] == summarise(result).energy.pump

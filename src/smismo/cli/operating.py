@@ -4,18 +4,22 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from typing import Any
 
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.config import Configuration, load_config
 from smismo.params import OperatingCondition, SystemParameters
+from smismo.supply import SUPPLY_KINDS
 from smismo.trim import OperatingPoint, operating_point_for, steady_state
 
 __all__ = [
     "add_operating_point_arguments",
+    "add_supply_argument",
     "condition",
     "configuration",
     "operating_point",
     "system",
+    "with_supply",
 ]
 
 
@@ -136,3 +140,21 @@ def _resolve(
         position=chosen.position,
     )
     return parameters, chosen, settled
+
+
+def add_supply_argument(parser: Any) -> None:
+    """Add ``--supply KIND``: the supply model, instead of the configuration's."""
+    parser.add_argument(
+        "--supply",
+        choices=SUPPLY_KINDS,
+        metavar="KIND",
+        help=f"the supply model: one of {', '.join(SUPPLY_KINDS)} (docs: Supplies); default "
+        "the configuration's [supply] kind, the thesis' constant source",
+    )
+
+
+def with_supply(system: SystemParameters, kind: str | None) -> SystemParameters:
+    """``system`` with its supply of ``kind`` (``--supply``), or as it is for None."""
+    if kind is None:
+        return system
+    return dataclasses.replace(system, supply=dataclasses.replace(system.supply, kind=kind))

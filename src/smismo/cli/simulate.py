@@ -16,7 +16,12 @@ from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.axis_options import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
-from smismo.cli.operating import add_operating_point_arguments, condition
+from smismo.cli.operating import (
+    add_operating_point_arguments,
+    add_supply_argument,
+    condition,
+    with_supply,
+)
 from smismo.cli.progress import Progress
 from smismo.control import PredictiveController, catalogue
 from smismo.control.controller import label
@@ -42,7 +47,6 @@ from smismo.scenario import (
 from smismo.simulation import SIGNALS, SimulationResult
 from smismo.study.comparison import ComparisonRun, compare_controllers
 from smismo.study.savings import MODE_CHOICES
-from smismo.supply import SUPPLY_KINDS
 
 __all__ = [
     "RunStatusWarning",
@@ -154,13 +158,7 @@ def _common(parser: argparse.ArgumentParser) -> None:
         help="the predictive controllers' programme solver: smismo's exact active-set method "
         "(default) or OSQP (the [mpc] extra)",
     )
-    group.add_argument(
-        "--supply",
-        choices=SUPPLY_KINDS,
-        metavar="KIND",
-        help=f"the supply model: one of {', '.join(SUPPLY_KINDS)} (docs: Supplies); default "
-        "the configuration's [supply] kind, the thesis' constant source",
-    )
+    add_supply_argument(group)
     group.add_argument("--out", metavar="DIR", help="folder for figures, tables and time series")
     group.add_argument("--json", action="store_true", help="print the metrics as JSON")
     group.add_argument("--quiet", action="store_true", help="no progress display")
@@ -250,10 +248,7 @@ def _run(
             "its own solver)"
         )
     system, chosen = condition(args)
-    if args.supply is not None:
-        system = dataclasses.replace(
-            system, supply=dataclasses.replace(system.supply, kind=args.supply)
-        )
+    system = with_supply(system, args.supply)
     scenario = _chosen_scenario(args)
     built = [source.build() for source in controller_files(list(files))]
     kept = [c.label for c in built if isinstance(c, PredictiveController)]

@@ -14,7 +14,7 @@ from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError, quantity, show_or_write
 from smismo.cli.axis_options import add_axis_arguments, with_axis_arguments
 from smismo.cli.format import table
-from smismo.cli.operating import configuration
+from smismo.cli.operating import add_supply_argument, configuration, with_supply
 from smismo.cli.progress import Progress
 from smismo.cli.simulate import controller_files, controller_names
 from smismo.config import read_toml
@@ -68,6 +68,7 @@ def add_commands(commands: Any) -> None:
             help=f"scenario file or preset ({', '.join(PRESETS)})",
         )  # fmt: skip
         sub.add_argument("--config", metavar="FILE", help="the nominal system (TOML)")
+        add_supply_argument(sub)
         sub.add_argument("--anti-windup", action="store_true", help="with anti-windup")
         sub.add_argument(
             "--tracking-time", type=quantity("time"), metavar="T",
@@ -147,7 +148,7 @@ def _run(args: argparse.Namespace) -> int:
         seed=args.seed,
         uncertainty=_load_uncertainty(args.uncertainty),
         scenario=scenario,
-        system=config.system,
+        system=with_supply(config.system, args.supply),
         condition=config.operating_point,
         anti_windup=args.anti_windup,
     )

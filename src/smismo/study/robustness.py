@@ -291,7 +291,9 @@ def evaluate_runs(
 
     Linear controllers run in the batch kernel (:func:`smismo.simulation.simulate_batch`),
     the others one by one (:func:`smismo.simulation.simulate`: predictive ones in the
-    compiled predictive loop, compiled C step by step). Rows follow
+    compiled predictive loop, compiled C step by step), and every controller one by one
+    on a supply of its own (the machine's kernel; the batch kernel has the constant
+    source only). Rows follow
     :meth:`StudyDefinition.columns`; the status is ``ok``, ``diverged`` (the state stopped
     being finite; its metrics are NaN) or ``unreachable`` (the run's plant cannot hold the
     scenario's starting point).
@@ -313,7 +315,7 @@ def evaluate_runs(
             continue
         go_on()
         controller = _controller(definition, controller_name)
-        if isinstance(controller, Realisation):
+        if isinstance(controller, Realisation) and not definition.system.supply.dynamic:
             for spec, status, metrics in run_plants(definition, controller, group):
                 rows[spec.index] = _row(spec, status, metrics, names)
         else:

@@ -64,6 +64,9 @@ PARAMETERS: dict[str, tuple[str, Bound]] = {
     "command_delay": ("s", Bound(0.0, MAX_DELAY, low_closed=True, high_closed=True)),
     "jitter": ("s", NON_NEGATIVE),
     "computation_delay": ("s", Bound(0.0, MAX_DELAY, low_closed=True, high_closed=True)),
+    "pump_flow": ("m^3/s", POSITIVE),
+    "supply_margin": ("Pa", POSITIVE),
+    "pump_time_constant": ("s", POSITIVE),
 }
 """Each uncertain parameter: its unit and the range its values must lie in."""
 AXIS_PARAMETERS = (
@@ -165,6 +168,9 @@ class UncertainParameters:
     sensor_delay, sensor_lag, pressure_step, pressure_offset, dead_band, flow_asymmetry, \
 command_delay, jitter, computation_delay : Distribution or None
         The axis effects of :data:`AXIS_PARAMETERS` (s, s, Pa, Pa, -, -, s, s, s).
+    pump_flow, supply_margin, pump_time_constant : Distribution or None
+        The supply's pump flow Q_max [m^3/s], load-sensing margin [Pa] and displacement
+        time constant [s] (:class:`smismo.supply.Supply`; they act on a supply of its own).
     """
 
     mass: Distribution | None = None
@@ -185,6 +191,9 @@ command_delay, jitter, computation_delay : Distribution or None
     command_delay: Distribution | None = None
     jitter: Distribution | None = None
     computation_delay: Distribution | None = None
+    pump_flow: Distribution | None = None
+    supply_margin: Distribution | None = None
+    pump_time_constant: Distribution | None = None
 
     def __post_init__(self) -> None:
         for name, distribution in self.items():
@@ -246,6 +255,14 @@ def apply_to_system(values: Mapping[str, float], system: SystemParameters) -> Sy
         fluid = dataclasses.replace(fluid, air_content=values["air_content"])
     if "supply_pressure" in values:
         supply = dataclasses.replace(supply, supply_pressure=values["supply_pressure"])
+    if "pump_flow" in values:
+        supply = dataclasses.replace(supply, pump_flow=values["pump_flow"])
+    if "supply_margin" in values:
+        supply = dataclasses.replace(supply, margin=values["supply_margin"])
+    if "pump_time_constant" in values:
+        supply = dataclasses.replace(
+            supply, displacement_time_constant=values["pump_time_constant"]
+        )
     piston, rod = system.piston_valve, system.rod_valve
     if "valve_flow_gain" in values:
         factor = values["valve_flow_gain"]
