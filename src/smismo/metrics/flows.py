@@ -43,6 +43,7 @@ def energy_by_mode(
     mode: ArrayLike,
     names: tuple[str, ...],
     constants: plant.PlantConstants | None = None,
+    supply_pressure: ArrayLike | None = None,
 ) -> dict[str, EnergyBalance]:
     """The :class:`EnergyBalance` of the samples in each metering mode [J].
 
@@ -53,7 +54,7 @@ def energy_by_mode(
 
     Parameters
     ----------
-    system, time, state, openings, external_force, constants
+    system, time, state, openings, external_force, constants, supply_pressure
         As for :func:`~smismo.metrics.energy.energy_balance`.
     mode : array_like of int, shape (N,)
         The mode code of each sample (an index into ``names``; negative: none).
@@ -70,7 +71,7 @@ def energy_by_mode(
     codes = np.asarray(mode)
     if codes.shape != t.shape:
         raise ParameterError(f"mode: shape {codes.shape} is not the time's {t.shape}")
-    flows = power_flows(system, states, openings, external_force, constants)
+    flows = power_flows(system, states, openings, external_force, constants, supply_pressure)
     half = _interval_weights(t)
     speed_squared = states[:, 1] ** 2
     out: dict[str, EnergyBalance] = {}
@@ -103,22 +104,45 @@ def _valve_flow_samples(
     return out
 
 
+@jit_entry
+def _supplied_valve_flow_samples(
+    state: NDArray[np.float64],
+    openings: NDArray[np.float64],
+    supply_pressure: NDArray[np.float64],
+    c: plant.PlantConstants,
+) -> NDArray[np.float64]:
+    """:func:`_valve_flow_samples` from a supply line at ``supply_pressure[i]`` [Pa]."""
+    out = np.empty((state.shape[0], 2))
+    for i in range(state.shape[0]):
+        q_p, q_r = plant.supplied_valve_flows(
+            openings[i, 0], openings[i, 1], state[i, 2], state[i, 3], supply_pressure[i], c
+        )
+        out[i, 0], out[i, 1] = q_p, q_r
+    return out
+
+
 def valve_flows(
     system: SystemParameters,
     state: ArrayLike,
     openings: ArrayLike,
     constants: plant.PlantConstants | None = None,
+    supply_pressure: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Each valve's flow [m^3/s] at each sample, shape (N, 2).
 
     Q_p into the piston chamber, Q_r out of the rod chamber
-    (:func:`smismo.plant.valve_flows` at the effective ``openings``).
+    (:func:`smismo.plant.valve_flows` at the effective ``openings``); ``supply_pressure``
+    [Pa], shape (N,): the line's pressure on a supply of its own.
     """
-    return _valve_flow_samples(
+    arrays = (
         np.ascontiguousarray(state, dtype=np.float64),
         np.ascontiguousarray(openings, dtype=np.float64),
-        plant.plant_constants(system) if constants is None else constants,
     )
+    chosen = plant.plant_constants(system) if constants is None else constants
+    if supply_pressure is None:
+        return _valve_flow_samples(*arrays, chosen)
+    line = np.ascontiguousarray(supply_pressure, dtype=np.float64)
+    return _supplied_valve_flow_samples(*arrays, line, chosen)
 
 
 LINE_VOLUMES = ("supply_drawn", "supply_regenerated", "tank_drawn")
@@ -133,6 +157,7 @@ def line_volumes(
     state: ArrayLike,
     openings: ArrayLike,
     constants: plant.PlantConstants | None = None,
+    supply_pressure: ArrayLike | None = None,
 ) -> dict[str, float]:
     """The volumes [m^3] of :data:`LINE_VOLUMES` over a run (trapezoidal rule).
 
@@ -140,7 +165,7 @@ def line_volumes(
     its chamber to (the pump delivers what the chambers draw from the supply line less
     what they pass into it, where that is positive).
     """
-    q = valve_flows(system, state, openings, constants)
+    q = valve_flows(system, state, openings, constants, supply_pressure)
     into = np.column_stack([q[:, 0], -q[:, 1]])  # into each chamber
     x = np.asarray(openings, dtype=float)
     supply = np.column_stack([x[:, 0] >= 0.0, x[:, 1] < 0.0])  # its valve on the supply line

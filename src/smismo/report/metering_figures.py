@@ -82,7 +82,8 @@ def mode_timeline_figure(result: SimulationResult, baseline: SimulationResult | 
     for run, style in ((baseline, {"color": "0.55", "lw": 0.8}), (result, {"lw": 1.0})):
         if run is None:
             continue
-        flows = power_flows(run.system, run.state, run.openings, run.external_force)
+        flows = power_flows(run.system, run.state, run.openings, run.external_force, None,
+                            run.supply_pressure)  # fmt: skip
         power.plot(t, moving_mean(flows["pump"], width) / KILOWATT, label=run.label, **style)
     power.set(ylabel=f"pump power p_s Q_s [kW], {1e3 * _MEAN_TIME:g} ms mean", xlabel="time t [s]")
     for axis in axes[:, 0]:

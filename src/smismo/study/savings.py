@@ -136,9 +136,10 @@ def mode_summary(result: SimulationResult, baseline: SimulationResult | None = N
     constants = result.plant_constants() if result.scenario.axis.valves.active else None
     time, state, openings = result.time[done], result.state[done], result.openings[done]
     force, mode = result.external_force[done], result.mode[done]
-    total = energy_balance(result.system, time, state, openings, force, constants)
+    line = None if result.supply_pressure is None else result.supply_pressure[done]
+    total = energy_balance(result.system, time, state, openings, force, constants, line)
     by_mode = energy_by_mode(result.system, time, state, openings, force, mode, MODE_NAMES,
-                             constants)  # fmt: skip
+                             constants, line)  # fmt: skip
     pump = total.pump if total.pump > 0 else math.nan
     residuals = [abs(total.residual)] + [abs(e.residual) for e in by_mode.values()]
     step = result.scenario.sample_time
@@ -150,7 +151,7 @@ def mode_summary(result: SimulationResult, baseline: SimulationResult | None = N
         },
         energy=by_mode,
         total=total,
-        volumes=line_volumes(result.system, time, state, openings, constants),
+        volumes=line_volumes(result.system, time, state, openings, constants, line),
         switching=switching(
             time,
             mode,
@@ -158,7 +159,7 @@ def mode_summary(result: SimulationResult, baseline: SimulationResult | None = N
             result.velocity[done],
             result.velocity_reference[done],
             baseline_velocity=None if baseline is None else baseline.velocity[done],
-            flows=valve_flows(result.system, state, openings, constants),
+            flows=valve_flows(result.system, state, openings, constants, line),
             directions=_DIRECTIONS[mode],
         ),
         lowest_absolute_pressure=result.lowest_pressure + result.system.fluid.atmospheric_pressure,
