@@ -53,6 +53,7 @@ from smismo.plant.components import (
     piston_force,
     piston_pressure_for_flow,
     rod_pressure_for_flow,
+    supplied_valve_flow_slopes,
     supplied_valve_flows,
     valve_flow_slopes,
     valve_flows,
@@ -111,6 +112,7 @@ from smismo.plant.stiffness import (
     fastest_rate,
     local_rate,
     rate_bound,
+    supplied_rate_bound,
 )
 
 __all__ = [
@@ -162,7 +164,9 @@ __all__ = [
     "state_rates",
     "state_size",
     "supplied_power_flows",
+    "supplied_rate_bound",
     "supplied_state_rates",
+    "supplied_valve_flow_slopes",
     "supplied_valve_flows",
     "valve_flow_slopes",
     "valve_flows",

@@ -29,6 +29,7 @@ __all__ = [
     "piston_force",
     "piston_pressure_for_flow",
     "rod_pressure_for_flow",
+    "supplied_valve_flow_slopes",
     "supplied_valve_flows",
     "valve_flow_slopes",
     "valve_flows",
@@ -167,10 +168,18 @@ def valve_flow_slopes(
     x_vp: float, x_vr: float, p_p: float, p_r: float, c: PlantConstants
 ) -> tuple[float, float, float, float]:
     """Partial derivatives (dQ_p/dx_vp, dQ_p/dp_p, dQ_r/dx_vr, dQ_r/dp_r) of the flows."""
+    return supplied_valve_flow_slopes(x_vp, x_vr, p_p, p_r, c.supply_pressure, c)
+
+
+@jit
+def supplied_valve_flow_slopes(
+    x_vp: float, x_vr: float, p_p: float, p_r: float, p_s: float, c: PlantConstants
+) -> tuple[float, float, float, float]:
+    """:func:`valve_flow_slopes` from a supply line at the gauge pressure ``p_s`` [Pa]."""
     width, root, inverse = c.laminar_pressure, c.root_laminar, c.inverse_laminar
     k_p, k_r = _gains(x_vp, x_vr, c)
-    drop_p = c.supply_pressure - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
-    drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else c.supply_pressure - p_r
+    drop_p = p_s - p_p if x_vp >= 0.0 else p_p - c.tank_pressure
+    drop_r = p_r - c.tank_pressure if x_vr >= 0.0 else p_s - p_r
     # d(drop)/dp is -1 towards supply, +1 towards tank (straight-line code: vectorised)
     toward_p = -k_p if x_vp >= 0.0 else k_p
     toward_r = k_r if x_vr >= 0.0 else -k_r

@@ -12,15 +12,19 @@ and for the machine :data:`MACHINE_FLOWS`.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
-from smismo.plant.components import clipped_openings, supplied_valve_flows, valve_openings
+from smismo.plant.components import clipped_openings, supplied_valve_flows
 from smismo.plant.constants import PlantConstants
 from smismo.plant.equations import spool_rates, supplied_state_rates
 from smismo.plant.laws import signed_sqrt_slope
 from smismo.plant.power import supplied_power_flows
+from smismo.plant.stiffness import supplied_rate_bound
 from smismo.plant.supply import (
     CONSTANT,
     LOAD_SENSING,
@@ -32,7 +36,14 @@ from smismo.plant.supply import (
     supply_rates,
 )
 
-__all__ = ["MACHINE_FLOWS", "axis_draw", "line_pressure", "machine_derivatives", "machine_rate"]
+__all__ = [
+    "MACHINE_FLOWS",
+    "axis_draw",
+    "line_fastest_rate",
+    "line_pressure",
+    "machine_derivatives",
+    "machine_rate",
+]
 
 MACHINE_FLOWS = ("shaft", "hydraulic", "relief")
 """The machine's power flows [W]: into the pump's shaft ``Q_g p_s / eta_hm``, out of the
@@ -160,35 +171,71 @@ def machine_rate(
     constants: tuple[PlantConstants, ...],
     s: SupplyConstants,
 ) -> float:
-    """Bound of the line's fastest eigenvalue magnitude [1/s], for sizing integrator steps.
+    """Bound of the machine's fastest eigenvalue magnitude near its state [1/s].
 
-    The largest of the line's pressure rate ``(g_relief + sum k_v |x_v| ds/d(dp)) / C``
-    (over the valves open to it), the pump regulator's ``1 / tau_eps`` and
+    Each axis' :func:`~smismo.plant.supplied_rate_bound` at the line's pressure, and the
+    line's: its pressure rate ``(g_relief + sum k_v |x_v| ds/d(dp)) / C`` (over the
+    valves open to it), the pump regulator's ``1 / tau_eps`` and
     ``sqrt(eta_v Q_max / (C dp_band tau_eps))``, and the signal line's ``1 / tau_ls``.
-    The axes' own rates are :func:`~smismo.plant.local_rate`'s.
     """
-    if s.kind == CONSTANT:
-        return 0.0
-    p_s = line[0]
+    p_s = line_pressure(line, s)
+    rate = 0.0
     slope = s.relief_gain if p_s > s.relief_pressure else 0.0
     for a in range(axes.shape[0]):
         c = constants[a]
-        x_vp, x_vr = valve_openings(axes[a], commands[a], c)
+        if c.spool_dynamics:
+            x_vp, x_vr = clipped_openings(axes[a, 4], axes[a, 6], c)
+        else:
+            x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
+        p_p, p_r = axes[a, 2], axes[a, 3]
+        rate = max(rate, supplied_rate_bound(axes[a, 0], axes[a, 1], p_p, p_r, x_vp, x_vr,
+                                             p_s, c))  # fmt: skip
         gain = 1.0 + abs(c.flow_asymmetry)
         if x_vp > 0.0:
-            drop = p_s - axes[a, 2]
-            slope += c.piston_flow_gain * gain * x_vp * signed_sqrt_slope(drop, c.laminar_pressure)
+            slope += (
+                c.piston_flow_gain * gain * x_vp * signed_sqrt_slope(p_s - p_p, c.laminar_pressure)
+            )
         if x_vr < 0.0:
-            drop = p_s - axes[a, 3]
-            slope += c.rod_flow_gain * gain * -x_vr * signed_sqrt_slope(drop, c.laminar_pressure)
+            slope += (
+                c.rod_flow_gain * gain * -x_vr * signed_sqrt_slope(p_s - p_r, c.laminar_pressure)
+            )
+    if s.kind == CONSTANT:
+        return rate
     capacitance = line_capacitance(p_s, s)
-    rate = slope / capacitance
+    rate = max(rate, slope / capacitance)
     if s.kind == PRESSURE_COMPENSATED or s.kind == LOAD_SENSING:
         tau = s.displacement_time_constant
-        loop = np.sqrt(
-            s.volumetric_efficiency * s.pump_flow / (capacitance * s.regulation_band * tau)
-        )
-        rate = max(rate, 1.0 / tau, loop)
+        gain = s.volumetric_efficiency * s.pump_flow / s.regulation_band
+        rate = max(rate, 1.0 / tau, np.sqrt(gain / (capacitance * tau)))
     if s.kind == LOAD_SENSING:
         rate = max(rate, 1.0 / s.signal_time_constant)
     return rate
+
+
+def line_fastest_rate(s: SupplyConstants, constants: Sequence[PlantConstants]) -> float:
+    """Upper bound of the line's fastest eigenvalue magnitude over its domain [1/s].
+
+    The largest of: the line's pressure rate with the relief valve open and every valve
+    on it fully open inside its laminar region, ``(g_relief + sum k_v 5 / (4 sqrt(dp_l)))
+    / C_line``; the pump regulator's ``1 / tau_eps`` and
+    ``sqrt(eta_v Q_max / (C_line dp_band tau_eps))``; the signal line's ``1 / tau_ls``;
+    with the oil and hose alone (the accumulator only slows it). Zero for the constant
+    source. The machine sizes its steps' bound with it, as a single run with
+    :func:`~smismo.plant.fastest_rate`.
+    """
+    if s.kind == CONSTANT:
+        return 0.0
+    slope = s.relief_gain
+    for c in constants:
+        gain = 1.0 + abs(c.flow_asymmetry)
+        slope += (
+            (c.piston_flow_gain + c.rod_flow_gain) * gain * 1.25 / math.sqrt(c.laminar_pressure)
+        )
+    rates = [slope / s.line_capacitance]
+    if s.kind in (PRESSURE_COMPENSATED, LOAD_SENSING):
+        tau = s.displacement_time_constant
+        loop = s.volumetric_efficiency * s.pump_flow / (s.line_capacitance * s.regulation_band)
+        rates += [1.0 / tau, math.sqrt(loop / tau)]
+    if s.kind == LOAD_SENSING:
+        rates.append(1.0 / s.signal_time_constant)
+    return max(rates)

@@ -9,11 +9,11 @@ from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
 from smismo._vecmath import larger
-from smismo.plant.components import chamber_volumes, valve_flow_slopes, valve_openings
+from smismo.plant.components import chamber_volumes, supplied_valve_flow_slopes, valve_openings
 from smismo.plant.constants import PlantConstants
 from smismo.plant.laws import smooth_sign_slope
 
-__all__ = ["fastest_rate", "local_rate", "rate_bound"]
+__all__ = ["fastest_rate", "local_rate", "rate_bound", "supplied_rate_bound"]
 
 
 @jit_entry
@@ -38,9 +38,24 @@ def rate_bound(
     x_p: float, v: float, p_p: float, p_r: float, x_vp: float, x_vr: float, c: PlantConstants
 ) -> float:
     """:func:`local_rate` [1/s] from the state's scalars and the valve openings [-]."""
+    return supplied_rate_bound(x_p, v, p_p, p_r, x_vp, x_vr, c.supply_pressure, c)
+
+
+@jit
+def supplied_rate_bound(
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    x_vp: float,
+    x_vr: float,
+    p_s: float,
+    c: PlantConstants,
+) -> float:
+    """:func:`rate_bound` [1/s] from a supply line at the gauge pressure ``p_s`` [Pa]."""
     v_p, v_r = chamber_volumes(x_p, c)
     beta_p = beta_r = c.bulk_modulus
-    _, dq_p_dp, _, dq_r_dp = valve_flow_slopes(x_vp, x_vr, p_p, p_r, c)
+    _, dq_p_dp, _, dq_r_dp = supplied_valve_flow_slopes(x_vp, x_vr, p_p, p_r, p_s, c)
     rate = larger(beta_p / v_p * abs(dq_p_dp), beta_r / v_r * abs(dq_r_dp))
     stiffness = beta_p * c.piston_area**2 / v_p + beta_r * c.rod_area**2 / v_r
     rate = larger(rate, math.sqrt(stiffness * c.inverse_mass))

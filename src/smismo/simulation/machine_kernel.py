@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
 from smismo.control.controller import ControllerArrays
-from smismo.plant import PlantConstants, clipped_openings, rate_bound
+from smismo.plant import PlantConstants
 from smismo.plant.machine import machine_derivatives, machine_rate
 from smismo.plant.supply import ACCUMULATOR, SupplyConstants
 from smismo.simulation.kernel import all_finite
@@ -39,6 +39,7 @@ __all__ = [
     "log_sample",
     "machine_scratch",
     "run_machine",
+    "switch_pump",
 ]
 
 
@@ -130,10 +131,11 @@ def advance_machine(
     """Advance the axes and the line over sample ``k`` with the commands and forces held.
 
     ``axes`` (N, n) and ``line`` (4,) in place; ``forces`` (N, K); ``planned`` the
-    pressure-compensated pump's set point [Pa] (NaN: the supply pressure). First the
-    accumulator's pressure switch, read at the sample; then as many Runge-Kutta steps as
-    the fastest of the axes and the line asks for, the power flows integrated with them
-    into ``scratch.energy`` and ``scratch.machine``.
+    pressure-compensated pump's set point [Pa] (NaN: the supply pressure). As many
+    Runge-Kutta steps as the fastest of the axes and the line asks for
+    (:func:`~smismo.plant.machine.machine_rate`), the power flows integrated with them
+    into ``scratch.energy`` and ``scratch.machine``; the accumulator's pump as
+    :func:`switch_pump` set it at the sample's start.
     """
     count, n = axes.shape
     k_axes, k_line, k_power, k_machine = (
@@ -141,21 +143,8 @@ def advance_machine(
     )  # fmt: skip
     trial_axes, trial_line = scratch.trial_axes, scratch.trial_line
     energy, machine = scratch.energy, scratch.machine
-    if s.kind == ACCUMULATOR:  # the pressure switch, read at the sample
-        if line[0] < s.cut_in_pressure:
-            line[3] = 1.0
-        elif line[0] > s.cut_out_pressure:
-            line[3] = 0.0
-    steps = substeps(machine_rate(axes, line, commands, constants, s), sample_time,
-                     step_limit, max_substeps)  # fmt: skip
-    for a in range(count):  # each axis' local_rate, from its scalars (no views)
-        c = constants[a]
-        if c.spool_dynamics:
-            x_vp, x_vr = clipped_openings(axes[a, 4], axes[a, 6], c)
-        else:
-            x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
-        rate = rate_bound(axes[a, 0], axes[a, 1], axes[a, 2], axes[a, 3], x_vp, x_vr, c)
-        steps = max(steps, substeps(rate, sample_time, step_limit, max_substeps))
+    rate = machine_rate(axes, line, commands, constants, s)
+    steps = substeps(rate, sample_time, step_limit, max_substeps)
     h = sample_time / steps
     for _ in range(steps):
         for stage in range(4):
@@ -195,6 +184,16 @@ def advance_machine(
                 k_machine[0, i] + 2.0 * k_machine[1, i] + 2.0 * k_machine[2, i]
                 + k_machine[3, i]
             )  # fmt: skip
+
+
+@jit
+def switch_pump(line: NDArray[np.float64], s: SupplyConstants) -> None:
+    """The accumulator's pressure switch, read at the start of a sample: ``line[3]``."""
+    if s.kind == ACCUMULATOR:
+        if line[0] < s.cut_in_pressure:
+            line[3] = 1.0
+        elif line[0] > s.cut_out_pressure:
+            line[3] = 0.0
 
 
 @jit
@@ -263,6 +262,7 @@ def run_machine(
     for k in range(samples):
         if not (all_finite(axes.ravel()) and all_finite(line)):
             return k
+        switch_pump(line, s)
         log_sample(axes, line, scratch, k, log)
         for a in range(count):
             controller, loop = controllers[a], loops[a]

@@ -27,6 +27,7 @@ from smismo.simulation.machine_kernel import (
     advance_machine,
     log_end,
     log_sample,
+    switch_pump,
 )
 
 __all__ = ["run_machine_stepwise"]
@@ -64,9 +65,11 @@ def run_machine_stepwise(
         step_limit, max_substeps, scratch,
     )  # fmt: skip
     record = bound_entry(log_sample, axes, line, scratch, 0, log)
+    switch = bound_entry(switch_pump, line, s)
     for k in range(samples):
         if not (np.isfinite(axes).all() and np.isfinite(line).all()):
             return k
+        switch(line, s)
         record(axes, line, scratch, k, log)
         for a, session in enumerate(sessions):
             measured = axes[a, 1:4] + noise[a, k]
