@@ -14,6 +14,7 @@ from smismo.params import OperatingCondition, SystemParameters
 from smismo.scenario import preset
 from smismo.simulation import prepare_batch, simulate
 from smismo.simulation.machine import MachineAxis, MachineResult, simulate_machine
+from smismo.simulation.result import MachineEnergy
 from smismo.study.comparison import summarise
 from smismo.study.savings import build_metered
 from smismo.supply import SUPPLY_KINDS, Supply
@@ -71,10 +72,15 @@ def test_the_energy_balance_closes_from_the_shaft_to_the_work(
     assert run.axes["boom"].completed == run.line.shape[0]
     assert energy.residual_share <= 1e-4  # the target is 0.5 %
     assert energy.shaft >= energy.hydraulic > 0.0
-    if kind != "constant":
-        efficiency = SYSTEM.supply.volumetric_efficiency * SYSTEM.supply.hydromechanical_efficiency
-        assert energy.pump_loss > 0.0
-        assert energy.hydraulic / energy.shaft <= efficiency + 1e-12
+    if kind != "constant":  # the shaft's energy again, from the logged line (trapezoid)
+        supply = Supply(kind=kind)
+        p_s, displacement, charging = run.line[:, 0], run.line[:, 1], run.line[:, 3]
+        share = {"fixed-relief": np.ones_like(p_s), "accumulator": charging}
+        geometric = share.get(kind, np.clip(displacement, 0.0, 1.0)) * supply.pump_flow
+        power = geometric * p_s / supply.hydromechanical_efficiency
+        step = run.axes["boom"].scenario.sample_time
+        logged = float(np.sum(0.5 * (power[1:] + power[:-1])) * step)
+        assert logged == pytest.approx(energy.shaft, rel=0.02)
 
 
 def test_the_pumps_that_follow_the_load_take_less_than_the_fixed_one(
@@ -125,8 +131,14 @@ def test_bad_machines_are_refused(horizontal: MachineAxis) -> None:
     shorter = dataclasses.replace(horizontal, name="arm", scenario=preset("press-cycle"))
     with pytest.raises(ParameterError, match="same sample time and length"):
         simulate_machine([horizontal, shorter], Supply())
+    compensated = Supply(kind="pressure-compensated")
     with pytest.raises(ParameterError, match=r"planned has shape \(3,\)"):
-        simulate_machine([horizontal], Supply(), planned=np.zeros(3))
+        simulate_machine([horizontal], compensated, planned=np.zeros(3))
+    samples = horizontal.scenario.samples
+    with pytest.raises(ParameterError, match=r"planned: set points .* out of range"):
+        simulate_machine([horizontal], compensated, planned=np.full(samples, -1.0))
+    with pytest.raises(ParameterError, match="a set point plan is for"):
+        simulate_machine([horizontal], Supply(kind="load-sensing"), planned=np.zeros(samples))
     with pytest.raises(ParameterError, match="step_limit"):
         simulate_machine([horizontal], Supply(), step_limit=3.0)
 
@@ -140,6 +152,26 @@ def test_supply_parameters_are_checked() -> None:
         Supply(kind="accumulator", cut_in_pressure=225.0 * BAR, cut_out_pressure=220.0 * BAR)
     with pytest.raises(ParameterError, match=r"volumetric_efficiency = 1.2 is out of range"):
         Supply(volumetric_efficiency=1.2)
+    with pytest.raises(ParameterError, match=r"above the pump's regulation"):
+        Supply(kind="pressure-compensated", relief_pressure=212.0 * BAR)
+
+
+def test_a_residual_that_cancels_still_counts() -> None:
+    """The balance's share adds the residuals' magnitudes: opposite errors cannot hide."""
+    energy = MachineEnergy(
+        shaft=100.0, pump_loss=10.0, hydraulic=90.0, relief_loss=0.0, stored=0.0,
+        axes={"a": 85.0}, axis_residuals={"a": -5.0},
+    )  # fmt: skip
+    assert energy.residual == 0.0
+    assert energy.residual_share == pytest.approx(0.1)
+
+
+def test_a_line_too_small_for_its_steps_is_stepped_and_flagged(horizontal: MachineAxis) -> None:
+    """A tiny line asks for many steps; its pressure stays a pressure, or is flagged."""
+    run = simulate_machine([horizontal], Supply(kind="load-sensing", line_volume=1e-5))
+    assert run.line_status == "ok" or np.nanmin(run.supply_pressure) < 0.0
+    if run.line_status == "ok":
+        assert run.energy.residual_share <= 1e-3
 
 
 def test_simulate_runs_a_supply_of_its_own_as_a_machine_of_one_axis(

@@ -146,6 +146,13 @@ class Supply(Validated):
             return
         if self.relief_pressure <= self.supply_pressure:
             self._fail("relief_pressure", f"must be above supply.supply_pressure = {p_s} Pa")
+        top = self.supply_pressure + self.regulation_band
+        if self.kind in ("pressure-compensated", "load-sensing") and self.relief_pressure <= top:
+            self._fail(
+                "relief_pressure",
+                f"must be above the pump's regulation, supply.supply_pressure + "
+                f"supply.regulation_band = {format_number(top)} Pa",
+            )
         if self.kind == "accumulator":
             self._check_accumulator()
 

@@ -247,8 +247,8 @@ def prepare_batch(
     fed = next((system.supply.kind for system in systems if system.supply.dynamic), None)
     if fed is not None:
         raise ParameterError(
-            f"supply.kind = {fed} is not batched: the batch kernel runs the constant source "
-            "(simulate runs a supply of its own, a run at a time)"
+            f"supply.kind = {fed} is not batched: allowed constant (simulate runs a supply "
+            "of its own, a run at a time)"
         )
     if len(seeds) != count:
         raise ParameterError(f"seeds: {len(seeds)} seeds for {count} runs")

@@ -32,7 +32,7 @@ from smismo.control.realisation import Realisation
 from smismo.errors import ParameterError
 from smismo.params import SystemParameters
 from smismo.plant import POWER_FLOWS
-from smismo.plant.machine import MACHINE_FLOWS, axis_draw
+from smismo.plant.machine import MACHINE_FLOWS, axis_draw, line_fastest_rate
 from smismo.plant.supply import CONSTANT, SupplyConstants, stored_energy, supply_constants
 from smismo.scenario import Scenario
 from smismo.simulation.kernel import MAX_ORDER
@@ -90,7 +90,8 @@ class MachineResult:
         Over the completed samples.
     flows : ndarray, shape (K + 1, 3)
         :data:`~smismo.plant.machine.MACHINE_FLOWS` integrated from the start to each
-        sample instant [J] (NaN past a run's end; zero on the constant source).
+        sample instant [J] (NaN past a run's end; on the constant source, what the axes
+        drew).
     """
 
     supply: Supply
@@ -103,6 +104,18 @@ class MachineResult:
     def supply_pressure(self) -> NDArray[np.float64]:
         """The line's gauge pressure at each sample [Pa]."""
         return self.line[:, 0]
+
+    @property
+    def line_status(self) -> str:
+        """``ok``, or ``cavitation`` where the line's pressure fell below cavitation.
+
+        The fluid's cavitation pressure; the line has no law below it, so such a run is
+        outside the model.
+        """
+        system = next(iter(self.axes.values())).system
+        floor = system.model.cavitation_pressure - system.fluid.atmospheric_pressure
+        lowest = np.nanmin(self.supply_pressure) if np.isfinite(self.supply_pressure).any() else 0.0
+        return "cavitation" if lowest < floor else "ok"
 
     @property
     def time(self) -> NDArray[np.float64]:
@@ -149,6 +162,30 @@ def _checked(axes: Sequence[MachineAxis]) -> None:
             raise ParameterError("every axis needs the same model.spool_dynamics")
 
 
+def _checked_plan(
+    planned: NDArray[np.float64] | None, supply: Supply, samples: int
+) -> NDArray[np.float64]:
+    """The set points, checked: one per sample, within the tank and relief pressures."""
+    if planned is None:
+        return np.full(samples, math.nan)
+    if supply.kind != "pressure-compensated":
+        raise ParameterError(
+            f"planned: a set point plan is for supply.kind = pressure-compensated, "
+            f"not {supply.kind}"
+        )
+    plan = np.ascontiguousarray(planned, dtype=np.float64)
+    if plan.shape != (samples,):
+        raise ParameterError(f"planned has shape {plan.shape}: allowed ({samples},)")
+    given = plan[~np.isnan(plan)]
+    low, high = supply.tank_pressure, supply.relief_pressure
+    if given.size and not (np.all(given > low) and np.all(given < high)):
+        raise ParameterError(
+            f"planned: set points from {given.min():g} to {given.max():g} Pa are out of "
+            f"range: allowed ({low:g}, {high:g}) Pa (the tank and relief pressures), or NaN"
+        )
+    return plan
+
+
 def _loop(controller: Realisation, start: NDArray[np.float64], position: float) -> AxisLoop:
     order = controller.order
     z = np.ascontiguousarray(start, dtype=np.float64).reshape(order, 1).copy()
@@ -188,11 +225,7 @@ def simulate_machine(
         raise ParameterError(f"step_limit = {step_limit:g} is out of range: allowed (0, 2.5]")
     scenario = axes[0].scenario
     samples = scenario.samples
-    if planned is None:
-        planned = np.full(samples, math.nan)
-    planned = np.ascontiguousarray(planned, dtype=np.float64)
-    if planned.shape != (samples,):
-        raise ParameterError(f"planned has shape {planned.shape}: allowed ({samples},)")
+    planned = _checked_plan(planned, supply, samples)
     systems = [dataclasses.replace(axis.system, supply=supply) for axis in axes]
     begins = [
         run_start(system, axis.controller, axis.scenario)
@@ -217,9 +250,13 @@ def simulate_machine(
         axis_energy=np.full((count, samples + 1, 12), np.nan),
         machine_energy=np.full((samples + 1, 3), np.nan),
     )
+    line_bound = math.ceil(scenario.sample_time * line_fastest_rate(s, constants) / step_limit)
     max_substeps = max(
-        substep_bound(begin.system, scenario.sample_time, step_limit, begin.constants)
-        for begin in begins
+        line_bound,
+        *(
+            substep_bound(begin.system, scenario.sample_time, step_limit, begin.constants)
+            for begin in begins
+        ),
     )
     references = np.ascontiguousarray(np.stack([axis.scenario.references() for axis in axes]))
     forces = np.ascontiguousarray(np.stack([axis.scenario.forces() for axis in axes]))

@@ -75,22 +75,31 @@ class MachineEnergy:
     axis_residuals: dict[str, float]
 
     @property
+    def line_residual(self) -> float:
+        """What the line's balance leaves over [J]: ``hydraulic - relief - stored - drawn``."""
+        return self.hydraulic - self.relief_loss - self.stored - sum(self.axes.values())
+
+    @property
     def residual(self) -> float:
         """What the balance from the shaft to the axes' work leaves over [J].
 
-        ``shaft - pump_loss - relief_loss - stored - sum(axes)`` less each axis' own
-        residual: the integration's error of the whole chain.
+        The line's residual plus each axis' own (the chain's balances added): the
+        integration's error of the whole chain. ``pump_loss`` is ``shaft - hydraulic`` by
+        definition, so the pump's own balance is not part of it.
         """
-        line = self.hydraulic - self.relief_loss - self.stored - sum(self.axes.values())
-        return line + sum(self.axis_residuals.values())
+        return self.line_residual + sum(self.axis_residuals.values())
 
     @property
     def residual_share(self) -> float:
-        """:attr:`residual` as a share of the shaft energy [-].
+        """The residuals' magnitudes as a share of the energy through the chain [-].
 
-        A constant source's shaft energy is what the axes drew (an ideal source).
+        ``(|line residual| + sum |axis residual|) / max(shaft, sum |drawn|)``: the parts
+        cannot cancel, and a run whose shaft took no energy is still measured (a constant
+        source's shaft energy is what the axes drew). NaN only where nothing flowed.
         """
-        return abs(self.residual) / self.shaft if self.shaft > 0.0 else math.nan
+        parts = abs(self.line_residual) + sum(abs(r) for r in self.axis_residuals.values())
+        through = max(self.shaft, sum(abs(d) for d in self.axes.values()))
+        return parts / through if through > 0.0 else math.nan
 
 
 @dataclass(frozen=True, slots=True)

@@ -295,6 +295,11 @@ def _on_own_supply(
             f"supply.kind = {kind}: the linear model is fed by the constant source; plant = "
             "linear is allowed only with supply.kind = constant"
         )
+    if scenario.axis.active:
+        raise ParameterError(
+            f"supply.kind = {kind} runs the ideal axis: the scenario's axis effects (delays, "
+            "dead band) are allowed only with supply.kind = constant"
+        )
     chosen = seed if seed is None or isinstance(seed, int) else tuple(seed)
     axis = MachineAxis("axis", system, controller, scenario, chosen)
     return simulate_machine([axis], system.supply, step_limit=step_limit).axes["axis"]
