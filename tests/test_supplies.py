@@ -78,6 +78,8 @@ def test_the_supply_that_follows_the_load_takes_the_least(press: list[SupplyRun]
     fixed = ("lqi", "fixed-relief", False)
     assert shaft[sensing] < shaft[("lqi", "constant", False)] < shaft[fixed]
     assert shaft[BASELINE] < shaft[("lqi", "constant", False)]
+    # what the docs say of the press: SMISMO on load sensing takes less than the baseline
+    assert shaft[sensing] < 0.8 * shaft[BASELINE]
 
 
 def test_smismo_machine_prints_and_writes_the_comparison(

@@ -14,7 +14,7 @@ from smismo.report.supply_figures import supply_cycle_figure
 from smismo.report.supply_tables import supply_comparison_table
 from smismo.report.tables import write_table
 from smismo.scenario.machines import MACHINES
-from smismo.study.supplies import SUPPLY_CASES, supply_comparison
+from smismo.study.supplies import supply_comparison
 
 __all__ = ["add_commands"]
 
@@ -44,11 +44,10 @@ def _machine(args: argparse.Namespace) -> int:
     config = configuration(args)
     runs = supply_comparison(args.machine, config.system, config.operating_point)
     header, rows = supply_comparison_table(runs)
-    cases = len(SUPPLY_CASES)
     print(
         f"The {args.machine}'s duty cycle: independent metering (an LQI per axis, the rod "
-        f"pressure at its reference) on {cases - 1} supplies, and coupled metering on load "
-        "sensing"
+        "pressure at its reference) on every supply kind, the pressure-compensated pump "
+        "also at the planned pressure, and coupled metering on load sensing"
     )
     print(table(header, rows))
     if args.out is not None:

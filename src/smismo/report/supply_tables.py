@@ -82,6 +82,7 @@ def supply_comparison_table(runs: Sequence[SupplyRun]) -> tuple[list[str], list[
             [f"velocity RMSE, {name} [mm/s]", *(_mm(run.velocity_rmse[name]) for run in runs)]
         )
     rows += [
+        ["line", *(run.result.line_status for run in runs)],
         [
             "lowest supply pressure [bar]",
             *(_bar(float(np.nanmin(run.result.supply_pressure))) for run in runs),
@@ -100,7 +101,7 @@ def supply_comparison_table(runs: Sequence[SupplyRun]) -> tuple[list[str], list[
         rows.append(
             [
                 "energy into the line saved against the constant source [%]",
-                *(_saved(e.hydraulic, theirs) for e in energies),
+                *(_saving(run, run.result.energy.hydraulic, constant, theirs) for run in runs),
             ]
         )
     if baseline is not None:
@@ -108,7 +109,7 @@ def supply_comparison_table(runs: Sequence[SupplyRun]) -> tuple[list[str], list[
         rows.append(
             [
                 "shaft energy saved against coupled metering on load sensing [%]",
-                *(_saved(e.shaft, theirs) for e in energies),
+                *(_saving(run, run.result.energy.shaft, baseline, theirs) for run in runs),
             ]
         )
     return header, rows
@@ -120,3 +121,8 @@ def _mm(value: float) -> str:
 
 def _saved(ours: float, theirs: float) -> str:
     return f"{100 * (1.0 - ours / theirs):.1f}" if theirs > 0 else "n/a"
+
+
+def _saving(run: SupplyRun, ours: float, other: SupplyRun, theirs: float) -> str:
+    """A saving, or n/a where either run stopped early (its energy is a part's)."""
+    return _saved(ours, theirs) if run.completed and other.completed else "n/a"

@@ -128,13 +128,14 @@ def supply_comparison(
     chosen = SystemParameters() if system is None else system
     point = OperatingCondition() if condition is None else condition
     duty = machine_duty(machine)
+    supplies = {kind: dataclasses.replace(chosen.supply, kind=kind) for _, kind, _ in cases}
     designed: dict[str, list[MachineAxis]] = {}
     runs = []
     for controller, kind, planned in cases:
         if controller not in designed:
             designed[controller] = machine_axes(duty, controller, chosen, point)
         axes = designed[controller]
-        supply = dataclasses.replace(chosen.supply, kind=kind)
+        supply = supplies[kind]  # every kind checked before the first run
         plan = _plan(axes, supply) if planned else None
         result = simulate_machine(axes, supply, planned=plan)
         errors = {
