@@ -62,7 +62,6 @@ def test_simulate_writes_figure_series_and_table(
     assert "| metric |" in (tmp_path / "metrics.md").read_text()
 
 
-@pytest.mark.slow
 def test_simulate_on_a_load_sensing_supply(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
@@ -84,6 +83,7 @@ def test_simulate_on_a_load_sensing_supply(
     assert 0.0 < min(pressures) < max(pressures) <= 230e5
 
 
+@pytest.mark.slow
 def test_compare_linear_and_nonlinear(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     status, out, err = _run(
         capsys, "compare", "--plant", "linear", "--out", str(tmp_path / "linear")
