@@ -113,7 +113,7 @@ def machine_scratch(count: int, width: int) -> MachineScratch:
     )  # fmt: skip
 
 
-@jit_entry
+@jit
 def advance_machine(
     axes: NDArray[np.float64],
     line: NDArray[np.float64],
