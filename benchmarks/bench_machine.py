@@ -45,7 +45,7 @@ def _axes() -> list[MachineAxis]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=15, help="timings per way (default 15)")
+    parser.add_argument("--rounds", type=int, default=25, help="timings per way (default 25)")
     args = parser.parse_args()
     axes = _axes()
 
