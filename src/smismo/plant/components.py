@@ -25,6 +25,7 @@ __all__ = [
     "end_stop_force",
     "end_stop_slopes",
     "friction_force",
+    "line_flows",
     "openings_of",
     "piston_force",
     "piston_pressure_for_flow",
@@ -137,6 +138,21 @@ def supplied_valve_flows(
         k_p * x_vp * orifice_root(drop_p, width, root, inverse),
         k_r * x_vr * orifice_root(drop_r, width, root, inverse),
     )
+
+
+@jit
+def line_flows(q_p: float, q_r: float, x_vp: float, x_vr: float) -> tuple[float, float]:
+    """The flows [m^3/s] the valves draw from the supply line and pass into the tank line.
+
+    From the valve flows ``q_p`` (into the piston chamber) and ``q_r`` (out of the rod
+    chamber) at openings ``x_vp, x_vr`` [-], whose signs choose each valve's line;
+    negative: the other way (a chamber above the supply pushing oil into its line).
+    """
+    piston_from_supply = x_vp >= 0.0
+    rod_to_tank = x_vr >= 0.0
+    supply_flow = (q_p if piston_from_supply else 0.0) + (0.0 if rod_to_tank else -q_r)
+    tank_flow = (0.0 if piston_from_supply else -q_p) + (q_r if rod_to_tank else 0.0)
+    return supply_flow, tank_flow
 
 
 @jit

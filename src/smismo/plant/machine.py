@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smismo._jit import jit, jit_entry
-from smismo.plant.components import clipped_openings, supplied_valve_flows
+from smismo.plant.components import clipped_openings, line_flows, supplied_valve_flows
 from smismo.plant.constants import PlantConstants
 from smismo.plant.equations import spool_rates, supplied_state_rates
 from smismo.plant.laws import signed_sqrt_slope
@@ -67,7 +67,7 @@ def axis_draw(
     line (the tank pressure where neither is).
     """
     q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
-    drawn = (q_p if x_vp >= 0.0 else 0.0) + (0.0 if x_vr >= 0.0 else -q_r)
+    drawn, _ = line_flows(q_p, q_r, x_vp, x_vr)
     load = c.tank_pressure
     if x_vp > 0.0:
         load = max(load, p_p)

@@ -19,7 +19,12 @@ from numpy.typing import NDArray
 
 from smismo._jit import jit
 from smismo._vecmath import larger
-from smismo.plant.components import end_stop_force, friction_force, supplied_valve_flows
+from smismo.plant.components import (
+    end_stop_force,
+    friction_force,
+    line_flows,
+    supplied_valve_flows,
+)
 from smismo.plant.constants import PlantConstants
 
 __all__ = ["POWER_FLOWS", "power_flows", "power_flows_at", "supplied_power_flows"]
@@ -94,10 +99,9 @@ def supplied_power_flows(
 ) -> Flows:
     """:func:`power_flows` [W] from a supply line at the gauge pressure ``p_s`` [Pa]."""
     q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
+    supply_flow, tank_flow = line_flows(q_p, q_r, x_vp, x_vr)
     piston_from_supply = x_vp >= 0.0
     rod_to_tank = x_vr >= 0.0
-    supply_flow = (q_p if piston_from_supply else 0.0) + (0.0 if rod_to_tank else -q_r)
-    tank_flow = (0.0 if piston_from_supply else -q_p) + (q_r if rod_to_tank else 0.0)
     piston_drop = p_s - p_p if piston_from_supply else p_p - c.tank_pressure
     rod_drop = p_r - c.tank_pressure if rod_to_tank else p_s - p_r
     return (
