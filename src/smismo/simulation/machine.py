@@ -39,7 +39,7 @@ from smismo.simulation.kernel import MAX_ORDER
 from smismo.simulation.loop import lane_law
 from smismo.simulation.machine_kernel import AxisLoop, MachineLog, machine_scratch, run_machine
 from smismo.simulation.machine_stepwise import run_machine_stepwise
-from smismo.simulation.result import MachineEnergy, SimulationResult
+from smismo.simulation.result import MachineEnergy, SimulationResult, metered_signals
 from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.supply import Supply
 
@@ -345,14 +345,8 @@ def _axis_result(
     states = log.states[index]
     reference, mode = scenario.references(), None
     estimate = np.full((scenario.samples, 3), np.nan)
-    if record is not None:  # as a single run's (smismo.simulation.run)
-        done = shared.completed
-        estimate[:done] = record["estimate"][:done]
-        reference = reference.copy()
-        reference[:done, 1] = record["reference"][:done]
-        reference[done:, 1] = np.nan
-        mode = np.full(scenario.samples, -1, dtype=np.int8)
-        mode[:done] = record["mode"][:done]
+    if record is not None:
+        estimate, reference, mode = metered_signals(record, reference, shared.completed)
     return SimulationResult(
         system=begin.system,
         scenario=scenario,

@@ -15,7 +15,7 @@ from smismo.plant import VALVE_LIMIT, PlantConstants, openings_of
 from smismo.scenario import Scenario
 from smismo.simulation.setup import run_constants, run_status
 
-__all__ = ["SIGNALS", "MachineEnergy", "SimulationResult"]
+__all__ = ["SIGNALS", "MachineEnergy", "SimulationResult", "metered_signals"]
 
 SIGNALS: dict[str, str] = {
     "time": "s",
@@ -40,6 +40,27 @@ SIGNALS: dict[str, str] = {
 }
 """Every named signal of a result and its unit (``supply_pressure``: on a supply of its
 own, :mod:`smismo.simulation.machine`)."""
+
+
+def metered_signals(
+    record: dict[str, NDArray[np.float64]], references: NDArray[np.float64], completed: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int8]]:
+    """A metered session's run as a result holds it: ``(estimate, reference, mode)``.
+
+    ``record`` is :meth:`smismo.control.metered.MeteredSession.record`; ``references``
+    (N, 2) the scenario's, whose rod pressure the planned one replaces. Past the
+    ``completed`` samples (a run that stopped) the estimate and the planned reference are
+    NaN and the mode -1.
+    """
+    samples = references.shape[0]
+    estimate = np.full((samples, 3), np.nan)
+    estimate[:completed] = record["estimate"][:completed]
+    reference = references.copy()
+    reference[:completed, 1] = record["reference"][:completed]
+    reference[completed:, 1] = np.nan
+    mode = np.full(samples, -1, dtype=np.int8)
+    mode[:completed] = record["mode"][:completed]
+    return estimate, reference, mode
 
 
 @dataclass(frozen=True, slots=True)

@@ -36,7 +36,7 @@ from smismo.simulation import axis as real_axis
 from smismo.simulation.kernel import MAX_ORDER, AxisRun, LinearPlant, RunLog, run_closed_loop
 from smismo.simulation.machine import MachineAxis, simulate_machine
 from smismo.simulation.predictive import run_predictive
-from smismo.simulation.result import SimulationResult
+from smismo.simulation.result import SimulationResult, metered_signals
 from smismo.simulation.setup import STEP_LIMIT, RunStart, run_start, substep_bound
 from smismo.simulation.stepwise import PROGRESS_PERIOD, LoopInputs, run_stepwise
 from smismo.trim import OperatingPoint
@@ -359,15 +359,8 @@ def _result(
             controller.measurement_offset
             + np.hstack([log.controller, log.inputs]) @ controller.estimate.T
         )
-    else:
-        done = completed  # a sample whose commands stopped being finite is not the run's
-        estimate = np.full((scenario.samples, 3), np.nan)
-        estimate[:done] = record["estimate"][:done]
-        reference = setup.references.copy()
-        reference[:done, 1] = record["reference"][:done]
-        reference[done:, 1] = np.nan
-        mode = np.full(scenario.samples, -1, dtype=np.int8)
-        mode[:done] = record["mode"][:done]
+    else:  # a sample whose commands stopped being finite is not the run's
+        estimate, reference, mode = metered_signals(record, setup.references, completed)
     return SimulationResult(
         system=setup.begin.system,
         scenario=scenario,
