@@ -106,32 +106,19 @@ def _power_samples(
     state: NDArray[np.float64],
     openings: NDArray[np.float64],
     force: NDArray[np.float64],
-    c: plant.PlantConstants,
-) -> NDArray[np.float64]:
-    """:func:`smismo.plant.power_flows_at` at each sample, shape (N, 7) [W]."""
-    out = np.empty((state.shape[0], len(POWER_FLOWS)))
-    for i in range(state.shape[0]):
-        flows = plant.power_flows_at(state[i], openings[i, 0], openings[i, 1], force[i], c)
-        for j in range(len(POWER_FLOWS)):
-            out[i, j] = flows[j]
-    return out
-
-
-@jit_entry
-def _supplied_power_samples(
-    state: NDArray[np.float64],
-    openings: NDArray[np.float64],
-    force: NDArray[np.float64],
     supply_pressure: NDArray[np.float64],
     c: plant.PlantConstants,
 ) -> NDArray[np.float64]:
-    """:func:`_power_samples` from a supply line at ``supply_pressure[i]`` [Pa]."""
+    """:func:`smismo.plant.supplied_power_flows` at each sample, shape (N, 12) [W].
+
+    At the supply line's pressure ``supply_pressure[i]`` [Pa] (the constant source's at
+    every sample where the run has no line of its own).
+    """
     out = np.empty((state.shape[0], len(POWER_FLOWS)))
     for i in range(state.shape[0]):
-        x = state[i]
         flows = plant.supplied_power_flows(
-            x[0], x[1], x[2], x[3], openings[i, 0], openings[i, 1], force[i],
-            supply_pressure[i], c,
+            state[i, 0], state[i, 1], state[i, 2], state[i, 3], openings[i, 0],
+            openings[i, 1], force[i], supply_pressure[i], c,
         )  # fmt: skip
         for j in range(len(POWER_FLOWS)):
             out[i, j] = flows[j]
@@ -175,11 +162,12 @@ def power_flows(
         np.ascontiguousarray(external_force, dtype=np.float64),
     )
     chosen = plant.plant_constants(system) if constants is None else constants
-    if supply_pressure is None:
-        samples = _power_samples(*arrays, chosen)
-    else:
-        pressure = np.ascontiguousarray(supply_pressure, dtype=np.float64)
-        samples = _supplied_power_samples(*arrays, pressure, chosen)
+    pressure = (
+        np.full(arrays[0].shape[0], chosen.supply_pressure)
+        if supply_pressure is None
+        else np.ascontiguousarray(supply_pressure, dtype=np.float64)
+    )
+    samples = _power_samples(*arrays, pressure, chosen)
     return {name: samples[:, i] for i, name in enumerate(POWER_FLOWS)}
 
 

@@ -94,24 +94,16 @@ def energy_by_mode(
 
 @jit_entry
 def _valve_flow_samples(
-    state: NDArray[np.float64], openings: NDArray[np.float64], c: plant.PlantConstants
-) -> NDArray[np.float64]:
-    """:func:`smismo.plant.valve_flows` at each sample [m^3/s], shape (N, 2)."""
-    out = np.empty((state.shape[0], 2))
-    for i in range(state.shape[0]):
-        q_p, q_r = plant.valve_flows(openings[i, 0], openings[i, 1], state[i, 2], state[i, 3], c)
-        out[i, 0], out[i, 1] = q_p, q_r
-    return out
-
-
-@jit_entry
-def _supplied_valve_flow_samples(
     state: NDArray[np.float64],
     openings: NDArray[np.float64],
     supply_pressure: NDArray[np.float64],
     c: plant.PlantConstants,
 ) -> NDArray[np.float64]:
-    """:func:`_valve_flow_samples` from a supply line at ``supply_pressure[i]`` [Pa]."""
+    """:func:`smismo.plant.supplied_valve_flows` at each sample [m^3/s], shape (N, 2).
+
+    At the supply line's pressure ``supply_pressure[i]`` [Pa] (the constant source's at
+    every sample where the run has no line of its own).
+    """
     out = np.empty((state.shape[0], 2))
     for i in range(state.shape[0]):
         q_p, q_r = plant.supplied_valve_flows(
@@ -139,10 +131,12 @@ def valve_flows(
         np.ascontiguousarray(openings, dtype=np.float64),
     )
     chosen = plant.plant_constants(system) if constants is None else constants
-    if supply_pressure is None:
-        return _valve_flow_samples(*arrays, chosen)
-    line = np.ascontiguousarray(supply_pressure, dtype=np.float64)
-    return _supplied_valve_flow_samples(*arrays, line, chosen)
+    line = (
+        np.full(arrays[0].shape[0], chosen.supply_pressure)
+        if supply_pressure is None
+        else np.ascontiguousarray(supply_pressure, dtype=np.float64)
+    )
+    return _valve_flow_samples(*arrays, line, chosen)
 
 
 LINE_VOLUMES = ("supply_drawn", "supply_regenerated", "tank_drawn")
