@@ -32,6 +32,7 @@ LAYERS = (
     ("plant",),
     ("openloop", "trim"),
     ("linear",),
+    ("supplied",),
     ("analysis", "control"),
     ("export",),
     ("scenario",),

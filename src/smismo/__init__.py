@@ -8,7 +8,9 @@ internal and may move. Each name loads its module when it is first used, so that
   ``Load``, ``Supply``, ``ModelOptions``, ``OperatingCondition``, ``Configuration``,
   ``load_config``, ``save_config``.
 - Operating points and linear models: ``OperatingPoint``, ``find_operating_point``,
-  ``operating_point_for``, ``steady_state``, ``Modes``, ``linearise``, ``modes``.
+  ``operating_point_for``, ``steady_state``, ``Modes``, ``linearise``, ``modes``;
+  with a supply line's states, ``SuppliedPoint``, ``find_supplied_point``,
+  ``linearise_supplied``.
 - Analysis: ``structural_properties``, ``modes_along_stroke``, ``coupling_along_stroke``,
   ``frequency_response``, ``relative_gain_array``, ``step_comparison``, ``loop_margins``.
 - Controllers: ``CATALOGUE``, ``build_controller``, ``DesignModel``, ``design_model``,
@@ -185,6 +187,11 @@ if TYPE_CHECKING:
         UncertainParameters,
         default_uncertainty,
     )
+    from smismo.supplied import (
+        SuppliedPoint,
+        find_supplied_point,
+        linearise_supplied,
+    )
     from smismo.trim import (
         OperatingPoint,
         find_operating_point,
@@ -220,6 +227,11 @@ _HOMES = {
         "Modes",
         "linearise",
         "modes",
+    ),
+    "smismo.supplied": (
+        "SuppliedPoint",
+        "find_supplied_point",
+        "linearise_supplied",
     ),
     "smismo.analysis": (
         "structural_properties",
@@ -359,6 +371,7 @@ __all__ = [
     "SimulationResult",
     "SmismoError",
     "StudyDefinition",
+    "SuppliedPoint",
     "Supply",
     "SystemParameters",
     "Timing",
@@ -382,11 +395,13 @@ __all__ = [
     "design_model",
     "design_point",
     "find_operating_point",
+    "find_supplied_point",
     "fit_record",
     "frequency_response",
     "generate_c",
     "generate_structured_text",
     "linearise",
+    "linearise_supplied",
     "load_config",
     "load_controller_file",
     "load_description",

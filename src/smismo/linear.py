@@ -45,6 +45,7 @@ __all__ = [
     "Modes",
     "linearise",
     "modes",
+    "named_model",
     "output_matrix",
     "state_matrices",
     "state_names",
@@ -150,24 +151,40 @@ def linearise(
         inputs ``x_vp, x_vr[, F_ext]``, outputs equal to the states (C = I, D = 0); all
         signals are deviations from the operating point.
     """
+    a, b, e = state_matrices(operating_point, include_position=include_position)
+    states = state_names(operating_point, include_position=include_position)
+    return named_model(a, b, e, states, include_load=include_load, name="smismo_linear")
+
+
+def named_model(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    e: NDArray[np.float64],
+    states: Sequence[str],
+    *,
+    include_load: bool,
+    name: str,
+) -> ct.StateSpace:
+    """The ``StateSpace`` of Jacobians ``(A, B, E)`` with named signals, outputs the states.
+
+    Inputs ``x_vp, x_vr``, and ``F_ext`` [N] (the column ``E``) with ``include_load``.
+    """
     import control as ct
 
-    a, b, e = state_matrices(operating_point, include_position=include_position)
     inputs = list(plant.INPUT_NAMES)
     if include_load:
         b = np.column_stack([b, e])
         inputs.append("F_ext")
-    states = state_names(operating_point, include_position=include_position)
     n = len(states)
     return ct.ss(
         a,
         b,
         np.eye(n),
         np.zeros((n, b.shape[1])),
-        states=states,
+        states=list(states),
         inputs=inputs,
-        outputs=states,
-        name="smismo_linear",
+        outputs=list(states),
+        name=name,
     )
 
 

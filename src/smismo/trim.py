@@ -122,6 +122,7 @@ def find_operating_point(
     piston_pressure: float | None = None,
     lines: tuple[Line | None, Line | None] = (None, None),
     over_pressure: float = 0.0,
+    highest_pressure: float | None = None,
 ) -> OperatingPoint:
     """Find the steady state moving at ``velocity`` with one chamber pressure given.
 
@@ -144,6 +145,10 @@ def find_operating_point(
     over_pressure : float
         How far above the supply pressure a chamber may be, as a fraction of it [-]: a
         chamber that passes oil into the supply line (high-side regeneration) is above it.
+    highest_pressure : float, optional
+        The highest chamber pressure allowed [Pa], instead of the supply pressure and
+        ``over_pressure``: on a line whose pressure follows the load, a chamber open to
+        the tank may be above the line (:mod:`smismo.supplied`).
 
     Returns
     -------
@@ -165,6 +170,8 @@ def find_operating_point(
     if not 0.0 <= over_pressure <= 1.0:
         raise ParameterError(f"over_pressure = {over_pressure:g} is out of range: allowed [0, 1]")
     highest = system.supply.supply_pressure * (1.0 + over_pressure)
+    if highest_pressure is not None:
+        highest = float(highest_pressure)
     x_p = _checked_position(system, position)
     c = plant.plant_constants(system)
     context = f"v = {velocity:g} m/s, F_ext = {external_force / KILONEWTON:g} kN"

@@ -1,7 +1,9 @@
-"""``smismo analyse modes|steps|rga|svd|margins|metering``: the system analysis (thesis ch. 6).
+"""``smismo analyse modes|steps|rga|svd|margins|metering|supply``: the system analysis.
 
-``margins`` analyses the controllers on the sampled loop (:mod:`smismo.cli.margins`),
-``metering`` the independent-metering modes (:mod:`smismo.cli.analyse_metering`).
+The first four are the thesis' chapter 6. ``margins`` analyses the controllers on the
+sampled loop (:mod:`smismo.cli.margins`), ``metering`` the independent-metering modes
+(:mod:`smismo.cli.analyse_metering`), ``supply`` the axis with its supply line's states
+(:mod:`smismo.cli.analyse_supply`).
 
 Each computes first, then writes PNG and SVG figures and CSV tables into ``--out DIR`` and
 prints a short table (or, with ``--json``, the numbers) on stdout; the tables are those of
@@ -38,6 +40,7 @@ from smismo.analysis.structure import characteristic_scale
 from smismo.cli._commands import add_command_parser
 from smismo.cli._parser import CommandLineError
 from smismo.cli.analyse_metering import metering
+from smismo.cli.analyse_supply import supply_analysis
 from smismo.cli.analysis_options import (
     OPTIONS,
     checked_count,
@@ -100,6 +103,7 @@ def add_commands(commands: Any) -> None:
         ("svd", _svd, "singular values, condition number, controllability"),
         ("margins", margins, "every controller's margins: sensitivity, delay, gain, dead band"),
         ("metering", metering, "where each independent-metering mode holds a steady motion"),
+        ("supply", supply_analysis, "the supply line's steady state and modes with the axis"),
     ):
         sub = kinds.add_parser(name, help=summary, description=summary)
         add_operating_point_arguments(sub)

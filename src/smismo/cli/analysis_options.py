@@ -17,6 +17,7 @@ from smismo.analysis.coupling import DEFAULT_FREQUENCY_COUNT, MAX_FREQUENCIES
 from smismo.analysis.stroke import DEFAULT_POSITION_COUNT, MAX_POSITIONS, chosen_positions
 from smismo.cli._parser import CommandLineError, quantity
 from smismo.cli.analyse_metering import metering_options
+from smismo.cli.analyse_supply import supply_options
 from smismo.cli.margins import margins_options
 from smismo.errors import UnitError
 from smismo.params import SystemParameters
@@ -104,6 +105,7 @@ OPTIONS: dict[str, Callable[[argparse._ArgumentGroup], None]] = {
     "svd": svd_options,
     "margins": margins_options,
     "metering": metering_options,
+    "supply": supply_options,
 }
 
 

@@ -71,6 +71,7 @@ from smismo.plant.constants import (
 from smismo.plant.equations import (
     derivatives,
     jacobian,
+    opening_slope,
     spool_rates,
     state_derivative,
     state_jacobian,
@@ -147,6 +148,7 @@ __all__ = [
     "jacobian",
     "line_flows",
     "local_rate",
+    "opening_slope",
     "openings_of",
     "piston_force",
     "piston_pressure_for_flow",

@@ -22,6 +22,7 @@ from smismo.plant.laws import clip_unit, clip_unit_slope, overlap_slope, smooth_
 __all__ = [
     "derivatives",
     "jacobian",
+    "opening_slope",
     "spool_rates",
     "state_derivative",
     "state_jacobian",
@@ -153,7 +154,7 @@ def derivatives(
 
 
 @jit
-def _opening_slope(value: float, c: PlantConstants) -> float:
+def opening_slope(value: float, c: PlantConstants) -> float:
     """d(opening)/d(value) of a command or spool position: the clipping and the overlap."""
     return clip_unit_slope(value) * overlap_slope(clip_unit(value), c.dead_band)
 
@@ -222,8 +223,8 @@ def jacobian(
     gain_p = beta_p / v_p * dq_p_dx
     gain_r = -beta_r / v_r * dq_r_dx
     if c.spool_dynamics:
-        a[2, 4] = gain_p * _opening_slope(state[4], c)
-        a[3, 6] = gain_r * _opening_slope(state[6], c)
+        a[2, 4] = gain_p * opening_slope(state[4], c)
+        a[3, 6] = gain_r * opening_slope(state[6], c)
         w_p, z_p = c.piston_spool_frequency, c.piston_spool_damping
         w_r, z_r = c.rod_spool_frequency, c.rod_spool_damping
         a[4, 5] = 1.0
@@ -235,8 +236,8 @@ def jacobian(
         b[5, 0] = w_p * w_p * clip_unit_slope(command[0])
         b[7, 1] = w_r * w_r * clip_unit_slope(command[1])
     else:
-        b[2, 0] = gain_p * _opening_slope(command[0], c)
-        b[3, 1] = gain_r * _opening_slope(command[1], c)
+        b[2, 0] = gain_p * opening_slope(command[0], c)
+        b[3, 1] = gain_r * opening_slope(command[1], c)
 
 
 def state_derivative(

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from smismo.analysis.coupling import CouplingMap
 from smismo.analysis.steps import StepComparison
 from smismo.analysis.stroke import PoleZeroMap, StrokeModes
+from smismo.linear import Modes
 from smismo.report.output import new_figure
 from smismo.units import BAR
 
@@ -44,6 +45,7 @@ __all__ = [
     "rga_figure",
     "rga_map_figure",
     "step_figure",
+    "supply_poles_figure",
     "svd_figure",
 ]
 
@@ -114,6 +116,32 @@ def pole_zero_figure(maps: Sequence[PoleZeroMap]) -> Figure:
     )
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize=7, loc="best")
+    return figure
+
+
+def supply_poles_figure(poles: dict[str, Modes]) -> Figure:
+    """The poles of the axis and its supply line, per supply kind, in the complex plane.
+
+    The real axis is symmetric-log scaled: the line's modes are up to ten times faster
+    than the axis' own, and an accumulator's integrator sits near the origin.
+    """
+    figure, axes = new_figure(1, 1, width=7.5, height=5.5)
+    axis = axes[0, 0]
+    markers = "ovs^Dx"
+    for (kind, found), colour, marker in zip(poles.items(), _colours(len(poles)), markers,
+                                             strict=False):  # fmt: skip
+        axis.plot(found.poles.real, found.poles.imag, marker, color=colour, mfc="none", ms=8,
+                  label=kind)  # fmt: skip
+    axis.set_xscale("symlog", linthresh=1.0)
+    axis.axvline(0.0, color="k", lw=0.8)
+    axis.axhline(0.0, color="k", lw=0.8)
+    axis.set(
+        xlabel="real part [rad/s]",
+        ylabel="imaginary part [rad/s]",
+        title="Poles of the axis with its supply line's states",
+    )
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize=8, loc="best", title="supply")
     return figure
 
 
