@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from smismo.analysis.mode_ranges import MODES, lines_mode
 from smismo.cli import main
 from smismo.control.metering_modes import PressurePlanner
 from smismo.control.supply_plan import required_supply_pressure, supply_plan
@@ -94,3 +95,14 @@ def test_smismo_machine_prints_and_writes_the_comparison(
     assert len(rows["quantity"]) == len(SUPPLY_CASES)
     assert rows["shaft energy saved against coupled metering on load sensing [%]"][-1] == "0.0"
     assert (out / "supplies.png").stat().st_size > 0
+    assert (out / "supply_detail.svg").stat().st_size > 0
+
+
+def test_the_valves_lines_name_their_metering_mode() -> None:
+    openings = np.array([[0.5, 0.3], [-0.5, -0.3], [0.5, -0.3], [-0.5, 0.3], [-0.5, 0.3],
+                         [0.0, 0.3]])  # fmt: skip
+    velocity = np.array([0.1, -0.1, 0.1, 0.1, -0.1, 0.0])
+    names = [list(MODES)[k] if k >= 0 else "held" for k in lines_mode(openings, velocity)]
+    assert names == ["extension", "retraction", "high-side regeneration",
+                     "low-side regeneration, extending", "low-side regeneration, retracting",
+                     "held"]  # fmt: skip

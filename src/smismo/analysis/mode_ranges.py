@@ -59,6 +59,7 @@ __all__ = [
     "float_velocity",
     "force_range",
     "forces_within",
+    "lines_mode",
     "mode_map",
     "pressure_ranges",
     "pump_flow",
@@ -116,6 +117,36 @@ def pump_flow(mode: str, system: SystemParameters, velocity: float) -> float:
         "none": 0.0,
     }[_mode(mode).pump]
     return area * abs(velocity)
+
+
+def lines_mode(openings: NDArray[np.float64], velocity: NDArray[np.float64]) -> NDArray[np.int8]:
+    """The metering mode the valves' lines make, per sample: its index in :data:`MODES`.
+
+    Parameters
+    ----------
+    openings : ndarray, shape (N, 2)
+        The valve openings ``[x_vp, x_vr]`` [-]; the piston valve opens to supply at
+        positive openings, the rod valve at negative ones.
+    velocity : ndarray, shape (N,)
+        The piston's velocity [m/s]: both valves on the tank line is low-side
+        regeneration, extending or retracting by its sign.
+
+    Returns
+    -------
+    ndarray of int8, shape (N,)
+        The mode's index, or -1 where a valve is closed (the axis held).
+    """
+    piston = np.sign(openings[:, 0])
+    rod = -np.sign(openings[:, 1])  # +1: on the supply line
+    names = list(MODES)
+    mode = np.full(piston.shape, -1, dtype=np.int8)
+    mode[(piston > 0) & (rod < 0)] = names.index("extension")
+    mode[(piston < 0) & (rod > 0)] = names.index("retraction")
+    mode[(piston > 0) & (rod > 0)] = names.index("high-side regeneration")
+    both_tank = (piston < 0) & (rod < 0)
+    mode[both_tank & (velocity >= 0.0)] = names.index("low-side regeneration, extending")
+    mode[both_tank & (velocity < 0.0)] = names.index("low-side regeneration, retracting")
+    return mode
 
 
 def _mode(name: str) -> Connection:

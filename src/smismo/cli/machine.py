@@ -10,7 +10,7 @@ from smismo.cli._commands import add_command_parser
 from smismo.cli.format import table
 from smismo.cli.operating import configuration
 from smismo.report import save_figure
-from smismo.report.supply_figures import supply_cycle_figure
+from smismo.report.supply_figures import supply_cycle_figure, supply_detail_figure
 from smismo.report.supply_tables import supply_comparison_table
 from smismo.report.tables import write_table
 from smismo.scenario.machines import MACHINES
@@ -38,6 +38,10 @@ def add_commands(commands: Any) -> None:
     parser.set_defaults(run=_machine)
 
 
+_DETAIL = (("lqi", "load-sensing", False), ("lqi-coupled", "load-sensing", False))
+"""The runs the detailed figure draws: independent and coupled metering on load sensing."""
+
+
 def _machine(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_folder(args.out)  # a bad --out before any computing
@@ -55,5 +59,8 @@ def _machine(args: argparse.Namespace) -> int:
         write_table(folder, "supplies", header, rows)
         caption = f"{args.machine}: each axis' velocity, the supply pressure and the shaft power"
         save_figure(supply_cycle_figure(runs, args.machine), folder, "supplies", caption)
+        detail = [run for run in runs if (run.controller, run.supply, run.planned) in _DETAIL]
+        caption = f"{args.machine}: chamber pressures, the valves' modes and power"
+        save_figure(supply_detail_figure(detail, args.machine), folder, "supply_detail", caption)
         print(f"wrote {folder}/")
     return 0
