@@ -380,3 +380,8 @@ def test_a_study_on_a_load_sensing_pump_draws_its_parameters_run_by_run() -> Non
         assert value["status"] == "ok"
         assert value["velocity_rmse [m/s]"] == summarise(result).velocity_rmse
         assert value["energy_pump [J]"] == summarise(result).energy.pump
+        line = result.supply_energy
+        assert line is not None
+        assert value["energy_shaft [J]"] == line.shaft > value["energy_supplied [J]"]
+        assert abs(value["supply_residual [J]"]) <= 5e-3 * line.shaft
+    assert "energy_shaft [J]" not in _definition(samples=2).columns()  # the constant source

@@ -18,9 +18,13 @@ __all__ = ["distribution_figure", "sensitivity_figure"]
 
 def distribution_figure(table: StudyTable) -> Figure:
     """Box plots of each summarised metric per controller (the runs that ran to their end)."""
-    figure, axes = new_figure(2, 3, width=12.0, height=7.0)
+    shown = [metric for metric in SUMMARISED if metric in table.numbers]
+    columns = -(-len(shown) // 2)
+    figure, axes = new_figure(2, columns, width=4.0 * columns, height=7.0)
     controllers = table.controllers
-    for axis, metric in zip(axes.ravel(), SUMMARISED, strict=True):
+    for axis in axes.ravel()[len(shown) :]:
+        axis.set_visible(False)
+    for axis, metric in zip(axes.ravel(), shown, strict=False):
         data = []
         for controller in controllers:
             mine = table.text["controller"] == controller

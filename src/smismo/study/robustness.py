@@ -58,6 +58,7 @@ __all__ = [
     "MAX_RUNS",
     "METRICS",
     "STATUSES",
+    "SUPPLY_METRICS",
     "RunSpec",
     "StudyDefinition",
     "evaluate_runs",
@@ -86,6 +87,11 @@ METRICS = (
     *(f"energy_{name}" for name in ENERGIES),
 )
 """Metric columns of a study's table (SI units: m/s, Pa, s, %, J)."""
+SUPPLY_METRICS = ("energy_shaft", "energy_supplied", "energy_relief", "supply_residual")
+"""The columns a study on a supply of its own adds [J]: into the pump's shaft, out of the
+pump into the line, through the relief valve, and what the machine's balance leaves over
+(:class:`~smismo.simulation.result.MachineEnergy`: ``shaft``, ``hydraulic``,
+``relief_loss``, ``residual``)."""
 METRIC_UNITS = {
     "velocity_rmse": "m/s",
     "rod_pressure_rmse": "Pa",
@@ -99,6 +105,7 @@ METRIC_UNITS = {
     "lowest_pressure": "Pa",
     "highest_pressure": "Pa",
     **{f"energy_{name}": "J" for name in ENERGIES},
+    **{name: "J" for name in SUPPLY_METRICS},
 }
 """Unit of each metric column."""
 
@@ -248,8 +255,12 @@ class StudyDefinition:
     def columns(self) -> list[str]:
         """Header of the study's table, units in brackets."""
         parameters = [f"{name} [{PARAMETERS[name][0]}]" for name in self.uncertainty.names]
-        metrics = [f"{name} [{METRIC_UNITS[name]}]" for name in METRICS]
+        metrics = [f"{name} [{METRIC_UNITS[name]}]" for name in self.metrics()]
         return ["run", "controller", "sample", "varied", *parameters, "status", *metrics]
+
+    def metrics(self) -> tuple[str, ...]:
+        """The metric columns: :data:`METRICS`, with :data:`SUPPLY_METRICS` on a supply."""
+        return (*METRICS, *SUPPLY_METRICS) if self.system.supply.dynamic else METRICS
 
 
 @lru_cache(maxsize=64)
@@ -270,7 +281,13 @@ def _controller(definition: StudyDefinition, name: str) -> Controller:
     )
 
 
-def _row(spec: RunSpec, status: str, metrics: dict[str, float], names: Sequence[str]) -> list[Any]:
+def _row(
+    spec: RunSpec,
+    status: str,
+    metrics: dict[str, float],
+    names: Sequence[str],
+    columns: Sequence[str] = METRICS,
+) -> list[Any]:
     return [
         spec.index,
         spec.controller,
@@ -278,7 +295,7 @@ def _row(spec: RunSpec, status: str, metrics: dict[str, float], names: Sequence[
         spec.varied,
         *(spec.values[name] for name in names),
         status,
-        *(metrics.get(m, math.nan) for m in METRICS),
+        *(metrics.get(m, math.nan) for m in columns),
     ]
 
 
@@ -322,7 +339,7 @@ def evaluate_runs(
             for spec in group:
                 go_on()
                 status, metrics = _simulate_one(definition, controller, spec)
-                rows[spec.index] = _row(spec, status, metrics, names)
+                rows[spec.index] = _row(spec, status, metrics, names, definition.metrics())
     return [rows[spec.index] for spec in specs]
 
 
@@ -353,6 +370,10 @@ def _simulate_one(
     }
     if scenario.measured_step is not None:
         metrics.update(_step_columns(summary.step))
+    if result.supply_energy is not None:
+        line = result.supply_energy
+        metrics.update(energy_shaft=line.shaft, energy_supplied=line.hydraulic,
+                       energy_relief=line.relief_loss, supply_residual=line.residual)  # fmt: skip
     return status, metrics
 
 

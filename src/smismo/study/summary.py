@@ -21,8 +21,10 @@ SUMMARISED = (
     "energy_pump",
     "rod_pressure_rmse",
     "time_constant",
+    "energy_shaft",
 )
-"""The metrics the summary and the plots show."""
+"""The metrics the summary and the plots show, where the table has them (the shaft's
+energy: a study on a supply of its own)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,7 +102,7 @@ def summarise_table(table: StudyTable) -> tuple[list[str], list[list[str]]]:
             *(str(int(np.sum(status == s))) for s in STATUSES),
         ]
         ran = mine & np.isin(table.text["status"], COMPLETED)
-        for metric in SUMMARISED:
+        for metric in (m for m in SUMMARISED if m in table.numbers):
             values = table.numbers[metric][ran]
             values = values[np.isfinite(values)]
             label = f"{metric} [{table.unit(metric)}]"
