@@ -9,6 +9,8 @@
   fails fails the build, unless the page gives what it prints.
 - ``python no-run`` and ``console no-run`` blocks are shown as written (a Dask cluster,
   a machine on the network).
+- ``console figures=out/a.png,out/b.png`` shows the PNG figures the block's commands
+  wrote, under it, embedded in the page (the build's folder is gone once it ends).
 
 Everything runs in one temporary folder per build, with an ``out/`` folder in it, so the
 commands' files land there and a page can read what an earlier line wrote.
@@ -16,6 +18,7 @@ commands' files land there and a page can read what an earlier line wrote.
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import io
 import logging
@@ -62,7 +65,8 @@ def on_page_markdown(markdown: str, page: Any, **_: Any) -> str:
             return f"```{language}\n{body}```"
         if language == "python":
             return _python(body, namespace, where)
-        return _console(body, where)
+        figures = [o.split("=", 1)[1] for o in options if o.startswith("figures=")]
+        return _console(body, where) + _figures(",".join(figures), where)
 
     return _BLOCK.sub(run, markdown)
 
@@ -76,6 +80,19 @@ def _in_folder() -> Iterator[None]:
         yield
     finally:
         os.chdir(previous)
+
+
+def _figures(paths: str, where: str) -> str:
+    """The PNG files ``paths`` (comma separated, in the build's folder) as page images."""
+    assert _FOLDER is not None
+    shown = ""
+    for name in filter(None, paths.split(",")):
+        path = _FOLDER / name
+        if not path.is_file():
+            raise PluginError(f"{where}: the figure {name} was not written")
+        data = base64.b64encode(path.read_bytes()).decode("ascii")
+        shown += f"\n\n![{path.stem}](data:image/png;base64,{data})"
+    return shown
 
 
 def _python(body: str, namespace: dict[str, object], where: str) -> str:
