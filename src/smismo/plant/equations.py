@@ -21,6 +21,7 @@ from smismo.plant.laws import clip_unit, clip_unit_slope, overlap_slope, smooth_
 
 __all__ = [
     "derivatives",
+    "flow_state_rates",
     "jacobian",
     "opening_slope",
     "spool_rates",
@@ -90,6 +91,24 @@ def supplied_state_rates(
     is this at the constant supply pressure of ``c``.
     """
     q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
+    return flow_state_rates(x_p, v, p_p, p_r, q_p, q_r, f_ext, c)
+
+
+@jit
+def flow_state_rates(
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    q_p: float,
+    q_r: float,
+    f_ext: float,
+    c: PlantConstants,
+) -> tuple[float, float, float, float]:
+    """:func:`state_rates` at the valve flows ``q_p`` (in) and ``q_r`` (out) [m^3/s].
+
+    For a caller that needs the flows besides (the machine's draw and power flows).
+    """
     v_p, v_r = chamber_volumes(x_p, c)
     numerator_p, denominator_p = bulk_modulus_parts(p_p, c)
     numerator_r, denominator_r = bulk_modulus_parts(p_r, c)

@@ -7,7 +7,8 @@ highest pressure of a chamber open to the line, as a shuttle-valve chain gives i
 
 Besides the states, :func:`machine_derivatives` gives the power flows the energy
 balance integrates: per axis those of :func:`~smismo.plant.power.supplied_power_flows`,
-and for the machine :data:`MACHINE_FLOWS`.
+and for the machine :data:`MACHINE_FLOWS`. Each axis' valve flows are evaluated once per
+stage and shared by its state rates, its draw and its power flows.
 """
 
 from __future__ import annotations
@@ -21,9 +22,9 @@ from numpy.typing import NDArray
 from smismo._jit import jit, jit_entry
 from smismo.plant.components import clipped_openings, line_flows, supplied_valve_flows
 from smismo.plant.constants import PlantConstants
-from smismo.plant.equations import spool_rates, supplied_state_rates
+from smismo.plant.equations import flow_state_rates, spool_rates
 from smismo.plant.laws import signed_sqrt_slope
-from smismo.plant.power import supplied_power_flows
+from smismo.plant.power import flow_power_flows
 from smismo.plant.stiffness import supplied_rate_bound
 from smismo.plant.supply import (
     CONSTANT,
@@ -39,6 +40,7 @@ from smismo.plant.supply import (
 __all__ = [
     "MACHINE_FLOWS",
     "axis_draw",
+    "flow_draw",
     "line_fastest_rate",
     "line_pressure",
     "machine_derivatives",
@@ -67,6 +69,14 @@ def axis_draw(
     line (the tank pressure where neither is).
     """
     q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
+    return flow_draw(x_vp, x_vr, p_p, p_r, q_p, q_r, c)
+
+
+@jit
+def flow_draw(
+    x_vp: float, x_vr: float, p_p: float, p_r: float, q_p: float, q_r: float, c: PlantConstants
+) -> tuple[float, float]:
+    """:func:`axis_draw` at the valve flows ``q_p, q_r`` [m^3/s]."""
     drawn, _ = line_flows(q_p, q_r, x_vp, x_vr)
     load = c.tank_pressure
     if x_vp > 0.0:
@@ -132,7 +142,8 @@ def machine_derivatives(
         else:
             x_vp, x_vr = clipped_openings(commands[a, 0], commands[a, 1], c)
         force = forces[a, sample]
-        rates = supplied_state_rates(x_p, v, p_p, p_r, x_vp, x_vr, force, p_s, c)
+        q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
+        rates = flow_state_rates(x_p, v, p_p, p_r, q_p, q_r, force, c)
         for i in range(4):
             d_axes[stage, a, i] = rates[i]
         if c.spool_dynamics:
@@ -144,10 +155,10 @@ def machine_derivatives(
                 axes[a, 6], axes[a, 7], commands[a, 1], c.rod_spool_frequency,
                 c.rod_spool_damping,
             )  # fmt: skip
-        drawn, load = axis_draw(x_vp, x_vr, p_p, p_r, p_s, c)
+        drawn, load = flow_draw(x_vp, x_vr, p_p, p_r, q_p, q_r, c)
         demand += drawn
         load_pressure = max(load_pressure, load)
-        flows = supplied_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, force, p_s, c)
+        flows = flow_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, q_p, q_r, force, p_s, c)
         for i in range(12):
             axis_power[stage, a, i] = flows[i]
     d_line[stage, 0], d_line[stage, 1], d_line[stage, 2] = supply_rates(

@@ -27,7 +27,13 @@ from smismo.plant.components import (
 )
 from smismo.plant.constants import PlantConstants
 
-__all__ = ["POWER_FLOWS", "power_flows", "power_flows_at", "supplied_power_flows"]
+__all__ = [
+    "POWER_FLOWS",
+    "flow_power_flows",
+    "power_flows",
+    "power_flows_at",
+    "supplied_power_flows",
+]
 
 POWER_FLOWS = (
     "pump",
@@ -99,6 +105,24 @@ def supplied_power_flows(
 ) -> Flows:
     """:func:`power_flows` [W] from a supply line at the gauge pressure ``p_s`` [Pa]."""
     q_p, q_r = supplied_valve_flows(x_vp, x_vr, p_p, p_r, p_s, c)
+    return flow_power_flows(x_p, v, p_p, p_r, x_vp, x_vr, q_p, q_r, f_ext, p_s, c)
+
+
+@jit
+def flow_power_flows(
+    x_p: float,
+    v: float,
+    p_p: float,
+    p_r: float,
+    x_vp: float,
+    x_vr: float,
+    q_p: float,
+    q_r: float,
+    f_ext: float,
+    p_s: float,
+    c: PlantConstants,
+) -> Flows:
+    """:func:`supplied_power_flows` [W] at the valve flows ``q_p, q_r`` [m^3/s]."""
     supply_flow, tank_flow = line_flows(q_p, q_r, x_vp, x_vr)
     piston_from_supply = x_vp >= 0.0
     rod_to_tank = x_vr >= 0.0
