@@ -41,6 +41,7 @@ LAYERS = (
     ("study",),
     ("identify",),
     ("report",),
+    ("serve",),
     ("cli", "__main__", "__init__"),
     ("thesis",),
 )

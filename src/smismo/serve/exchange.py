@@ -1,0 +1,283 @@
+"""What the served plant and its protocol front ends share: measurements, commands, faults.
+
+The plant runs in a thread of its own (:mod:`smismo.serve.plant`); the OPC UA and Modbus
+front ends run in the server's event loop. :class:`Exchange` is the one place between
+them, behind one lock:
+
+- the plant publishes each sample's measurements (as the sensors give them) and time;
+- a client writes the valve commands. Every write is checked first
+  (:func:`command_refusal`): a refused write is logged and never applied;
+- the first client that writes or steps owns the axis; another client's writes and steps
+  are refused until the owner lets go (its session or connection ends);
+- in stepped mode a client's ``Step`` lets the plant advance a number of samples;
+- the watchdog: no command for longer than its time gives the safe output (both valves
+  closed) and latches ``fault``, until the owner resets it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "COMMAND_NAMES",
+    "MEASUREMENT_NAMES",
+    "Exchange",
+    "RefusedError",
+    "command_refusal",
+]
+
+LOG = logging.getLogger("smismo.serve")
+MEASUREMENT_NAMES = ("x_p", "v", "p_p", "p_r")
+"""The measurements a client reads, SI units: [m], [m/s], [Pa], [Pa]."""
+COMMAND_NAMES = ("x_vp", "x_vr")
+"""The valve commands a client writes, in [-1, 1]."""
+SAFE_COMMAND = (0.0, 0.0)
+"""Both valves closed: the axis held where it is."""
+
+
+class RefusedError(Exception):
+    """A client's request refused: ``reason`` says why, ``kind`` which rule it broke.
+
+    ``kind`` is ``"range"`` (NaN or outside [-1, 1]), ``"type"`` (not a number),
+    ``"owner"`` (another client owns the axis) or ``"ended"`` (the run is over); each
+    protocol maps it to its own status (an OPC UA ``Bad_*``, a Modbus exception).
+    """
+
+    def __init__(self, kind: str, reason: str) -> None:
+        super().__init__(reason)
+        self.kind = kind
+        self.reason = reason
+
+
+def command_refusal(name: str, value: object) -> RefusedError | None:
+    """Why writing ``value`` to the command ``name`` is refused, or None where it is not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+        return RefusedError(
+            "type", f"{name} = {value!r} is not a number: allowed a float in [-1, 1]"
+        )
+    number = float(value)
+    if not math.isfinite(number) or not -1.0 <= number <= 1.0:
+        return RefusedError("range", f"{name} = {number!r} is out of range: allowed [-1, 1]")
+    return None
+
+
+@dataclass
+class Exchange:
+    """The served axis' shared state (module notes); every method takes the lock.
+
+    Attributes
+    ----------
+    sample_time : float
+        The plant's sample [s].
+    stepped : bool
+        Whether the clients step the plant (else it follows the wall clock).
+    watchdog : float
+        The longest time without a command [s] before the safe output; in stepped mode
+        counted in the plant's own time, in real time by the wall clock. 0: off.
+    refusals : dict of str to int
+        Refused requests so far, by :class:`RefusedError` kind.
+    lateness : list of float
+        In real time, how late each sample was published [s], by the plant's thread.
+    """
+
+    sample_time: float
+    stepped: bool
+    watchdog: float
+    measured: NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
+    command: NDArray[np.float64] = field(default_factory=lambda: np.array(SAFE_COMMAND))
+    sample: int = 0
+    fault: bool = False
+    mode: str = "starting"
+    owner: str | None = None
+    ended: bool = False
+    published: bool = False
+    refusals: dict[str, int] = field(default_factory=dict)
+    lateness: list[float] = field(default_factory=list)
+    _pending: int = 0
+    _commanded_at: float = 0.0
+    _commanded_sample: int = 0
+    _condition: threading.Condition = field(default_factory=threading.Condition)
+
+    @property
+    def time(self) -> float:
+        """The plant's time [s] at the published sample."""
+        return self.sample * self.sample_time
+
+    def snapshot(self) -> tuple[NDArray[np.float64], float, bool, str, NDArray[np.float64]]:
+        """``(measured, time [s], fault, mode, command)`` as one consistent copy."""
+        with self._condition:
+            return self.measured.copy(), self.time, self.fault, self.mode, self.command.copy()
+
+    # --- the clients' side ---------------------------------------------------------
+
+    def _claim(self, client: str) -> None:
+        if self.ended:
+            raise RefusedError("ended", "the run has ended")
+        if self.owner is None:
+            self.owner = client
+            LOG.info("client %s owns the axis", client)
+            self._condition.notify_all()
+        elif self.owner != client:
+            raise RefusedError("owner", f"the axis is owned by another client ({self.owner})")
+
+    def write_command(self, client: str, values: dict[str, object]) -> None:
+        """Apply the commands ``values`` (by name) of ``client``, all or none.
+
+        Raises
+        ------
+        RefusedError
+            For a value :func:`command_refusal` refuses, or a client that is not the owner.
+        """
+        with self._condition:
+            try:
+                for name, value in values.items():
+                    if name not in COMMAND_NAMES:
+                        raise RefusedError("type", f"{name} is not a command: allowed x_vp, x_vr")
+                    refusal = command_refusal(name, value)
+                    if refusal is not None:
+                        raise refusal
+                self._claim(client)
+            except RefusedError as refusal:
+                self._refused(client, refusal)
+                raise
+            for name, value in values.items():
+                self.command[COMMAND_NAMES.index(name)] = float(value)  # type: ignore[arg-type]
+            self._commanded_at = time.monotonic()
+            self._commanded_sample = self.sample
+
+    def reset_fault(self, client: str) -> None:
+        """Clear the latched ``fault`` (the owner's acknowledgement).
+
+        The valves stay closed until the next command.
+        """
+        with self._condition:
+            try:
+                self._claim(client)
+            except RefusedError as refusal:
+                self._refused(client, refusal)
+                raise
+            if self.fault:
+                LOG.info("client %s reset the fault", client)
+            self.fault = False
+            self._commanded_at = time.monotonic()
+            self._commanded_sample = self.sample
+
+    def step(self, client: str, samples: int, timeout: float) -> float:
+        """Advance the plant ``samples`` samples (stepped mode); return the new time [s].
+
+        Raises
+        ------
+        RefusedError
+            In real time, for ``samples`` < 1, another client's request, or a run that
+            has ended.
+        TimeoutError
+            If the plant has not advanced within ``timeout`` [s].
+        """
+        with self._condition:
+            try:
+                if not self.stepped:
+                    raise RefusedError(
+                        "type", "Step is for --stepped mode: the plant runs in real time"
+                    )
+                if samples < 1:
+                    raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
+                self._claim(client)
+            except RefusedError as refusal:
+                self._refused(client, refusal)
+                raise
+            target = self.sample + samples
+            self._pending += samples
+            self._condition.notify_all()
+            if not self._condition.wait_for(lambda: self.sample >= target or self.ended, timeout):
+                raise TimeoutError(f"the plant did not advance {samples} samples in {timeout} s")
+            return self.time
+
+    def release(self, client: str) -> None:
+        """``client`` is gone: it no longer owns the axis (the watchdog still runs)."""
+        with self._condition:
+            if self.owner == client:
+                LOG.info("client %s let go of the axis", client)
+                self.owner = None
+
+    def _refused(self, client: str, refusal: RefusedError) -> None:
+        self.refusals[refusal.kind] = self.refusals.get(refusal.kind, 0) + 1
+        LOG.warning("refused %s: %s", client, refusal.reason)
+
+    # --- the plant's side ----------------------------------------------------------
+
+    def publish(self, sample: int, measured: NDArray[np.float64], mode: str) -> None:
+        """The plant's measurements ``[x_p, v, p_p, p_r]`` at ``sample``."""
+        with self._condition:
+            self.sample = sample
+            self.measured[:] = measured
+            self.mode = mode
+            self.published = True
+            self._condition.notify_all()
+
+    def wait_published(self, timeout: float) -> bool:
+        """Block until the plant has published its first sample (or ended)."""
+        with self._condition:
+            return self._condition.wait_for(lambda: self.published or self.ended, timeout)
+
+    def wait_for_owner(self, stop: threading.Event) -> bool:
+        """Block until a client owns the axis (the run starts then); False: stop."""
+        with self._condition:
+            while self.owner is None:
+                if stop.is_set():
+                    return False
+                self._condition.wait(0.05)
+            return True
+
+    def wait_for_step(self, stop: threading.Event) -> bool:
+        """Block until a client lets the plant take a sample (stepped); False: stop."""
+        with self._condition:
+            while self._pending == 0:
+                if stop.is_set():
+                    return False
+                self._condition.wait(0.05)
+            self._pending -= 1
+            return True
+
+    def command_now(self) -> NDArray[np.float64]:
+        """The command the plant applies this sample.
+
+        The client's, or the safe output once the watchdog has run out (which latches
+        ``fault``).
+        """
+        with self._condition:
+            if self.watchdog > 0.0 and not self.fault:
+                if self.stepped:
+                    late = (self.sample - self._commanded_sample) * self.sample_time
+                else:
+                    late = time.monotonic() - self._commanded_at
+                if late > self.watchdog + 1e-12:
+                    self.fault = True
+                    LOG.warning("watchdog: no command for %.3g s, valves closed", late)
+            if self.fault:
+                self.command[:] = SAFE_COMMAND
+            return self.command.copy()
+
+    def start(self) -> None:
+        """The watchdog starts counting (the served run begins)."""
+        with self._condition:
+            self._commanded_at = time.monotonic()
+            self._commanded_sample = self.sample
+
+    def end(self, samples: int | None = None) -> None:
+        """The run is over after ``samples`` samples (its time is their end).
+
+        Pending steps return, new requests are refused.
+        """
+        with self._condition:
+            if samples is not None:
+                self.sample = samples
+            self.ended = True
+            self.mode = "ended"
+            self._condition.notify_all()
