@@ -53,6 +53,11 @@ COMMANDS = (
         "smismo.cli.identify",
     ),
     Command("identify", "fit a system's parameters to a test-bench record", "smismo.cli.identify"),
+    Command(
+        "serve",
+        "serve the simulated axis over OPC UA, for a PLC program: stepped or in real time",
+        "smismo.cli.serve",
+    ),
 )
 """Every command, in the order ``smismo --help`` lists them."""
 BY_NAME = {name: command for command in COMMANDS for name in (command.name, *command.aliases)}

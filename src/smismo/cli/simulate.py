@@ -51,9 +51,11 @@ from smismo.study.savings import MODE_CHOICES
 __all__ = [
     "RunStatusWarning",
     "add_commands",
+    "chosen_scenario",
     "controller_files",
     "controller_name",
     "controller_names",
+    "write_series",
 ]
 
 
@@ -165,7 +167,8 @@ def _common(parser: argparse.ArgumentParser) -> None:
     add_axis_arguments(parser)
 
 
-def _chosen_scenario(args: argparse.Namespace) -> Scenario:
+def chosen_scenario(args: argparse.Namespace) -> Scenario:
+    """The scenario of ``--scenario``, ``--vertical``, ``--duration`` and the axis flags."""
     if args.scenario is None:
         name = "thesis-linear" if args.plant == "linear" else "thesis-horizontal"
         if args.vertical and args.plant == "nonlinear":
@@ -249,7 +252,7 @@ def _run(
         )
     system, chosen = condition(args)
     system = with_supply(system, args.supply)
-    scenario = _chosen_scenario(args)
+    scenario = chosen_scenario(args)
     built = [source.build() for source in controller_files(list(files))]
     kept = [c.label for c in built if isinstance(c, PredictiveController)]
     if args.qp_solver != "active-set" and kept:
@@ -292,7 +295,8 @@ def _run(
     return runs, folder, caption
 
 
-def _write_series(folder: Path, stem: str, result: SimulationResult) -> None:
+def write_series(folder: Path, stem: str, result: SimulationResult) -> None:
+    """Write ``result``'s time series as ``<stem>.csv`` (SI units in the header)."""
     signals = result.signals()
     write_csv(
         folder / f"{stem}.csv",
@@ -368,7 +372,7 @@ def _simulate(args: argparse.Namespace) -> int:
         for run in runs:
             stem = _stem(run)
             save_figure(run_figure(run.result), folder, f"run_{stem}", caption)
-            _write_series(folder, f"timeseries_{stem}", run.result)
+            write_series(folder, f"timeseries_{stem}", run.result)
     _report(runs, folder, caption, args.json)
     return 0
 
@@ -397,7 +401,7 @@ def _compare(args: argparse.Namespace) -> int:
                     caption,
                 )
         for run in runs:
-            _write_series(folder, f"timeseries_{_stem(run)}", run.result)
+            write_series(folder, f"timeseries_{_stem(run)}", run.result)
     _report(runs, folder, caption, args.json)
     return 0
 

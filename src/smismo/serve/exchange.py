@@ -20,6 +20,7 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,14 +47,16 @@ class RefusedError(Exception):
     """A client's request refused: ``reason`` says why, ``kind`` which rule it broke.
 
     ``kind`` is ``"range"`` (NaN or outside [-1, 1]), ``"type"`` (not a number),
-    ``"owner"`` (another client owns the axis) or ``"ended"`` (the run is over); each
-    protocol maps it to its own status (an OPC UA ``Bad_*``, a Modbus exception).
+    ``"read-only"`` (a measurement), ``"owner"`` (another client owns the axis) or
+    ``"ended"`` (the run is over); each protocol maps it to its own status (an OPC UA
+    ``Bad_*``, a Modbus exception).
     """
 
     def __init__(self, kind: str, reason: str) -> None:
         super().__init__(reason)
         self.kind = kind
         self.reason = reason
+        self.noted = False  # counted and logged by an Exchange
 
 
 def command_refusal(name: str, value: object) -> RefusedError | None:
@@ -85,6 +88,8 @@ class Exchange:
         Refused requests so far, by :class:`RefusedError` kind.
     lateness : list of float
         In real time, how late each sample was published [s], by the plant's thread.
+    listeners : list of callable
+        Called (in the plant's thread) after each published sample.
     """
 
     sample_time: float
@@ -100,6 +105,7 @@ class Exchange:
     published: bool = False
     refusals: dict[str, int] = field(default_factory=dict)
     lateness: list[float] = field(default_factory=list)
+    listeners: list[Callable[[], None]] = field(default_factory=list)
     _pending: int = 0
     _commanded_at: float = 0.0
     _commanded_sample: int = 0
@@ -206,7 +212,15 @@ class Exchange:
                 LOG.info("client %s let go of the axis", client)
                 self.owner = None
 
+    def note(self, client: str, refusal: RefusedError) -> None:
+        """Count and log a refusal of ``client``'s request (once)."""
+        with self._condition:
+            self._refused(client, refusal)
+
     def _refused(self, client: str, refusal: RefusedError) -> None:
+        if refusal.noted:
+            return
+        refusal.noted = True
         self.refusals[refusal.kind] = self.refusals.get(refusal.kind, 0) + 1
         LOG.warning("refused %s: %s", client, refusal.reason)
 
@@ -220,6 +234,8 @@ class Exchange:
             self.mode = mode
             self.published = True
             self._condition.notify_all()
+        for listener in self.listeners:
+            listener()
 
     def wait_published(self, timeout: float) -> bool:
         """Block until the plant has published its first sample (or ended)."""

@@ -1,0 +1,195 @@
+"""``smismo serve``: the simulated axis as a machine on the network, for a PLC program.
+
+The plant of the operating-point flags' configuration runs through the scenario
+(:class:`smismo.serve.ServedRun`), stepped by a client or in real time, and is served over
+OPC UA (:mod:`smismo.serve.opcua`). Ctrl-C (SIGINT) stops it cleanly; with ``--out`` the
+served run's time series is written then, as ``smismo simulate --out`` writes it, with
+a summary of the serving (``served.json``). Docs: *Virtual commissioning*.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import ipaddress
+import json
+import signal
+import socket
+import sys
+from typing import Any
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from smismo._atomic import check_folder, prepare_folder, write_text_atomic
+from smismo.cli._commands import add_command_parser
+from smismo.cli._parser import CommandLineError, quantity
+from smismo.cli.axis_options import add_axis_arguments
+from smismo.cli.operating import (
+    add_operating_point_arguments,
+    add_supply_argument,
+    condition,
+    with_supply,
+)
+from smismo.cli.simulate import chosen_scenario, write_series
+from smismo.serve.plant import ServedRun
+
+__all__ = ["add_commands", "endpoint"]
+
+DEFAULT_OPCUA = "opc.tcp://127.0.0.1:4840"
+DEFAULT_WATCHDOG = 0.1
+"""The watchdog in real time [s]; stepped runs have none unless asked."""
+
+
+def add_commands(commands: Any) -> None:
+    """Register ``serve``."""
+    parser = add_command_parser(commands, "serve")
+    add_operating_point_arguments(parser)
+    plant = parser.add_argument_group("plant")
+    plant.add_argument(
+        "--scenario", metavar="FILE|NAME",
+        help="a scenario file or preset: its load profile, duration, noise and axis effects "
+        "(default thesis-horizontal, thesis-vertical with --vertical)",
+    )  # fmt: skip
+    plant.add_argument("--seed", type=int, metavar="N", help="noise seed (default the scenario's)")
+    plant.add_argument(
+        "--duration", type=quantity("time"), metavar="T", help="shorten or extend the run [s]"
+    )
+    add_supply_argument(plant)
+    add_axis_arguments(parser)
+    serving = parser.add_argument_group("serving")
+    timing = serving.add_mutually_exclusive_group(required=True)
+    timing.add_argument(
+        "--stepped", action="store_true",
+        help="the client steps the plant (Step, Cycle): deterministic runs",
+    )  # fmt: skip
+    timing.add_argument(
+        "--realtime", action="store_true",
+        help="the plant follows the wall clock at its sample time",
+    )  # fmt: skip
+    serving.add_argument(
+        "--opcua", metavar="URL", default=DEFAULT_OPCUA,
+        help=f"the OPC UA endpoint, opc.tcp://HOST:PORT[/path] (default {DEFAULT_OPCUA})",
+    )  # fmt: skip
+    serving.add_argument(
+        "--watchdog", type=quantity("time"), metavar="T",
+        help=f"no command for T gives the safe output and latches the fault [s] (default "
+        f"{DEFAULT_WATCHDOG:g} s in real time, none stepped; 0: none)",
+    )  # fmt: skip
+    serving.add_argument(
+        "--out", metavar="DIR", help="folder for the served run's time series and summary"
+    )
+    parser.set_defaults(run=_serve, plant="nonlinear", tracking_time=None)
+
+
+def endpoint(url: str) -> tuple[str, int]:
+    """The host and port of an ``opc.tcp://HOST:PORT[/path]`` endpoint.
+
+    Raises
+    ------
+    CommandLineError
+        If it is not such a URL or its port is outside 1 to 65535.
+    """
+    parts = urlsplit(url)
+    try:
+        port = parts.port
+    except ValueError:
+        port = -1
+    if parts.scheme != "opc.tcp" or not parts.hostname or port is None or not 0 < port < 65536:
+        raise CommandLineError(
+            f"--opcua {url!r}: allowed opc.tcp://HOST:PORT[/path] with a port in 1 to 65535"
+        )
+    return parts.hostname, port
+
+
+def _loopback(host: str) -> bool:
+    """Whether ``host`` names only loopback addresses."""
+    try:
+        addresses = {info[4][0] for info in socket.getaddrinfo(host, None)}
+    except OSError:
+        return False
+    return bool(addresses) and all(ipaddress.ip_address(a).is_loopback for a in addresses)
+
+
+def _serve(args: argparse.Namespace) -> int:
+    if args.out is not None:
+        check_folder(args.out)  # a bad --out before anything is served
+    host, _ = endpoint(args.opcua)
+    if not _loopback(host):
+        raise CommandLineError(
+            f"--opcua {args.opcua}: anonymous OPC UA is served on loopback only (127.0.0.1, "
+            "::1): give a loopback host"
+        )
+    watchdog = args.watchdog
+    if watchdog is None:
+        watchdog = DEFAULT_WATCHDOG if args.realtime else 0.0
+    if not 0.0 <= watchdog <= 60.0:
+        raise CommandLineError(f"--watchdog {watchdog:g} s is out of range: allowed [0, 60] s")
+    if args.seed is not None and args.seed < 0:
+        raise CommandLineError(f"--seed {args.seed}: allowed [0, inf) integers")
+    system, chosen = condition(args)
+    system = with_supply(system, args.supply)
+    scenario = chosen_scenario(args)
+    run = ServedRun(system, scenario, chosen, stepped=args.stepped, watchdog=watchdog,
+                    seed=args.seed)  # fmt: skip
+    asyncio.run(_served(run, args.opcua))
+    result = run.result()
+    summary = _summary(run, result.completed)
+    print(
+        f"served {result.completed} samples ({result.completed * scenario.sample_time:g} s), "
+        f"{sum(run.exchange.refusals.values())} requests refused"
+    )
+    if args.out is not None:
+        folder = prepare_folder(args.out)
+        write_series(folder, "timeseries_served", result)
+        write_text_atomic(folder / "served.json", json.dumps(summary, indent=1) + "\n")
+        print(f"wrote {folder}/")
+    return 0
+
+
+async def _served(run: ServedRun, url: str) -> None:
+    """Serve ``run`` at ``url`` until its scenario ends or SIGINT."""
+    from smismo.serve.opcua import OpcUaAxis  # asyncua: the serve extra
+
+    loop = asyncio.get_running_loop()
+    stopping = asyncio.Event()
+    with contextlib.suppress(NotImplementedError, RuntimeError):  # not in a thread's loop
+        loop.add_signal_handler(signal.SIGINT, stopping.set)
+    front = OpcUaAxis(run.exchange, url)
+    run.start()
+    try:
+        await front.start()
+        mode = "stepped" if run.exchange.stepped else "in real time"
+        print(f"serving the axis {mode} at {url} (Ctrl-C stops)", flush=True)
+        while run.running and not stopping.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(stopping.wait(), 0.1)
+    finally:
+        run.stop()
+        await front.stop()
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.remove_signal_handler(signal.SIGINT)
+    print("stopped", file=sys.stderr, flush=True)
+
+
+def _summary(run: ServedRun, samples: int) -> dict[str, Any]:
+    """What the serving did: samples, refusals and, in real time, the samples' lateness."""
+    exchange = run.exchange
+    summary: dict[str, Any] = {
+        "mode": "stepped" if exchange.stepped else "realtime",
+        "samples": samples,
+        "sample_time_s": exchange.sample_time,
+        "watchdog_s": exchange.watchdog,
+        "fault": exchange.fault,
+        "refused": dict(exchange.refusals),
+    }
+    if exchange.lateness:
+        late = np.array(exchange.lateness)
+        summary["lateness_s"] = {
+            "p50": float(np.percentile(late, 50)),
+            "p99": float(np.percentile(late, 99)),
+            "max": float(late.max()),
+        }
+        summary["overruns"] = int(np.count_nonzero(late > exchange.sample_time))
+    return summary
