@@ -238,7 +238,8 @@ def test_smismo_serve_stops_on_sigint_and_writes_the_served_run(tmp_path: Path) 
     out = tmp_path / "served"
     environment = {**os.environ, "PYTHONUNBUFFERED": "1"}
     server = subprocess.Popen(
-        [sys.executable, "-m", "smismo", "serve", "--stepped", "--opcua", url, "--out", str(out)],
+        [sys.executable, "-m", "smismo", "serve", "--stepped", "--opcua", url, "--modbus",
+         f"127.0.0.1:{50400 + port % 100}", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=environment,
     )  # fmt: skip
     try:

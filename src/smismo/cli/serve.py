@@ -2,7 +2,8 @@
 
 The plant of the operating-point flags' configuration runs through the scenario
 (:class:`smismo.serve.ServedRun`), stepped by a client or in real time, and is served over
-OPC UA (:mod:`smismo.serve.opcua`). Ctrl-C (SIGINT) stops it cleanly; with ``--out`` the
+OPC UA (:mod:`smismo.serve.opcua`) and Modbus TCP (:mod:`smismo.serve.modbus`), both by
+default. Ctrl-C (SIGINT) stops it cleanly; with ``--out`` the
 served run's time series is written then, as ``smismo simulate --out`` writes it, with
 a summary of the serving (``served.json``). Docs: *Virtual commissioning*.
 """
@@ -17,6 +18,7 @@ import json
 import signal
 import socket
 import sys
+from dataclasses import dataclass
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -35,9 +37,10 @@ from smismo.cli.operating import (
 from smismo.cli.simulate import chosen_scenario, write_series
 from smismo.serve.plant import ServedRun
 
-__all__ = ["add_commands", "endpoint"]
+__all__ = ["add_commands", "endpoint", "modbus_address"]
 
 DEFAULT_OPCUA = "opc.tcp://127.0.0.1:4840"
+DEFAULT_MODBUS = "127.0.0.1:5020"
 DEFAULT_WATCHDOG = 0.1
 """The watchdog in real time [s]; stepped runs have none unless asked."""
 
@@ -72,6 +75,26 @@ def add_commands(commands: Any) -> None:
         "--opcua", metavar="URL", default=DEFAULT_OPCUA,
         help=f"the OPC UA endpoint, opc.tcp://HOST:PORT[/path] (default {DEFAULT_OPCUA})",
     )  # fmt: skip
+    serving.add_argument("--no-opcua", action="store_true", help="no OPC UA server")
+    serving.add_argument(
+        "--modbus", metavar="HOST:PORT", default=DEFAULT_MODBUS,
+        help=f"the Modbus TCP server's address (default {DEFAULT_MODBUS})",
+    )  # fmt: skip
+    serving.add_argument("--no-modbus", action="store_true", help="no Modbus TCP server")
+    serving.add_argument(
+        "--modbus-encoding", choices=("float32", "int16"), default="float32",
+        help="the registers: IEEE-754 float32 in two registers, or scaled int16 (docs: "
+        "Virtual commissioning; default float32)",
+    )  # fmt: skip
+    serving.add_argument(
+        "--word-order", choices=("big", "little"), default="big",
+        help="of the 32-bit values in two registers: high word first (big, default) or low",
+    )  # fmt: skip
+    serving.add_argument(
+        "--allow-remote", action="store_true",
+        help="let Modbus listen on an address other than loopback: Modbus has no security, "
+        "so anyone who reaches the port can command the valves",
+    )  # fmt: skip
     serving.add_argument(
         "--watchdog", type=quantity("time"), metavar="T",
         help=f"no command for T gives the safe output and latches the fault [s] (default "
@@ -103,6 +126,21 @@ def endpoint(url: str) -> tuple[str, int]:
     return parts.hostname, port
 
 
+def modbus_address(text: str) -> tuple[str, int]:
+    """The host and port of ``HOST:PORT``.
+
+    Raises
+    ------
+    CommandLineError
+        If it is not such an address or its port is outside 1 to 65535.
+    """
+    host, colon, port = text.rpartition(":")
+    host = host.strip("[]")
+    if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise CommandLineError(f"--modbus {text!r}: allowed HOST:PORT with a port in 1 to 65535")
+    return host, int(port)
+
+
 def _loopback(host: str) -> bool:
     """Whether ``host`` names only loopback addresses."""
     try:
@@ -115,11 +153,20 @@ def _loopback(host: str) -> bool:
 def _serve(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_folder(args.out)  # a bad --out before anything is served
-    host, _ = endpoint(args.opcua)
-    if not _loopback(host):
+    if args.no_opcua and args.no_modbus:
+        raise CommandLineError("--no-opcua and --no-modbus: nothing would serve the axis")
+    if not args.no_opcua:
+        host, _ = endpoint(args.opcua)
+        if not _loopback(host):
+            raise CommandLineError(
+                f"--opcua {args.opcua}: anonymous OPC UA is served on loopback only "
+                "(127.0.0.1, ::1): give a loopback host"
+            )
+    modbus = None if args.no_modbus else modbus_address(args.modbus)
+    if modbus is not None and not args.allow_remote and not _loopback(modbus[0]):
         raise CommandLineError(
-            f"--opcua {args.opcua}: anonymous OPC UA is served on loopback only (127.0.0.1, "
-            "::1): give a loopback host"
+            f"--modbus {args.modbus}: Modbus has no security and binds to loopback only "
+            "unless --allow-remote is given"
         )
     watchdog = args.watchdog
     if watchdog is None:
@@ -133,7 +180,11 @@ def _serve(args: argparse.Namespace) -> int:
     scenario = chosen_scenario(args)
     run = ServedRun(system, scenario, chosen, stepped=args.stepped, watchdog=watchdog,
                     seed=args.seed)  # fmt: skip
-    asyncio.run(_served(run, args.opcua))
+    fronts = _Fronts(
+        opcua=None if args.no_opcua else args.opcua, modbus=modbus,
+        encoding=args.modbus_encoding, word_order=args.word_order,
+    )  # fmt: skip
+    asyncio.run(_served(run, fronts))
     result = run.result()
     summary = _summary(run, result.completed)
     print(
@@ -148,26 +199,49 @@ def _serve(args: argparse.Namespace) -> int:
     return 0
 
 
-async def _served(run: ServedRun, url: str) -> None:
-    """Serve ``run`` at ``url`` until its scenario ends or SIGINT."""
-    from smismo.serve.opcua import OpcUaAxis  # asyncua: the serve extra
+@dataclass(frozen=True, slots=True)
+class _Fronts:
+    """What serves the axis: the OPC UA endpoint and the Modbus address, if any."""
 
+    opcua: str | None
+    modbus: tuple[str, int] | None
+    encoding: str
+    word_order: str
+
+
+async def _served(run: ServedRun, fronts: _Fronts) -> None:
+    """Serve ``run`` until its scenario ends or SIGINT."""
     loop = asyncio.get_running_loop()
     stopping = asyncio.Event()
     with contextlib.suppress(NotImplementedError, RuntimeError):  # not in a thread's loop
         loop.add_signal_handler(signal.SIGINT, stopping.set)
-    front = OpcUaAxis(run.exchange, url)
+    started: list[Any] = []
+    where = []
     run.start()
     try:
-        await front.start()
+        if fronts.opcua is not None:
+            from smismo.serve.opcua import OpcUaAxis  # asyncua: the serve extra
+
+            started.append(OpcUaAxis(run.exchange, fronts.opcua))
+            await started[-1].start()
+            where.append(fronts.opcua)
+        if fronts.modbus is not None:
+            from smismo.serve.modbus import ModbusAxis  # pymodbus: the serve extra
+
+            host, port = fronts.modbus
+            started.append(ModbusAxis(run.exchange, host, port, encoding=fronts.encoding,
+                                      word_order=fronts.word_order))  # fmt: skip
+            await started[-1].start()
+            where.append(f"modbus://{host}:{port} ({fronts.encoding}, {fronts.word_order})")
         mode = "stepped" if run.exchange.stepped else "in real time"
-        print(f"serving the axis {mode} at {url} (Ctrl-C stops)", flush=True)
+        print(f"serving the axis {mode} at {' and '.join(where)} (Ctrl-C stops)", flush=True)
         while run.running and not stopping.is_set():
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(stopping.wait(), 0.1)
     finally:
         run.stop()
-        await front.stop()
+        for front in started:
+            await front.stop()
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.remove_signal_handler(signal.SIGINT)
     print("stopped", file=sys.stderr, flush=True)
