@@ -135,8 +135,9 @@ def test_in_real_time_the_plant_follows_the_wall_clock() -> None:
     assert run.wait(10.0)
     took = time.perf_counter() - began
     assert (scenario.samples - 1) * scenario.sample_time <= took < 3.0
-    lateness = np.array(run.exchange.lateness)
-    assert lateness.size == scenario.samples and np.all(lateness >= 0.0)
+    lateness = run.exchange.lateness
+    assert lateness.size == scenario.samples
+    assert np.all(lateness >= 0.0)  # every sample published, none early
     with pytest.raises(RefusedError, match="stepped"):
         run.exchange.step("plc", 1, 1.0)
     assert run.result().completed == scenario.samples

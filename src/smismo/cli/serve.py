@@ -13,13 +13,15 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import getpass
 import ipaddress
 import json
 import signal
 import socket
 import sys
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -36,6 +38,9 @@ from smismo.cli.operating import (
 )
 from smismo.cli.simulate import chosen_scenario, write_series
 from smismo.serve.plant import ServedRun
+
+if TYPE_CHECKING:
+    from smismo.serve.security import Security
 
 __all__ = ["add_commands", "endpoint", "modbus_address"]
 
@@ -62,7 +67,7 @@ def add_commands(commands: Any) -> None:
     add_supply_argument(plant)
     add_axis_arguments(parser)
     serving = parser.add_argument_group("serving")
-    timing = serving.add_mutually_exclusive_group(required=True)
+    timing = serving.add_mutually_exclusive_group()
     timing.add_argument(
         "--stepped", action="store_true",
         help="the client steps the plant (Step, Cycle): deterministic runs",
@@ -103,6 +108,26 @@ def add_commands(commands: Any) -> None:
     serving.add_argument(
         "--out", metavar="DIR", help="folder for the served run's time series and summary"
     )
+    secure = parser.add_argument_group(
+        "OPC UA security", "Basic256Sha256, Sign and SignAndEncrypt, users with passwords"
+    )
+    secure.add_argument(
+        "--certificates", metavar="DIR",
+        help="the server's certificate, key and trusted/ client certificates (as "
+        "--make-certificate writes them); with --users, security is on",
+    )  # fmt: skip
+    secure.add_argument(
+        "--users", metavar="FILE", help="the users file (TOML [users], --hash-password entries)"
+    )
+    secure.add_argument(
+        "--make-certificate", metavar="DIR",
+        help="write a server's and a client's self-signed certificates into the new folder "
+        "DIR, and stop",
+    )  # fmt: skip
+    secure.add_argument(
+        "--hash-password", metavar="NAME",
+        help="read a password from stdin and print the users file's line for user NAME",
+    )  # fmt: skip
     parser.set_defaults(run=_serve, plant="nonlinear", tracking_time=None)
 
 
@@ -151,13 +176,24 @@ def _loopback(host: str) -> bool:
 
 
 def _serve(args: argparse.Namespace) -> int:
+    if args.make_certificate is not None:
+        from smismo.serve.security import make_certificates
+
+        for path in make_certificates(args.make_certificate):
+            print(f"wrote {path}")
+        return 0
+    if args.hash_password is not None:
+        return _hash_password(args.hash_password)
+    if not (args.stepped or args.realtime):
+        raise CommandLineError("give --stepped or --realtime: how the plant's time advances")
     if args.out is not None:
         check_folder(args.out)  # a bad --out before anything is served
+    security = _security(args)
     if args.no_opcua and args.no_modbus:
         raise CommandLineError("--no-opcua and --no-modbus: nothing would serve the axis")
     if not args.no_opcua:
         host, _ = endpoint(args.opcua)
-        if not _loopback(host):
+        if security is None and not _loopback(host):
             raise CommandLineError(
                 f"--opcua {args.opcua}: anonymous OPC UA is served on loopback only "
                 "(127.0.0.1, ::1): give a loopback host"
@@ -182,7 +218,7 @@ def _serve(args: argparse.Namespace) -> int:
                     seed=args.seed)  # fmt: skip
     fronts = _Fronts(
         opcua=None if args.no_opcua else args.opcua, modbus=modbus,
-        encoding=args.modbus_encoding, word_order=args.word_order,
+        encoding=args.modbus_encoding, word_order=args.word_order, security=security,
     )  # fmt: skip
     asyncio.run(_served(run, fronts))
     result = run.result()
@@ -207,6 +243,7 @@ class _Fronts:
     modbus: tuple[str, int] | None
     encoding: str
     word_order: str
+    security: Security | None
 
 
 async def _served(run: ServedRun, fronts: _Fronts) -> None:
@@ -222,7 +259,12 @@ async def _served(run: ServedRun, fronts: _Fronts) -> None:
         if fronts.opcua is not None:
             from smismo.serve.opcua import OpcUaAxis  # asyncua: the serve extra
 
-            started.append(OpcUaAxis(run.exchange, fronts.opcua))
+            secure = fronts.security
+            started.append(OpcUaAxis(
+                run.exchange, fronts.opcua,
+                configure=None if secure is None else secure.configure,
+                user_manager=None if secure is None else secure.user_manager(),
+            ))  # fmt: skip
             await started[-1].start()
             where.append(fronts.opcua)
         if fronts.modbus is not None:
@@ -247,6 +289,32 @@ async def _served(run: ServedRun, fronts: _Fronts) -> None:
     print("stopped", file=sys.stderr, flush=True)
 
 
+def _security(args: argparse.Namespace) -> Security | None:
+    """The OPC UA security of ``--certificates`` and ``--users``, or None."""
+    if (args.certificates is None) != (args.users is None):
+        raise CommandLineError("--certificates and --users go together: security needs both")
+    if args.certificates is None:
+        return None
+    from smismo.serve.security import Security, load_users
+
+    security = Security(Path(args.certificates), load_users(args.users))
+    security.check()
+    return security
+
+
+def _hash_password(name: str) -> int:
+    from smismo.serve.security import hash_password
+
+    if not name.isidentifier():
+        raise CommandLineError(f"--hash-password {name!r}: a user name of letters, digits and _")
+    password = getpass.getpass("password: ") if sys.stdin.isatty() else sys.stdin.readline()
+    password = password.rstrip("\n")
+    if not password:
+        raise CommandLineError("--hash-password: an empty password")
+    print(f'{name} = "{hash_password(password)}"')
+    return 0
+
+
 def _summary(run: ServedRun, samples: int) -> dict[str, Any]:
     """What the serving did: samples, refusals and, in real time, the samples' lateness."""
     exchange = run.exchange
@@ -258,8 +326,8 @@ def _summary(run: ServedRun, samples: int) -> dict[str, Any]:
         "fault": exchange.fault,
         "refused": dict(exchange.refusals),
     }
-    if exchange.lateness:
-        late = np.array(exchange.lateness)
+    late = exchange.lateness[np.isfinite(exchange.lateness)]
+    if late.size:
         summary["lateness_s"] = {
             "p50": float(np.percentile(late, 50)),
             "p99": float(np.percentile(late, 99)),

@@ -86,8 +86,9 @@ class Exchange:
         counted in the plant's own time, in real time by the wall clock. 0: off.
     refusals : dict of str to int
         Refused requests so far, by :class:`RefusedError` kind.
-    lateness : list of float
-        In real time, how late each sample was published [s], by the plant's thread.
+    lateness : ndarray
+        In real time, how late each sample was published [s] (NaN: not yet), by the
+        plant's thread; allocated for the whole run, so that serving does not grow.
     listeners : list of callable
         Called (in the plant's thread) after each published sample.
     """
@@ -104,7 +105,7 @@ class Exchange:
     ended: bool = False
     published: bool = False
     refusals: dict[str, int] = field(default_factory=dict)
-    lateness: list[float] = field(default_factory=list)
+    lateness: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     listeners: list[Callable[[], None]] = field(default_factory=list)
     _pending: int = 0
     _commanded_at: float = 0.0

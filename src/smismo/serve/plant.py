@@ -89,7 +89,7 @@ class _RemoteSession(ControllerSession):
             if self.halt.is_set():
                 return False
             time.sleep(min(left, 0.05))
-        exchange.lateness.append(time.perf_counter() - deadline)
+        exchange.lateness[k] = time.perf_counter() - deadline
         return not self.halt.is_set()
 
     def step(
@@ -156,6 +156,8 @@ class ServedRun:
         seed: int | None = None,
     ) -> None:
         self.exchange = Exchange(scenario.sample_time, stepped, float(watchdog))
+        if not stepped:
+            self.exchange.lateness = np.full(scenario.samples, np.nan)
         self._stop = threading.Event()
         mounted = system.with_mounting(vertical=scenario.vertical)
         law = build(DESIGN, mounted, condition, sample_time=scenario.sample_time)
