@@ -14,6 +14,7 @@ import pytest
 pytest.importorskip("pymodbus")
 from pymodbus.client import AsyncModbusTcpClient
 
+from ports import free_port
 from smismo.control.catalogue import build
 from smismo.control.controller import COMMAND_LIMIT, Controller, ControllerSession, Sample
 from smismo.export import describe
@@ -27,7 +28,6 @@ from smismo.simulation.setup import run_start
 
 SYSTEM, CONDITION = SystemParameters(), OperatingCondition()
 SCENARIO = dataclasses.replace(preset("thesis-horizontal"), duration=1.0, metrics_step=None)
-_PORTS = iter(range(50300, 50400))
 FLOAT32 = AsyncModbusTcpClient.DATATYPE.FLOAT32
 _MEASURED = ("x_p", "v", "p_p", "p_r")
 
@@ -97,7 +97,7 @@ def _quantised(compiled: CompiledController, encoding: str) -> _Quantised:
 def _serve(
     run: ServedRun, body: Callable[[int], Coroutine[Any, Any, None]], **options: Any
 ) -> None:
-    port = next(_PORTS)
+    port = free_port()
 
     async def main() -> None:
         front = ModbusAxis(run.exchange, "127.0.0.1", port, **options)

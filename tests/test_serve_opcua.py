@@ -24,6 +24,7 @@ from asyncua.client.client import Client
 from asyncua.common.node import Node
 from asyncua.ua.uaerrors import UaStatusCodeError
 
+from ports import free_port
 from smismo.control.catalogue import build
 from smismo.export import describe
 from smismo.export.in_the_loop import compile_controller
@@ -36,7 +37,6 @@ from smismo.simulation.setup import run_start
 
 SYSTEM, CONDITION = SystemParameters(), OperatingCondition()
 DOUBLE, UINT32 = ua.VariantType.Double, ua.VariantType.UInt32
-_PORTS = iter(range(48600, 48700))
 
 
 def _scenario(seconds: float) -> Scenario:
@@ -73,7 +73,7 @@ def _serve(
     run: ServedRun, body: Callable[[str], Coroutine[Any, Any, None]], timeout: float = 120.0
 ) -> None:
     """Serve ``run`` on a fresh loopback port while ``body(url)`` runs its clients."""
-    url = f"opc.tcp://127.0.0.1:{next(_PORTS)}/smismo"
+    url = f"opc.tcp://127.0.0.1:{free_port()}/smismo"
 
     async def main() -> None:
         front = OpcUaAxis(run.exchange, url)
@@ -233,13 +233,13 @@ def test_a_killed_client_gets_the_safe_output_within_the_watchdog(tmp_path: Path
 
 
 def test_smismo_serve_stops_on_sigint_and_writes_the_served_run(tmp_path: Path) -> None:
-    port = next(_PORTS)
+    port = free_port()
     url = f"opc.tcp://127.0.0.1:{port}"
     out = tmp_path / "served"
     environment = {**os.environ, "PYTHONUNBUFFERED": "1"}
     server = subprocess.Popen(
         [sys.executable, "-m", "smismo", "serve", "--stepped", "--opcua", url, "--modbus",
-         f"127.0.0.1:{50400 + port % 100}", "--out", str(out)],
+         f"127.0.0.1:{free_port()}", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=environment,
     )  # fmt: skip
     try:

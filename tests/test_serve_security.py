@@ -17,6 +17,7 @@ from asyncua.client.client import Client
 from asyncua.crypto.security_policies import SecurityPolicyBasic256Sha256
 from asyncua.ua.uaerrors import UaError, UaStatusCodeError
 
+from ports import free_port
 from smismo.cli import main
 from smismo.errors import ConfigError
 from smismo.params import OperatingCondition, SystemParameters
@@ -32,7 +33,6 @@ from smismo.serve.security import (
 )
 
 SCENARIO = dataclasses.replace(preset("thesis-horizontal"), duration=0.5, metrics_step=None)
-_PORTS = iter(range(48700, 48800))
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def _secure_server(folder: Path, body: Callable[[str], Awaitable[None]]) -> None
     security = Security(folder, users)
     run = ServedRun(SystemParameters(), SCENARIO, OperatingCondition(), stepped=True,
                     watchdog=0.0)  # fmt: skip
-    url = f"opc.tcp://127.0.0.1:{next(_PORTS)}/smismo"
+    url = f"opc.tcp://127.0.0.1:{free_port()}/smismo"
 
     async def serve() -> None:
         front = OpcUaAxis(run.exchange, url, configure=security.configure,

@@ -16,6 +16,7 @@ them, behind one lock:
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import math
 import threading
@@ -111,6 +112,9 @@ class Exchange:
     _commanded_at: float = 0.0
     _commanded_sample: int = 0
     _condition: threading.Condition = field(default_factory=threading.Condition)
+    _waiters: list[tuple[int, asyncio.AbstractEventLoop, asyncio.Future[float]]] = field(
+        default_factory=list
+    )
 
     @property
     def time(self) -> float:
@@ -188,23 +192,52 @@ class Exchange:
             If the plant has not advanced within ``timeout`` [s].
         """
         with self._condition:
-            try:
-                if not self.stepped:
-                    raise RefusedError(
-                        "type", "Step is for --stepped mode: the plant runs in real time"
-                    )
-                if samples < 1:
-                    raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
-                self._claim(client)
-            except RefusedError as refusal:
-                self._refused(client, refusal)
-                raise
-            target = self.sample + samples
-            self._pending += samples
-            self._condition.notify_all()
+            target = self._request(client, samples)
             if not self._condition.wait_for(lambda: self.sample >= target or self.ended, timeout):
                 raise TimeoutError(f"the plant did not advance {samples} samples in {timeout} s")
             return self.time
+
+    async def step_async(self, client: str, samples: int, timeout: float) -> float:
+        """:meth:`step` for an event loop: it waits without a thread of its own."""
+        loop = asyncio.get_running_loop()
+        future: asyncio.Future[float] = loop.create_future()
+        with self._condition:
+            target = self._request(client, samples)
+            waiter = (target, loop, future)
+            self._waiters.append(waiter)
+        try:
+            return await asyncio.wait_for(future, timeout)
+        except TimeoutError:
+            raise TimeoutError(
+                f"the plant did not advance {samples} samples in {timeout} s"
+            ) from None
+        finally:
+            with self._condition:
+                if waiter in self._waiters:
+                    self._waiters.remove(waiter)
+
+    def _request(self, client: str, samples: int) -> int:
+        """Let the plant take ``samples`` more samples (the lock held); the target sample."""
+        try:
+            if not self.stepped:
+                reason = "Step is for --stepped mode: the plant runs in real time"
+                raise RefusedError("type", reason)
+            if samples < 1:
+                raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
+            self._claim(client)
+        except RefusedError as refusal:
+            self._refused(client, refusal)
+            raise
+        self._pending += samples
+        self._condition.notify_all()
+        return self.sample + samples
+
+    def _wake(self) -> None:
+        """Resolve the waiters whose sample has come (the lock held)."""
+        for waiter in [w for w in self._waiters if self.ended or self.sample >= w[0]]:
+            self._waiters.remove(waiter)
+            _, loop, future = waiter
+            loop.call_soon_threadsafe(_resolve, future, self.time)
 
     def release(self, client: str) -> None:
         """``client`` is gone: it no longer owns the axis (the watchdog still runs)."""
@@ -235,6 +268,7 @@ class Exchange:
             self.mode = mode
             self.published = True
             self._condition.notify_all()
+            self._wake()
         for listener in self.listeners:
             listener()
 
@@ -298,3 +332,9 @@ class Exchange:
             self.ended = True
             self.mode = "ended"
             self._condition.notify_all()
+            self._wake()
+
+
+def _resolve(future: asyncio.Future[float], now: float) -> None:
+    if not future.done():
+        future.set_result(now)

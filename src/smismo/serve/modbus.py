@@ -20,7 +20,6 @@ PLC cycle is one write of commands and step, and one read.
 
 from __future__ import annotations
 
-import asyncio
 import contextvars
 import struct
 from dataclasses import dataclass
@@ -293,7 +292,7 @@ class ModbusAxis:
         if step in written:
             samples = written[step]
             try:
-                await asyncio.to_thread(self.exchange.step, client, samples, _STEP_TIMEOUT)
+                await self.exchange.step_async(client, samples, _STEP_TIMEOUT)
             except TimeoutError:
                 return ExcCodes.DEVICE_FAILURE
         return None

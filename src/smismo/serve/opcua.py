@@ -127,6 +127,12 @@ class _Session(InternalSession):
                 results[i] = status
         return [status or _status(StatusCodes.Good) for status in results]
 
+    async def read(self, params: ua.ReadParameters) -> list[ua.DataValue]:
+        axis = self.iserver.axis
+        if axis is not None and axis.stale:
+            await axis.refresh()  # the variables of the plant's last sample
+        return list(await super().read(params))
+
     async def call(self, params: list[ua.CallMethodRequest]) -> list[ua.CallMethodResult]:
         axis = self.iserver.axis
         if axis is None or axis.nodes is None:
@@ -187,6 +193,8 @@ class OpcUaAxis:
         self.nodes: _Nodes | None = None
         self._ids: dict[str, ua.NodeId] = {}
         self._refreshing: asyncio.Task[None] | None = None
+        self.stale = False
+        """Whether the variables lag the exchange (refreshed when a client reads them)."""
         self._loop: asyncio.AbstractEventLoop | None = None
 
     async def start(self) -> None:
@@ -242,9 +250,15 @@ class OpcUaAxis:
         await self.server.stop()
 
     def _published(self) -> None:
-        """The plant published a sample (its thread): refresh the variables in the loop."""
-        if self._loop is not None:
+        """The plant published a sample (its thread, in real time).
+
+        Subscribers get the variables refreshed in the loop; without any, the next read
+        refreshes them.
+        """
+        if self._internal.subscription_service.subscriptions and self._loop is not None:
             self._loop.call_soon_threadsafe(self._schedule)
+        else:
+            self.stale = True
 
     def _schedule(self) -> None:
         if self._refreshing is None or self._refreshing.done():
@@ -252,6 +266,7 @@ class OpcUaAxis:
 
     async def refresh(self) -> None:
         """Copy the exchange's measurements, time, fault and mode into the variables."""
+        self.stale = False
         measured, now, fault, mode, _ = self.exchange.snapshot()
         values: list[tuple[str, Any, ua.VariantType]] = [
             *((name, float(value), _DOUBLE) for name, value in zip(MEASUREMENT_NAMES, measured,
@@ -303,7 +318,7 @@ class OpcUaAxis:
             samples = int(arguments[0].Value)
             if samples < 1:
                 raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
-            now = await asyncio.to_thread(self.exchange.step, client, samples, _STEP_TIMEOUT)
+            now = await self.exchange.step_async(client, samples, _STEP_TIMEOUT)
         except RefusedError as refusal:
             self.exchange.note(client, refusal)
             code = StatusCodes.BadInvalidArgument if refusal.kind == "range" and not cycle \
@@ -311,7 +326,10 @@ class OpcUaAxis:
             return ua.CallMethodResult(StatusCode=_status(code))
         except TimeoutError:
             return ua.CallMethodResult(StatusCode=_status(StatusCodes.BadTimeout))
-        await self.refresh()
+        if self._internal.subscription_service.subscriptions:
+            await self.refresh()  # a subscriber sees every step
+        else:
+            self.stale = True  # a reader sees the step (Session.read refreshes)
         if not cycle:
             return ua.CallMethodResult(OutputArguments=[ua.Variant(now, _DOUBLE)])
         measured, now, fault, _, _ = self.exchange.snapshot()
