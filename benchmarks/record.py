@@ -35,6 +35,7 @@ RECORDED: dict[str, tuple[str, ...]] = {
     "bench_predictive": ("--rounds", "3"),
     "bench_reproduce": ("--against", "ddb5898~1", "--rounds", "2", "--fresh", "1"),
     "bench_machine": (),
+    "bench_serve": (),
 }
 """The benchmarks the page shows, with the arguments they are recorded with."""
 PACKAGES = ("smismo", "numpy", "scipy", "control", "numba", "osqp", "matplotlib")
