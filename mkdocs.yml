@@ -50,6 +50,7 @@ nav:
       - Scenarios and the real axis: guide/real-axis.md
       - Independent metering: guide/metering.md
       - Supplies and several axes: guide/supplies.md
+      - Virtual commissioning: guide/commissioning.md
       - Studies and Dask: guide/studies.md
       - Export: guide/export.md
       - Identification: guide/identification.md

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import gc
 import math
 import os
 import signal
 import subprocess
 import sys
 import time
+import tracemalloc
 from collections.abc import AsyncIterator, Callable, Coroutine
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -275,3 +277,25 @@ def test_a_non_loopback_endpoint_without_security_is_refused(
     started = time.perf_counter()
     assert main(["serve", "--stepped", "--opcua", "http://127.0.0.1:4840"]) == 2
     assert time.perf_counter() - started < 5.0
+
+
+def test_serving_many_cycles_leaves_the_memory_flat() -> None:
+    """A bounded soak (the hour-long one is a benchmark): Python's memory after a warm-up
+    and after 800 more PLC cycles."""
+    run = ServedRun(SYSTEM, _scenario(3.0), CONDITION, stepped=True, watchdog=0.0)
+    used: list[int] = []
+
+    async def plc(url: str) -> None:
+        async with _connected(url) as axis:
+            for k in range(1000):
+                if k == 200:
+                    gc.collect()
+                    tracemalloc.start()
+                await axis.cycle(0.1, 0.2)
+            gc.collect()
+            used.append(tracemalloc.get_traced_memory()[0])
+            tracemalloc.stop()
+
+    _serve(run, plc)
+    assert run.result().completed == 1000
+    assert used[0] < 128 * 1024, used  # bytes still held of what the 800 cycles allocated
