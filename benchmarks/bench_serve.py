@@ -1,8 +1,8 @@
-"""The served axis: stepped rates, real-time latency and jitter, and a memory soak.
+"""The served axis: stepped rates, and real-time latency and jitter.
 
 Run by hand: ``python benchmarks/bench_serve.py [--part stepped|realtime|soak]
-[--cycles N] [--soak S]``. Every server is ``smismo serve`` in a process of its own, on
-loopback; the clients run here.
+[--cycles N] [--soak S]`` (the soak is recorded as ``bench_soak``). Every server is
+``smismo serve`` in a process of its own, on loopback; the clients run here.
 
 - **stepped:** steps of 1 ms per second, over 3 s each: in-process (the peer: the
   exchange without a network), OPC UA ``Step`` alone, OPC UA ``Cycle`` (commands, step
@@ -280,15 +280,18 @@ def soak(seconds: float) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("stepped", "realtime", "soak", "all"), default="all")
+    parser.add_argument(
+        "--part", choices=("stepped", "realtime", "soak", "both"), default="both",
+        help="both: stepped and realtime (default)",
+    )  # fmt: skip
     parser.add_argument("--cycles", type=int, default=10_000, help="real-time client cycles")
     parser.add_argument("--soak", type=float, default=3600.0, help="soak time [s]")
     args = parser.parse_args()
-    if args.part in ("stepped", "all"):
+    if args.part in ("stepped", "both"):
         stepped(3.0)
-    if args.part in ("realtime", "all"):
+    if args.part in ("realtime", "both"):
         realtime(args.cycles)
-    if args.part in ("soak", "all"):
+    if args.part == "soak":
         soak(args.soak)
 
 

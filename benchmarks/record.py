@@ -36,6 +36,7 @@ RECORDED: dict[str, tuple[str, ...]] = {
     "bench_reproduce": ("--against", "ddb5898~1", "--rounds", "2", "--fresh", "1"),
     "bench_machine": (),
     "bench_serve": (),
+    "bench_soak": (),
 }
 """The benchmarks the page shows, with the arguments they are recorded with."""
 PACKAGES = ("smismo", "numpy", "scipy", "control", "numba", "osqp", "matplotlib")
