@@ -129,6 +129,8 @@ def test_only_a_trusted_client_with_a_password_gets_in(folders: tuple[Path, Path
                                                     secure=False))  # fmt: skip
         with _ignoring_endpoints():
             await attempt("no security, forced", _forced_none(url))
+        await attempt("untrusted, certificate left out", _without_certificate(
+            await _client(url, rogue, "operator", "s3cret")))  # fmt: skip
 
     _secure_server(axis_folder, clients)
     assert outcomes["right password"] == "wrote"
@@ -136,6 +138,7 @@ def test_only_a_trusted_client_with_a_password_gets_in(folders: tuple[Path, Path
     assert outcomes["anonymous"] == "BadIdentityTokenRejected"
     assert outcomes["untrusted"] == "BadCertificateUntrusted"
     assert outcomes["no security"] == "UaError"  # the server offers no endpoint without it
+    assert outcomes["untrusted, certificate left out"] == "BadUserAccessDenied"
     forced = outcomes["no security, forced"]
     assert forced in ("BadUserAccessDenied", "BadIdentityTokenInvalid"), forced
 
@@ -145,6 +148,19 @@ def _forced_none(url: str) -> Any:
     client = Client(url, timeout=10)
     client.set_user("operator")
     client.set_password("s3cret")
+    return client
+
+
+def _without_certificate(client: Client) -> Client:
+    """A client on a secure channel that leaves its certificate out of CreateSession, where
+    asyncua's server would check it against the trusted ones."""
+    sent = client.uaclient.create_session
+
+    async def create_session(params: ua.CreateSessionParameters) -> Any:
+        params.ClientCertificate = None
+        return await sent(params)
+
+    client.uaclient.create_session = create_session  # type: ignore[method-assign,assignment]
     return client
 
 

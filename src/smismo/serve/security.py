@@ -146,7 +146,7 @@ class Security:
     ----------
     folder : Path
         Holds ``server_cert.der``, ``server_key.pem`` and ``trusted/`` (the clients'
-        certificates the server accepts), as :func:`make_certificates` writes it.
+        certificates the server accepts, DER), as :func:`make_certificates` writes it.
     users : dict of str to str
         Each user's password entry (:func:`load_users`).
     """
@@ -162,11 +162,16 @@ class Security:
                     f"{self.folder}: no {name} (smismo serve --make-certificate DIR writes it)"
                 )
 
+    def trusted(self) -> set[bytes]:
+        """The DER certificates of ``trusted/``: the clients the server accepts."""
+        return {p.read_bytes() for p in (self.folder / "trusted").iterdir() if p.is_file()}
+
     def user_manager(self) -> Any:
-        """asyncua's user manager: a user of the file, on a secured channel only."""
+        """asyncua's user manager: a user of the file, on a trusted client's channel only."""
         from asyncua.crypto.permission_rules import User, UserRole
 
         users = self.users
+        trusted = self.trusted()
 
         class Users:
             def get_user(
@@ -174,8 +179,13 @@ class Security:
                 certificate: Any = None,
             ) -> User | None:  # fmt: skip
                 del iserver
-                if not certificate or username not in users or password is None:
-                    return None  # no certificate: a channel without security
+                # the secure channel's own client certificate (none: a channel without
+                # security), checked here too, as a client need not repeat it in its
+                # CreateSession, where asyncua checks it
+                if not certificate or bytes(certificate) not in trusted:
+                    return None
+                if username not in users or password is None:
+                    return None
                 return User(role=UserRole.User, name=username) if _verified(
                     password, users[username]) else None  # fmt: skip
 
