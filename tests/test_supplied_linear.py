@@ -184,3 +184,20 @@ def test_smismo_analyse_supply_prints_and_writes_every_kind(tmp_path: Path) -> N
         rows = list(csv.reader(stream))
     assert rows[0][:2] == ["supply", "p_s [Pa]"] and len(rows) == 6
     assert (out / "supply_poles.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("kind", ["pressure-compensated", "load-sensing", "accumulator"])
+def test_at_rest_the_variable_pump_stands_by_at_zero_displacement(kind: str) -> None:
+    point = find_supplied_point(_system(kind), velocity=0.0, external_force=100e3,
+                                rod_pressure=20e5)  # fmt: skip
+    assert point.draw == 0.0
+    assert point.displacement == 0.0
+    supply = point.system.supply
+    if kind == "load-sensing":  # no valve open to the line: its standby over the tank
+        assert point.signal_pressure == supply.tank_pressure
+        assert point.line_pressure == pytest.approx(
+            supply.tank_pressure + supply.margin + supply.regulation_band, rel=1e-12
+        )
+    rates = _rates(point, point.axis.state(), point.line(), point.axis.command())
+    assert np.all(np.abs(rates[1:]) <= 1e-6 * 1e7)
+    assert np.all(np.isfinite(linearise_supplied(point).A))

@@ -6,9 +6,11 @@ steady state the axis holds fixes theirs too, and a linear model about it gains 
 modes, coupled to the axis' through the valve open to the line.
 
 - :func:`find_supplied_point` trims the axis as :func:`~smismo.trim.find_operating_point`
-  does, at the line's own steady pressure: a variable pump's regulation band below its set
-  point (load sensing: the load pressure plus the margin), where the displacement delivers
-  what the axis draws; a fixed pump's relief valve passing the rest.
+  does, at the line's own steady pressure (:func:`~smismo.plant.supply.steady_line`): a
+  variable pump within its regulation band above its set point (load sensing: the load
+  pressure plus the margin), where the displacement delivers what the axis draws (at
+  rest none: the pump at zero displacement, its standby); a fixed pump's relief valve
+  passing the rest.
 - :func:`linearise_supplied` expands the axis and its line about that point
   (:func:`~smismo.plant.line_jacobian.supplied_jacobian`).
 
@@ -35,7 +37,6 @@ p_s = 96.2 bar over p_p = 77.7 bar
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -53,9 +54,8 @@ from smismo.plant.machine import axis_draw
 from smismo.plant.supply import (
     ACCUMULATOR,
     CONSTANT,
-    FIXED_RELIEF,
     SupplyConstants,
-    set_point,
+    steady_line,
     supply_constants,
 )
 from smismo.trim import Line, OperatingPoint, find_operating_point
@@ -136,27 +136,18 @@ def _on_line(system: SystemParameters, p_s: float) -> SystemParameters:
 def _steady_line(
     draw: float, load: float, s: SupplyConstants, context: str
 ) -> tuple[float, float, float]:
-    """``(p_s [Pa], eps [-], Q_relief [m^3/s])`` where the pump delivers ``draw`` [m^3/s]."""
+    """``(p_s [Pa], eps [-], Q_relief [m^3/s])`` of :func:`~smismo.plant.supply.steady_line`."""
+    p_s, displacement, relief, code = steady_line(draw, load, s)
     delivered = s.volumetric_efficiency * s.pump_flow
-    if s.kind == ACCUMULATOR:  # the line's pressure is given; the pump's duty follows
-        duty = _duty(draw, delivered, context)
-        return math.nan, duty, 0.0
-    if s.kind == FIXED_RELIEF:
-        if draw > delivered:
-            raise _short(draw, delivered, context)
-        spill = delivered - draw
-        return s.relief_pressure + spill / s.relief_gain, 1.0, spill
-    displacement = _duty(draw, delivered, context)
-    p_set = set_point(load, math.nan, s)
-    return p_set + s.regulation_band * (1.0 - displacement), displacement, 0.0
-
-
-def _duty(draw: float, delivered: float, context: str) -> float:
-    """The share of the pump's delivery [-] that ``draw`` [m^3/s] takes, in (0, 1]."""
-    duty = draw / delivered
-    if not 0.0 < duty <= 1.0:
-        if duty > 1.0:
-            raise _short(draw, delivered, context)
+    if code == 1:
+        raise UnreachableOperatingPoint(
+            f"no steady supply ({context}): the axis draws {draw / LITRE_PER_MINUTE:.4g} "
+            f"l/min, more than the pump delivers ({delivered / LITRE_PER_MINUTE:.4g} l/min)",
+            quantity="Q_s",
+            value=draw,
+            limit=delivered,
+        )
+    if code == 2:
         raise UnreachableOperatingPoint(
             f"no steady supply ({context}): the axis pushes "
             f"{-draw / LITRE_PER_MINUTE:.3g} l/min into the line, which only its relief "
@@ -165,17 +156,7 @@ def _duty(draw: float, delivered: float, context: str) -> float:
             value=draw,
             limit=0.0,
         )
-    return duty
-
-
-def _short(draw: float, delivered: float, context: str) -> UnreachableOperatingPoint:
-    return UnreachableOperatingPoint(
-        f"no steady supply ({context}): the axis draws {draw / LITRE_PER_MINUTE:.4g} l/min, "
-        f"more than the pump delivers ({delivered / LITRE_PER_MINUTE:.4g} l/min)",
-        quantity="Q_s",
-        value=draw,
-        limit=delivered,
-    )
+    return p_s, displacement, relief
 
 
 def find_supplied_point(
@@ -246,7 +227,7 @@ def find_supplied_point(
                                axis.rod_pressure, p_s, c)  # fmt: skip
         if s.kind == CONSTANT:
             break
-        if s.kind == ACCUMULATOR:
+        if s.kind == ACCUMULATOR:  # the line's pressure is given; the pump's duty follows
             displacement = _steady_line(draw, load, s, context)[1]
             break
         previous = p_s
@@ -303,7 +284,8 @@ def linearise_supplied(
         The states of :func:`~smismo.linear.linearise`, then the line's (SI units): ``p_s``
         for every kind but the constant source, ``displacement`` for the variable pumps,
         ``p_ls`` for load sensing. Inputs ``x_vp, x_vr[, F_ext]``, outputs the states; all
-        signals are deviations from the point.
+        signals are deviations from the point. The pressure-compensated pump is at its
+        fixed set point (a planned one is an input the model does not have).
     """
     s = supply_constants(point.system.supply, point.system.fluid.atmospheric_pressure)
     c = plant.plant_constants(point.axis.system)

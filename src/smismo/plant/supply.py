@@ -35,6 +35,7 @@ __all__ = [
     "line_capacitance",
     "relief_flow",
     "set_point",
+    "steady_line",
     "stored_energy",
     "supply_constants",
     "supply_rates",
@@ -211,3 +212,29 @@ def supply_rates(
     if s.kind == LOAD_SENSING:
         signal_rate = (load_pressure - p_ls) / s.signal_time_constant
     return pressure_rate, displacement_rate, signal_rate
+
+
+@jit
+def steady_line(draw: float, load: float, s: SupplyConstants) -> tuple[float, float, float, int]:
+    """The line's steady state where the axes draw ``draw`` [m^3/s] at load ``load`` [Pa].
+
+    ``(p_s [Pa], eps [-], Q_relief [m^3/s], code)``: a variable pump's displacement
+    delivers the draw, ``eps = draw / (eta_v Q_max)``, and its regulator droops to
+    ``p_s = p_set + dp_band (1 - eps)``; a fixed pump's relief valve passes the rest,
+    ``p_s = p_crack + (eta_v Q_max - draw) / g_relief``; the accumulator's charging pump
+    delivers the draw on average (``eps`` its duty; ``p_s`` is NaN, the caller's choice).
+    ``code`` is 0, or 1 where the pump cannot deliver the draw, 2 where the draw is
+    negative (only the relief valve could take it); ``p_s`` is then NaN.
+    """
+    delivered = s.volumetric_efficiency * s.pump_flow
+    if draw < 0.0:
+        return math.nan, math.nan, 0.0, 2
+    if draw > delivered:
+        return math.nan, math.nan, 0.0, 1
+    if s.kind == FIXED_RELIEF:
+        spill = delivered - draw
+        return s.relief_pressure + spill / s.relief_gain, 1.0, spill, 0
+    duty = draw / delivered
+    if s.kind == ACCUMULATOR:
+        return math.nan, duty, 0.0, 0
+    return set_point(load, math.nan, s) + s.regulation_band * (1.0 - duty), duty, 0.0, 0
