@@ -189,8 +189,8 @@ def test_bad_writes_and_a_second_writer_get_exceptions_and_change_nothing() -> N
             ("nan", owner.write_registers(0, words(math.nan, 0.0), device_id=1)),
             ("above", owner.write_registers(0, words(0.1, 1.5), device_id=1)),
             ("half", owner.write_register(1, 7, device_id=1)),
-            ("no samples", owner.write_register(4, 0, device_id=1)),
             ("reset 2", owner.write_register(5, 2, device_id=1)),
+            ("block, reset 2", owner.write_registers(0, [*words(0.5, 0.5), 1, 2], device_id=1)),
             ("coils", owner.read_coils(0, count=1, device_id=1)),
             ("second writer", intruder.write_registers(0, words(0.0, 0.0), device_id=1)),
             ("second stepper", intruder.write_register(4, 1, device_id=1)),
@@ -201,6 +201,11 @@ def test_bad_writes_and_a_second_writer_get_exceptions_and_change_nothing() -> N
         held = await owner.read_holding_registers(0, count=4, device_id=1)
         assert owner.convert_from_registers(held.registers, FLOAT32) == [0.25, -0.5]
         assert run.exchange.command.tolist() == [0.25, -0.5]
+        assert run.exchange.sample == 0  # the refused block stepped nothing either
+        # the whole block, as a PLC writes it every cycle: no step and no reset are 0
+        block = await owner.write_registers(0, [*words(0.125, -0.25), 0, 0], device_id=1)
+        assert not block.isError()
+        assert run.exchange.command.tolist() == [0.125, -0.25]
         assert not (await intruder.read_input_registers(0, count=8, device_id=1)).isError()
         owner.close()
         await asyncio.sleep(0.2)  # the owner's connection ends: the axis is free
@@ -208,6 +213,6 @@ def test_bad_writes_and_a_second_writer_get_exceptions_and_change_nothing() -> N
         intruder.close()
 
     _serve(run, clients)
-    assert codes == {"nan": 3, "above": 3, "half": 2, "no samples": 3, "reset 2": 3, "coils": 2,
-                     "second writer": 6, "second stepper": 6}  # fmt: skip
+    assert codes == {"nan": 3, "above": 3, "half": 2, "reset 2": 3, "block, reset 2": 3,
+                     "coils": 2, "second writer": 6, "second stepper": 6}  # fmt: skip
     assert run.result().completed == 2

@@ -171,9 +171,19 @@ def test_bad_writes_and_a_second_writer_are_refused_and_never_applied() -> None:
             with pytest.raises(UaStatusCodeError) as refused:
                 await intruder.cycle(0.5, 0.5)
             statuses["second stepper"] = _status(refused)
+            both = [owner.nodes["x_vp"], owner.nodes["x_vr"]]
+            written = await owner.client.write_values(
+                both, [ua.Variant(0.3, DOUBLE), ua.Variant(2.0, DOUBLE)],
+                raise_on_partial_error=False,
+            )  # fmt: skip
+            statuses["one of two"] = ", ".join(status.name for status in written)
+            with pytest.raises(UaStatusCodeError) as refused:
+                await owner.cycle(0.75, 0.75, 0)
+            statuses["cycle of none"] = _status(refused)
             assert await x_vp.read_value() == 0.25
-            assert run.exchange.command.tolist() == [0.25, 0.0]
+            assert run.exchange.command.tolist() == [0.25, 0.0]  # none of those applied
             await owner.cycle(0.25, 0.5, 3)
+            assert await owner.nodes["x_vr"].read_value() == 0.5  # the applied commands
         async with _connected(url) as successor:  # the owner has gone: the axis is free
             await successor.cycle(0.0, 0.0)
 
@@ -183,9 +193,11 @@ def test_bad_writes_and_a_second_writer_are_refused_and_never_applied() -> None:
         "int": "BadTypeMismatch", "read-only": "BadNotWritable",
         "no samples": "BadInvalidArgument", "second writer": "BadUserAccessDenied",
         "second stepper": "BadUserAccessDenied",
+        "one of two": "BadOutOfRange, BadOutOfRange",  # a request's commands: all or none
+        "cycle of none": "BadInvalidArgument",
     }  # fmt: skip
     assert run.result().completed == 4
-    assert run.exchange.refusals == {"range": 3, "type": 2, "read-only": 1, "owner": 2}
+    assert run.exchange.refusals == {"range": 5, "type": 2, "read-only": 1, "owner": 2}
 
 
 _PLC = """

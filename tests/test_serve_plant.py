@@ -14,7 +14,7 @@ from smismo.control.catalogue import build
 from smismo.export import describe
 from smismo.export.in_the_loop import CompiledController, compile_controller
 from smismo.params import OperatingCondition, SystemParameters
-from smismo.scenario import Scenario, preset
+from smismo.scenario import AxisEffects, Scenario, Sensors, ValveEffects, preset
 from smismo.serve import RefusedError, ServedRun
 from smismo.serve.exchange import command_refusal
 from smismo.simulation import SimulationResult, simulate
@@ -137,7 +137,7 @@ def test_in_real_time_the_plant_follows_the_wall_clock() -> None:
     assert (scenario.samples - 1) * scenario.sample_time <= took < 3.0
     lateness = run.exchange.lateness
     assert lateness.size == scenario.samples
-    assert np.all(lateness >= 0.0)  # every sample published, none early
+    assert np.all(np.isfinite(lateness))  # every sample published
     with pytest.raises(RefusedError, match="stepped"):
         run.exchange.step("plc", 1, 1.0)
     assert run.result().completed == scenario.samples
@@ -152,3 +152,78 @@ def test_a_stopped_run_ends_cleanly_where_it_is() -> None:
     run.stop()
     assert not run.running
     assert run.result().completed == 5
+
+
+def test_in_real_time_no_sample_is_readable_before_its_time() -> None:
+    scenario = _scenario(0.3)
+    run = ServedRun(SYSTEM, scenario, CONDITION, stepped=False, watchdog=0.0)
+    run.start()
+    exchange = run.exchange
+    exchange.write_command("plc", {"x_vp": 0.0, "x_vr": 0.0})
+    ahead = []
+    while run.running:  # a client that reads as fast as it can
+        _, published, *_ = exchange.snapshot()
+        if math.isfinite(exchange.started):  # the run has begun
+            ahead.append(published - (time.perf_counter() - exchange.started))
+    assert len(ahead) > 100
+    assert max(ahead) <= 1e-6  # a sample's time never ahead of the wall clock's
+
+
+def test_two_steps_in_flight_each_get_their_own_samples() -> None:
+    run = ServedRun(SYSTEM, _scenario(1.0), CONDITION, stepped=True, watchdog=0.0)
+    run.start()
+    exchange = run.exchange
+    exchange.write_command("plc", {"x_vp": 0.0, "x_vr": 0.0})
+    times: list[float] = []
+    steps = [threading.Thread(target=lambda: times.append(exchange.step("plc", 5, 10.0)))
+             for _ in range(2)]  # fmt: skip
+    for thread in steps:
+        thread.start()
+    for thread in steps:
+        thread.join(10.0)
+    assert exchange.sample == 10
+    assert max(times) == pytest.approx(0.010)
+    run.stop()
+
+
+def test_a_reset_without_a_fault_does_not_feed_the_watchdog() -> None:
+    run = ServedRun(SYSTEM, _scenario(1.0), CONDITION, stepped=True, watchdog=0.01)
+    run.start()
+    exchange = run.exchange
+    exchange.write_command("plc", {"x_vp": 0.2, "x_vr": 0.3})
+    for _ in range(12):
+        exchange.reset_fault("plc")  # every cycle, as a PLC might write it
+        exchange.step("plc", 1, 10.0)
+    assert exchange.fault  # tripped 10 ms after the last command, resets or not
+    run.stop()
+
+
+def test_a_served_run_on_a_load_sensing_pump_runs_on_the_line() -> None:
+    sensing = dataclasses.replace(SYSTEM.supply, kind="load-sensing")
+    system = dataclasses.replace(SYSTEM, supply=sensing)
+    run = ServedRun(system, _scenario(0.2), CONDITION, stepped=True, watchdog=0.0)
+    run.start()
+    run.exchange.write_command("plc", {"x_vp": 0.3, "x_vr": 0.4})
+    run.exchange.step("plc", 50, 30.0)
+    run.stop()
+    result = run.result()
+    assert result.completed == 50
+    assert result.supply_energy is not None
+    assert result.supply_pressure is not None
+    assert result.supply_pressure[-1] < 0.9 * SYSTEM.supply.supply_pressure  # it followed
+
+
+def test_a_served_run_with_the_axis_effects_is_simulate_s() -> None:
+    scenario = dataclasses.replace(
+        _scenario(1.0),
+        axis=AxisEffects(sensors=Sensors.of(v={"delay": 0.003, "lag": 0.002}),
+                         valves=ValveEffects(dead_band=0.03, command_delay=0.002)),
+    )  # fmt: skip
+    controller = _compiled(scenario)
+    run = ServedRun(SYSTEM, scenario, CONDITION, stepped=True, watchdog=0.0)
+    run.start()
+    _client_run(run, controller, scenario)
+    assert run.wait(10.0)
+    served, reference = run.result(), simulate(SYSTEM, controller, scenario)
+    assert np.array_equal(served.state, reference.state)
+    assert np.array_equal(served.measurement, reference.measurement)

@@ -47,8 +47,9 @@ SAFE_COMMAND = (0.0, 0.0)
 class RefusedError(Exception):
     """A client's request refused: ``reason`` says why, ``kind`` which rule it broke.
 
-    ``kind`` is ``"range"`` (NaN or outside [-1, 1]), ``"type"`` (not a number),
-    ``"read-only"`` (a measurement), ``"owner"`` (another client owns the axis) or
+    ``kind`` is ``"range"`` (NaN or outside [-1, 1], a step of no samples), ``"type"``
+    (not a number), ``"address"`` (part of a value), ``"read-only"`` (a measurement),
+    ``"mode"`` (a step in real time), ``"owner"`` (another client owns the axis) or
     ``"ended"`` (the run is over); each protocol maps it to its own status (an OPC UA
     ``Bad_*``, a Modbus exception).
     """
@@ -105,6 +106,8 @@ class Exchange:
     owner: str | None = None
     ended: bool = False
     published: bool = False
+    started: float = math.nan
+    """When the run began, by ``time.perf_counter`` [s] (NaN: not yet)."""
     refusals: dict[str, int] = field(default_factory=dict)
     lateness: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     listeners: list[Callable[[], None]] = field(default_factory=list)
@@ -138,47 +141,82 @@ class Exchange:
         elif self.owner != client:
             raise RefusedError("owner", f"the axis is owned by another client ({self.owner})")
 
-    def write_command(self, client: str, values: dict[str, object]) -> None:
-        """Apply the commands ``values`` (by name) of ``client``, all or none.
+    def apply(
+        self,
+        client: str,
+        *,
+        commands: dict[str, object] | None = None,
+        reset: bool = False,
+        samples: int = 0,
+    ) -> int:
+        """Check a client's request whole, then apply it: all of it or none.
+
+        Parameters
+        ----------
+        client : str
+            Who asks (its protocol's session or connection).
+        commands : dict, optional
+            Valve commands by name (:data:`COMMAND_NAMES`), each in [-1, 1].
+        reset : bool
+            Reset the latched fault (the valves stay closed until the next command).
+        samples : int
+            Let the plant advance this many samples (stepped mode); 0: none.
+
+        Returns
+        -------
+        int
+            The sample the plant reaches once the steps granted so far are taken.
 
         Raises
         ------
         RefusedError
-            For a value :func:`command_refusal` refuses, or a client that is not the owner.
+            For a command :func:`command_refusal` refuses, a step in real time or of a
+            negative count, a client that is not the owner, or a run that has ended.
         """
         with self._condition:
             try:
-                for name, value in values.items():
+                for name, value in (commands or {}).items():
                     if name not in COMMAND_NAMES:
                         raise RefusedError("type", f"{name} is not a command: allowed x_vp, x_vr")
                     refusal = command_refusal(name, value)
                     if refusal is not None:
                         raise refusal
+                if samples and not self.stepped:
+                    reason = "Step is for --stepped mode: the plant runs in real time"
+                    raise RefusedError("mode", reason)
+                if samples < 0:
+                    raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
                 self._claim(client)
             except RefusedError as refusal:
                 self._refused(client, refusal)
                 raise
-            for name, value in values.items():
-                self.command[COMMAND_NAMES.index(name)] = float(value)  # type: ignore[arg-type]
-            self._commanded_at = time.monotonic()
-            self._commanded_sample = self.sample
+            if reset and self.fault:
+                LOG.info("client %s reset the fault", client)
+                self.fault = False
+                self._restart_watchdog()
+            if commands:
+                for name, value in commands.items():
+                    self.command[COMMAND_NAMES.index(name)] = float(value)  # type: ignore[arg-type]
+                self._restart_watchdog()
+            if samples:
+                self._pending += samples
+                self._condition.notify_all()
+            return self.sample + self._pending
+
+    def _restart_watchdog(self) -> None:
+        self._commanded_at = time.monotonic()
+        self._commanded_sample = self.sample
+
+    def write_command(self, client: str, values: dict[str, object]) -> None:
+        """Apply the commands ``values`` (by name) of ``client``, all or none (:meth:`apply`)."""
+        self.apply(client, commands=values)
 
     def reset_fault(self, client: str) -> None:
-        """Clear the latched ``fault`` (the owner's acknowledgement).
+        """Clear the latched ``fault`` (:meth:`apply`).
 
         The valves stay closed until the next command.
         """
-        with self._condition:
-            try:
-                self._claim(client)
-            except RefusedError as refusal:
-                self._refused(client, refusal)
-                raise
-            if self.fault:
-                LOG.info("client %s reset the fault", client)
-            self.fault = False
-            self._commanded_at = time.monotonic()
-            self._commanded_sample = self.sample
+        self.apply(client, reset=True)
 
     def step(self, client: str, samples: int, timeout: float) -> float:
         """Advance the plant ``samples`` samples (stepped mode); return the new time [s].
@@ -186,28 +224,43 @@ class Exchange:
         Raises
         ------
         RefusedError
-            In real time, for ``samples`` < 1, another client's request, or a run that
-            has ended.
+            As :meth:`apply`, and for ``samples`` < 1.
         TimeoutError
-            If the plant has not advanced within ``timeout`` [s].
+            If the plant has not advanced within ``timeout`` [s]; the steps it has not
+            taken are taken back.
         """
+        self._check_samples(client, samples)
+        target = self.apply(client, samples=samples)
         with self._condition:
-            target = self._request(client, samples)
             if not self._condition.wait_for(lambda: self.sample >= target or self.ended, timeout):
+                self._take_back(target)
                 raise TimeoutError(f"the plant did not advance {samples} samples in {timeout} s")
             return self.time
 
-    async def step_async(self, client: str, samples: int, timeout: float) -> float:
-        """:meth:`step` for an event loop: it waits without a thread of its own."""
+    async def step_async(
+        self,
+        client: str,
+        samples: int,
+        timeout: float,
+        commands: dict[str, object] | None = None,
+    ) -> float:
+        """:meth:`step` for an event loop, without a thread of its own.
+
+        ``commands`` are applied with the step, or neither.
+        """
+        self._check_samples(client, samples)
         loop = asyncio.get_running_loop()
         future: asyncio.Future[float] = loop.create_future()
         with self._condition:
-            target = self._request(client, samples)
+            target = self.apply(client, commands=commands, samples=samples)
             waiter = (target, loop, future)
             self._waiters.append(waiter)
+            self._wake()
         try:
             return await asyncio.wait_for(future, timeout)
         except TimeoutError:
+            with self._condition:
+                self._take_back(target)
             raise TimeoutError(
                 f"the plant did not advance {samples} samples in {timeout} s"
             ) from None
@@ -216,21 +269,15 @@ class Exchange:
                 if waiter in self._waiters:
                     self._waiters.remove(waiter)
 
-    def _request(self, client: str, samples: int) -> int:
-        """Let the plant take ``samples`` more samples (the lock held); the target sample."""
-        try:
-            if not self.stepped:
-                reason = "Step is for --stepped mode: the plant runs in real time"
-                raise RefusedError("type", reason)
-            if samples < 1:
-                raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
-            self._claim(client)
-        except RefusedError as refusal:
-            self._refused(client, refusal)
-            raise
-        self._pending += samples
-        self._condition.notify_all()
-        return self.sample + samples
+    def _check_samples(self, client: str, samples: int) -> None:
+        if samples < 1:
+            refusal = RefusedError("range", f"samples = {samples}: allowed 1 or more")
+            self.note(client, refusal)
+            raise refusal
+
+    def _take_back(self, target: int) -> None:
+        """A step that timed out: the samples of it the plant has not taken (the lock held)."""
+        self._pending = max(0, self._pending - max(0, target - self.sample))
 
     def _wake(self) -> None:
         """Resolve the waiters whose sample has come (the lock held)."""
@@ -316,10 +363,10 @@ class Exchange:
             return self.command.copy()
 
     def start(self) -> None:
-        """The watchdog starts counting (the served run begins)."""
+        """The served run begins: its clock (:attr:`started`) and the watchdog start."""
         with self._condition:
-            self._commanded_at = time.monotonic()
-            self._commanded_sample = self.sample
+            self.started = time.perf_counter()
+            self._restart_watchdog()
 
     def end(self, samples: int | None = None) -> None:
         """The run is over after ``samples`` samples (its time is their end).

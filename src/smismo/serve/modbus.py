@@ -11,11 +11,13 @@ the time, the fault and the metering mode (:func:`input_map`); holding registers
 (functions 3, 6, 16) the commands, ``Step`` and the fault's reset (:func:`holding_map`).
 The input registers are filled from the exchange when a client reads them, so a read
 always has the latest sample. A write goes through the
-:class:`~smismo.serve.exchange.Exchange`: NaN, out of range (or half of a float32)
-gives the exception ``ILLEGAL_DATA_VALUE`` (3) or ``ILLEGAL_DATA_ADDRESS`` (2), a client
-that does not own the axis ``SERVER_DEVICE_BUSY`` (6), and nothing of a refused write is
-stored or applied. A write of the step register answers once the plant has advanced: a
-PLC cycle is one write of commands and step, and one read.
+:class:`~smismo.serve.exchange.Exchange`, checked whole before anything of it is applied
+or stored: NaN, out of range (or half of a float32) gives the exception
+``ILLEGAL_DATA_VALUE`` (3) or ``ILLEGAL_DATA_ADDRESS`` (2), a step in real time
+``ILLEGAL_FUNCTION`` (1), a client that does not own the axis ``SERVER_DEVICE_BUSY`` (6),
+a run that has ended or a step the plant did not take in time ``SERVER_DEVICE_FAILURE``
+(4). A write of the step register answers once the plant has advanced: a PLC cycle is one
+write of commands and step, and one read.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
 
 from smismo.serve.exchange import COMMAND_NAMES, Exchange, RefusedError
+from smismo.serve.plant import MODE_NAMES
 
 __all__ = [
     "COMMAND_SCALE",
@@ -52,13 +55,14 @@ SCALES = {"x_p": 1e-4, "v": 1e-4, "p_p": 1e4, "p_r": 1e4}
 saturates)."""
 COMMAND_SCALE = 1e-4
 """The ``int16`` encoding's command resolution [-]: 10 000 counts is a full opening."""
-_MODES = ("held", "extension", "retraction", "high-side regeneration",
-          "low-side regeneration, extending", "low-side regeneration, retracting")  # fmt: skip
-"""The mode register's codes (0 to 5): held (a valve closed), then the metering modes."""
+_MODES = (*MODE_NAMES, "ended", "starting")
+"""The mode register's codes: 0 held (a valve closed), 1 to 5 the metering modes, 6 the
+run has ended, 7 it has not started."""
 _EXCEPTION = {
     "range": ExcCodes.ILLEGAL_VALUE,
     "type": ExcCodes.ILLEGAL_VALUE,
     "read-only": ExcCodes.ILLEGAL_ADDRESS,
+    "mode": ExcCodes.ILLEGAL_FUNCTION,
     "address": ExcCodes.ILLEGAL_ADDRESS,
     "owner": ExcCodes.DEVICE_BUSY,
     "ended": ExcCodes.DEVICE_FAILURE,
@@ -236,7 +240,9 @@ class ModbusAxis:
         else:
             words[first : first + 2] = _words(round(now * 1e3) & 0xFFFFFFFF, order)
         words[entries["fault"][0]] = int(fault)
-        words[entries["mode"][0]] = _MODES.index(mode) if mode in _MODES else 0
+        words[entries["mode"][0]] = (
+            _MODES.index(mode) if mode in _MODES else _MODES.index("starting")
+        )
         sample = entries["sample"][0]
         words[sample : sample + 2] = _words(self.exchange.sample & 0xFFFFFFFF, order)
         return words
@@ -269,7 +275,11 @@ class ModbusAxis:
             return _EXCEPTION[refusal.kind]
 
     async def _write(self, client: str, address: int, values: list[int]) -> ExcCodes | None:
-        """Apply a write of ``values`` from ``address``: commands, then step, then reset."""
+        """Apply a write of ``values`` from ``address`` whole: commands, reset and step.
+
+        Everything is checked before anything is applied; a step or a reset of 0 is none
+        (a PLC writes its whole block every cycle).
+        """
         written = dict(zip(range(address, address + len(values)), values, strict=True))
         commands: dict[str, object] = {}
         for name in COMMAND_NAMES:
@@ -281,18 +291,19 @@ class ModbusAxis:
                 words = [written[first + i] for i in range(width)]
                 commands[name] = (_float_of(words, self.word_order) if width == 2
                                   else _signed(words[0]) * COMMAND_SCALE)  # fmt: skip
-        if commands:
-            self.exchange.write_command(client, commands)
-        reset = self.holding.entries["reset"][0]
-        if reset in written:
-            if written[reset] != 1:
-                raise RefusedError("range", f"reset = {written[reset]}: allowed 1")
-            self.exchange.reset_fault(client)
-        step = self.holding.entries["step"][0]
-        if step in written:
-            samples = written[step]
-            try:
-                await self.exchange.step_async(client, samples, _STEP_TIMEOUT)
-            except TimeoutError:
-                return ExcCodes.DEVICE_FAILURE
+        reset = written.get(self.holding.entries["reset"][0], 0)
+        if reset not in (0, 1):
+            raise RefusedError("range", f"reset = {reset}: allowed 0 (none) or 1")
+        samples = written.get(self.holding.entries["step"][0], 0)
+        if not samples:
+            self.exchange.apply(client, commands=commands, reset=bool(reset))
+            return None
+        if not self.exchange.stepped:
+            raise RefusedError("mode", "the step register is for --stepped mode")
+        if reset:
+            self.exchange.apply(client, reset=True)  # checked like the rest: the owner's
+        try:
+            await self.exchange.step_async(client, samples, _STEP_TIMEOUT, commands)
+        except TimeoutError:
+            return ExcCodes.DEVICE_FAILURE
         return None

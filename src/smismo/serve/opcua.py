@@ -4,7 +4,8 @@ Namespace ``urn:smismo:axis``; under Objects the object ``Axis`` (docs: *Virtual
 commissioning* has the address space):
 
 - ``x_p, v, p_p, p_r`` (Double, read-only): the measurements as the sensors give them;
-- ``x_vp, x_vr`` (Double, writable): the valve commands in [-1, 1];
+- ``x_vp, x_vr`` (Double, writable): the valve commands in [-1, 1]; they read back the
+  commands applied (both 0 once the watchdog has closed the valves);
 - ``time`` (Double): the plant's time; ``fault`` (Boolean): the watchdog's latched safe
   output, which the owner resets by writing False; ``mode`` (String): the metering mode
   the applied commands' valve lines make;
@@ -16,8 +17,10 @@ Every variable carries its EngineeringUnits (UNECE codes). A client's writes and
 through the :class:`~smismo.serve.exchange.Exchange`: a refused one gets the protocol's
 status (``BadOutOfRange``, ``BadTypeMismatch``, ``BadNotWritable`` for a measurement,
 ``BadUserAccessDenied`` for a client that does not own the axis, ``BadInvalidState`` once
-the run has ended, ``BadInvalidArgument`` for a ``Step`` of no samples) and is never
-applied.
+the run has ended, ``BadInvalidArgument`` for a step of no samples, ``BadNotSupported``
+for a step in real time, ``BadTimeout`` for a step the plant did not take in time) and is
+never applied; a request's commands (a write of both, a ``Cycle``) are applied all or
+none.
 asyncua checks no method argument types, so they are checked here.
 """
 
@@ -39,7 +42,7 @@ from asyncua.ua.status_codes import StatusCodes
 
 from smismo.serve.exchange import COMMAND_NAMES, MEASUREMENT_NAMES, Exchange, RefusedError
 
-__all__ = ["NAMESPACE", "VARIABLES", "OpcUaAxis"]
+__all__ = ["NAMESPACE", "SESSION_TIMEOUT_MS", "VARIABLES", "OpcUaAxis"]
 
 LOG = logging.getLogger("smismo.serve")
 NAMESPACE = "urn:smismo:axis"
@@ -61,10 +64,15 @@ _STATUS = {
     "range": StatusCodes.BadOutOfRange,
     "type": StatusCodes.BadTypeMismatch,
     "read-only": StatusCodes.BadNotWritable,
+    "mode": StatusCodes.BadNotSupported,
+    "address": StatusCodes.BadIndexRangeInvalid,
     "owner": StatusCodes.BadUserAccessDenied,
     "ended": StatusCodes.BadInvalidState,
 }
 """The status of each kind of :class:`~smismo.serve.exchange.RefusedError`."""
+SESSION_TIMEOUT_MS = 30_000
+"""The longest session a client gets [ms]: an owner whose connection dropped while its
+session holds subscriptions keeps the axis until then (the watchdog closes the valves)."""
 _ANONYMOUS = User(role=UserRole.Anonymous)
 _STEP_TIMEOUT = 60.0
 """The longest a ``Step`` waits for the plant [s]."""
@@ -106,24 +114,34 @@ class _Session(InternalSession):
         return f"opcua:{self.session_id.to_string()}"
 
     async def write(self, params: ua.WriteParameters) -> list[ua.StatusCode]:
+        """Every ``Axis`` variable through the exchange; a request's commands all or none."""
         axis = self.iserver.axis
         if not self.external or axis is None or axis.nodes is None:
             return list(await super().write(params))
         results: list[ua.StatusCode | None] = [None] * len(params.NodesToWrite)
-        forward: list[tuple[int, ua.WriteValue]] = []
+        forward: list[int] = []
+        commands: dict[str, tuple[int, ua.Variant | None]] = {}
         for i, item in enumerate(params.NodesToWrite):
             name = axis.nodes.variables.get(item.NodeId)
             if name is None or item.AttributeId != AttributeIds.Value:
-                forward.append((i, item))
-                continue
-            refusal = axis.check_write(self.client, name, item.Value.Value)  # its Variant
-            if refusal is None:
-                forward.append((i, item))
+                forward.append(i)
+            elif name in COMMAND_NAMES:
+                commands[name] = (i, item.Value.Value)  # its Variant
             else:
-                results[i] = refusal
+                results[i] = axis.check_write(self.client, name, item.Value.Value)
+                if results[i] is None:
+                    forward.append(i)
+        if commands:
+            refusal = axis.check_commands(self.client, {n: v for n, (_, v) in commands.items()})
+            for i, _ in commands.values():
+                if refusal is None:
+                    forward.append(i)
+                else:
+                    results[i] = refusal
         if forward:
-            written = await super().write(ua.WriteParameters(NodesToWrite=[w for _, w in forward]))
-            for (i, _), status in zip(forward, written, strict=True):
+            items = [params.NodesToWrite[i] for i in sorted(forward)]
+            written = await super().write(ua.WriteParameters(NodesToWrite=items))
+            for i, status in zip(sorted(forward), written, strict=True):
                 results[i] = status
         return [status or _status(StatusCodes.Good) for status in results]
 
@@ -204,6 +222,8 @@ class OpcUaAxis:
         server.set_endpoint(self.url)
         server.set_server_name("smismo axis")
         server.allow_remote_admin(False)  # no password-less "admin" that writes anything
+        # a session outlives its connection until it times out; so would its ownership
+        self._internal.max_session_timeout_ms = SESSION_TIMEOUT_MS
         if self._configure is not None:
             await self._configure(server)
         else:
@@ -240,8 +260,7 @@ class OpcUaAxis:
         await self.refresh()
         await server.start()
         self._loop = asyncio.get_running_loop()
-        if not self.exchange.stepped:
-            self.exchange.listeners.append(self._published)
+        self.exchange.listeners.append(self._published)  # whoever steps it, in either mode
 
     async def stop(self) -> None:
         """Stop serving."""
@@ -250,7 +269,7 @@ class OpcUaAxis:
         await self.server.stop()
 
     def _published(self) -> None:
-        """The plant published a sample (its thread, in real time).
+        """The plant published a sample (its thread).
 
         Subscribers get the variables refreshed in the loop; without any, the next read
         refreshes them.
@@ -265,11 +284,13 @@ class OpcUaAxis:
             self._refreshing = asyncio.ensure_future(self.refresh())
 
     async def refresh(self) -> None:
-        """Copy the exchange's measurements, time, fault and mode into the variables."""
+        """Copy the exchange's state into the variables (the commands: those applied)."""
         self.stale = False
-        measured, now, fault, mode, _ = self.exchange.snapshot()
+        measured, now, fault, mode, command = self.exchange.snapshot()
         values: list[tuple[str, Any, ua.VariantType]] = [
             *((name, float(value), _DOUBLE) for name, value in zip(MEASUREMENT_NAMES, measured,
+                                                                    strict=True)),
+            *((name, float(value), _DOUBLE) for name, value in zip(COMMAND_NAMES, command,
                                                                     strict=True)),
             ("time", now, _DOUBLE), ("fault", fault, _BOOLEAN), ("mode", mode, _STRING),
         ]  # fmt: skip
@@ -277,18 +298,31 @@ class OpcUaAxis:
             data = ua.DataValue(ua.Variant(value, kind))
             await self.server.write_attribute_value(self._ids[name], data)
 
+    def check_commands(
+        self, client: str, variants: dict[str, ua.Variant | None]
+    ) -> ua.StatusCode | None:
+        """Apply a client's commands (Variants, by name), all or none; the refusal's status."""
+        try:
+            values: dict[str, object] = {}
+            for name, variant in variants.items():
+                if variant is None or variant.VariantType != _DOUBLE:  # not Int32, not Float
+                    value = None if variant is None else variant.Value
+                    raise RefusedError("type", f"{name} = {value!r}: allowed a Double in [-1, 1]")
+                values[name] = variant.Value
+            self.exchange.write_command(client, values)
+        except RefusedError as refusal:
+            self.exchange.note(client, refusal)
+            return _status(_STATUS[refusal.kind])
+        return None
+
     def check_write(
         self, client: str, name: str, variant: ua.Variant | None
     ) -> ua.StatusCode | None:
-        """Apply a client's write of ``variant`` to ``name`` in the exchange; its refusal."""
+        """Apply a client's write of ``variant`` to ``name`` (not a command); its refusal."""
         kind = None if variant is None else variant.VariantType
         value = None if variant is None else variant.Value
         try:
-            if name in COMMAND_NAMES:
-                if kind != _DOUBLE:  # a Double, not an Int32 or a Float
-                    raise RefusedError("type", f"{name} = {value!r}: allowed a Double in [-1, 1]")
-                self.exchange.write_command(client, {name: value})
-            elif name == "fault":
+            if name == "fault":
                 if kind != _BOOLEAN:
                     raise RefusedError("type", f"fault = {value!r}: allowed a Boolean")
                 if value is not False:
@@ -311,18 +345,17 @@ class OpcUaAxis:
             a.VariantType != k for a, k in zip(arguments, kinds, strict=False)
         ):
             return ua.CallMethodResult(StatusCode=_status(StatusCodes.BadTypeMismatch))
-        try:
-            if cycle:
-                commands = dict(zip(COMMAND_NAMES, (a.Value for a in arguments[1:]), strict=True))
-                self.exchange.write_command(client, commands)
-            samples = int(arguments[0].Value)
-            if samples < 1:
-                raise RefusedError("range", f"samples = {samples}: allowed 1 or more")
-            now = await self.exchange.step_async(client, samples, _STEP_TIMEOUT)
+        commands: dict[str, object] | None = None
+        if cycle:
+            commands = dict(zip(COMMAND_NAMES, (a.Value for a in arguments[1:]), strict=True))
+        samples = int(arguments[0].Value)
+        try:  # the commands and the step together, or neither
+            now = await self.exchange.step_async(client, samples, _STEP_TIMEOUT, commands)
         except RefusedError as refusal:
             self.exchange.note(client, refusal)
-            code = StatusCodes.BadInvalidArgument if refusal.kind == "range" and not cycle \
-                else _STATUS[refusal.kind]  # fmt: skip
+            code = _STATUS[refusal.kind]
+            if refusal.kind == "range" and samples < 1:
+                code = StatusCodes.BadInvalidArgument
             return ua.CallMethodResult(StatusCode=_status(code))
         except TimeoutError:
             return ua.CallMethodResult(StatusCode=_status(StatusCodes.BadTimeout))

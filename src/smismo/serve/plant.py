@@ -10,9 +10,9 @@ software-in-the-loop run (``simulate --controller-file``) to its last bit, in st
 
 - **Stepped** (``stepped=True``): the plant takes a sample when a client's ``Step``
   lets it, so a run is deterministic whatever the network does.
-- **Real time**: sample ``k`` is published at ``t_0 + k T`` by the wall clock, ``t_0``
-  being the moment a client first takes the axis; the plant holds the command it finds
-  then over the sample. How late each sample is published is recorded
+- **Real time**: sample ``k`` is published at ``t_0 + k T`` by the wall clock, not
+  before, ``t_0`` being the moment a client first takes the axis; the plant holds the
+  command it finds then over the sample. How late each sample is published is recorded
   (:attr:`~smismo.serve.exchange.Exchange.lateness`); one later than a whole sample is
   an overrun.
 
@@ -42,13 +42,13 @@ from smismo.scenario import Scenario
 from smismo.serve.exchange import Exchange
 from smismo.simulation import SimulationResult, simulate
 
-__all__ = ["DESIGN", "RemoteController", "ServedRun"]
+__all__ = ["DESIGN", "MODE_NAMES", "RemoteController", "ServedRun"]
 
 DESIGN = "lqi"
 """The catalogue controller whose design point the served run takes: the measurement
 noise is scaled by it, as in ``simulate`` (any design at the operating point gives the
 same point)."""
-_MODE_NAMES = ("held", *MODES)
+MODE_NAMES = ("held", *MODES)
 """``mode``: the metering mode the commands' valve lines make, or held (a valve closed)."""
 
 
@@ -81,7 +81,7 @@ class _RemoteSession(ControllerSession):
             if not exchange.wait_for_owner(self.halt):
                 return False
             exchange.start()
-            self.started = time.perf_counter()
+            self.started = exchange.started
         if exchange.stepped:
             return exchange.wait_for_step(self.halt)
         deadline = self.started + k * exchange.sample_time
@@ -103,11 +103,16 @@ class _RemoteSession(ControllerSession):
         """Publish sample ``k``, wait for its turn, and take the client's command."""
         k = self.sample
         exchange = self.exchange
-        command = exchange.command.copy()  # the command of the previous sample, for its mode
-        mode = _MODE_NAMES[int(lines_mode(command[np.newaxis], measurement[:1])[0]) + 1]
-        exchange.publish(k, np.array([position, *measurement]), mode)
+        applied = exchange.snapshot()[4]  # the previous sample's command, for its mode
+        mode = MODE_NAMES[int(lines_mode(applied[np.newaxis], measurement[:1])[0]) + 1]
+        measured = np.array([position, *measurement])
+        if exchange.stepped or k == 0:
+            exchange.publish(k, measured, mode)  # (in real time: the start, before it runs)
+        go = self._wait(k)
+        if go and not exchange.stepped:
+            exchange.publish(k, measured, mode)  # at its time, not before
         # a NaN command ends the run here (simulate stops at it)
-        command = exchange.command_now() if self._wait(k) else np.full(2, np.nan)
+        command = exchange.command_now() if go else np.full(2, np.nan)
         self.sample += 1
         controller = self.controller
         w = np.concatenate(
