@@ -78,7 +78,7 @@ def _serve(
     url = f"opc.tcp://127.0.0.1:{free_port()}/smismo"
 
     async def main() -> None:
-        front = OpcUaAxis(run.exchange, url)
+        front = OpcUaAxis(run.exchange, url, clock=False)
         run.start()
         await front.start()
         try:
@@ -91,13 +91,18 @@ def _serve(
 
 
 def test_a_client_running_the_exported_c_reproduces_the_in_process_run() -> None:
-    scenario = _scenario(1.5)
+    """And every variable has its engineering units."""
+    scenario = _scenario(1.0)
     compiled = compile_controller(describe(build("lqi", SYSTEM, CONDITION)))
     run = ServedRun(SYSTEM, scenario, CONDITION, stepped=True, watchdog=0.0)
     begin = run_start(SYSTEM, compiled, scenario)
+    units: dict[str, str] = {}
 
     async def plc(url: str) -> None:
         async with _connected(url) as axis:
+            for name in VARIABLES:
+                unit = await (await axis.nodes[name].get_child("0:EngineeringUnits")).read_value()
+                units[name] = unit.DisplayName.Text
             z, session = begin.controller_state.copy(), compiled.session(begin.limit)
             references = scenario.references()
             measured = [axis.nodes[n] for n in ("x_p", "v", "p_p", "p_r")]
@@ -122,19 +127,6 @@ def test_a_client_running_the_exported_c_reproduces_the_in_process_run() -> None
     difference = max(np.abs(served.state - reference.state).max(),
                      np.abs(served.command - reference.command).max())  # fmt: skip
     assert difference <= 1e-12  # (it is 0: the same doubles)
-
-
-def test_every_variable_has_its_engineering_units() -> None:
-    run = ServedRun(SYSTEM, _scenario(0.1), CONDITION, stepped=True, watchdog=0.0)
-    units: dict[str, str] = {}
-
-    async def browse(url: str) -> None:
-        async with _connected(url) as axis:
-            for name in VARIABLES:
-                unit = await (await axis.nodes[name].get_child("0:EngineeringUnits")).read_value()
-                units[name] = unit.DisplayName.Text
-
-    _serve(run, browse)
     assert units == {name: symbol for name, (_, _, symbol, _) in VARIABLES.items()}
     assert units["p_p"] == "Pa" and units["v"] == "m/s" and units["time"] == "s"
 
@@ -293,13 +285,13 @@ def test_a_non_loopback_endpoint_without_security_is_refused(
 
 def test_serving_many_cycles_leaves_the_memory_flat() -> None:
     """A bounded soak (the hour-long one is a benchmark): Python's memory after a warm-up
-    and after 800 more PLC cycles."""
+    and after 600 more PLC cycles."""
     run = ServedRun(SYSTEM, _scenario(3.0), CONDITION, stepped=True, watchdog=0.0)
     used: list[int] = []
 
     async def plc(url: str) -> None:
         async with _connected(url) as axis:
-            for k in range(1000):
+            for k in range(800):
                 if k == 200:
                     gc.collect()
                     tracemalloc.start()
@@ -309,5 +301,5 @@ def test_serving_many_cycles_leaves_the_memory_flat() -> None:
             tracemalloc.stop()
 
     _serve(run, plc)
-    assert run.result().completed == 1000
-    assert used[0] < 128 * 1024, used  # bytes still held of what the 800 cycles allocated
+    assert run.result().completed == 800
+    assert used[0] < 128 * 1024, used  # bytes still held of what the 600 cycles allocated

@@ -89,7 +89,7 @@ def _secure_server(folder: Path, body: Callable[[str], Awaitable[None]]) -> None
 
     async def serve() -> None:
         front = OpcUaAxis(run.exchange, url, configure=security.configure,
-                          user_manager=security.user_manager())  # fmt: skip
+                          user_manager=security.user_manager(), clock=False)  # fmt: skip
         run.start()
         await front.start()
         try:

@@ -193,6 +193,9 @@ class OpcUaAxis:
         Awaited with the ``asyncua.Server`` before it starts (its security).
     user_manager : optional
         asyncua's user manager (security), or None for anonymous access.
+    clock : bool
+        Keep the server's ``ServerStatus.CurrentTime`` ticking (each second); without it
+        the server stops at once, as tests want.
     """
 
     def __init__(
@@ -202,8 +205,10 @@ class OpcUaAxis:
         *,
         configure: Callable[[Server], Awaitable[None]] | None = None,
         user_manager: Any = None,
+        clock: bool = True,
     ) -> None:
         self.exchange = exchange
+        self._clock = clock
         self.url = url
         self._configure = configure
         self._internal = _AxisServer(user_manager=user_manager)
@@ -258,6 +263,8 @@ class OpcUaAxis:
         self.nodes = _Nodes(variables, step.nodeid, cycle.nodeid)
         self._internal.axis = self
         await self.refresh()
+        if not self._clock:
+            server.disable_clock()
         await server.start()
         self._loop = asyncio.get_running_loop()
         self.exchange.listeners.append(self._published)  # whoever steps it, in either mode
