@@ -307,10 +307,7 @@ class _CompiledSession(ControllerSession):
                 )
             self.faults += 1
         self.samples += 1
-        w = np.concatenate(
-            [measurement - controller.measurement_offset, reference - controller.reference_offset]
-        )
-        return Sample(command, raw, self.instance.state(), w)
+        return Sample(command, raw, self.instance.state(), self.inputs(measurement, reference))
 
     def programmes(self) -> tuple[int, int]:
         """``(solves, fallbacks)`` of the C's solver so far (a predictive controller's)."""

@@ -114,11 +114,7 @@ class _RemoteSession(ControllerSession):
         # a NaN command ends the run here (simulate stops at it)
         command = exchange.command_now() if go else np.full(2, np.nan)
         self.sample += 1
-        controller = self.controller
-        w = np.concatenate(
-            [measurement - controller.measurement_offset, reference - controller.reference_offset]
-        )
-        return Sample(command, command.copy(), z, w)
+        return Sample(command, command.copy(), z, self.inputs(measurement, reference))
 
     def command(
         self,
