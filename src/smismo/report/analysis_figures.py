@@ -80,6 +80,14 @@ def modes_figure(results: Sequence[StrokeModes], labels: Sequence[str]) -> Figur
     return figure
 
 
+def _complex_plane(axis: Axes, title: str) -> None:
+    """The s-plane's axes: both zero lines, the labels with units, a grid."""
+    axis.axvline(0.0, color="k", lw=0.8)
+    axis.axhline(0.0, color="k", lw=0.8)
+    axis.set(xlabel="real part [rad/s]", ylabel="imaginary part [rad/s]", title=title)
+    axis.grid(True, alpha=0.3)
+
+
 def pole_zero_figure(maps: Sequence[PoleZeroMap]) -> Figure:
     """Poles (x) and zeros (o) of each valve-to-output channel at chosen positions."""
     figure, axes = new_figure(1, 1, width=7.5, height=5.5)
@@ -107,14 +115,7 @@ def pole_zero_figure(maps: Sequence[PoleZeroMap]) -> Figure:
                     color=colour,
                     label=f"zeros {valve} → {output}, x_p = {position:.3g} m",
                 )
-    axis.axvline(0.0, color="k", lw=0.8)
-    axis.axhline(0.0, color="k", lw=0.8)
-    axis.set(
-        xlabel="real part [rad/s]",
-        ylabel="imaginary part [rad/s]",
-        title="Pole-zero map of the valve-to-output channels",
-    )
-    axis.grid(True, alpha=0.3)
+    _complex_plane(axis, "Pole-zero map of the valve-to-output channels")
     axis.legend(fontsize=7, loc="best")
     return figure
 
@@ -133,14 +134,7 @@ def supply_poles_figure(poles: dict[str, Modes]) -> Figure:
         axis.plot(found.poles.real, found.poles.imag, marker, color=colour, mfc="none", ms=8,
                   label=kind)  # fmt: skip
     axis.set_xscale("symlog", linthresh=1.0)
-    axis.axvline(0.0, color="k", lw=0.8)
-    axis.axhline(0.0, color="k", lw=0.8)
-    axis.set(
-        xlabel="real part [rad/s]",
-        ylabel="imaginary part [rad/s]",
-        title="Poles of the axis with its supply line's states",
-    )
-    axis.grid(True, alpha=0.3)
+    _complex_plane(axis, "Poles of the axis with its supply line's states")
     axis.legend(fontsize=8, loc="best", title="supply")
     return figure
 
