@@ -9,7 +9,7 @@ import numpy as np
 from smismo.analysis.mode_ranges import ModeMap
 from smismo.control.metering_modes import MODE_NAMES
 from smismo.metrics import power_flows
-from smismo.report.output import moving_mean, new_figure
+from smismo.report.output import moving_mean, new_figure, window
 from smismo.simulation import SimulationResult
 from smismo.units import BAR, KILONEWTON, KILOWATT
 
@@ -65,7 +65,7 @@ def mode_timeline_figure(result: SimulationResult, baseline: SimulationResult | 
     figure, axes = new_figure(4, 1, width=8.5, height=10.5)
     velocity, mode, pressure, power = axes[:, 0]
     t = result.time
-    width = max(1, min(t.size, round(_MEAN_TIME / result.scenario.sample_time)))
+    width = window(_MEAN_TIME, result.scenario.sample_time, t.size)
     velocity.plot(t, 1e3 * result.velocity_reference, "k--", lw=1, label="reference")
     if baseline is not None:
         velocity.plot(t, 1e3 * baseline.velocity, lw=0.8, color="0.55", label=baseline.label)

@@ -29,6 +29,7 @@ __all__ = [
     "new_figure",
     "prepare_folder",
     "save_figure",
+    "window",
     "write_csv",
 ]
 
@@ -69,6 +70,11 @@ def _cells(column: np.ndarray) -> list[str]:
     if column.dtype.kind == "f":  # repr is cell's form of every float, NaN's included
         return list(map(repr, column.astype(np.float64).tolist()))
     return [cell(value) for value in column]
+
+
+def window(seconds: float, sample_time: float, samples: int) -> int:
+    """The samples a moving window of ``seconds`` [s] spans: at least one, at most all."""
+    return max(1, min(samples, round(seconds / sample_time)))
 
 
 def moving_mean(values: NDArray[np.float64], width: int) -> NDArray[np.float64]:

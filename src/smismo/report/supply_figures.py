@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from smismo.analysis.mode_ranges import MODES, lines_mode
-from smismo.report.output import moving_mean, new_figure
+from smismo.report.output import moving_mean, new_figure, window
 from smismo.study.supplies import SupplyRun
 from smismo.units import BAR, KILOWATT
 
@@ -27,9 +27,7 @@ def supply_cycle_figure(runs: Sequence[SupplyRun], machine: str) -> Figure:
     names = list(runs[0].result.axes)
     figure, axes = new_figure(len(names) + 2, 1, width=8.5, height=2.4 * (len(names) + 2))
     t = runs[0].result.time
-    width = max(
-        1, min(t.size, round(_MEAN_TIME / runs[0].result.axes[names[0]].scenario.sample_time))
-    )
+    width = window(_MEAN_TIME, runs[0].result.axes[names[0]].scenario.sample_time, t.size)
     for axis, name in zip(axes[: len(names), 0], names, strict=True):
         first = runs[0].result.axes[name]
         axis.plot(t, 1e3 * first.velocity_reference, "k--", lw=1, label="reference")
@@ -64,8 +62,8 @@ def supply_detail_figure(runs: Sequence[SupplyRun], machine: str) -> Figure:
     figure, axes = new_figure(panels, 1, width=8.5, height=2.1 * panels)
     t = runs[0].result.time
     sample_time = runs[0].result.axes[names[0]].scenario.sample_time
-    width = max(1, min(t.size, round(_MEAN_TIME / sample_time)))
-    share_width = max(1, min(t.size, round(_SHARE_TIME / sample_time)))
+    width = window(_MEAN_TIME, sample_time, t.size)
+    share_width = window(_SHARE_TIME, sample_time, t.size)
     styles = ("-", "--", ":")
     labels = ["held (a valve closed)", *MODES]
     for k, name in enumerate(names):
