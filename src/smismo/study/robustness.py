@@ -286,7 +286,7 @@ def _row(
     status: str,
     metrics: dict[str, float],
     names: Sequence[str],
-    columns: Sequence[str] = METRICS,
+    columns: Sequence[str],
 ) -> list[Any]:
     return [
         spec.index,
@@ -334,7 +334,7 @@ def evaluate_runs(
         controller = _controller(definition, controller_name)
         if isinstance(controller, Realisation) and not definition.system.supply.dynamic:
             for spec, status, metrics in run_plants(definition, controller, group):
-                rows[spec.index] = _row(spec, status, metrics, names)
+                rows[spec.index] = _row(spec, status, metrics, names, definition.metrics())
         else:
             for spec in group:
                 go_on()
