@@ -255,7 +255,6 @@ class Exchange:
             target = self.apply(client, commands=commands, samples=samples)
             waiter = (target, loop, future)
             self._waiters.append(waiter)
-            self._wake()
         try:
             return await asyncio.wait_for(future, timeout)
         except TimeoutError:
